@@ -1,0 +1,22 @@
+"""pyomo_ucav: Legendre-Gauss-Radau collocation and hp-adaptive meshes for Pyomo.
+
+``import pyomo_ucav`` registers ``TransformationFactory('pyomo_ucav.lgr')`` and
+exposes the public API:
+
+* :class:`Mesh` -- breakpoints and per-interval degree;
+* :func:`solve` -- solve a discretised model, returning a :class:`SolveResult`;
+* :func:`solve_hp` -- hp-adaptive mesh refinement driver.
+"""
+from .mesh import Grid, Mesh
+from .results import SolveResult, SolverUnavailable, Trajectory
+from .transformation import LGRTransformation, get_grid, lgr_sets
+from .solve import solve, solver_available
+from .costate import estimate_costates
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Mesh", "Grid", "LGRTransformation", "get_grid", "lgr_sets", "solve",
+    "solver_available", "SolveResult", "SolverUnavailable", "Trajectory",
+    "estimate_costates", "__version__",
+]

@@ -1,0 +1,161 @@
+"""Legendre-Gauss-Radau numerics on the reference interval [-1, 1] (no Pyomo inside).
+
+The paper's orientation (eqs 26-33): the N collocation points
+``tau_1 = -1 < tau_2 < ... < tau_N < 1`` are the roots of ``P_{N-1} + P_N``;
+the non-collocated support point is ``tau_{N+1} = +1``.
+
+* nodes: interior roots are the Gauss-Jacobi roots of ``P^{(0,1)}_{N-1}``
+  (Golub-Welsch through :func:`scipy.special.roots_jacobi`), never monomial roots;
+* weights (eq 33): ``w_1 = 2/N**2``, ``w_i = (1 - tau_i) / (N**2 P_{N-1}(tau_i)**2)``;
+* differentiation matrix D (eq 29), ``N x (N+1)``, from barycentric weights;
+* integration matrix ``A = D[:, 1:]^{-1}`` (integral form, ``X_{2..N+1} = X_1 + A F``);
+* barycentric Lagrange interpolation and differentiation at arbitrary points.
+
+Every function is memoised on the degree and returns fresh copies, so callers
+may modify the arrays they get.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from numpy.polynomial import legendre
+from scipy.special import roots_jacobi
+
+__all__ = [
+    "lgr_nodes",
+    "lgr_weights",
+    "lgr_support",
+    "barycentric_weights",
+    "differentiation_matrix",
+    "integration_matrix",
+    "interpolation_matrix",
+    "interpolation_derivative_matrix",
+]
+
+
+def _copying(fn):
+    """Memoise ``fn`` on its arguments and return copies of the cached arrays."""
+    cached = functools.lru_cache(maxsize=None)(fn)
+
+    @functools.wraps(fn)
+    def wrapper(*args):
+        out = cached(*args)
+        return tuple(a.copy() for a in out) if isinstance(out, tuple) else out.copy()
+
+    wrapper.cache_clear = cached.cache_clear
+    return wrapper
+
+
+def _check_degree(n: int) -> int:
+    if int(n) != n or n < 1:
+        raise ValueError("LGR degree must be a positive integer, got %r" % (n,))
+    return int(n)
+
+
+@_copying
+def lgr_nodes(n: int) -> np.ndarray:
+    """The ``n`` LGR collocation points on [-1, 1), ``tau_1 = -1`` included (eq 26)."""
+    n = _check_degree(n)
+    if n == 1:
+        return np.array([-1.0])
+    interior, _ = roots_jacobi(n - 1, 0.0, 1.0)
+    nodes = np.concatenate(([-1.0], np.sort(interior)))
+    # one Newton polish on P_{n-1} + P_n keeps the nodes at round-off for large n
+    c = np.zeros(n + 1)
+    c[n - 1] = c[n] = 1.0
+    dc = legendre.legder(c)
+    x = nodes[1:]
+    nodes[1:] = x - legendre.legval(x, c) / legendre.legval(x, dc)
+    return nodes
+
+
+@_copying
+def lgr_weights(n: int) -> np.ndarray:
+    """LGR quadrature weights (eq 33), exact for polynomials of degree <= 2n - 2."""
+    n = _check_degree(n)
+    tau = lgr_nodes(n)
+    p = legendre.legval(tau, np.eye(n)[n - 1])  # P_{n-1}(tau)
+    w = (1.0 - tau) / (n**2 * p**2)
+    w[0] = 2.0 / n**2
+    return w
+
+
+@_copying
+def lgr_support(n: int) -> np.ndarray:
+    """The ``n + 1`` support points of the state polynomial: nodes and +1 (eq 26)."""
+    return np.append(lgr_nodes(n), 1.0)
+
+
+def _bary(points: np.ndarray) -> np.ndarray:
+    diff = points[:, None] - points[None, :]
+    np.fill_diagonal(diff, 1.0)
+    # scale to avoid overflow for large n; the common factor cancels
+    b = 1.0 / np.prod(diff * (4.0 / (points.max() - points.min())), axis=1)
+    return b / np.abs(b).max()
+
+
+@_copying
+def barycentric_weights(n: int) -> np.ndarray:
+    """Barycentric weights of the ``n + 1`` support points of degree ``n``."""
+    return _bary(lgr_support(_check_degree(n)))
+
+
+def _diff_matrix(points: np.ndarray, b: np.ndarray) -> np.ndarray:
+    diff = points[:, None] - points[None, :]
+    np.fill_diagonal(diff, 1.0)
+    d = (b[None, :] / b[:, None]) / diff
+    np.fill_diagonal(d, 0.0)
+    np.fill_diagonal(d, -d.sum(axis=1))  # negative-sum trick
+    return d
+
+
+@_copying
+def differentiation_matrix(n: int) -> np.ndarray:
+    """Radau pseudospectral differentiation matrix ``D`` (eq 29), ``n x (n+1)``.
+
+    ``D[i, j] = dL_j/dtau(tau_i)`` for the Lagrange basis on the ``n + 1``
+    support points, evaluated at the ``n`` collocation points.
+    """
+    n = _check_degree(n)
+    return _diff_matrix(lgr_support(n), barycentric_weights(n))[:n, :]
+
+
+@_copying
+def integration_matrix(n: int) -> np.ndarray:
+    """Integration matrix ``A = D[:, 1:]^{-1}`` (``n x n``).
+
+    ``X_{2..n+1} = X_1 + A F`` for the integral form of the collocation; its
+    last row equals the quadrature weights.
+    """
+    return np.linalg.inv(differentiation_matrix(n)[:, 1:])
+
+
+def interpolation_matrix(points, tau, weights=None) -> np.ndarray:
+    """Barycentric Lagrange interpolation matrix from ``points`` to ``tau``.
+
+    ``L[i, j] = L_j(tau_i)``; ``L @ values`` evaluates the interpolant.
+    Points of ``tau`` that coincide with a support point get an exact row.
+    """
+    points = np.asarray(points, dtype=float)
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    b = _bary(points) if weights is None else np.asarray(weights, dtype=float)
+    diff = tau[:, None] - points[None, :]
+    exact = diff == 0.0
+    diff[exact] = 1.0
+    terms = b[None, :] / diff
+    mat = terms / terms.sum(axis=1, keepdims=True)
+    rows = exact.any(axis=1)
+    mat[rows] = exact[rows].astype(float)
+    return mat
+
+
+def interpolation_derivative_matrix(points, tau, weights=None) -> np.ndarray:
+    """Matrix of ``dL_j/dtau`` at ``tau`` for the Lagrange basis on ``points``."""
+    points = np.asarray(points, dtype=float)
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    b = _bary(points) if weights is None else np.asarray(weights, dtype=float)
+    dsup = _diff_matrix(points, b)  # derivatives at the support points
+    # derivative of the interpolant = interpolant of the derivative values
+    # (exact: the derivative of a degree-n polynomial has degree n - 1 <= n)
+    return interpolation_matrix(points, tau, b) @ dsup

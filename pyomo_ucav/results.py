@@ -1,0 +1,170 @@
+"""Plain result objects (numbers, arrays, meshes; no Pyomo objects inside).
+
+:class:`Trajectory` holds every variable indexed by one LGR-discretised
+ContinuousSet as arrays on its node grid and evaluates the interpolating
+polynomials at any time (eqs 26-27): a state through its ``N_k + 1`` support
+values, every other variable (controls, algebraic variables) through its
+``N_k`` collocation values.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyomo.core import Var, value
+from pyomo.dae import ContinuousSet
+
+from .mesh import Grid
+from .quadrature import interpolation_matrix
+
+__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories"]
+
+
+class SolverUnavailable(RuntimeError):
+    """The requested solver is not installed; the message says how to install it."""
+
+
+def _key(name: str, rest: tuple) -> str:
+    return name if not rest else "%s[%s]" % (name, ",".join(str(r) for r in rest))
+
+
+@dataclass
+class Trajectory:
+    """Values of the variables indexed by one ContinuousSet, and their polynomials.
+
+    Attributes
+    ----------
+    set_name : name of the ContinuousSet.
+    grid : the :class:`Grid` (mesh, scheme, node times).
+    time : all node times (``grid.points``).
+    values : ``{key: array over time}``; key is the variable name, with the
+        other indices in brackets for multi-indexed variables (``'x[2]'``).
+    states : keys of differential states (those with a DerivativeVar).
+    """
+
+    set_name: str
+    grid: Grid
+    time: np.ndarray
+    values: dict
+    states: set = field(default_factory=set)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.values[key]
+
+    def keys(self):
+        return self.values.keys()
+
+    def evaluate(self, key: str, t) -> np.ndarray:
+        """The interpolating polynomial of ``key`` at times ``t`` (eq 26/27)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        g = self.grid
+        frac = (t - g.lower) / (g.upper - g.lower)
+        k_of = g.mesh.interval_of(frac)
+        vals = self.values[key]
+        index = {float(p): i for i, p in enumerate(self.time)}
+        out = np.empty_like(t)
+        for k in np.unique(k_of):
+            sel = k_of == k
+            sup = g.support[k]
+            if key in self.states:
+                pts, tau = sup, g.tau[k]
+            else:
+                pts, tau = sup[g.collocated[k]], g.tau[k][g.collocated[k]]
+            y = vals[[index[float(p)] for p in pts]]
+            a, b = g.breaks[k], g.breaks[k + 1]
+            s = 2.0 * (t[sel] - a) / (b - a) - 1.0
+            out[sel] = interpolation_matrix(tau, s) @ y
+        return out
+
+    def __call__(self, t) -> dict:
+        """All variables at times ``t``: ``{key: array}``."""
+        return {k: self.evaluate(k, t) for k in self.values}
+
+
+@dataclass
+class SolveResult:
+    """Outcome of :func:`pyomo_ucav.solve`.
+
+    Attributes
+    ----------
+    status : 'optimal', 'acceptable', 'infeasible', 'max_iterations',
+        'max_time', 'unbounded', 'interrupted', 'restoration_failed',
+        'step_too_small', 'error', ...
+    ok : True only for 'optimal'.
+    message : the solver's own termination message.
+    solver : solver name.
+    objective : value of the active objective at the returned point.
+    iterations : IPOPT iterations (None when the solver does not report them).
+    wall_time : seconds spent in the solve call.
+    n_variables, n_constraints : NLP size.
+    trajectories : ``{set name: Trajectory}`` for every LGR-discretised set.
+    costates : ``{set name: {state key: array at collocation times}}``,
+        filled by :func:`pyomo_ucav.costate.estimate_costates`.
+    """
+
+    status: str
+    message: str
+    solver: str
+    objective: float
+    iterations: int | None
+    wall_time: float
+    n_variables: int | None
+    n_constraints: int | None
+    trajectories: dict = field(default_factory=dict)
+    costates: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+    @property
+    def trajectory(self) -> "Trajectory":
+        """The single trajectory of a one-phase model."""
+        if len(self.trajectories) != 1:
+            raise KeyError("model has %d trajectories: use .trajectories[name]"
+                           % len(self.trajectories))
+        return next(iter(self.trajectories.values()))
+
+    def __str__(self) -> str:
+        return ("SolveResult(status=%s, objective=%.10g, iterations=%s, wall=%.3fs, "
+                "nlp=%sx%s)" % (self.status, self.objective, self.iterations,
+                                self.wall_time, self.n_variables, self.n_constraints))
+
+
+def extract_trajectories(model) -> dict:
+    """``{set name: Trajectory}`` for every set discretised by ``pyomo_ucav.lgr``."""
+    from .transformation import GRID_KEY, state_keys  # noqa: avoid cycle at import
+
+    out = {}
+    for ds in model.component_objects(ContinuousSet, descend_into=True):
+        info = ds.get_discretization_info()
+        if GRID_KEY not in info:
+            continue
+        grid = info[GRID_KEY]
+        times = grid.points
+        values = {}
+        for var in model.component_objects(Var, descend_into=True):
+            for key, series in _series(var, ds, times).items():
+                values[key] = series
+        out[ds.name] = Trajectory(ds.name, grid, times, values, state_keys(model, ds))
+    return out
+
+
+def _series(var, ds, times) -> dict:
+    """``{key: array over times}`` for a Var indexed by ``ds`` (and possibly more)."""
+    if not var.is_indexed():
+        return {}
+    sets = list(var.index_set().subsets()) if var.index_set().dimen != 1 else [var.index_set()]
+    loc = next((i for i, s in enumerate(sets) if s is ds), None)
+    if loc is None:
+        return {}
+    rows = {}
+    for idx, vd in var.items():
+        idx = idx if isinstance(idx, tuple) else (idx,)
+        rest = idx[:loc] + idx[loc + 1:]
+        rows.setdefault(rest, {})[idx[loc]] = vd.value
+    out = {}
+    for rest, d in rows.items():
+        out[_key(var.name, rest)] = np.array(
+            [np.nan if d.get(float(t)) is None else d[float(t)] for t in times], dtype=float)
+    return out

@@ -1,0 +1,212 @@
+"""Solve a discretised model and report honestly: ``pyomo_ucav.solve``.
+
+Two back ends behind one call:
+
+* ``'cyipopt'`` (default): IPOPT in-process through PyNumero's ``PyomoNLP`` and
+  ``CyIpoptNLP``. Driving it directly (rather than through ``SolverFactory``)
+  gives the iteration count, a wall-clock deadline, and IPOPT's warm start
+  with constraint and bound multipliers.
+* any other name: a Pyomo solver from ``SolverFactory`` (e.g. ``'ripopt'``,
+  ``'ipopt'``); options pass through unchanged.
+
+A non-optimal termination is returned with ``ok = False``, its status and the
+solver's message; it is never reported as a solution.
+"""
+from __future__ import annotations
+
+import io
+import logging
+import re
+import time
+from contextlib import redirect_stdout
+
+import numpy as np
+from pyomo.core import Constraint, Objective, Suffix, Var, value
+from pyomo.opt import SolverFactory, TerminationCondition as TC
+
+from .results import SolveResult, SolverUnavailable, extract_trajectories
+from .scaling import apply_scaling
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["solve", "solver_available", "SETUP_HINT"]
+
+SETUP_HINT = {
+    "cyipopt": "run `bash scripts/setup.sh` (installs cyipopt-wheels and builds "
+               "PyNumero's ASL library against Debian's libamplsolver-dev)",
+    "ripopt": "run `.venv/bin/pip install pyomo-ripopt` (or `bash scripts/setup.sh`)",
+}
+
+_STATUS = {
+    TC.optimal: "optimal", TC.locallyOptimal: "optimal", TC.globallyOptimal: "optimal",
+    TC.feasible: "acceptable",
+    TC.maxIterations: "max_iterations", TC.maxTimeLimit: "max_time",
+    TC.infeasible: "infeasible", TC.invalidProblem: "invalid_problem",
+    TC.unbounded: "unbounded", TC.userInterrupt: "interrupted",
+}
+
+_IPOPT_STATUS = {
+    0: "optimal", 1: "acceptable", 2: "infeasible", 3: "step_too_small",
+    4: "unbounded", 5: "interrupted", 6: "feasible_point", -1: "max_iterations",
+    -2: "restoration_failed", -3: "error", -4: "max_time",
+}
+
+
+def solver_available(name: str) -> bool:
+    """Whether solver ``name`` can run here (for 'cyipopt': cyipopt and ASL)."""
+    if name == "cyipopt":
+        try:
+            import cyipopt  # noqa: F401
+            from pyomo.contrib.pynumero.asl import AmplInterface
+        except ImportError:
+            return False
+        return bool(AmplInterface.available())
+    try:
+        return bool(SolverFactory(name).available(exception_flag=False))
+    except Exception:
+        return False
+
+
+def _require(name: str):
+    if not solver_available(name):
+        hint = SETUP_HINT.get(name, "install it so that pyomo.environ.SolverFactory(%r)"
+                                    ".available() is True" % name)
+        raise SolverUnavailable("solver %r is not available: %s" % (name, hint))
+
+
+def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool = False,
+          scaling=None, warm_start: bool = False, time_limit: float | None = None,
+          progress=None) -> SolveResult:
+    """Solve ``model`` and return a :class:`SolveResult`.
+
+    Parameters
+    ----------
+    model : a discretised Pyomo model (``pyomo_ucav.lgr`` or any other).
+    solver : ``'cyipopt'`` (in-process IPOPT) or any Pyomo NLP solver name.
+    options : solver options, passed through (e.g. ``{'tol': 1e-8}``).
+    tee : print the solver log.
+    scaling : None (IPOPT's own gradient scaling), ``'auto'``, or a dict of
+        characteristic values by variable name (``{'x': 1e4, 'tf': 100}``);
+        see :func:`pyomo_ucav.scaling.apply_scaling`.
+    warm_start : start IPOPT from the multipliers stored on the model
+        (suffixes ``dual``, ``ipopt_zL_out``, ``ipopt_zU_out``), cyipopt only.
+    time_limit : wall-clock seconds; IPOPT stops at the next iteration after it
+        (status ``'max_time'``), cyipopt only.
+    progress : callable(iteration, objective, infeasibility) called each IPOPT
+        iteration, cyipopt only.
+    """
+    _require(solver)
+    options = dict(options or {})
+    if scaling is not None:
+        apply_scaling(model, scaling)
+        options.setdefault("nlp_scaling_method", "user-scaling")
+    for name in ("dual", "ipopt_zL_out", "ipopt_zU_out"):
+        if model.component(name) is None:
+            model.add_component(name, Suffix(direction=Suffix.IMPORT))
+    t0 = time.perf_counter()
+    if solver == "cyipopt":
+        out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress)
+    else:
+        out = _solve_factory(model, solver, options, tee)
+    wall = time.perf_counter() - t0
+    status, message, iterations, nx, ng = out
+    obj = next(model.component_data_objects(Objective, active=True), None)
+    objective = float(value(obj)) if obj is not None else float("nan")
+    result = SolveResult(
+        status=status, message=message, solver=solver, objective=objective,
+        iterations=iterations, wall_time=wall, n_variables=nx, n_constraints=ng,
+        trajectories=extract_trajectories(model))
+    if not result.ok:
+        logger.warning("solve ended with status %r: %s", status, message)
+    return result
+
+
+def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
+    from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
+    from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
+
+    nlp = PyomoNLP(model)
+    counter = {"iter": 0}
+    deadline = None if time_limit is None else time.perf_counter() + time_limit
+
+    def intermediate(_nlp, _iface, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu,
+                     d_norm, regularization_size, alpha_du, alpha_pr, ls_trials):
+        counter["iter"] = iter_count
+        if progress is not None:
+            progress(iter_count, obj_value, inf_pr)
+        return deadline is None or time.perf_counter() < deadline
+
+    problem = CyIpoptNLP(nlp, intermediate_callback=intermediate)
+    obj_s, x_s, g_s = problem.scaling_factors()
+    if any(s is not None for s in (obj_s, x_s, g_s)):
+        problem.set_problem_scaling(
+            1.0 if obj_s is None else obj_s,
+            np.ones(nlp.n_primals()) if x_s is None else x_s,
+            np.ones(nlp.n_constraints()) if g_s is None else g_s)
+    opts = {"print_level": 5 if tee else 0, "sb": "yes"}
+    opts.update(options)
+    if warm_start:
+        opts.setdefault("warm_start_init_point", "yes")
+        opts.setdefault("warm_start_bound_push", 1e-9)
+        opts.setdefault("warm_start_mult_bound_push", 1e-9)
+        opts.setdefault("mu_init", 1e-6)
+    for k, v in opts.items():
+        problem.add_option(k, v)
+    lagrange, zl, zu = (_initial_multipliers(model, nlp) if warm_start else ([], [], []))
+    buf = io.StringIO()
+    try:
+        if tee:
+            x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
+        else:
+            with redirect_stdout(buf):
+                x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
+    except Exception as err:  # evaluation errors, bad options
+        return "error", "cyipopt raised %s: %s" % (type(err).__name__, err), \
+            counter["iter"], nlp.n_primals(), nlp.n_constraints()
+    finally:
+        problem.close()
+    nlp.set_primals(x)
+    nlp.set_duals(info["mult_g"])
+    nlp.load_state_into_pyomo(bound_multipliers=(info["mult_x_L"], info["mult_x_U"]))
+    status = _IPOPT_STATUS.get(info["status"], "error")
+    if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
+        status = "max_time"
+    msg = info["status_msg"]
+    msg = msg.decode() if isinstance(msg, bytes) else str(msg)
+    return status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints()
+
+
+def _initial_multipliers(model, nlp):
+    """Multipliers for IPOPT's warm start, read from the model's suffixes."""
+    dual, zl_s, zu_s = (model.component(n) for n in ("dual", "ipopt_zL_out", "ipopt_zU_out"))
+    cons = nlp.get_pyomo_constraints()
+    lam = np.array([dual.get(c, 0.0) for c in cons], dtype=float)
+    # PyNumero's duals follow Pyomo's sign; IPOPT's lambda is the same for
+    # cyipopt (pynumero passes mult_g straight to set_duals)
+    varlist = nlp.get_pyomo_variables()
+    zl = np.array([max(zl_s.get(v, 0.0), 0.0) for v in varlist], dtype=float)
+    zu = np.array([abs(zu_s.get(v, 0.0)) for v in varlist], dtype=float)
+    return lam, zl, zu
+
+
+def _solve_factory(model, solver, options, tee):
+    opt = SolverFactory(solver)
+    buf = io.StringIO()
+    try:
+        with redirect_stdout(buf):
+            res = opt.solve(model, tee=True, options=options, load_solutions=False)
+    except Exception as err:
+        return "error", "%s raised %s: %s" % (solver, type(err).__name__, err), None, None, None
+    log = buf.getvalue()
+    if tee:
+        print(log)
+    tc = res.solver.termination_condition
+    status = _STATUS.get(tc, "error")
+    if len(res.solution) > 0:
+        model.solutions.load_from(res)
+    elif status == "optimal":
+        status = "error"
+    iters = re.findall(r"Number of Iterations\.*:\s*(\d+)", log)
+    nx = getattr(res.problem, "number_of_variables", None)
+    ng = getattr(res.problem, "number_of_constraints", None)
+    return status, str(res.solver.message or tc), (int(iters[-1]) if iters else None), nx, ng

@@ -1,0 +1,247 @@
+"""``TransformationFactory('pyomo_ucav.lgr')``: LGR collocation of a pyomo.dae model.
+
+Mirrors ``dae.collocation``'s pipeline (add points, expand components, build
+``<d>_disc_eq`` for every DerivativeVar, rebuild Integrals) with three
+differences: every mesh interval has its own degree, points are added exactly
+(no rounding to 6 decimals), and ``dae.Integral`` becomes the LGR quadrature
+of eq 33 instead of the trapezoid rule.
+
+The transcription (paper eqs 26-33), interval ``k`` of half-width ``h_k/2``:
+
+* state polynomial through the ``N_k + 1`` support points (eq 26);
+* collocation (eq 29), written in the paper's form
+  ``sum_j D_ij X_j = (h_k/2) dX/dt(t_i)`` at the ``N_k`` collocation points;
+  the user's ODE constraint ``dxdt[t] == f(...)`` closes it;
+* state continuity (eq 32) holds by construction: the interval end and the
+  next interval's start are the same point of the ContinuousSet;
+* path constraints (eq 30) are the user's Constraints at the collocation points.
+
+What holds at the non-collocated point (``t_K`` for ``'LGR'``, ``t_0`` for
+``'LGR-flipped'``): the state there is the polynomial's end value, so
+boundary conditions and every state-only constraint hold at it exactly. No
+collocation equation is written there: the DerivativeVar value and any control
+value at that point are free NLP variables that only the user's own
+constraints at that time tie down (as in pyomo.dae's ``LAGRANGE-RADAU`` at
+``t_0``). They are not part of any interpolating polynomial; the control
+polynomial of an interval passes through its ``N_k`` collocation values.
+"""
+from __future__ import annotations
+
+import logging
+
+from pyomo.common.config import ConfigDict, ConfigValue, In
+from pyomo.common.collections import ComponentMap
+from pyomo.core import Constraint, Expression, TransformationFactory, Var
+from pyomo.core.base.transformation import Transformation
+from pyomo.dae import ContinuousSet, DerivativeVar, Integral
+from pyomo.dae.diffvar import DAE_Error
+from pyomo.dae.misc import block_fully_discretized, expand_components
+
+from .mesh import SCHEMES, Grid, Mesh
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["LGRTransformation", "get_grid", "lgr_sets"]
+
+#: key under which the Grid is stored in ``ContinuousSet.get_discretization_info()``
+GRID_KEY = "ucav_grid"
+
+
+def get_grid(ds) -> Grid:
+    """The :class:`Grid` that ``pyomo_ucav.lgr`` recorded on ContinuousSet ``ds``."""
+    info = ds.get_discretization_info()
+    if GRID_KEY not in info:
+        raise DAE_Error(
+            "ContinuousSet '%s' was not discretised by pyomo_ucav.lgr" % ds.name)
+    return info[GRID_KEY]
+
+
+def lgr_sets(model):
+    """All ContinuousSets of ``model`` discretised by ``pyomo_ucav.lgr``."""
+    return [ds for ds in model.component_objects(ContinuousSet, descend_into=True)
+            if GRID_KEY in ds.get_discretization_info()]
+
+
+def _index_tuple(idx):
+    return idx if isinstance(idx, tuple) else (idx,)
+
+
+@TransformationFactory.register(
+    "pyomo_ucav.lgr",
+    doc="Legendre-Gauss-Radau collocation with a degree per mesh interval")
+class LGRTransformation(Transformation):
+    """Discretise a pyomo.dae model by LGR collocation on a :class:`Mesh`.
+
+    Keyword arguments
+    -----------------
+    wrt : ContinuousSet, optional
+        The set to discretise; may be omitted when the model has exactly one,
+        or when ``mesh`` is a dict keyed by set.
+    mesh : Mesh or dict {ContinuousSet: Mesh}
+        Breakpoints (fractions of the span) and per-interval degrees.
+    scheme : 'LGR' (default, the paper's) or 'LGR-flipped'
+    """
+
+    CONFIG = ConfigDict("pyomo_ucav.lgr")
+    CONFIG.declare("wrt", ConfigValue(default=None, description="ContinuousSet to discretise"))
+    CONFIG.declare("mesh", ConfigValue(default=None, description="Mesh or {set: Mesh}"))
+    CONFIG.declare("scheme", ConfigValue(default="LGR", domain=In(SCHEMES),
+                                         description="collocation orientation"))
+
+    def _apply_to(self, model, **kwds):
+        config = self.CONFIG(kwds)
+        for ds, mesh in self._meshes(model, config.wrt, config.mesh).items():
+            self._discretize_set(model, ds, mesh, config.scheme)
+        if block_fully_discretized(model):
+            self._rebuild_integrals(model)
+
+    # -- which sets, which meshes -------------------------------------------------
+    @staticmethod
+    def _meshes(model, wrt, mesh):
+        sets = list(model.component_objects(ContinuousSet, descend_into=True))
+        if not sets:
+            raise DAE_Error("Model '%s' has no ContinuousSet to discretise" % model.name)
+        if isinstance(mesh, dict):
+            out = ComponentMap()
+            for key, m in mesh.items():
+                ds = model.find_component(key) if isinstance(key, str) else key
+                if ds is None or ds.ctype is not ContinuousSet:
+                    raise DAE_Error("mesh key %r is not a ContinuousSet of the model" % (key,))
+                out[ds] = m
+        else:
+            if wrt is None:
+                if len(sets) > 1:
+                    raise DAE_Error(
+                        "Model has %d ContinuousSets (%s): pass wrt=<set> or a mesh "
+                        "dict {set: Mesh}" % (len(sets), ", ".join(s.name for s in sets)))
+                wrt = sets[0]
+            if getattr(wrt, "ctype", None) is not ContinuousSet:
+                raise DAE_Error("wrt must be a ContinuousSet, got %r" % (wrt,))
+            out = ComponentMap([(wrt, mesh if mesh is not None else Mesh.uniform(10, 4))])
+        for ds, m in out.items():
+            if not isinstance(m, Mesh):
+                raise TypeError("mesh for '%s' must be a pyomo_ucav.Mesh, got %r" % (ds.name, m))
+        return out
+
+    # -- one set ----------------------------------------------------------------
+    def _discretize_set(self, model, ds, mesh, scheme):
+        info = ds.get_discretization_info()
+        if "scheme" in info:
+            raise DAE_Error(
+                "ContinuousSet '%s' is already discretised (scheme %r); build a fresh "
+                "model for each mesh" % (ds.name, info["scheme"]))
+        lo, hi = ds.first(), ds.last()
+        try:
+            grid = mesh.grid(lo, hi, scheme, snap=[p for p in ds if p not in (lo, hi)])
+        except ValueError as err:
+            raise DAE_Error("ContinuousSet '%s': %s" % (ds.name, err)) from None
+        for p in grid.points:
+            ds.add(float(p))
+        ds.set_changed(True)
+        ds._fe = [float(b) for b in grid.breaks]  # as pyomo.dae does (misc.py)
+        info.update({
+            # 'LAGRANGE-RADAU' keeps pyomo.dae's element-boundary semantics for
+            # the flipped scheme; 'ncp' is an int only for a uniform degree
+            "scheme": "LAGRANGE-RADAU" if scheme == "LGR-flipped" else "LGR",
+            "nfe": mesh.intervals,
+            "ncp": mesh.degrees[0] if mesh.is_uniform_degree else None,
+            GRID_KEY: grid,
+        })
+        expand_components(model)
+        for d in list(model.component_objects(DerivativeVar, descend_into=True)):
+            wrts = d.get_continuousset_list()
+            if ds not in wrts:
+                continue
+            if sum(1 for s in wrts if s is ds) > 1:
+                raise DAE_Error(
+                    "DerivativeVar '%s' is a higher-order derivative; pyomo_ucav.lgr "
+                    "supports first-order systems only: introduce an extra state" % d.name)
+            self._add_collocation_equations(d, ds, grid)
+            if d.is_fully_discretized():
+                block = d.parent_block()
+                block.reclassify_component_type(d, Var)
+                lst = getattr(block, "_pyomo_dae_reclassified_derivativevars", None)
+                if lst is None:
+                    block._pyomo_dae_reclassified_derivativevars = lst = []
+                lst.append(d)
+
+    @staticmethod
+    def _add_collocation_equations(d, ds, grid):
+        """``<d>_disc_eq``: sum_j D_ij X_j == (h_k/2) dX/dt(t_i) (eq 29)."""
+        state = d.get_state_var()
+        loc = state._contset[ds]
+        half = grid.half_widths
+        cmap = grid.colloc_map
+
+        def rule(b, *idx):
+            t = idx[loc]
+            hit = cmap.get(t)
+            if hit is None:
+                return Constraint.Skip
+            k, row = hit
+            coef = grid.diff[k][row]
+            pts = grid.support[k]
+            lhs = sum(c * state[idx[:loc] + (float(p),) + idx[loc + 1:]]
+                      for c, p in zip(coef, pts))
+            return lhs == half[k] * d[idx]
+
+        block = d.parent_block()
+        name = d.local_name + "_disc_eq"
+        if block.component(name) is not None:
+            block.del_component(name)
+        block.add_component(name, Constraint(d.index_set(), rule=rule))
+
+    # -- integrals --------------------------------------------------------------
+    @staticmethod
+    def _rebuild_integrals(model):
+        """Replace every ``dae.Integral`` by its LGR quadrature (eq 33)."""
+        for integral in list(model.component_objects(Integral, descend_into=True)):
+            ds = integral.get_continuousset()
+            info = ds.get_discretization_info()
+            rule = _integrand(integral)
+            block = integral.parent_block()
+            block.reclassify_component_type(integral, Expression)
+            if GRID_KEY not in info:
+                # discretised by another transformation: keep pyomo.dae's rule
+                integral.clear()
+                integral._constructed = False
+                integral.construct()
+                continue
+            times, wts = info[GRID_KEY].quadrature()
+            loc = integral.loc
+            for idx in list(integral.keys()):
+                rest = () if idx is None else _index_tuple(idx)
+                expr = sum(float(w) * rule(block, *(rest[:loc] + (float(t),) + rest[loc:]))
+                           for t, w in zip(times, wts))
+                integral[idx].set_value(expr)
+
+
+def _integrand(integral):
+    """The user's integrand rule of a ``dae.Integral``.
+
+    pyomo.dae wraps it with ``rule_wrapper``, whose generated function keeps the
+    original as ``rule`` in its globals.
+    """
+    fcn = getattr(integral._rule, "_fcn", None)
+    rule = getattr(fcn, "__globals__", {}).get("rule")
+    if not callable(rule):
+        raise DAE_Error(
+            "Cannot recover the integrand of Integral '%s' (pyomo %s changed "
+            "rule_wrapper); please report" % (integral.name, __import__("pyomo").__version__))
+    return rule
+
+
+def derivative_vars(model, ds):
+    """DerivativeVars of ``model`` taken with respect to ``ds`` (also after reclassification)."""
+    return [v for v in model.component_objects(Var, descend_into=True)
+            if isinstance(v, DerivativeVar) and any(s is ds for s in v.get_continuousset_list())]
+
+
+def state_keys(model, ds) -> set:
+    """Trajectory keys (see :mod:`pyomo_ucav.results`) of the states differentiated wrt ``ds``."""
+    from .results import _series
+
+    keys = set()
+    for d in derivative_vars(model, ds):
+        keys.update(_series(d.get_state_var(), ds, []).keys())
+    return keys
