@@ -28,6 +28,7 @@ polynomial of an interval passes through its ``N_k`` collocation values.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 
 from pyomo.common.config import ConfigDict, ConfigValue, In
 from pyomo.common.collections import ComponentMap
@@ -77,7 +78,7 @@ class LGRTransformation(Transformation):
     wrt : ContinuousSet, optional
         The set to discretise; may be omitted when the model has exactly one,
         or when ``mesh`` is a dict keyed by set.
-    mesh : Mesh or dict {ContinuousSet: Mesh}
+    mesh : Mesh, or a dict {set name: Mesh} (or a ComponentMap {set: Mesh})
         Breakpoints (fractions of the span) and per-interval degrees.
     scheme : 'LGR' (default, the paper's) or 'LGR-flipped'
     """
@@ -101,7 +102,7 @@ class LGRTransformation(Transformation):
         sets = list(model.component_objects(ContinuousSet, descend_into=True))
         if not sets:
             raise DAE_Error("Model '%s' has no ContinuousSet to discretise" % model.name)
-        if isinstance(mesh, dict):
+        if isinstance(mesh, Mapping):
             out = ComponentMap()
             for key, m in mesh.items():
                 ds = model.find_component(key) if isinstance(key, str) else key

@@ -1,0 +1,22 @@
+# Every target first runs the idempotent set-up (seconds when already done).
+PY := .venv/bin/python
+
+.PHONY: setup main test study bench
+setup:
+	@bash scripts/setup.sh
+
+# the main job: offline case 1 with hp refinement, result file and figures
+main: setup
+	$(PY) -m pyomo_ucav.cli plan models/scenarios/offline_case1.toml --out runs/offline_case1
+
+# the default (fast) test run; CI runs exactly this
+test: setup
+	$(PY) -m pytest -q
+
+# long studies: node-range tables, full cases (marked @pytest.mark.slow)
+study: setup
+	$(PY) -m pytest -q -m slow
+
+bench: setup
+	$(PY) bench/bench_engine.py
+	$(PY) bench/bench_hp.py

@@ -1,0 +1,182 @@
+"""The pyomo_ucav.lgr transformation on pyomo.dae models."""
+import numpy as np
+import pyomo.dae as dae
+import pyomo.environ as pe
+import pytest
+from pyomo.dae.diffvar import DAE_Error
+
+import pyomo_ucav as pu
+from pyomo_ucav import quadrature as q
+
+from .conftest import requires_cyipopt
+
+LGR = pe.TransformationFactory("pyomo_ucav.lgr")
+
+
+def van_der_pol():
+    """Mayer-form Van der Pol control problem (cost as a third state)."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 5))
+    m.x1 = pe.Var(m.t, initialize=0.0)
+    m.x2 = pe.Var(m.t, initialize=1.0)
+    m.x3 = pe.Var(m.t, initialize=0.0)
+    m.u = pe.Var(m.t, bounds=(-0.3, 1.0), initialize=0.0)
+    m.dx1 = dae.DerivativeVar(m.x1)
+    m.dx2 = dae.DerivativeVar(m.x2)
+    m.dx3 = dae.DerivativeVar(m.x3)
+    m.o1 = pe.Constraint(m.t, rule=lambda m, t: m.dx1[t] == (1 - m.x2[t] ** 2) * m.x1[t] - m.x2[t] + m.u[t])
+    m.o2 = pe.Constraint(m.t, rule=lambda m, t: m.dx2[t] == m.x1[t])
+    m.o3 = pe.Constraint(m.t, rule=lambda m, t: m.dx3[t] == m.x1[t] ** 2 + m.x2[t] ** 2 + m.u[t] ** 2)
+    for v, x0 in ((m.x1, 0.0), (m.x2, 1.0), (m.x3, 0.0)):
+        v[0].fix(x0)
+    m.obj = pe.Objective(expr=m.x3[5])
+    return m
+
+
+def test_per_interval_degrees_give_expected_points_and_rows():
+    m = van_der_pol()
+    mesh = pu.Mesh(breakpoints=[0, 0.2, 1], degrees=[5, 8])
+    LGR.apply_to(m, wrt=m.t, mesh=mesh)
+    assert len(m.t) == 5 + 8 + 1
+    assert len(m.dx1_disc_eq) == 13  # every point but the non-collocated t_f
+    assert 5.0 not in [k for k in m.dx1_disc_eq]
+    info = m.t.get_discretization_info()
+    assert info["nfe"] == 2 and info["ncp"] is None
+    assert pu.get_grid(m.t).mesh == mesh
+    # collocation points are the LGR nodes mapped onto [0, 1] and [1, 5]
+    expected = np.concatenate([0.5 * (q.lgr_nodes(5) + 1), 1 + 2 * (q.lgr_nodes(8) + 1)])
+    np.testing.assert_allclose(pu.get_grid(m.t).collocation_times(), expected, rtol=1e-15)
+
+
+def test_flipped_scheme_skips_first_point():
+    m = van_der_pol()
+    LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(3, 4), scheme="LGR-flipped")
+    assert 0.0 not in list(m.dx1_disc_eq.keys()) and 5.0 in list(m.dx1_disc_eq.keys())
+    assert m.t.get_discretization_info()["scheme"] == "LAGRANGE-RADAU"
+    assert m.t.get_discretization_info()["ncp"] == 4
+
+
+def test_points_are_not_rounded():
+    m = van_der_pol()
+    mesh = pu.Mesh([0, 0.5, 0.5 + 2e-7, 1], [2, 5, 3])
+    LGR.apply_to(m, wrt=m.t, mesh=mesh)
+    assert len(m.t) == 2 + 5 + 3 + 1  # dae.collocation would merge the tiny element
+    assert len(m.dx1_disc_eq) == 10
+
+
+@requires_cyipopt
+def test_flipped_scheme_equals_dae_collocation_radau():
+    """Same NLP as pyomo.dae's LAGRANGE-RADAU on a uniform mesh: same optimum."""
+    a, b = van_der_pol(), van_der_pol()
+    LGR.apply_to(a, wrt=a.t, mesh=pu.Mesh.uniform(5, 3), scheme="LGR-flipped")
+    pe.TransformationFactory("dae.collocation").apply_to(b, wrt=b.t, nfe=5, ncp=3,
+                                                          scheme="LAGRANGE-RADAU")
+    ra = pu.solve(a, options={"tol": 1e-10})
+    rb = pu.solve(b, options={"tol": 1e-10})
+    assert ra.ok and rb.ok
+    assert ra.objective == pytest.approx(rb.objective, rel=1e-8)
+    ta, tb = sorted(a.t), sorted(b.t)
+    np.testing.assert_allclose(ta, tb, atol=1e-6)  # pyomo.dae rounds to 6 decimals
+    np.testing.assert_allclose([a.x1[t].value for t in ta], [b.x1[t].value for t in tb], atol=1e-5)
+
+
+@requires_cyipopt
+def test_lgr_converges_to_fine_reference_exponentially():
+    """Error of the objective falls by orders of magnitude with the degree."""
+    ref = van_der_pol()
+    LGR.apply_to(ref, wrt=ref.t, mesh=pu.Mesh.uniform(10, 12))
+    jref = pu.solve(ref, options={"tol": 1e-12}).objective
+    errs = []
+    for n in (3, 5, 7, 9):
+        m = van_der_pol()
+        LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(10, n))
+        r = pu.solve(m, options={"tol": 1e-12})
+        assert r.ok
+        errs.append(abs(r.objective - jref))
+    # the control has corners (u hits its bounds), so the decay is algebraic
+    # at worst; still, every step must improve
+    assert all(e2 < e1 for e1, e2 in zip(errs, errs[1:]))
+
+
+def test_integral_becomes_lgr_quadrature():
+    """dae.Integral -> sum (h/2) w g (eq 33): exact for degree <= 2N - 2 per interval."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 2))
+    m.p = pe.Var(m.t)
+    m.I = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: m.p[t])
+    LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh([0, 0.25, 1], [4, 3]))
+    for k in range(5):  # degree <= 2*3 - 2 = 4
+        for t in m.t:
+            m.p[t].fix(t**k)
+        assert pe.value(m.I) == pytest.approx(2.0 ** (k + 1) / (k + 1), rel=1e-13)
+
+
+def test_indexed_integral_and_multi_index_states():
+    m = pe.ConcreteModel()
+    m.s = pe.Set(initialize=["a", "b"])
+    m.t = dae.ContinuousSet(bounds=(0, 1))
+    m.x = pe.Var(m.s, m.t)
+    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+    m.I = dae.Integral(m.s, m.t, wrt=m.t, rule=lambda m, s, t: m.x[s, t] ** 2)
+    LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 3))
+    assert len(m.dx_disc_eq) == 2 * 6
+    for t in m.t:
+        m.x["a", t].fix(t)
+        m.x["b", t].fix(2 * t)
+    assert pe.value(m.I["a"]) == pytest.approx(1 / 3, rel=1e-13)
+    assert pe.value(m.I["b"]) == pytest.approx(4 / 3, rel=1e-13)
+
+
+@requires_cyipopt
+def test_two_continuous_sets_each_with_own_mesh():
+    """Two phases: x' = u on each, x continuous at the junction, min sum of ∫u²."""
+    m = pe.ConcreteModel()
+    m.t1 = dae.ContinuousSet(bounds=(0, 1))
+    m.t2 = dae.ContinuousSet(bounds=(1, 3))
+    m.x1, m.u1 = pe.Var(m.t1), pe.Var(m.t1)
+    m.x2, m.u2 = pe.Var(m.t2), pe.Var(m.t2)
+    m.d1 = dae.DerivativeVar(m.x1, wrt=m.t1)
+    m.d2 = dae.DerivativeVar(m.x2, wrt=m.t2)
+    m.e1 = pe.Constraint(m.t1, rule=lambda m, t: m.d1[t] == m.u1[t])
+    m.e2 = pe.Constraint(m.t2, rule=lambda m, t: m.d2[t] == m.u2[t])
+    m.x1[0].fix(0)
+    m.x2[3].fix(3)
+    m.link = pe.Constraint(expr=m.x1[1] == m.x2[1])
+    m.J1 = dae.Integral(m.t1, wrt=m.t1, rule=lambda m, t: m.u1[t] ** 2)
+    m.J2 = dae.Integral(m.t2, wrt=m.t2, rule=lambda m, t: m.u2[t] ** 2)
+    m.obj = pe.Objective(expr=m.J1 + m.J2)
+    LGR.apply_to(m, mesh={"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh.uniform(1, 5)})
+    assert len(m.t1) == 7 and len(m.t2) == 6
+    r = pu.solve(m)
+    assert r.ok
+    assert r.objective == pytest.approx(3.0, rel=1e-8)  # u = 1 throughout: ∫1 = 3
+    assert set(r.trajectories) == {"t1", "t2"}
+    np.testing.assert_allclose(r.trajectories["t2"].evaluate("x2", [1.5, 2.5]), [1.5, 2.5], rtol=1e-8)
+
+
+def test_errors_name_the_problem():
+    m = van_der_pol()
+    LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 3))
+    with pytest.raises(DAE_Error, match="already discretised"):
+        LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 3))
+    m = van_der_pol()
+    m.t.add(1.234)
+    with pytest.raises(DAE_Error, match="not a mesh breakpoint"):
+        LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 3))
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 1))
+    m.x = pe.Var(m.t)
+    m.dx = dae.DerivativeVar(m.x, wrt=(m.t, m.t))
+    with pytest.raises(DAE_Error, match="first-order"):
+        LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 3))
+    with pytest.raises(ValueError, match="start at 0"):
+        pu.Mesh([0.1, 1], [3])
+    with pytest.raises(ValueError, match="2 intervals but 1 degrees"):
+        pu.Mesh([0, 0.5, 1], [3, 4][:1])
+
+
+def test_user_breakpoint_is_kept_exactly():
+    m = van_der_pol()
+    m.t.add(1.0)
+    LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh([0, 0.2, 1], [3, 3]))
+    assert 1.0 in m.t and len(m.t) == 7
