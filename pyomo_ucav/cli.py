@@ -1,0 +1,130 @@
+"""``pyomo-ucav``: the command line.
+
+``pyomo-ucav plan SCENARIO.toml --out DIR`` loads the model module that the
+scenario names in ``[model] module`` (a dotted module such as ``models.ucav``
+or a path to a ``.py`` file, relative to the scenario or the working
+directory), then runs the hp-adaptive planner and writes ``DIR/result.json``
+(atomically, only for a successful solve) and the model's figures.
+
+The engine knows nothing of the model; the module provides (the *plan
+protocol*):
+
+``load_scenario(path) -> scenario``
+    parse and validate the file; raise an exception whose message names the
+    file, the field and the allowed range.
+``plan_spec(scenario) -> pyomo_ucav.PlanSpec``
+    the builder, mesh and refinement settings.
+``report(hp_result, scenario, out_dir) -> dict``
+    write the figures into ``out_dir`` and return the model's part of the
+    result document (trajectories with units, objective terms, re-checks).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import logging
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+__all__ = ["main", "load_model_module"]
+
+logger = logging.getLogger("pyomo_ucav")
+
+
+class CLIError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def load_model_module(scenario_path: Path):
+    """Import the module named by ``[model] module`` of a scenario file."""
+    try:
+        with open(scenario_path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except FileNotFoundError:
+        raise CLIError("%s: no such scenario file" % scenario_path) from None
+    except tomllib.TOMLDecodeError as err:
+        raise CLIError("%s: not valid TOML: %s" % (scenario_path, err)) from None
+    name = doc.get("model", {}).get("module")
+    if not isinstance(name, str) or not name:
+        raise CLIError("%s: field 'model.module' is missing (a module such as "
+                       "'models.ucav' or a path to a .py file)" % scenario_path)
+    if name.endswith(".py"):
+        for base in (scenario_path.parent, Path.cwd()):
+            path = (base / name).resolve()
+            if path.exists():
+                spec = importlib.util.spec_from_file_location(path.stem, path)
+                module = importlib.util.module_from_spec(spec)
+                spec.loader.exec_module(module)
+                return module
+        raise CLIError("%s: model.module file %r not found" % (scenario_path, name))
+    if str(Path.cwd()) not in sys.path:
+        sys.path.insert(0, str(Path.cwd()))
+    try:
+        module = importlib.import_module(name)
+    except ImportError as err:
+        raise CLIError("%s: cannot import model.module %r: %s" % (scenario_path, name, err)) from None
+    missing = [f for f in ("load_scenario", "plan_spec", "report") if not hasattr(module, f)]
+    if missing:
+        raise CLIError("model module %r lacks the plan protocol functions %s"
+                       % (name, ", ".join(missing)))
+    return module
+
+
+def cmd_plan(args) -> int:
+    from .io import write_json
+    from .plan import run_plan
+
+    scenario_path = Path(args.scenario)
+    module = load_model_module(scenario_path)
+    try:
+        scenario = module.load_scenario(scenario_path)
+    except Exception as err:  # the model's validation error, shown as is
+        raise CLIError(str(err)) from None
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    hp = run_plan(module.plan_spec(scenario), verbose=not args.quiet)
+    if not hp.ok:
+        print("pyomo-ucav: planning FAILED (%s); last solver status %r: %s. No result "
+              "written." % (hp.reason, hp.result.status if hp.result else None,
+                            hp.result.message if hp.result else ""), file=sys.stderr)
+        return 1
+    out.mkdir(parents=True, exist_ok=True)
+    model_part = module.report(hp, scenario, out)
+    doc = {
+        "scenario_file": str(scenario_path),
+        "scenario": scenario_path.read_text(),
+        "status": hp.result.status,
+        "message": hp.result.message,
+        "reason": hp.reason,
+        "objective": hp.result.objective,
+        "wall_time_s": time.perf_counter() - t0,
+        "mesh_history": hp.history_records(),
+        "model": model_part,
+    }
+    path = write_json(out / "result.json", doc)
+    print("wrote %s and figures in %s" % (path, out))
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="pyomo-ucav", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("plan", help="plan trajectories for a scenario file")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--out", default="runs/plan", help="output directory")
+    p.add_argument("--quiet", action="store_true", help="no progress table")
+    p.set_defaults(func=cmd_plan)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except CLIError as err:
+        print("pyomo-ucav: %s" % err, file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
