@@ -39,6 +39,10 @@ class Trajectory:
     time : all node times (``grid.points``).
     values : ``{key: array over time}``; key is the variable name, with the
         other indices in brackets for multi-indexed variables (``'x[2]'``).
+        A non-state variable (control, algebraic) has no polynomial value at
+        the non-collocated point; there ``values`` holds the extrapolation of
+        its interval's polynomial (the raw NLP value, which only the user's
+        constraints at that time tie down, stays on the Pyomo model).
     states : keys of differential states (those with a DerivativeVar).
     """
 
@@ -146,8 +150,21 @@ def extract_trajectories(model) -> dict:
         for var in model.component_objects(Var, descend_into=True):
             for key, series in _series(var, ds, times).items():
                 values[key] = series
-        out[ds.name] = Trajectory(ds.name, grid, times, values, state_keys(model, ds))
+        traj = Trajectory(ds.name, grid, times, values, state_keys(model, ds))
+        _extrapolate_noncollocated(traj)
+        out[ds.name] = traj
     return out
+
+
+def _extrapolate_noncollocated(traj: Trajectory) -> None:
+    """Replace non-state values at non-collocated times by their polynomial."""
+    loose = traj.grid.non_collocated
+    if not loose:
+        return
+    where = [int(np.flatnonzero(traj.time == t)[0]) for t in loose]
+    for key, vals in traj.values.items():
+        if key not in traj.states and np.all(np.isfinite(vals)):
+            vals[where] = traj.evaluate(key, loose)
 
 
 def _series(var, ds, times) -> dict:

@@ -14,6 +14,7 @@ solver's message; it is never reported as a solution.
 """
 from __future__ import annotations
 
+import importlib
 import io
 import logging
 import re
@@ -52,8 +53,17 @@ _IPOPT_STATUS = {
 }
 
 
+#: solvers shipped as separate Pyomo plugin packages, imported on first use
+PLUGINS = {"ripopt": "pyomo_ripopt"}
+
+
 def solver_available(name: str) -> bool:
     """Whether solver ``name`` can run here (for 'cyipopt': cyipopt and ASL)."""
+    if name in PLUGINS:
+        try:
+            importlib.import_module(PLUGINS[name])
+        except ImportError:
+            return False
     if name == "cyipopt":
         try:
             import cyipopt  # noqa: F401

@@ -1,0 +1,120 @@
+"""solve(): honest statuses, solver swap, scaling, costates, trajectories."""
+import numpy as np
+import pyomo.dae as dae
+import pyomo.environ as pe
+import pytest
+
+import pyomo_ucav as pu
+
+from .conftest import requires_cyipopt
+
+T, C = 1.0, 2.0
+A = 1.0 / (np.cosh(T) + C * np.sinh(T))
+
+
+def costate(t):
+    """Analytic costate of min x(1)^2 + ½∫(x²+u²), x' = u, x(0) = 1."""
+    return A * np.sinh(T - t) + C * A * np.cosh(T - t)
+
+
+def lq(umax=None, x_final=None):
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, T))
+    m.x = pe.Var(m.t, initialize=1.0)
+    m.u = pe.Var(m.t, bounds=(None if umax is None else -umax, umax))
+    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
+    m.x[0].fix(1)
+    if x_final is not None:
+        m.x[T].fix(x_final)
+    m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: 0.5 * (m.x[t] ** 2 + m.u[t] ** 2))
+    m.obj = pe.Objective(expr=0.5 * C * m.x[T] ** 2 + m.L)
+    return m
+
+
+def discretised(scheme="LGR", mesh=None, **kw):
+    m = lq(**kw)
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(
+        m, wrt=m.t, mesh=mesh or pu.Mesh([0, 0.4, 1], [6, 9]), scheme=scheme)
+    return m
+
+
+@requires_cyipopt
+@pytest.mark.parametrize("scheme", ["LGR", "LGR-flipped"])
+def test_lq_states_controls_costates_match_analytic(scheme):
+    m = discretised(scheme)
+    res = pu.solve(m, options={"tol": 1e-12})
+    assert res.ok and res.iterations < 10
+    assert res.objective == pytest.approx(0.5 * costate(0.0) * 1.0, rel=1e-10)
+    tr = res.trajectory
+    # analytic: u = -lambda, x = lambda (from lambda' = -x and u = -lambda -> x' = -lambda)
+    t = tr.time
+    np.testing.assert_allclose(tr["u"], -costate(t), atol=1e-8)
+    lam_t, lam = pu.estimate_costates(m)["t"]["x"]
+    np.testing.assert_allclose(lam, costate(lam_t), atol=1e-8)
+    x_exact = np.cosh(T - t) * 0  # closed form of x: x = lambda' ... checked via ODE
+    x_exact = -(A * -np.cosh(T - t) + C * A * -np.sinh(T - t))  # x = -lambda'
+    np.testing.assert_allclose(tr["x"], x_exact, atol=1e-9)
+    tt = np.linspace(0, 1, 33)
+    np.testing.assert_allclose(tr.evaluate("u", tt), -costate(tt), atol=1e-7)
+
+
+@requires_cyipopt
+def test_infeasible_problem_is_reported_not_passed_off():
+    m = discretised(umax=1.0, x_final=3.0)  # |u| <= 1 cannot move x by 2 in 1 s
+    res = pu.solve(m)
+    assert not res.ok
+    assert res.status in ("infeasible", "restoration_failed", "step_too_small", "error")
+    assert res.message
+
+
+@requires_cyipopt
+def test_iteration_limit_and_time_limit_statuses():
+    m = discretised()
+    assert pu.solve(m, options={"max_iter": 1}).status == "max_iterations"
+    m = discretised()
+    assert pu.solve(m, time_limit=0.0).status == "max_time"
+
+
+def test_missing_solver_says_how_to_install():
+    m = discretised()
+    with pytest.raises(pu.SolverUnavailable, match="not available"):
+        pu.solve(m, solver="no_such_solver_xyz")
+
+
+@requires_cyipopt
+@pytest.mark.skipif(not pu.solver_available("ripopt"), reason="pyomo-ripopt not installed")
+def test_solver_swap_ripopt_gives_same_optimum():
+    a, b = discretised(), discretised()
+    ra = pu.solve(a, options={"tol": 1e-10})
+    rb = pu.solve(b, solver="ripopt", options={"tol": 1e-10})
+    assert ra.ok and rb.ok, rb.message
+    assert rb.objective == pytest.approx(ra.objective, rel=1e-8)
+    np.testing.assert_allclose(rb.trajectory["x"], ra.trajectory["x"], atol=1e-7)
+
+
+@requires_cyipopt
+def test_user_scaling_keeps_the_optimum():
+    """Badly scaled copy: x in mm. Scaling by characteristic values recovers it."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 100.0))
+    m.x = pe.Var(m.t, initialize=1e3)
+    m.u = pe.Var(m.t)
+    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
+    m.x[0].fix(1000.0)
+    m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: 0.5e-6 * (m.x[t] ** 2 + 1e4 * m.u[t] ** 2))
+    m.obj = pe.Objective(expr=m.L)
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 8))
+    res = pu.solve(m, scaling={"x": 1000.0, "u": 10.0, "dx": 10.0})
+    assert res.ok
+    # infinite-horizon-like LQ: x = 1000 exp(-t/100) approx; J -> ½ x0² 1e-6 * 100
+    assert res.objective == pytest.approx(0.5e-6 * 1e6 * 100 * np.tanh(1.0), rel=1e-6)
+
+
+@requires_cyipopt
+def test_warm_start_from_own_solution_converges_immediately():
+    m = discretised()
+    pu.solve(m)
+    res = pu.solve(m, warm_start=True)
+    assert res.ok and res.iterations <= 2
