@@ -1,0 +1,198 @@
+"""Rolling-horizon replanning (paper section 4.1, Figs 5-6), problem-agnostic.
+
+The executing formation always follows a :class:`Plan`: time segments, each
+a callable ``t -> {name: value}`` (an offline solution, then replanned
+windows spliced over it). :class:`RollingHorizon` runs the paper's steps:
+
+1. along the plan being executed, ask the trigger (Definition 3: a sudden
+   threat, a changed target) whether an event occurs;
+2. on an event, the model gives the replanning region ``[t_s, t_e]``
+   (Definition 4, eqs 13-15); the region is covered by windows of length
+   ``horizon`` (T) of which the first ``execution`` seconds (l) are executed;
+   each window is solved by the model's ``replan`` callable under a wall-clock
+   budget (the window must be ready before the formation reaches it);
+3. a window that fails, or is later than its budget, is not used: the
+   previous plan continues and the failure is logged. The formation is never
+   left without a plan.
+
+The model supplies ``trigger(t, plan) -> event or None``,
+``region(event, t, plan) -> (t_start, t_end)`` and
+``replan(event, t0, t1, state0, plan, budget, rejoin) -> WindowPlan``, where
+``rejoin`` says the window ends at the region's end, so its final state must
+meet the plan there.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["Plan", "WindowPlan", "ReplanRecord", "HorizonResult", "RollingHorizon"]
+
+
+@dataclass
+class WindowPlan:
+    """What a replan returns: ``ok``, the trajectory callable and diagnostics."""
+
+    ok: bool
+    evaluate: Callable[[np.ndarray], dict] | None
+    status: str = ""
+    objective: float = float("nan")
+    iterations: int | None = None
+    info: dict = field(default_factory=dict)
+
+
+class Plan:
+    """A trajectory made of time segments; later splices override earlier ones."""
+
+    def __init__(self, t0: float, t1: float, evaluate: Callable, label: str = "offline"):
+        self.segments = [(float(t0), float(t1), evaluate, label)]
+
+    def splice(self, t0: float, t1: float, evaluate: Callable, label: str) -> None:
+        """Use ``evaluate`` on ``[t0, t1)`` from now on."""
+        self.segments.append((float(t0), float(t1), evaluate, label))
+
+    def label_at(self, t: float) -> str:
+        for a, b, _, lab in reversed(self.segments):
+            if a <= t < b or (t == b == self.end):
+                return lab
+        raise ValueError("time %g outside the plan [%g, %g]" % (t, self.start, self.end))
+
+    @property
+    def start(self) -> float:
+        return self.segments[0][0]
+
+    @property
+    def end(self) -> float:
+        return self.segments[0][1]
+
+    def __call__(self, t) -> dict:
+        """Values at times ``t`` (array), each time from the newest segment covering it."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out: dict = {}
+        owner = np.full(t.shape, -1)
+        for i, (a, b, _, _) in enumerate(self.segments):
+            owner[(t >= a) & ((t < b) | (t == b) & (b == self.end))] = i
+        if np.any(owner < 0):
+            raise ValueError("times outside the plan [%g, %g]" % (self.start, self.end))
+        for i in np.unique(owner):
+            sel = owner == i
+            vals = self.segments[i][2](t[sel])
+            for k, v in vals.items():
+                out.setdefault(k, np.full(t.shape, np.nan))[sel] = v
+        return out
+
+
+@dataclass
+class ReplanRecord:
+    """One window: when, what, and whether it was used."""
+
+    event: Any
+    t0: float
+    t1: float
+    executed_until: float
+    status: str
+    accepted: bool
+    wall_time: float
+    budget: float
+    iterations: int | None
+    objective: float
+    reason: str = ""
+
+
+@dataclass
+class HorizonResult:
+    plan: Plan
+    records: list
+    events: list
+
+    @property
+    def failures(self) -> list:
+        return [r for r in self.records if not r.accepted]
+
+
+class RollingHorizon:
+    """Rolling-horizon replanning loop (paper section 4.1.1 and 4.1.2).
+
+    Parameters
+    ----------
+    plan : the offline :class:`Plan` the formation starts with.
+    trigger, region, replan : the model's callables (module docstring).
+    horizon : rolling time domain length T (paper: 15 s).
+    execution : executed length l of each window (paper: 10 s).
+    budget : wall-clock seconds a window may take; default ``execution``
+        (the next window must be ready before the current one is executed).
+    check_every : spacing of the trigger checks along the plan.
+    verbose : print one line per replan.
+    """
+
+    def __init__(self, plan: Plan, trigger, region, replan, horizon: float = 15.0,
+                 execution: float = 10.0, budget: float | None = None,
+                 check_every: float = 1.0, verbose: bool = True):
+        if not 0 < execution <= horizon:
+            raise ValueError("need 0 < execution (%g) <= horizon (%g)" % (execution, horizon))
+        self.plan, self.trigger, self.region, self.replan = plan, trigger, region, replan
+        self.horizon, self.execution = float(horizon), float(execution)
+        self.budget = float(execution if budget is None else budget)
+        self.check_every = float(check_every)
+        self.verbose = verbose
+
+    def run(self, t_end: float | None = None) -> HorizonResult:
+        """Execute the plan to ``t_end`` (default: its end), replanning on events."""
+        t_end = self.plan.end if t_end is None else float(t_end)
+        records, events = [], []
+        t = self.plan.start
+        if self.verbose:
+            print("%8s %8s %8s %-12s %6s %8s %8s %s" % (
+                "t0 [s]", "t1 [s]", "exec to", "status", "iter", "wall s", "budget", "used"))
+        while t < t_end:
+            event = self.trigger(t, self.plan)
+            if event is None:
+                t = min(t + self.check_every, t_end)
+                continue
+            events.append((t, event))
+            t_s, t_e = self.region(event, t, self.plan)
+            t_s, t_e = max(t_s, t), min(t_e, t_end)
+            logger.info("event %r at t=%.2f: replanning region [%.2f, %.2f]", event, t, t_s, t_e)
+            w0 = t_s
+            while w0 < t_e - 1e-9:
+                # the last window ends on the region's end and rejoins the plan there
+                w1 = min(w0 + self.horizon, t_e)
+                ex = w1 if w1 >= t_e else w0 + self.execution
+                records.append(self._window(event, w0, w1, ex, rejoin=w1 >= t_e))
+                w0 = ex
+            t = max(t_e, t + self.check_every)
+        return HorizonResult(self.plan, records, events)
+
+    def _window(self, event, t0, t1, executed_until, rejoin) -> ReplanRecord:
+        state0 = self.plan(t0)
+        start = time.perf_counter()
+        try:
+            out = self.replan(event, t0, t1, state0, self.plan, self.budget, rejoin)
+            reason = "" if out.ok else "solver status %s" % out.status
+        except Exception as err:  # a failed replan must not stop the formation
+            logger.exception("replan of [%.2f, %.2f] raised", t0, t1)
+            out, reason = WindowPlan(False, None, status="error"), "%s: %s" % (type(err).__name__, err)
+        wall = time.perf_counter() - start
+        late = wall > self.budget
+        accepted = out.ok and not late
+        if late and out.ok:
+            reason = "late: %.2f s > budget %.2f s" % (wall, self.budget)
+        if accepted:
+            # the whole window is the plan until the next window replaces its tail
+            self.plan.splice(t0, t1, out.evaluate, "replan@%.1f" % t0)
+        else:
+            logger.warning("replan [%.2f, %.2f] not used (%s): previous plan continues",
+                           t0, t1, reason)
+        rec = ReplanRecord(event, t0, t1, executed_until, out.status, accepted, wall,
+                           self.budget, out.iterations, out.objective, reason)
+        if self.verbose:
+            print("%8.2f %8.2f %8.2f %-12s %6s %8.3f %8.2f %s" % (
+                t0, t1, executed_until, out.status, out.iterations, wall, self.budget,
+                "yes" if accepted else "NO: " + reason), flush=True)
+        return rec

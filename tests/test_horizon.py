@@ -1,0 +1,88 @@
+"""Rolling horizon: windows, splicing, and never leaving the formation without a plan."""
+import logging
+import time
+
+import numpy as np
+import pytest
+
+from pyomo_ucav.horizon import Plan, RollingHorizon, WindowPlan
+
+
+def offline(t):
+    return {"x": np.asarray(t, float), "y": np.zeros_like(np.asarray(t, float))}
+
+
+def make(replan, **kw):
+    plan = Plan(0.0, 60.0, offline)
+    fired = []
+
+    def trigger(t, plan):
+        if t >= 10 and not fired:
+            fired.append(t)
+            return "threat"
+        return None
+
+    rh = RollingHorizon(plan, trigger, lambda ev, t, p: (25.0, 45.0), replan,
+                        horizon=15.0, execution=10.0, verbose=False, **kw)
+    return rh, plan
+
+
+def detour(event, t0, t1, state0, plan, budget, rejoin):
+    # y bump that starts from the current state and, when rejoining, ends on the plan
+    def ev(t):
+        t = np.asarray(t, float)
+        fade = (t1 - t) / (t1 - t0) if rejoin else 1.0
+        return {"x": t, "y": state0["y"][0] * fade + np.sin(np.pi * (t - t0) / (t1 - t0)) ** 2}
+    return WindowPlan(True, ev, status="optimal", objective=1.0, iterations=7)
+
+
+def test_windows_cover_region_and_last_one_rejoins():
+    seen = []
+
+    def rec(event, t0, t1, state0, plan, budget, rejoin):
+        seen.append((t0, t1, rejoin))
+        return detour(event, t0, t1, state0, plan, budget, rejoin)
+
+    rh, plan = make(rec)
+    res = rh.run()
+    assert seen == [(25.0, 40.0, False), (35.0, 45.0, True)]  # paper: T = 15 s, l = 10 s
+    assert all(r.accepted for r in res.records)
+    assert plan.label_at(30.0) == "replan@25.0" and plan.label_at(40.0) == "replan@35.0"
+    assert plan.label_at(50.0) == "offline"
+    # the second window starts from the state of the first at 35 s
+    first = plan.segments[1][2]
+    np.testing.assert_allclose(plan(35.0)["y"], first(np.array([35.0]))["y"])
+    assert plan(45.0)["y"][0] == pytest.approx(plan(44.999999)["y"][0], abs=1e-6)
+
+
+def test_failed_or_late_or_raising_replans_keep_previous_plan(caplog):
+    calls = []
+
+    def flaky(event, t0, t1, state0, plan, budget, rejoin):
+        calls.append(t0)
+        if t0 == 25.0:
+            return WindowPlan(False, None, status="infeasible")
+        raise RuntimeError("solver crashed")
+
+    rh, plan = make(flaky)
+    with caplog.at_level(logging.WARNING, logger="pyomo_ucav"):
+        res = rh.run()
+    assert [r.accepted for r in res.records] == [False, False]
+    assert "infeasible" in res.records[0].reason and "crashed" in res.records[1].reason
+    assert plan.label_at(30.0) == "offline" and plan(30.0)["x"][0] == 30.0
+    assert "previous plan continues" in caplog.text
+
+    def slow(event, t0, t1, state0, plan, budget, rejoin):
+        time.sleep(0.05)
+        return detour(event, t0, t1, state0, plan, budget, rejoin)
+
+    rh, plan = make(slow, budget=0.01)
+    res = rh.run()
+    assert not any(r.accepted for r in res.records)
+    assert res.records[0].reason.startswith("late")
+    assert plan.label_at(30.0) == "offline"
+
+
+def test_plan_refuses_times_outside():
+    with pytest.raises(ValueError, match="outside"):
+        Plan(0, 1, offline)(2.0)
