@@ -175,15 +175,28 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
             counter["iter"], nlp.n_primals(), nlp.n_constraints()
     finally:
         problem.close()
-    nlp.set_primals(x)
-    nlp.set_duals(info["mult_g"])
-    nlp.load_state_into_pyomo(bound_multipliers=(info["mult_x_L"], info["mult_x_U"]))
+    _load(model, nlp, x, info)
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
         status = "max_time"
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
     return status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints()
+
+
+def _load(model, nlp, x, info):
+    """Primals and multipliers into the model (IPOPT may sit 1e-8 outside a bound
+    after its bound relaxation; that is not a user error, so no validation)."""
+    variables = nlp.get_pyomo_variables()
+    for var, val in zip(variables, x):
+        var.set_value(float(val), skip_validation=True)
+    dual, zl, zu = (model.component(n) for n in ("dual", "ipopt_zL_out", "ipopt_zU_out"))
+    dual.clear()
+    dual.update(zip(nlp.get_pyomo_constraints(), info["mult_g"]))
+    zl.clear()
+    zl.update(zip(variables, info["mult_x_L"]))
+    zu.clear()
+    zu.update(zip(variables, info["mult_x_U"]))
 
 
 def _initial_multipliers(model, nlp):
