@@ -40,8 +40,8 @@ def main():
     for method in ("dae.collocation", "pyomo_ucav.lgr"):
         for solver in ("cyipopt", "ripopt"):
             if not pu.solver_available(solver):
-                print("%-16s %-8s not installed (%s)" % (method, solver,
-                                                         pu.solve.__module__))
+                print("%-16s %-8s not installed: %s" % (method, solver,
+                                                        pu.solve_module.SETUP_HINT[solver]))
                 continue
             res = pu.solve(discretise(method), solver=solver, options={"tol": 1e-10})
             print("%-16s %-8s %-10s %6s %16.12f %10.2e" % (

@@ -10,6 +10,7 @@ exposes the public API:
 from .mesh import Grid, Mesh
 from .results import SolveResult, SolverUnavailable, Trajectory
 from .transformation import LGRTransformation, get_grid, lgr_sets
+from . import solve as solve_module
 from .solve import solve, solver_available
 from .costate import estimate_costates
 
