@@ -13,11 +13,13 @@ from .transformation import LGRTransformation, get_grid, lgr_sets
 from . import solve as solve_module
 from .solve import solve, solver_available
 from .costate import estimate_costates
+from .plan import PlanSpec, run_plan
+from .driver import solve_hp, HPResult
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Mesh", "Grid", "LGRTransformation", "get_grid", "lgr_sets", "solve",
     "solver_available", "SolveResult", "SolverUnavailable", "Trajectory",
-    "estimate_costates", "__version__",
+    "estimate_costates", "PlanSpec", "run_plan", "solve_hp", "HPResult", "__version__",
 ]

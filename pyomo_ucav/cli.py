@@ -86,11 +86,14 @@ def cmd_plan(args) -> int:
     out = Path(args.out)
     t0 = time.perf_counter()
     hp = run_plan(module.plan_spec(scenario), verbose=not args.quiet)
-    if not hp.ok:
-        print("pyomo-ucav: planning FAILED (%s); last solver status %r: %s. No result "
-              "written." % (hp.reason, hp.result.status if hp.result else None,
-                            hp.result.message if hp.result else ""), file=sys.stderr)
+    if hp.result is None or not hp.result.ok:
+        print("pyomo-ucav: planning FAILED (%s); solver status %r: %s. No result written."
+              % (hp.reason, hp.result.status if hp.result else None,
+                 hp.result.message if hp.result else ""), file=sys.stderr)
         return 1
+    if not hp.converged:
+        print("pyomo-ucav: warning: mesh tolerance %g not met (%s); the result says so"
+              % (hp.tol, hp.reason), file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     model_part = module.report(hp, scenario, out)
     doc = {
@@ -99,9 +102,11 @@ def cmd_plan(args) -> int:
         "status": hp.result.status,
         "message": hp.result.message,
         "reason": hp.reason,
+        "mesh_tolerance": hp.tol,
+        "mesh_tolerance_met": hp.converged,
         "objective": hp.result.objective,
         "wall_time_s": time.perf_counter() - t0,
-        "mesh_history": hp.history_records(),
+        "mesh_history": hp.history,
         "model": model_part,
     }
     path = write_json(out / "result.json", doc)

@@ -8,9 +8,10 @@ takes precedence where it has the same problem: see :func:`benchmark`.
 from __future__ import annotations
 
 import importlib
-import math
 
+import numpy as np
 import pyomo.environ as pyo
+from scipy.linalg import expm
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 
 __all__ = ["hypersensitive", "bryson_denham", "lq", "lq_optimum", "REFERENCE", "benchmark"]
@@ -54,24 +55,35 @@ def bryson_denham(ell: float = 1.0 / 9.0):
     return m
 
 
-def lq(T: float = 1.0, c: float = 2.0):
-    """min ½ c x(T)² + ½∫(x²+u²), ẋ = u, x(0) = 1 (algorithms.md §2.1)."""
+def lq(T: float = 1.0, c: float = 2.0, a: float = 0.0):
+    """min ½ c x(T)² + ½∫(x²+u²), ẋ = a x + u, x(0) = 1 (algorithms.md §2.1 for a = 0).
+
+    With ``a = 0`` the dynamics residual vanishes identically on any mesh (ẋ and
+    the control polynomial have the same degree), so only ``a != 0`` gives
+    the error estimate something to see.
+    """
     m = pyo.ConcreteModel(name="lq")
     m.t = ContinuousSet(bounds=(0.0, 1.0))
     m.x = pyo.Var(m.t, initialize=1.0)
     m.u = pyo.Var(m.t, initialize=0.0)
     m.dxdt = DerivativeVar(m.x, wrt=m.t)
-    m.ode = pyo.Constraint(m.t, rule=lambda m, t: m.dxdt[t] == T * m.u[t])
+    m.ode = pyo.Constraint(m.t, rule=lambda m, t: m.dxdt[t] == T * (a * m.x[t] + m.u[t]))
     m.x[0.0].fix(1.0)
     m.cost = Integral(m.t, wrt=m.t, rule=lambda m, t: 0.5 * T * (m.x[t] ** 2 + m.u[t] ** 2))
     m.obj = pyo.Objective(expr=0.5 * c * m.x[1.0] ** 2 + m.cost)
     return m
 
 
-def lq_optimum(T: float = 1.0, c: float = 2.0) -> float:
-    """J* = ½ λ(0) with λ(t) = a sinh(T−t) + b cosh(T−t), a = 1/(cosh T + c sinh T), b = c a."""
-    a = 1.0 / (math.cosh(T) + c * math.sinh(T))
-    return 0.5 * (a * math.sinh(T) + c * a * math.cosh(T))
+def lq_optimum(T: float = 1.0, c: float = 2.0, a: float = 0.0) -> float:
+    """J* = ½ λ(0) x(0) (= ½ P(0), Riccati), from the Hamiltonian system.
+
+    ``u = −λ``, ``[ẋ, λ̇] = [[a, −1], [−1, −a]] [x, λ]``, ``λ(T) = c x(T)``:
+    ``λ(0) = (c Φ11 − Φ21) / (Φ22 − c Φ12)`` with ``Φ = expm(M T)``. For a = 0 this
+    is algorithms.md §2.1's ``λ = α sinh(T−t) + β cosh(T−t)``, α = 1/(cosh T + c sinh T), β = c α.
+    """
+    phi = expm(np.array([[a, -1.0], [-1.0, -a]]) * T)
+    lam0 = (c * phi[0, 0] - phi[1, 0]) / (phi[1, 1] - c * phi[0, 1])
+    return 0.5 * lam0
 
 
 REFERENCE = {
@@ -81,6 +93,7 @@ REFERENCE = {
     "bryson_denham": {"objective": 4.0, "rtol": 1e-6},
     # analytic Riccati solution, algorithms.md §2.1
     "lq": {"objective": lq_optimum(), "rtol": 1e-10},
+    "lq_unstable": {"objective": lq_optimum(T=2.0, a=1.0), "rtol": 1e-10},
 }
 
 

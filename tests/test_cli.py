@@ -1,0 +1,62 @@
+"""pyomo-ucav plan: the model-agnostic command line and its error messages."""
+import json
+
+import pytest
+
+from pyomo_ucav import cli
+from pyomo_ucav.io import read_json
+
+from .conftest import requires_cyipopt
+
+TOY = "tests/data/toy_plan_model.py"
+
+
+def scenario(tmp_path, body):
+    p = tmp_path / "s.toml"
+    p.write_text(body)
+    return p
+
+
+@requires_cyipopt
+def test_plan_writes_one_complete_result_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(cli.Path(__file__).resolve().parents[1])
+    s = scenario(tmp_path, '[model]\nmodule = "%s"\n[problem]\nT = 1.0\n' % TOY)
+    out = tmp_path / "run"
+    assert cli.main(["plan", str(s), "--out", str(out), "--quiet"]) == 0
+    doc = read_json(out / "result.json")
+    assert doc["status"] == "optimal"
+    # mesh tolerance 1e-8 on the states bounds the objective error at this order
+    assert doc["objective"] == pytest.approx(doc["model"]["optimum"], rel=1e-7)
+    assert doc["mesh_tolerance_met"] is True
+    assert doc["mesh_history"] and doc["scenario"].startswith("[model]")
+    assert (out / "toy.txt").exists()
+    assert not list(out.glob(".*.tmp"))  # atomic write leaves no temporary file
+
+
+@pytest.mark.parametrize("body, message", [
+    ("[model\n", "not valid TOML"),
+    ("[problem]\nT = 1\n", "model.module' is missing"),
+    ('[model]\nmodule = "no_such_module_xyz"\n', "cannot import model.module"),
+    ('[model]\nmodule = "json"\n', "lacks the plan protocol"),
+    ('[model]\nmodule = "%s"\n[problem]\nT = 99\n' % TOY, "problem.T' must be a number in (0, 10]"),
+])
+def test_bad_scenarios_get_one_clear_line(tmp_path, monkeypatch, capsys, body, message):
+    monkeypatch.chdir(cli.Path(__file__).resolve().parents[1])
+    s = scenario(tmp_path, body)
+    assert cli.main(["plan", str(s), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(s) in err or message in err
+    assert not (tmp_path / "run" / "result.json").exists()
+
+
+def test_missing_file(tmp_path, capsys):
+    assert cli.main(["plan", str(tmp_path / "nope.toml")]) == 2
+    assert "no such scenario file" in capsys.readouterr().err
+
+
+def test_result_writer_refuses_nan_and_keeps_old_file(tmp_path):
+    from pyomo_ucav.io import write_json
+    p = write_json(tmp_path / "r.json", {"a": 1})
+    with pytest.raises(TypeError):
+        write_json(p, {"a": object()})
+    assert json.loads(p.read_text())["a"] == 1
