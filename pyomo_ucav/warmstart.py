@@ -7,7 +7,9 @@ a previous solution:
 * primal values: every Var indexed by an LGR set is given the previous
   interpolating polynomials (eqs 26-27) at the new node times -- a state
   through its ``N_k + 1`` support values, every other variable through its
-  ``N_k`` collocation values; keys match by name (``'x'``, ``'x[2]'``);
+  ``N_k`` collocation values; keys match by name (``'x'``, ``'x[2]'``). A
+  non-state at a non-collocated time (``t_f`` for ``'LGR'``) keeps its old value
+  there, since no polynomial passes through it;
 * Vars not indexed by an LGR set (a free final time ``tf``, parameters) are
   copied by name from the previous model;
 * multipliers (optional) for IPOPT's warm start. A multiplier of a constraint
@@ -17,9 +19,11 @@ a previous solution:
   (``../shared/reference/algorithms.md`` §2.1). Densities ``dual / W`` are
   interpolated through the collocation values of each old interval and
   multiplied by the new weights. The collocation rows ``<d>_disc_eq`` carry the
-  factor ``h_k / 2`` themselves, so their density is ``dual / w_i``. Bound
-  multipliers move the same way; multipliers at non-collocated times and of
-  constraints not indexed by a set are copied by name and time.
+  factor ``h_k / 2`` themselves, so their density is ``dual / w_i``.
+  Equality rows (smooth costate-like densities) use the collocation
+  polynomials; inequality rows and bound multipliers use piecewise-linear
+  interpolation, which keeps their sign. Multipliers at non-collocated times
+  and of constraints not indexed by a set are copied by name (and time).
 
 Sources: a :class:`~pyomo_ucav.results.SolveResult`, its ``trajectories`` dict,
 a single :class:`~pyomo_ucav.results.Trajectory`, or a solved model.
@@ -33,15 +37,16 @@ import numpy as np
 from pyomo.common.collections import ComponentSet
 from pyomo.core import Block, Constraint, Suffix, Var
 from pyomo.dae import ContinuousSet
+from scipy import sparse
 
 from .mesh import Grid
-from .quadrature import interpolation_derivative_matrix
+from .quadrature import interpolation_derivative_matrix, interpolation_matrix
 from .results import SolveResult, Trajectory, _key, extract_trajectories
 from .transformation import derivative_vars, get_grid, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["load_trajectories", "WarmStartReport", "evaluate_derivative",
+__all__ = ["load_trajectories", "WarmStartReport", "interpolation_operator",
            "time_location", "MULTIPLIER_SUFFIXES"]
 
 #: suffixes that :func:`pyomo_ucav.solve` reads with ``warm_start=True``
@@ -60,13 +65,16 @@ class WarmStartReport:
 
 
 # -- indexing helpers -------------------------------------------------------------
+def _subsets(component):
+    iset = component.index_set()
+    return list(iset.subsets()) if iset.dimen != 1 else [iset]
+
+
 def time_location(component, ds):
     """Position of ContinuousSet ``ds`` in the index of ``component``, or None."""
     if not component.is_indexed():
         return None
-    iset = component.index_set()
-    sets = list(iset.subsets()) if iset.dimen != 1 else [iset]
-    return next((i for i, s in enumerate(sets) if s is ds), None)
+    return next((i for i, s in enumerate(_subsets(component)) if s is ds), None)
 
 
 def _split(idx, loc):
@@ -75,44 +83,121 @@ def _split(idx, loc):
     return idx[:loc] + idx[loc + 1:], float(idx[loc])
 
 
-def _set_of(component):
-    """The single ContinuousSet of ``component``'s index that is LGR-discretised."""
-    if not component.is_indexed():
-        return None
-    iset = component.index_set()
-    sets = list(iset.subsets()) if iset.dimen != 1 else [iset]
-    found = [s for s in sets if s.ctype is ContinuousSet]
-    return found[0] if len(found) == 1 else None
+def _rows(component, ds, loc=None):
+    """``{rest: [(t, data), ...]}`` of a component indexed by ``ds``."""
+    loc = time_location(component, ds) if loc is None else loc
+    rows = {}
+    for idx, cd in component.items():
+        rest, t = _split(idx, loc)
+        rows.setdefault(rest, []).append((t, cd))
+    return rows
 
 
-# -- polynomial evaluation ------------------------------------------------------------
-def evaluate_derivative(traj: Trajectory, key: str, t) -> np.ndarray:
-    """d/dt of the state polynomial of ``key`` at times ``t`` (set units, eq 28)."""
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    g = traj.grid
-    k_of = g.mesh.interval_of((t - g.lower) / (g.upper - g.lower))
-    index = {float(p): i for i, p in enumerate(traj.time)}
-    vals = traj.values[key]
-    out = np.empty_like(t)
+# -- interpolation operators ----------------------------------------------------------
+def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr_matrix:
+    """Sparse ``(len(times), len(grid.points))`` matrix evaluating the polynomials.
+
+    ``kind``: ``'state'`` (through the ``N_k + 1`` support values, eq 26),
+    ``'control'`` (through the ``N_k`` collocation values, eq 27) or
+    ``'derivative'`` (d/dt of the state polynomial in set units, eq 28).
+    Times outside the span are clamped to it.
+    """
+    times = np.clip(np.atleast_1d(np.asarray(times, dtype=float)), grid.lower, grid.upper)
+    column = {float(p): i for i, p in enumerate(grid.points)}
+    k_of = grid.mesh.interval_of((times - grid.lower) / (grid.upper - grid.lower))
+    rows, cols, vals = [], [], []
     for k in np.unique(k_of):
-        sel = k_of == k
-        y = vals[[index[float(p)] for p in g.support[k]]]
-        a, b = g.breaks[k], g.breaks[k + 1]
-        s = 2.0 * (t[sel] - a) / (b - a) - 1.0
-        out[sel] = interpolation_derivative_matrix(g.tau[k], s) @ y * (2.0 / (b - a))
-    return out
+        sel = np.flatnonzero(k_of == k)
+        a, b = grid.breaks[k], grid.breaks[k + 1]
+        s = 2.0 * (times[sel] - a) / (b - a) - 1.0
+        pick = (slice(None) if kind in ("state", "derivative") else grid.collocated[k])
+        pts, tau = grid.support[k][pick], grid.tau[k][pick]
+        if kind == "derivative":
+            mat = interpolation_derivative_matrix(tau, s) * (2.0 / (b - a))
+        else:
+            mat = interpolation_matrix(tau, s)
+        idx = [column[float(p)] for p in pts]
+        rows.append(np.repeat(sel, len(idx)))
+        cols.append(np.tile(idx, len(sel)))
+        vals.append(mat.ravel())
+    shape = (len(times), len(grid.points))
+    if not rows:
+        return sparse.csr_matrix(shape)
+    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=shape)
 
 
-def _weights_by_time(grid: Grid, composite: bool) -> dict:
-    """time -> quadrature weight of every collocation point (``w_i`` or ``w_i h_k/2``)."""
-    out = {}
+def _weights(grid: Grid, composite: bool) -> np.ndarray:
+    """Quadrature weight at each of ``grid.points`` (``w_i h_k/2`` or ``w_i``); NaN if not collocated."""
+    out = np.full(len(grid.points), np.nan)
+    column = {float(p): i for i, p in enumerate(grid.points)}
     for k in range(grid.mesh.intervals):
         scale = grid.half_widths[k] if composite else 1.0
         for j, w in zip(grid.collocated[k], grid.weights[k]):
-            out[float(grid.support[k][j])] = float(w) * scale
+            out[column[float(grid.support[k][j])]] = float(w) * scale
     return out
 
 
+class _SetMap:
+    """Everything needed to move series from an old grid to a new one (one set)."""
+
+    def __init__(self, old: Grid, new: Grid):
+        self.old, self.new = old, new
+        self.column = {float(p): i for i, p in enumerate(new.points)}
+        self.old_column = {float(p): i for i, p in enumerate(old.points)}
+        self.state = interpolation_operator(old, new.points, "state")
+        self.control = interpolation_operator(old, new.points, "control")
+        self.weights = {c: (_weights(old, c), _weights(new, c)) for c in (True, False)}
+        self.old_colloc = ~np.isnan(self.weights[True][0])
+
+    def move(self, series: np.ndarray, is_state: bool) -> np.ndarray:
+        """``series`` over the old points -> values over the new points."""
+        if is_state:
+            return self.state @ series
+        out = self.control @ np.nan_to_num(series)
+        # no polynomial passes through a non-collocated point: keep its own value
+        for t, i in self.column.items():
+            j = self.old_column.get(t)
+            if j is not None and not self.old_colloc[j] and np.isfinite(series[j]):
+                out[i] = series[j]
+        return out
+
+    def move_multipliers(self, old_vals: np.ndarray, composite: bool,
+                         linear: bool) -> np.ndarray:
+        """Multipliers over the old points -> new points, as quadrature densities.
+
+        ``linear``: piecewise-linear instead of polynomial interpolation of the
+        density; it keeps the sign, as inequality and bound multipliers need,
+        and does not spread an isolated spike (a multiplier atom at a junction
+        of a state constraint) over the whole interval.
+        """
+        w_old, w_new = self.weights[composite]
+        out = np.full(len(self.new.points), np.nan)
+        if np.all(np.isfinite(old_vals[self.old_colloc])):
+            dens = np.where(self.old_colloc, old_vals / np.where(self.old_colloc, w_old, 1.0), 0.0)
+            if linear:
+                t_old = self.old.points[self.old_colloc]
+                out = np.interp(self.new.points, t_old, dens[self.old_colloc]) * w_new
+            else:
+                out = (self.control @ dens) * w_new  # NaN where not collocated
+        for t, i in self.column.items():  # the rest: same time, same value
+            j = self.old_column.get(t)
+            if np.isnan(out[i]) and j is not None and np.isfinite(old_vals[j]):
+                out[i] = old_vals[j]
+        return out
+
+
+def _series(items, lookup, column, n) -> np.ndarray:
+    """Array over a grid's points from ``[(t, data)]`` and ``lookup(data)``."""
+    out = np.full(n, np.nan)
+    for t, cd in items:
+        v = lookup(cd)
+        if v is not None:
+            out[column[t]] = v
+    return out
+
+
+# -- sources and assignment -------------------------------------------------------------
 def _as_trajectories(source):
     """``({set name: Trajectory}, previous model or None)`` from any accepted source."""
     if isinstance(source, SolveResult):
@@ -127,52 +212,33 @@ def _as_trajectories(source):
                     "dict of them or a solved model, got %r" % (type(source).__name__,))
 
 
-def _assign(vd, val) -> bool:
-    """Set ``vd`` to ``val`` clipped into its bounds; fixed or non-finite: no."""
+def _assign(vd, val, clip=True) -> bool:
+    """Set ``vd`` to ``val`` (clipped into its bounds); fixed or non-finite: no."""
     if vd.fixed or not np.isfinite(val):
         return False
-    lb, ub = vd.lb, vd.ub
-    if lb is not None:
-        val = max(val, lb)
-    if ub is not None:
-        val = min(val, ub)
+    if clip:
+        if vd.lb is not None:
+            val = max(val, vd.lb)
+        if vd.ub is not None:
+            val = min(val, vd.ub)
     vd.set_value(float(val), skip_validation=True)
     return True
 
 
 # -- primal values ------------------------------------------------------------------
-def _load_indexed(model, ds, traj, report):
+def _load_indexed(model, ds, traj, smap, report, clip):
     """Interpolate every Var indexed by ``ds`` from ``traj`` at the new node times."""
-    grid = get_grid(ds)
     for var in model.component_objects(Var, descend_into=True):
         loc = time_location(var, ds)
         if loc is None:
             continue
-        rows = {}
-        for idx, vd in var.items():
-            rest, t = _split(idx, loc)
-            rows.setdefault(rest, []).append((t, vd))
-        for rest, items in rows.items():
+        for rest, items in _rows(var, ds, loc).items():
             key = _key(var.name, rest)
             if key not in traj.values:
                 report.missing += len(items)
                 continue
-            times = np.array([t for t, _ in items])
-            vals = _evaluate_clamped(traj, key, times, grid)
-            report.values += sum(_assign(vd, v) for (_, vd), v in zip(items, vals))
-
-
-def _evaluate_clamped(traj, key, times, grid):
-    """Polynomial values at ``times``; a non-state keeps its own value at the old
-    non-collocated point (no polynomial passes through it)."""
-    vals = traj.evaluate(key, np.clip(times, traj.grid.lower, traj.grid.upper))
-    if key not in traj.states:
-        old = {float(t): v for t, v in zip(traj.time, traj.values[key])}
-        cmap = traj.grid.colloc_map
-        for i, t in enumerate(times):
-            if float(t) not in cmap and float(t) in old and np.isfinite(old[float(t)]):
-                vals[i] = old[float(t)]
-    return vals
+            vals = smap.move(traj.values[key], key in traj.states)
+            report.values += sum(_assign(vd, vals[smap.column[t]], clip) for t, vd in items)
 
 
 def _load_scalars(model, previous, report):
@@ -193,57 +259,12 @@ def _load_scalars(model, previous, report):
 
 
 # -- multipliers ----------------------------------------------------------------------
-def _density_series(grid, items, suffix, weights):
-    """Multiplier densities of one row of component data over ``grid.points``."""
-    by_time = {t: suffix.get(cd) for t, cd in items}
-    vals = np.full(len(grid.points), np.nan)
-    exact = {}
-    for i, p in enumerate(grid.points):
-        v = by_time.get(float(p))
-        if v is None:
-            continue
-        exact[float(p)] = v
-        w = weights.get(float(p))
-        if w is not None:
-            vals[i] = v / w
-    return vals, exact
-
-
-def _transfer(new_items, old_items, old_grid, new_grid, old_suffix, new_suffix,
-              composite) -> int:
-    """Move the multipliers of one row (fixed ``rest`` index) to the new model."""
-    w_old = _weights_by_time(old_grid, composite)
-    w_new = _weights_by_time(new_grid, composite)
-    dens, exact = _density_series(old_grid, old_items, old_suffix, w_old)
-    colloc = [i for i, p in enumerate(old_grid.points) if float(p) in w_old]
-    if not colloc or np.isnan(dens[colloc]).any():
-        dens = None  # the row is not enforced at every collocation point
-    interp = None
-    if dens is not None:
-        probe = Trajectory("multiplier", old_grid, old_grid.points, {"m": dens}, set())
-        interp = probe.evaluate("m", np.array([t for t, _ in new_items]))
-    n = 0
-    for i, (t, cd) in enumerate(new_items):
-        if interp is not None and t in w_new:
-            val = interp[i] * w_new[t]
-        elif t in exact:
-            val = exact[t]
-        else:
-            continue
-        if np.isfinite(val):
-            new_suffix[cd] = float(val)
-            n += 1
-    return n
-
-
-def _rows(component, ds):
-    """``{rest: [(t, data), ...]}`` of a component indexed by ``ds``."""
-    loc = time_location(component, ds)
-    rows = {}
-    for idx, cd in component.items():
-        rest, t = _split(idx, loc)
-        rows.setdefault(rest, []).append((t, cd))
-    return rows
+def _set_of(component, sets):
+    """The LGR set (by name, from ``sets``) indexing ``component``, or None."""
+    if not component.is_indexed():
+        return None
+    found = [s for s in _subsets(component) if s.ctype is ContinuousSet and s.name in sets]
+    return found[0] if len(found) == 1 else None
 
 
 def _ensure_suffixes(model):
@@ -253,13 +274,33 @@ def _ensure_suffixes(model):
     return [model.component(n) for n in MULTIPLIER_SUFFIXES]
 
 
-def _load_multipliers(model, previous, report):
+def _move_rows(new_comp, old_comp, ds, old_ds, smap, pairs, composite, linear) -> int:
+    """Move the suffix values of every row of ``new_comp`` (indexed by ``ds``)."""
+    n = 0
+    old_rows = _rows(old_comp, old_ds)
+    for rest, items in _rows(new_comp, ds).items():
+        if rest not in old_rows:
+            continue
+        for old_sfx, new_sfx in pairs:
+            old_vals = _series(old_rows[rest], old_sfx.get, smap.old_column, len(smap.old.points))
+            if not np.any(np.isfinite(old_vals)):
+                continue
+            vals = smap.move_multipliers(old_vals, composite, linear)
+            for t, cd in items:
+                v = vals[smap.column[t]]
+                if np.isfinite(v):
+                    new_sfx[cd] = float(v)
+                    n += 1
+    return n
+
+
+def _load_multipliers(model, previous, maps, report):
     """Constraint duals and bound multipliers, as densities where indexed by a set."""
     old_sfx = [previous.component(n) for n in MULTIPLIER_SUFFIXES]
     if old_sfx[0] is None or len(old_sfx[0]) == 0:
         return
     new_sfx = _ensure_suffixes(model)
-    new_sets = {ds.name: ds for ds in lgr_sets(model)}
+    new_sets = {ds.name: ds for ds in lgr_sets(model) if ds.name in maps}
     old_sets = {ds.name: ds for ds in lgr_sets(previous)}
     disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq")
                         for ds in new_sets.values() for d in derivative_vars(model, ds))
@@ -267,41 +308,32 @@ def _load_multipliers(model, previous, report):
         old = previous.find_component(con.name)
         if old is None:
             continue
-        ds = _set_of(con)
-        if ds is not None and ds.name in new_sets and ds.name in old_sets:
-            old_ds = old_sets[ds.name]
-            composite = con not in disc
-            old_rows = _rows(old, old_ds)
-            for rest, items in _rows(con, ds).items():
-                if rest in old_rows:
-                    report.duals += _transfer(items, old_rows[rest], get_grid(old_ds),
-                                              get_grid(ds), old_sfx[0], new_sfx[0], composite)
+        ds = _set_of(con, new_sets)
+        if ds is not None:
+            equality = all(cd.equality for cd in con.values())
+            report.duals += _move_rows(con, old, ds, old_sets[ds.name], maps[ds.name],
+                                       [(old_sfx[0], new_sfx[0])], con not in disc,
+                                       not equality)
             continue
         for idx, cd in con.items():
-            od = old[idx] if old.is_indexed() else old
-            v = old_sfx[0].get(od) if (not old.is_indexed() or idx in old) else None
+            if old.is_indexed() and idx not in old:
+                continue
+            v = old_sfx[0].get(old[idx] if old.is_indexed() else old)
             if v is not None:
                 new_sfx[0][cd] = v
                 report.duals += 1
+    pairs = [(o, n) for o, n in zip(old_sfx[1:], new_sfx[1:]) if o is not None]
     for var in model.component_objects(Var, descend_into=True):
-        old = previous.find_component(var.name)
-        ds = _set_of(var)
-        if old is None or ds is None or ds.name not in old_sets:
-            continue
-        old_rows = _rows(old, old_sets[ds.name])
-        for rest, items in _rows(var, ds).items():
-            if rest not in old_rows:
-                continue
-            for o, n in ((old_sfx[1], new_sfx[1]), (old_sfx[2], new_sfx[2])):
-                if o is not None:
-                    report.bound_multipliers += _transfer(
-                        items, old_rows[rest], get_grid(old_sets[ds.name]), get_grid(ds),
-                        o, n, True)
+        ds = _set_of(var, new_sets)
+        old = previous.find_component(var.name) if ds is not None else None
+        if old is not None:
+            report.bound_multipliers += _move_rows(var, old, ds, old_sets[ds.name],
+                                                   maps[ds.name], pairs, True, True)
 
 
 # -- public entry -------------------------------------------------------------------
-def load_trajectories(model, source, previous=None, multipliers: bool = True
-                      ) -> WarmStartReport:
+def load_trajectories(model, source, previous=None, multipliers: bool = True,
+                      clip: bool = True) -> WarmStartReport:
     """Initialise the freshly discretised ``model`` from a previous solution.
 
     Parameters
@@ -314,6 +346,8 @@ def load_trajectories(model, source, previous=None, multipliers: bool = True
         ``ipopt_zU_out``). Implied when ``source`` is a model.
     multipliers : also transfer the multipliers (as quadrature densities, see
         the module docstring) for ``solve(..., warm_start=True)``.
+    clip : clip interpolated values into the variables' bounds (IPOPT would
+        push them inside anyway); :mod:`pyomo_ucav.error` loads unclipped.
 
     Returns
     -------
@@ -322,15 +356,17 @@ def load_trajectories(model, source, previous=None, multipliers: bool = True
     trajectories, prev = _as_trajectories(source)
     previous = previous if previous is not None else prev
     report = WarmStartReport()
+    maps = {}
     for ds in lgr_sets(model):
         traj = trajectories.get(ds.name)
         if traj is None:
             logger.warning("load_trajectories: no trajectory for set '%s'", ds.name)
             continue
-        _load_indexed(model, ds, traj, report)
+        maps[ds.name] = _SetMap(traj.grid, get_grid(ds))
+        _load_indexed(model, ds, traj, maps[ds.name], report, clip)
     if previous is not None:
         _load_scalars(model, previous, report)
         if multipliers:
-            _load_multipliers(model, previous, report)
+            _load_multipliers(model, previous, maps, report)
     logger.debug("load_trajectories: %s", report)
     return report

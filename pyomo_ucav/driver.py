@@ -1,0 +1,382 @@
+"""The hp-adaptive mesh refinement loop: :func:`solve_hp`.
+
+Each mesh iteration (design rule "never refine in place"):
+build -> transform (``pyomo_ucav.lgr``) -> initialise (the user's callback on
+the first mesh, a warm start from the previous solution afterwards) -> solve
+-> estimate the error per interval (:mod:`pyomo_ucav.error`, eqs 34-35) ->
+refine (:mod:`pyomo_ucav.refine`) -> repeat until every interval meets the
+tolerance, the iteration limit is reached, or a solve fails.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyomo.core import TransformationFactory
+
+from .error import estimate_errors, fresh_model as _fresh
+from .mesh import Mesh
+from .refine import RefineConfig, refine
+from .results import SolveResult
+from .solve import solve
+from .warmstart import load_trajectories
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["solve_hp", "HPResult", "MeshIteration", "WARM_STARTS"]
+
+#: ``'cold'``: the builder's initial values (or the callback) every time;
+#: ``'primal'``: interpolated values, IPOPT's default start;
+#: ``'full'``: values and multipliers, IPOPT's warm start (``mu_init`` 1e-6).
+WARM_STARTS = ("cold", "primal", "full")
+
+
+@dataclass
+class MeshIteration:
+    """One row of the mesh history (numbers only).
+
+    Attributes
+    ----------
+    iteration : 0 for the initial mesh.
+    meshes : ``{set name: (breakpoints, degrees)}`` that was solved.
+    n_collocation : total collocation points over all sets.
+    n_variables, n_constraints : NLP size.
+    status : solver status of this mesh.
+    objective : objective value.
+    max_error : ``max(dynamics, path)`` over all intervals of all sets.
+    max_dynamics, max_path : the two parts of it.
+    errors : ``{set name: (K,) interval error}``.
+    ipopt_iterations : IPOPT iterations of the solve.
+    build_time, solve_time, error_time : seconds (build includes the transformation
+        and the warm start).
+    warm_start : how this mesh was initialised.
+    """
+
+    iteration: int
+    meshes: dict
+    n_collocation: int
+    n_variables: int | None
+    n_constraints: int | None
+    status: str
+    objective: float
+    max_error: float = float("nan")
+    max_dynamics: float = float("nan")
+    max_path: float = float("nan")
+    errors: dict = field(default_factory=dict)
+    ipopt_iterations: int | None = None
+    build_time: float = 0.0
+    solve_time: float = 0.0
+    error_time: float = 0.0
+    warm_start: str = "cold"
+
+    @property
+    def n_intervals(self) -> int:
+        return sum(len(d) for _, d in self.meshes.values())
+
+
+@dataclass
+class HPResult:
+    """Outcome of :func:`solve_hp`.
+
+    Attributes
+    ----------
+    reason : ``'converged'``, ``'max_iterations'``, ``'solve_failed'``,
+        ``'stalled'`` (the refinement could not change the mesh) or
+        ``'callback'`` (the callback asked to stop).
+    result : :class:`SolveResult` of the last successful solve (the failed one
+        if no solve succeeded).
+    model : the solved Pyomo model belonging to ``result``.
+    meshes : ``{set name: Mesh}`` of ``result``.
+    errors : ``{set name: ErrorEstimate}`` of ``result``.
+    history : list of :class:`MeshIteration`, one per solve.
+    tol : the mesh tolerance.
+    total_time : wall-clock seconds of the whole loop.
+    """
+
+    reason: str
+    result: SolveResult | None
+    model: object
+    meshes: dict
+    errors: dict
+    history: list
+    tol: float
+    total_time: float = 0.0
+
+    @property
+    def converged(self) -> bool:
+        return self.reason == "converged"
+
+    @property
+    def objective(self) -> float:
+        return self.result.objective if self.result is not None else float("nan")
+
+    @property
+    def mesh(self) -> Mesh:
+        """The final mesh of a one-set model."""
+        if len(self.meshes) != 1:
+            raise KeyError("model has %d sets: use .meshes[name]" % len(self.meshes))
+        return next(iter(self.meshes.values()))
+
+    def table(self) -> str:
+        """The mesh report, one line per mesh iteration (as GPOPS-II prints it)."""
+        return "\n".join([_HEADER, _RULE] + [_row(h) for h in self.history])
+
+    def __str__(self) -> str:
+        return "HPResult(reason=%s, iterations=%d, objective=%.10g, points=%s)" % (
+            self.reason, len(self.history), self.objective,
+            self.history[-1].n_collocation if self.history else None)
+
+    def plot(self, path):
+        """Write a figure: mesh density against time and error per interval, per iteration.
+
+        One column per ContinuousSet; top: collocation points per unit of the
+        set (``N_k / width_k``), bottom: interval error with the tolerance.
+        Returns the path written.
+        """
+        return _plot_history(self, path)
+
+
+_HEADER = ("%4s %5s %6s %13s %11s %11s %11s %16s %6s %8s %8s %8s"
+           % ("iter", "K", "points", "NLP var x con", "max error", "dynamics", "path",
+              "objective", "ipopt", "build s", "solve s", "error s"))
+_RULE = "-" * len(_HEADER)
+
+
+def _row(h: MeshIteration) -> str:
+    nlp = "%sx%s" % (h.n_variables, h.n_constraints)
+    return ("%4d %5d %6d %13s %11.3e %11.3e %11.3e %16.10g %6s %8.3f %8.3f %8.3f%s"
+            % (h.iteration, h.n_intervals, h.n_collocation, nlp, h.max_error, h.max_dynamics,
+               h.max_path, h.objective, h.ipopt_iterations, h.build_time, h.solve_time,
+               h.error_time, "" if h.status == "optimal" else "  " + h.status))
+
+
+# -- pieces of one iteration --------------------------------------------------------------
+def _initial_meshes(model, mesh) -> dict:
+    """``{set name: Mesh}`` for every ContinuousSet of ``model``."""
+    from pyomo.dae import ContinuousSet
+
+    names = [s.name for s in model.component_objects(ContinuousSet, descend_into=True)]
+    if not names:
+        raise ValueError("solve_hp: the model has no ContinuousSet")
+    if isinstance(mesh, Mesh):
+        if len(names) > 1:
+            raise ValueError("solve_hp: the model has %d ContinuousSets (%s); pass mesh as "
+                             "{set name: Mesh}" % (len(names), ", ".join(names)))
+        return {names[0]: mesh}
+    out = {}
+    for key, m in dict(mesh).items():
+        name = key if isinstance(key, str) else key.name
+        if name not in names:
+            raise ValueError("solve_hp: mesh key %r is not a ContinuousSet of the model (%s)"
+                             % (key, ", ".join(names)))
+        if not isinstance(m, Mesh):
+            raise TypeError("solve_hp: mesh for %r must be a Mesh, got %r" % (name, m))
+        out[name] = m
+    missing = set(names) - set(out)
+    if missing:
+        raise ValueError("solve_hp: no mesh for ContinuousSet(s) %s" % sorted(missing))
+    return out
+
+
+def _discretise(build, meshes, mesh, scheme):
+    """A fresh model on ``meshes`` (the initial ``mesh`` argument when None): (model, meshes)."""
+    model = _fresh(build)
+    if meshes is None:
+        meshes = _initial_meshes(model, mesh)
+    TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=dict(meshes), scheme=scheme)
+    return model, meshes
+
+
+def _initialise(model, prev, warm_start, initialize) -> str:
+    """Cold (the user's callback) on the first mesh or when asked, else a warm start."""
+    if prev is None or warm_start == "cold":
+        if initialize is not None:
+            initialize(model)
+        return "cold"
+    load_trajectories(model, prev[0], previous=prev[1], multipliers=(warm_start == "full"))
+    return warm_start
+
+
+def _plot_history(hp, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    names = list(hp.history[0].meshes) if hp.history else []
+    fig, axes = plt.subplots(2, max(len(names), 1), figsize=(7 * max(len(names), 1), 7),
+                             squeeze=False, sharex="col")
+    cmap = plt.get_cmap("viridis")
+    n = max(len(hp.history), 1)
+    for col, name in enumerate(names):
+        top, bottom = axes[0, col], axes[1, col]
+        span = _span(hp, name)
+        for h in hp.history:
+            bp, deg = h.meshes[name]
+            t = span[0] + (span[1] - span[0]) * np.asarray(bp)
+            colour = cmap(h.iteration / max(n - 1, 1))
+            dens = np.asarray(deg) / np.diff(t)
+            top.stairs(dens, t, color=colour, label="mesh %d" % h.iteration)
+            if name in h.errors:
+                err = np.maximum(h.errors[name], 1e-17)
+                bottom.stairs(err, t, color=colour)
+        bottom.axhline(hp.tol, color="k", ls="--", lw=1, label="tol %.0e" % hp.tol)
+        top.set(yscale="log", ylabel="collocation points per unit %s" % name,
+                title="%s: %s after %d meshes" % (name, hp.reason, len(hp.history)))
+        bottom.set(yscale="log", ylabel="interval error", xlabel=name)
+        top.legend(fontsize=7, ncol=2)
+        bottom.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _span(hp, name):
+    """(lower, upper) of set ``name`` from the final result's grid."""
+    traj = hp.result.trajectories.get(name) if hp.result is not None else None
+    return (traj.grid.lower, traj.grid.upper) if traj is not None else (0.0, 1.0)
+
+
+def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
+    err = {n: e.interval_error for n, e in errors.items()}
+    dyn = max((float(np.max(e.dynamics)) for e in errors.values()), default=float("nan"))
+    pth = max((float(np.max(e.path)) for e in errors.values()), default=float("nan"))
+    return MeshIteration(
+        iteration=it,
+        meshes={n: (m.breakpoints, m.degrees) for n, m in meshes.items()},
+        n_collocation=sum(m.n_collocation for m in meshes.values()),
+        n_variables=res.n_variables, n_constraints=res.n_constraints, status=res.status,
+        objective=res.objective,
+        max_error=max(dyn, pth) if errors else float("nan"), max_dynamics=dyn,
+        max_path=pth, errors=err, ipopt_iterations=res.iterations, build_time=times[0],
+        solve_time=times[1], error_time=times[2], warm_start=warm)
+
+
+# -- the loop ---------------------------------------------------------------------------------
+def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3, 10),
+             strategy: str = "curvature", max_iterations: int = 15, solver: str = "cyipopt",
+             options: dict | None = None, scheme: str = "LGR", initialize=None, scaling=None,
+             verbose: bool = True, warm_start: str = "full", path_tol: float | None = None,
+             error_measure: str = "integrated", bounds: str = "states",
+             refine_options: dict | None = None, callback=None) -> HPResult:
+    """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
+
+    Parameters
+    ----------
+    build : callable returning a fresh undiscretised pyomo.dae model, or such a
+        model (cloned for every mesh).
+    mesh : initial :class:`Mesh`, or ``{set name: Mesh}`` for a model with
+        several ContinuousSets.
+    tol : mesh tolerance on the relative dynamics error (see :mod:`pyomo_ucav.error`).
+    degree_range : ``(N_min, N_max)`` collocation points per interval (the
+        paper's node ranges: (2, 3), (3, 5), (5, 8), (8, 12)).
+    strategy : ``'curvature'`` (Darby-Hager-Rao 2011, the paper's) or ``'ph'``
+        (Patterson-Hager-Rao 2015).
+    max_iterations : most meshes solved (the initial one included).
+    solver, options, scaling : passed to :func:`pyomo_ucav.solve`.
+    scheme : ``'LGR'`` or ``'LGR-flipped'``.
+    initialize : ``callable(model)`` run on the first discretised model.
+    verbose : print the mesh report line by line.
+    warm_start : ``'full'`` (default), ``'primal'`` or ``'cold'``; see
+        :data:`WARM_STARTS`. A failed ``'full'`` solve is retried ``'primal'``.
+    path_tol : tolerance on the relative path violation (default ``tol``).
+    error_measure : ``'integrated'`` or ``'defect'`` (:func:`estimate_errors`).
+    bounds : which variable bounds count as path constraints: ``'states'``,
+        ``'all'`` or ``'none'``.
+    refine_options : further :class:`~pyomo_ucav.refine.RefineConfig` fields
+        (``curvature_ratio``, ``split_multiplier``, ``overflow``, ``reduce``, ``min_width``).
+    callback : ``callable(MeshIteration) -> bool`` after each successful mesh
+        that did not converge; returning True stops the loop (reason ``'callback'``).
+
+    Returns
+    -------
+    HPResult
+    """
+    if warm_start not in WARM_STARTS:
+        raise ValueError("warm_start must be one of %s, got %r" % (WARM_STARTS, warm_start))
+    cfg = RefineConfig(tol=tol, degree_range=tuple(degree_range), strategy=strategy,
+                       **(refine_options or {}))
+    path_tol = tol if path_tol is None else float(path_tol)
+    if max_iterations < 1:
+        raise ValueError("max_iterations must be >= 1, got %r" % (max_iterations,))
+    t_start = time.perf_counter()
+    meshes = None
+    history, good = [], None  # good: (result, model, meshes, errors)
+    reason = "max_iterations"
+    prev = None  # (result, model) to warm start from
+    if verbose:
+        print(_HEADER)
+        print(_RULE)
+    for it in range(max_iterations):
+        t0 = time.perf_counter()
+        model, meshes = _discretise(build, meshes, mesh, scheme)
+        warm = _initialise(model, prev, warm_start, initialize)
+        t1 = time.perf_counter()
+        res = solve(model, solver=solver, options=options, scaling=scaling,
+                    warm_start=(warm == "full" and solver == "cyipopt"))
+        if not res.ok and warm == "full":
+            # IPOPT's warm start can fail where its own start does not (e.g. a
+            # singular first KKT factorisation); the primal warm start is kept
+            logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
+            model, _ = _discretise(build, meshes, mesh, scheme)
+            warm = _initialise(model, prev, "primal", initialize) + " (retry)"
+            res = solve(model, solver=solver, options=options, scaling=scaling)
+        t2 = time.perf_counter()
+        errors = estimate_errors(model, build, measure=error_measure, bounds=bounds,
+                                 trajectories=res.trajectories) if res.ok else {}
+        row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),
+                      warm)
+        history.append(row)
+        if verbose:
+            print(_row(row), flush=True)
+        logger.info("solve_hp %s", _row(row))
+        if not res.ok:
+            reason = "solve_failed"
+            good = good or (res, model, meshes, errors)
+            break
+        good = prev = (res, model, meshes, errors)
+        if _met(errors, tol, path_tol):
+            reason = "converged"
+            break
+        if callback is not None and callback(row):
+            reason = "callback"
+            break
+        new = {name: refine(meshes[name], _for_refine(errors[name], tol, path_tol), cfg)
+               for name in meshes}
+        if new == meshes:
+            reason = "stalled"
+            break
+        meshes = new
+    res, model, final_meshes, errors = good
+    out = HPResult(reason=reason, result=res, model=model, meshes=dict(final_meshes),
+                   errors=errors, history=history, tol=tol,
+                   total_time=time.perf_counter() - t_start)
+    if verbose:
+        print("%s after %d mesh iteration(s): objective %.10g, %d collocation points, "
+              "%.2f s" % (reason, len(history), out.objective,
+                          sum(m.n_collocation for m in final_meshes.values()), out.total_time))
+    return out
+
+
+def _met(errors, tol, path_tol) -> bool:
+    return all(np.all(e.dynamics <= tol) and np.all(e.path <= path_tol)
+               for e in errors.values())
+
+
+class _Scaled:
+    """An error estimate seen by the refinement: path violation rescaled to ``tol``."""
+
+    def __init__(self, est, tol, path_tol):
+        ratio = tol / path_tol if np.isfinite(path_tol) and path_tol > 0 else 0.0
+        self.interval_error = np.fmax(est.dynamics, est.path * ratio)
+        self.curvature_ratio = est.curvature_ratio
+
+
+def _for_refine(est, tol, path_tol):
+    return est if path_tol == tol else _Scaled(est, tol, path_tol)

@@ -1,0 +1,342 @@
+"""Per-interval error estimate of a solved LGR model (paper eqs 34-35).
+
+The solution's polynomials are evaluated at more points than were
+collocated -- the ``N_k + 1`` LGR points of each interval, as GPOPS-II does
+(Patterson, Hager & Rao 2015; ``../shared/reference/algorithms.md`` §1.2) --
+and the residuals are computed **from the model's own constraint
+expressions**: a second copy of the problem is built from the same builder,
+discretised with the same breakpoints and degrees ``N_k + 1``, loaded with the
+interpolated values (states and controls through their polynomials, each
+DerivativeVar set to the derivative of its state polynomial), and the bodies
+of its constraints are evaluated there.
+
+For every state ``i`` and fine collocation point ``s_l`` of interval ``k``:
+
+* dynamics residual (eq 34): ``r_il = dX_i/dt(s_l) - f_i(X(s_l), U(s_l))``, read
+  from the user's ODE constraint containing the DerivativeVar and divided by
+  its coefficient there (reverse-mode numeric differentiation);
+* ``'integrated'`` error (Patterson-Hager-Rao): ``X_i(s_l) - Y_i(s_l)`` with
+  ``Y = X_1 + (h_k/2) A f``, the LGR integral of the dynamics over the fine
+  points. Because ``X`` has degree ``N_k`` the fine integration matrix ``A``
+  reproduces it exactly, so ``X - Y = (h_k/2) A r``;
+* ``'defect'`` error (Darby-Hager-Rao, eq 34 in tau units): ``(h_k/2) |r_il|``.
+
+Both are divided by ``1 + max |X_i|`` over the whole phase (the GPOPS-II
+``'hp1'`` normalisation, algorithms.md §1.4), so they are relative to the
+state's scale. Path constraints (eq 35): every other active constraint indexed
+by the set and (by default) the bounds of the state variables, evaluated at
+the same points; the violation beyond the bounds is divided by
+``1 + |bound|``.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyomo.core import Constraint, TransformationFactory, Var, value
+from pyomo.core.expr.calculus.derivatives import differentiate
+from pyomo.core.expr.visitor import identify_variables
+from pyomo.common.collections import ComponentMap, ComponentSet
+
+from .mesh import Mesh
+from .quadrature import interpolation_derivative_matrix
+from .results import _key, extract_trajectories
+from .transformation import derivative_vars, get_grid, lgr_sets
+from .warmstart import interpolation_operator, load_trajectories, time_location, _rows, _split
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["ErrorEstimate", "estimate_errors", "curvature_ratio", "MEASURES"]
+
+MEASURES = ("integrated", "defect")
+
+#: number of equispaced samples of the curvature (gpopsCurvature.m uses 501)
+CURVATURE_SAMPLES = 501
+
+
+@dataclass
+class ErrorEstimate:
+    """Error estimate of one LGR-discretised set: plain arrays, one entry per interval.
+
+    Attributes
+    ----------
+    set_name : the ContinuousSet.
+    mesh : the mesh that was solved.
+    measure : which of ``integrated`` / ``defect`` is the dynamics error.
+    integrated : (K,) max relative integrated error (Patterson-Hager-Rao).
+    defect : (K,) max relative scaled defect (eq 34 times ``h_k/2``).
+    path : (K,) max relative path-constraint and state-bound violation (eq 35).
+    per_state : ``{state key: (K,) dynamics error}`` in the chosen measure.
+    worst_state : (K,) key of the state with the largest dynamics error.
+    curvature_ratio : (K,) ``max kappa / mean kappa`` of the worst state
+        (Darby, Hager & Rao 2011; algorithms.md §1.1).
+    points : per interval, the fine points (set units) the errors refer to.
+    scale : ``{state key: 1 + max |X|}`` used for the normalisation.
+    elapsed : seconds spent in the estimate (build, load, evaluate).
+    """
+
+    set_name: str
+    mesh: Mesh
+    measure: str
+    integrated: np.ndarray
+    defect: np.ndarray
+    path: np.ndarray
+    per_state: dict
+    worst_state: list
+    curvature_ratio: np.ndarray
+    points: list = field(repr=False, default_factory=list)
+    scale: dict = field(default_factory=dict)
+    elapsed: float = 0.0
+
+    @property
+    def dynamics(self) -> np.ndarray:
+        """(K,) dynamics error in the chosen measure."""
+        return self.integrated if self.measure == "integrated" else self.defect
+
+    @property
+    def interval_error(self) -> np.ndarray:
+        """(K,) ``max(dynamics, path)``: what the refinement compares with the tolerance."""
+        return np.fmax(self.dynamics, self.path)
+
+    @property
+    def max_error(self) -> float:
+        return float(np.max(self.interval_error))
+
+
+# -- building and loading the fine copy ------------------------------------------
+def fresh_model(build):
+    """A new undiscretised model from a builder, or by cloning a model."""
+    if hasattr(build, "component"):  # a Pyomo model
+        return build.clone()
+    if not callable(build):
+        raise TypeError("build must be a callable returning a pyomo.dae model, or a model; "
+                        "got %r" % (type(build).__name__,))
+    return build()
+
+
+def _fine_copy(model, build):
+    """The problem rebuilt on the same breakpoints with degrees ``N_k + 1``."""
+    copy = fresh_model(build)
+    meshes, schemes = {}, set()
+    for ds in lgr_sets(model):
+        g = get_grid(ds)
+        target = copy.find_component(ds.name)
+        if target is None:
+            raise ValueError("estimate_errors: the builder's model has no set '%s'" % ds.name)
+        meshes[ds.name] = Mesh(g.mesh.breakpoints, [n + 1 for n in g.mesh.degrees])
+        schemes.add(g.scheme)
+    if len(schemes) != 1:
+        raise ValueError("estimate_errors: all sets must use one scheme, got %s" % schemes)
+    TransformationFactory("pyomo_ucav.lgr").apply_to(copy, mesh=meshes, scheme=schemes.pop())
+    return copy
+
+
+def _set_derivatives(copy, ds, traj):
+    """Each DerivativeVar of ``ds`` := d/dt of its state polynomial (eq 28)."""
+    grid = get_grid(ds)
+    op = interpolation_operator(traj.grid, grid.points, "derivative")
+    column = {float(p): i for i, p in enumerate(grid.points)}
+    for d in derivative_vars(copy, ds):
+        state = d.get_state_var()
+        for rest, items in _rows(d, ds).items():
+            key = _key(state.name, rest)
+            if key not in traj.values:
+                continue
+            vals = op @ traj.values[key]
+            for t, vd in items:
+                vd.set_value(float(vals[column[t]]), skip_validation=True)
+
+
+# -- residuals -------------------------------------------------------------------------
+def _match_odes(copy, ds, times):
+    """``{DerivativeVar data: ConstraintData}``: the user's ODE row of each derivative.
+
+    A derivative is matched to the active equality constraint indexed by ``ds``
+    (not a ``_disc_eq`` row) that contains it and no other derivative of the
+    same set; constraints left unmatched are the path constraints.
+    """
+    dvars = ComponentSet()
+    disc = ComponentSet()
+    for d in derivative_vars(copy, ds):
+        disc.add(d.parent_block().component(d.local_name + "_disc_eq"))
+        dvars.update(d.values())
+    times = set(times)
+    odes, path = ComponentMap(), []
+    for con in copy.component_objects(Constraint, active=True, descend_into=True):
+        loc = time_location(con, ds)
+        if loc is None or con in disc:
+            continue
+        for idx, cd in con.items():
+            if not cd.active or _split(idx, loc)[1] not in times:
+                continue
+            found = [v for v in identify_variables(cd.body, include_fixed=False) if v in dvars]
+            if cd.equality and len(found) == 1 and found[0] not in odes:
+                odes[found[0]] = cd
+            else:
+                path.append(cd)
+    return odes, path
+
+
+def _residual(cd, dvar) -> float:
+    """``dX/dt - f`` from an ODE row ``g(dX/dt, ...) = c``: ``(body - c) / (d body / d dX/dt)``."""
+    coef = differentiate(cd.body, wrt=dvar, mode=differentiate.Modes.reverse_numeric)
+    if coef == 0:
+        return float("nan")
+    return (value(cd.body) - value(cd.upper)) / coef
+
+
+def _violation(lower, body, upper) -> float:
+    """Relative violation beyond the bounds, ``/ (1 + |bound|)``."""
+    v = 0.0
+    if lower is not None and body < lower:
+        v = max(v, (lower - body) / (1.0 + abs(lower)))
+    if upper is not None and body > upper:
+        v = max(v, (body - upper) / (1.0 + abs(upper)))
+    return v
+
+
+# -- curvature ----------------------------------------------------------------------------
+def curvature_ratio(tau, values, samples: int = CURVATURE_SAMPLES) -> float:
+    """``max kappa / mean kappa`` of the interpolant through ``(tau, values)`` on [-1, 1].
+
+    ``kappa = |x''| / (1 + x'^2)^{3/2}`` with derivatives in tau (Darby, Hager &
+    Rao 2011, as GPOPS 4's ``gpopsCurvature.m``; derivatives here are exact
+    polynomial derivatives instead of finite differences).
+    """
+    s = np.linspace(-1.0, 1.0, samples)
+    d_sup = interpolation_derivative_matrix(tau, tau) @ values  # x' at the support
+    x1 = interpolation_derivative_matrix(tau, s) @ values
+    x2 = interpolation_derivative_matrix(tau, s) @ d_sup
+    kappa = np.abs(x2) / (1.0 + x1 ** 2) ** 1.5
+    mean = kappa.mean()
+    scale = np.abs(values).max() + 1.0
+    if mean <= 1e-14 * scale:  # a straight line: no curvature to concentrate
+        return 1.0
+    return float(kappa.max() / mean)
+
+
+# -- the estimate ---------------------------------------------------------------------------
+def _estimate_set(model_ds, copy_ds, copy, traj, measure, bounds):
+    """The :class:`ErrorEstimate` of one set."""
+    g_old, g = get_grid(model_ds), get_grid(copy_ds)
+    K = g.mesh.intervals
+    colloc = [g.support[k][g.collocated[k]] for k in range(K)]
+    times = np.concatenate(colloc)
+    odes, path_rows = _match_odes(copy, copy_ds, times)
+    states = {}  # state key -> {t: residual}
+    for d in derivative_vars(copy, copy_ds):
+        loc = time_location(d, copy_ds)
+        state = d.get_state_var()
+        for idx, vd in d.items():
+            cd = odes.get(vd)
+            rest, t = _split(idx, loc)
+            key = _key(state.name, rest)
+            if cd is None:
+                if t in g.colloc_map:
+                    states.setdefault(key, {})[t] = float("nan")
+                continue
+            states.setdefault(key, {})[t] = _residual(cd, vd)
+    unmatched = [k for k, r in states.items() if all(np.isnan(v) for v in r.values())]
+    for key in unmatched:
+        logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
+                       "its error is not estimated", key, copy_ds.name)
+        del states[key]
+    scale = {key: 1.0 + float(np.nanmax(np.abs(traj.values[key]))) for key in states}
+    half = g.half_widths
+    per_state_int = {key: np.zeros(K) for key in states}
+    per_state_def = {key: np.zeros(K) for key in states}
+    for k in range(K):
+        # X_{2..} = X_1 + (h/2) A F with A = D[:, 1:]^-1 (both orientations)
+        A = np.linalg.inv(g.diff[k][:, 1:])
+        for key, res in states.items():
+            r = np.array([res.get(float(t), np.nan) for t in colloc[k]])
+            r = np.nan_to_num(r, nan=0.0)
+            per_state_int[key][k] = np.abs(half[k] * (A @ r)).max() / scale[key]
+            per_state_def[key][k] = np.abs(half[k] * r).max() / scale[key]
+    path = np.zeros(K)
+    interval_of = {float(t): k for k in range(K) for t in colloc[k]}
+    for cd in path_rows:
+        loc = time_location(cd.parent_component(), copy_ds)
+        t = _split(cd.index(), loc)[1]
+        v = _violation(value(cd.lower), value(cd.body), value(cd.upper))
+        path[interval_of[t]] = max(path[interval_of[t]], v)
+    if bounds != "none":
+        _bound_violations(copy, copy_ds, interval_of, bounds, traj, path)
+    chosen = per_state_int if measure == "integrated" else per_state_def
+    keys = list(states)
+    worst, ratio = [], np.ones(K)
+    for k in range(K):
+        if not keys:
+            worst.append(None)
+            continue
+        wk = max(keys, key=lambda s: chosen[s][k])
+        worst.append(wk)
+        ratio[k] = _interval_curvature(traj, wk, g_old, k)
+    stack = lambda d: np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)  # noqa: E731
+    return ErrorEstimate(
+        set_name=model_ds.name, mesh=g_old.mesh, measure=measure,
+        integrated=stack(per_state_int), defect=stack(per_state_def), path=path,
+        per_state=chosen, worst_state=worst, curvature_ratio=ratio,
+        points=[g.support[k][1:] for k in range(K)], scale=scale)
+
+
+def _bound_violations(copy, ds, interval_of, bounds, traj, path):
+    """Bounds of the Vars indexed by ``ds`` at the fine collocation points (eq 35)."""
+    derivs = ComponentSet(derivative_vars(copy, ds))
+    for var in copy.component_objects(Var, descend_into=True):
+        loc = time_location(var, ds)
+        if loc is None or var in derivs:
+            continue
+        for idx, vd in var.items():
+            rest, t = _split(idx, loc)
+            k = interval_of.get(t)
+            if k is None or vd.fixed or vd.value is None:
+                continue
+            if bounds == "states" and _key(var.name, rest) not in traj.states:
+                continue
+            path[k] = max(path[k], _violation(vd.lb, vd.value, vd.ub))
+
+
+def _interval_curvature(traj, key, grid, k) -> float:
+    index = {float(p): i for i, p in enumerate(traj.time)}
+    y = traj.values[key][[index[float(p)] for p in grid.support[k]]]
+    return curvature_ratio(grid.tau[k], y)
+
+
+def estimate_errors(model, build, measure: str = "integrated", bounds: str = "states",
+                    trajectories=None) -> dict:
+    """Per-interval error estimate of a solved model, ``{set name: ErrorEstimate}``.
+
+    Parameters
+    ----------
+    model : the solved model (discretised by ``pyomo_ucav.lgr``).
+    build : the builder that made it: a callable returning a fresh
+        undiscretised model, or an undiscretised model (cloned).
+    measure : ``'integrated'`` (Patterson-Hager-Rao, default) or ``'defect'``
+        (eq 34 scaled by ``h_k/2``): which one is :attr:`ErrorEstimate.dynamics`.
+        Both are always computed.
+    bounds : ``'states'`` (default: check state bounds between the nodes),
+        ``'all'`` (also controls and algebraic variables) or ``'none'``.
+    trajectories : the solution's ``{set name: Trajectory}``; extracted from
+        ``model`` when omitted.
+    """
+    if measure not in MEASURES:
+        raise ValueError("measure must be one of %s, got %r" % (MEASURES, measure))
+    if bounds not in ("states", "all", "none"):
+        raise ValueError("bounds must be 'states', 'all' or 'none', got %r" % (bounds,))
+    t0 = time.perf_counter()
+    trajectories = trajectories or extract_trajectories(model)
+    copy = _fine_copy(model, build)
+    load_trajectories(copy, trajectories, previous=model, multipliers=False, clip=False)
+    out = {}
+    for ds in lgr_sets(model):
+        copy_ds = copy.find_component(ds.name)
+        traj = trajectories[ds.name]
+        _set_derivatives(copy, copy_ds, traj)
+        out[ds.name] = _estimate_set(ds, copy_ds, copy, traj, measure, bounds)
+    elapsed = time.perf_counter() - t0
+    for est in out.values():
+        est.elapsed = elapsed
+    return out
