@@ -29,7 +29,7 @@ if [ ! -f "$stamp" ]; then
   rm -f "$VENV"/.installed-*; touch "$stamp"
 fi
 
-if ! "$VENV/bin/python" -c "from pyomo.contrib.pynumero.asl import AmplInterface, sys; sys.exit(0 if AmplInterface.available() else 1)" 2>/dev/null; then
+if ! "$VENV/bin/python" -c "import sys; from pyomo.contrib.pynumero.asl import AmplInterface; sys.exit(0 if AmplInterface.available() else 1)" 2>/dev/null; then
   echo "[setup] building PyNumero's ASL library against Debian's ASL"
   "$VENV/bin/python" - <<'PYEOF'
 from pyomo.contrib.pynumero.build import build_pynumero

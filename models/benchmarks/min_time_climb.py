@@ -54,7 +54,7 @@ from types import SimpleNamespace
 from pyomo.dae import ContinuousSet, DerivativeVar
 from pyomo.environ import ConcreteModel, Constraint, Expression, Objective, Param, Var, cos, sin
 
-from ._common import lerp, set_derivatives
+from ._common import lerp
 from ._interp import SmoothRBF, SmoothSpline
 
 __all__ = ["build", "initialize", "fits", "DATA_DIR", "REFERENCE"]
@@ -73,7 +73,7 @@ REFERENCE = {
 
 FT = 0.3048                  # m per ft
 SLUG_FT3 = 515.378818        # kg/m^3 per slug/ft^3
-DELTA = 1e-3                 # regularisation of |u|^3 in the fits
+DELTA = 1e-4                 # regularisation of |u| in the fits (see _interp)
 
 # yapss's aero shaping: extra knots (1e-5 apart) that pin the slope to ~0, and eta(0.9) = 0.74
 _EPS = 1e-5
@@ -192,12 +192,20 @@ def build(data_dir=None):
 
 
 def initialize(m):
-    """yapss's guess: h and v linear between the boundary values, gamma = alpha = 0, mass = 1."""
+    """yapss's guess: h and v linear between the boundary values, gamma = alpha = 0, mass = 1.
+
+    The derivatives get the slopes of that guess (evaluating the ODE right-hand sides
+    in Python would take seconds for the RBF thrust).
+    """
+    slopes = {"h": HF - H0, "v": VF - V0, "gamma": 0.0, "mass": 0.0}
     for t in m.t:
         m.h[t].set_value(lerp(H0, HF, t))
         m.v[t].set_value(lerp(V0, VF, t))
         m.gamma[t].set_value(0.0)
         m.mass[t].set_value(1.0)
         m.alpha[t].set_value(0.0)
+        for name, slope in slopes.items():
+            dvar = getattr(m, "d%sdt" % name)
+            if t in dvar:
+                dvar[t].set_value(slope)
     m.tf.set_value(TF_GUESS)
-    set_derivatives(m, _rhs)
