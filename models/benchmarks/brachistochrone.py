@@ -70,7 +70,10 @@ def build(g=32.174, xf=1.0):
 
 
 def initialize(m):
-    """Straight line to (x_f, 2 x_f/pi), v from energy, u from pi/2 to 0, tf of the straight slide."""
+    """Straight line to (x_f, 2 x_f/pi), v from energy, u from pi/2 to 0.
+
+    ``tf`` is the time of the straight slide along that line.
+    """
     xf, g = m.xf.value, m.g.value
     yf = 2.0 * xf / math.pi
     for t in m.t:

@@ -35,9 +35,9 @@ REFERENCE = {
     "objective": optimum(),
     "rtol": 1e-4,
     "source": "Bryson & Ho 1975 §3.11, J* = 4/(9 l) (algorithms.md §3.4; PSOPT run 3.999539)",
-    "notes": "x(t) has a corner-free contact with x = l on [1/3, 2/3]; u is continuous "
-             "with corners at t = 1/3 and 2/3, which limits the convergence rate of "
-             "a uniform mesh.",
+    "notes": "x = l on [1/3, 2/3]; u is continuous with corners at t = 1/3 and 2/3, so "
+             "meshes with breakpoints there converge much faster (8e-8 with "
+             "dae.collocation nfe=30, ncp=3)",
 }
 
 
@@ -80,7 +80,7 @@ def build(ell=1.0 / 9.0):
 
 
 def initialize(m):
-    """Guess from the unconstrained optimum x = t(1 - t), v = 1 - 2t, u = -2, with x clipped at ell."""
+    """Unconstrained optimum x = t(1 - t), v = 1 - 2t, u = -2, with x clipped at ell."""
     ell = m.ell.value
     for t in m.t:
         m.x[t].set_value(min(t * (1.0 - t), ell))

@@ -8,9 +8,10 @@ r"""Hyper-sensitive problem (Rao & Mease): long horizon with boundary layers at 
 Reference: **J* = 3.36206** (GPOPS-II value in pycollo
 ``tests/integration/test_hypersensitive_problem.py``, rtol 1e-5; ``algorithms.md`` §3.1);
 the t_f → ∞ limit, the sum of the two boundary-layer costs, is 3.3620569. The solution
-decays like e^{-t} (the linearisation about x = 0) to x ≈ 0 within ≈ 20 time units of each end, so J(t_f) equals that
-limit to double precision for every t_f ≳ 40; ``build(tf=50)`` is therefore the same benchmark
-on a horizon a uniform mesh can resolve.
+decays like e^{-t} (the linearisation about x = 0) to x ≈ 0 within ≈ 20 time units of
+each end, so J(t_f) equals that limit to double precision for every t_f ≳ 40:
+``build(tf=50)`` is the same benchmark on a horizon that needs far less mesh grading
+(on the same real-time mesh, t_f = 50 and 10000 give J equal to 1e-9).
 
 Model: dimensionless, fixed ``m.tf`` (a fixed Var), normalised time ``t = time / tf``, so the
 ODE reads ``dxdt == tf (-x^3 + u)``; Lagrange cost ``m.J`` (rule :func:`running_cost`).
@@ -44,8 +45,13 @@ def running_cost(m, t):
     return 0.5 * m.tf * (m.x[t] ** 2 + m.u[t] ** 2)
 
 
-def boundary_layer_mesh(tf=10000.0, first=0.5, ratio=1.5):
-    """Normalised element boundaries: lengths ``first * ratio**k`` (in time units) from both ends."""
+def boundary_layer_mesh(tf=10000.0, first=0.2, ratio=1.2):
+    """Normalised element boundaries: lengths ``first * ratio**k`` (in time units) from both ends.
+
+    The defaults give 94 elements for tf = 10000 (the smallest is 2e-5 in normalised time:
+    ``dae.collocation`` rounds collocation points to 1e-6 and silently drops coinciding
+    ones, so do not go much smaller with it).
+    """
     left, h = [0.0], first
     while left[-1] + h < 0.5 * tf:
         left.append(left[-1] + h)
@@ -75,7 +81,10 @@ def build(tf=10000.0, x0=1.0, xf=1.5, time_points=None):
 
 
 def initialize(m):
-    """Two decoupled boundary layers: x = x0 e^{-s} + xf e^{-(tf - s)} (s = real time), u = x' + x^3."""
+    """Two decoupled boundary layers: x = x0 e^{-s} + xf e^{-(tf - s)}, u = x' + x^3.
+
+    ``s`` is the real time ``t * tf``.
+    """
     tf, x0, xf = m.tf.value, m.x0.value, m.xf.value
     for t in m.t:
         s = t * tf

@@ -18,14 +18,17 @@ with defaults T = 1, c = 2, x_0 = 1 (``algorithms.md`` §2.1).
 
     a = 1/(\cosh T + c \sinh T),\quad b = c\,a,
 
-(check: :math:`\dot x = -x_0[a\sinh + b\cosh] = -\lambda = u`, :math:`x(0) = x_0 a(\cosh T + c\sinh T) = x_0`,
-:math:`\lambda(T) = x_0 b = c\,x(T)`), and :math:`J^* = \tfrac12 x_0 \lambda(0)` (Riccati: λ = P x),
+(check: :math:`\dot x = -x_0[a\sinh + b\cosh] = -\lambda = u`,
+:math:`x(0) = x_0 a(\cosh T + c\sinh T) = x_0`, :math:`\lambda(T) = x_0 b = c\,x(T)`),
+and :math:`J^* = \tfrac12 x_0 \lambda(0)` (Riccati: λ = P x),
 i.e. **J* = 0.547242974874044** and λ(T) = 0.5136788804898 for the defaults.
 
 **Costate sign convention:** λ is the Pontryagin costate of :math:`H = L + \lambda^T f`
 (minimum principle, :math:`\dot\lambda = -H_x`, λ(T) = ∂Φ/∂x(T)); here λ > 0 and u = −λ.
 For its estimate from NLP multipliers see ``algorithms.md`` §2.1 (defect ``(h/2) F − D X``,
-Lagrangian ``J + Λᵀ g``: λ_i = Λ_i / w_i).
+Lagrangian ``J + Λᵀ g``: λ_i = Λ_i / w_i). With ``dae.collocation`` (LAGRANGE-RADAU), a
+Radau-quadrature cost and cyipopt's duals it is λ(t_i) = −dual(ode_x[t_i]) / (h_k w_j)
+(checked in ``tests/models/test_benchmarks_dae.py``).
 
 Model: dimensionless, fixed final time ``m.tf = T`` (a fixed Var), normalised time
 ``t = time / T``; Lagrange cost ``m.J`` (rule :func:`running_cost`), ``m.obj = Φ + m.J``.

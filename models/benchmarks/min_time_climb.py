@@ -8,8 +8,10 @@ r"""Minimum time to climb of an F-4 (Bryson, Desai & Hoffman 1969), yapss flat-E
     \dot\gamma = \frac{T\sin\alpha + L}{m v} - \frac{g\cos\gamma}{v},\qquad
     \dot m = -\frac{T}{g I_{sp}},
 
-    L = q S C_{L\alpha}(M)\,\alpha,\quad D = q S \bigl(C_{D0}(M) + \eta(M) C_{L\alpha}(M)\,\alpha^2\bigr),
-    \quad q = \tfrac12 \rho(h) v^2,\quad M = v / a(h),\quad T = T_{max}(M, h),
+    L = q S C_{L\alpha}(M)\,\alpha,\quad
+    D = q S \bigl(C_{D0}(M) + \eta(M) C_{L\alpha}(M)\,\alpha^2\bigr),
+
+    q = \tfrac12 \rho(h) v^2,\quad M = v / a(h),\quad T = T_{max}(M, h),
 
 with S = 530 ft², I_sp = 1600 s, g = 32.174 ft/s², W_0 = 42000 lbf, and
 h: 0 → 65600 ft, v: 424.26 → 968.148 ft/s, γ: 0 → 0, m(0) = W_0/g, t_f ∈ [100, 800] s,
@@ -24,26 +26,33 @@ Units and scaling of the model (all O(1)–O(100)):
   ``mass`` = m/m_0 (dimensionless), forces (``thrust``, ``drag``, ``lift``) in units of W_0,
   ``tf`` in seconds, normalised time ``t = time/tf``; the objective is ``tf`` in s.
 
-Tables (read from ``shared/data/f4/``, located relative to the repository) and fits;
-every fit is a closed-form C-infinity expression (:mod:`._interp`) whose only
-approximation is the regularisation delta = 1e-3 of ``|u|^3``:
+Tables (read from ``shared/data/f4/``, located relative to the repository) and fits. Every
+fit is a closed-form expression of :mod:`._interp` (exact identities of cubic splines and
+cubic RBFs, with |u| regularised as sqrt(u^2 + delta^2), delta = 1e-4): IPOPT gets exact first
+and second derivatives (the functions are C2 like the splines they reproduce), and thrust and
+aerodynamics are yapss's interpolants.
 
 * **thrust**: cubic RBF with linear tail through the 77 non-empty entries of
   ``thrust_bryson1969_raw_klbf.csv`` in (M/1.8, h/70 kft), as yapss does. It interpolates the
-  data to 1e-11 klbf and differs from scipy's unregularised cubic ``RBFInterpolator``
-  (yapss) by at most 1.6 lbf on M ∈ [0.2, 1.8], h ∈ [0, 70] kft. For comparison, a
-  least-squares bivariate polynomial of total degree 6 (28 terms) misses the data by up
-  to 0.84 klbf (up to 22 % near h = 70 kft), which is why it is not used.
-* **aerodynamics**: not-a-knot cubic splines of ``aero_bryson1969.csv`` with yapss's
-  shaping (extra knots 1e-5 apart that flatten C_Lα up to M = 0.84, C_D0 up to M = 0.86 and
-  η on [0, 0.8], [1.0, 1.2], [1.6, 1.8], and η(0.9) = 0.74 instead of the table's 0.75),
-  as in ``stevenrhall/yapss`` ``src/yapss/examples/minimum_time_to_climb.py``. The smooth
-  forms match those splines to 5e-5 (C_Lα), 1e-6 (C_D0), 2e-5 (η).
-  The shaping matters: natural splines through the raw nine points give t_f ≈ 322.2 s.
-* **atmosphere**: not-a-knot cubic splines of ρ(h) and a(h) through the US 1976 table of
-  ``us1976_gpops2_table_si.csv`` (2 km steps, geometric altitude, as GPOPS-II); the smooth
-  forms match the splines to 1e-9. yapss splines the PDAS 5-kft table instead; this is the
-  main reason why this model's optimum is 320.40 s rather than 320.45 s (−1.5e-4 relative).
+  data to 3e-12 klbf and differs from scipy's cubic ``RBFInterpolator`` (yapss) by at most
+  1.6e-5 klbf on M in [0, 1.8], h in [0, 70] kft. A least-squares bivariate polynomial of total
+  degree 6 (28 terms) would miss the data by up to 0.84 klbf (22 % near h = 70 kft), which is
+  why it is not used.
+* **aerodynamics**: not-a-knot cubic splines of ``aero_bryson1969.csv`` with yapss's shaping:
+  double knots 1e-5 apart flatten C_La up to M = 0.84, C_D0 up to M = 0.86, and eta on
+  [0, 0.8], [1.0, 1.2], [1.6, 1.8]; eta(0.9) = 0.74 instead of the table's 0.75 (yapss
+  ``src/yapss/examples/minimum_time_to_climb.py``, commit 9e9ff45). The double knots are
+  merged into single knots with a jump of s'' (see ``SmoothSpline``). Max deviation from those
+  splines: 5e-7 (C_La), 1e-8 (C_D0), 2e-7 (eta). The shaping matters: with natural splines through
+  the nine raw points t_f is about 322.2 s, with PCHIP about 320.0-320.6 s.
+* **atmosphere**: not-a-knot cubic splines of rho(h) and a(h) through the US 1976 table
+  ``us1976_gpops2_table_si.csv`` (2 km steps, geometric altitude; GPOPS-II does the same), fits
+  exact to 3e-12. Those splines deviate from the 1976 formulas by up to 1.0 % in rho and
+  4.9 ft/s in a at the tropopause kink (36 kft); yapss splines the 5-kft PDAS table instead
+  (0.45 %, 2.5 ft/s). This is why this model's converged optimum is **320.400 s**
+  (-1.6e-4 relative to yapss); the 1976 formulas sampled at 5 kft give about 320.52 s.
+
+IPOPT needs about 20-30 iterations from :func:`initialize` at tol 1e-8.
 """
 import csv
 import functools
@@ -67,8 +76,10 @@ REFERENCE = {
     "rtol": 1e-3,
     "source": "yapss tests/examples/test_minimum_time_to_climb.py, t_f = 320.45 s "
               "(algorithms.md §3.2, §5)",
-    "notes": "This model's own converged optimum is 320.40 s (LGR-RADAU ncp=3, nfe=80); "
-             "the -1.5e-4 offset is the atmosphere table (GPOPS-II 2 km vs yapss PDAS 5 kft).",
+    "notes": "this model's own converged optimum is 320.400 s (dae.collocation Radau, "
+             "nfe=80/ncp=5 and nfe=160/ncp=3); the -1.6e-4 offset is the atmosphere table "
+             "(GPOPS-II 2 km vs yapss PDAS 5 kft)",
+    "model_optimum": 320.400,
 }
 
 FT = 0.3048                  # m per ft
@@ -133,7 +144,8 @@ def fits(data_dir=None):
         S=float(const["wing_area_S", "ft^2"]), isp=float(const["specific_impulse_Isp", "s"]),
         w0=float(const["initial_weight", "lbf"]), g0=float(const["g0", "ft/s^2"]),
         thrust=lambda mach, h: thrust_rbf(mach / 1.8, h / 70.0),
-        rho=rho, sound=sound, raw={"thrust": pts, "aero": [[float(v) for v in r] for r in aero_rows]}, **aero)
+        rho=rho, sound=sound, **aero,
+        raw={"thrust": pts, "aero": [[float(v) for v in r] for r in aero_rows]})
 
 
 def _rhs(m, t):
