@@ -102,8 +102,9 @@ class SolveResult:
     wall_time : seconds spent in the solve call.
     n_variables, n_constraints : NLP size.
     trajectories : ``{set name: Trajectory}`` for every LGR-discretised set.
-    costates : ``{set name: {state key: array at collocation times}}``,
-        filled by :func:`pyomo_ucav.costate.estimate_costates`.
+    costates : ``{set name: {state key: (times, costate)}}`` at the
+        collocation times (and t_f for 'LGR'), from the collocation
+        multipliers (:func:`pyomo_ucav.costate.estimate_costates`).
     """
 
     status: str

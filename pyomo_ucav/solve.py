@@ -26,6 +26,7 @@ from pyomo.core import Constraint, Objective, Suffix, Var, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
 from .results import SolveResult, SolverUnavailable, extract_trajectories
+from .costate import estimate_costates
 from .scaling import apply_scaling
 
 logger = logging.getLogger("pyomo_ucav")
@@ -125,7 +126,8 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     result = SolveResult(
         status=status, message=message, solver=solver, objective=objective,
         iterations=iterations, wall_time=wall, n_variables=nx, n_constraints=ng,
-        trajectories=extract_trajectories(model))
+        trajectories=extract_trajectories(model),
+        costates=estimate_costates(model) if status in ("optimal", "acceptable") else {})
     if not result.ok:
         logger.warning("solve ended with status %r: %s", status, message)
     return result

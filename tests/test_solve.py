@@ -50,7 +50,7 @@ def test_lq_states_controls_costates_match_analytic(scheme):
     # analytic: u = -lambda, x = lambda (from lambda' = -x and u = -lambda -> x' = -lambda)
     t = tr.time
     np.testing.assert_allclose(tr["u"], -costate(t), atol=1e-8)
-    lam_t, lam = pu.estimate_costates(m)["t"]["x"]
+    lam_t, lam = res.costates["t"]["x"]
     np.testing.assert_allclose(lam, costate(lam_t), atol=1e-8)
     x_exact = np.cosh(T - t) * 0  # closed form of x: x = lambda' ... checked via ODE
     x_exact = -(A * -np.cosh(T - t) + C * A * -np.sinh(T - t))  # x = -lambda'
