@@ -14,12 +14,18 @@ from . import solve as solve_module
 from .solve import solve, solver_available
 from .costate import estimate_costates
 from .plan import PlanSpec, run_plan
-from .driver import solve_hp, HPResult
+from .driver import HPResult, MeshIteration, solve_hp
+from .error import ErrorEstimate, estimate_errors
+from .refine import RefineConfig, refine
+from .warmstart import load_trajectories
+from .horizon import Plan, RollingHorizon, WindowPlan
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Mesh", "Grid", "LGRTransformation", "get_grid", "lgr_sets", "solve",
     "solver_available", "SolveResult", "SolverUnavailable", "Trajectory",
-    "estimate_costates", "PlanSpec", "run_plan", "solve_hp", "HPResult", "__version__",
+    "estimate_costates", "PlanSpec", "run_plan", "solve_hp", "HPResult", "MeshIteration", "ErrorEstimate",
+    "estimate_errors", "RefineConfig", "refine", "load_trajectories", "Plan",
+    "RollingHorizon", "WindowPlan", "__version__",
 ]

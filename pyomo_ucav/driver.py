@@ -19,7 +19,7 @@ from pyomo.core import TransformationFactory
 from .error import estimate_errors, fresh_model as _fresh
 from .mesh import Mesh
 from .refine import RefineConfig, refine
-from .results import SolveResult
+from .results import SolveResult, SolverUnavailable
 from .solve import solve
 from .warmstart import load_trajectories
 
@@ -29,8 +29,14 @@ __all__ = ["solve_hp", "HPResult", "MeshIteration", "WARM_STARTS"]
 
 #: ``'cold'``: the builder's initial values (or the callback) every time;
 #: ``'primal'``: interpolated values, IPOPT's default start;
-#: ``'full'``: values and multipliers, IPOPT's warm start (``mu_init`` 1e-6).
-WARM_STARTS = ("cold", "primal", "full")
+#: ``'full'``: values and multipliers, IPOPT's warm start (``mu_init`` 1e-6);
+#: ``'auto'``: ``'full'`` when the previous mesh was accurate (max error <=
+#: :data:`FULL_WARM_BELOW`), else ``'primal'`` -- multipliers of a coarse mesh
+#: can cost IPOPT more iterations than they save (bench/results_hp.md).
+WARM_STARTS = ("auto", "cold", "primal", "full")
+
+#: previous max error below which ``'auto'`` transfers the multipliers
+FULL_WARM_BELOW = 1e-3
 
 
 @dataclass
@@ -128,27 +134,28 @@ class HPResult:
             self.reason, len(self.history), self.objective,
             self.history[-1].n_collocation if self.history else None)
 
-    def plot(self, path):
+    def plot(self, path, xlim=None):
         """Write a figure: mesh density against time and error per interval, per iteration.
 
         One column per ContinuousSet; top: collocation points per unit of the
         set (``N_k / width_k``), bottom: interval error with the tolerance.
-        Returns the path written.
+        ``xlim``: ``(t0, t1)`` to zoom on part of the span. Returns the path written.
         """
-        return _plot_history(self, path)
+        return _plot_history(self, path, xlim)
 
 
-_HEADER = ("%4s %5s %6s %13s %11s %11s %11s %16s %6s %8s %8s %8s"
+_HEADER = ("%4s %5s %6s %13s %11s %11s %11s %16s %6s %6s %8s %8s %8s"
            % ("iter", "K", "points", "NLP var x con", "max error", "dynamics", "path",
-              "objective", "ipopt", "build s", "solve s", "error s"))
+              "objective", "start", "ipopt", "build s", "solve s", "error s"))
 _RULE = "-" * len(_HEADER)
 
 
 def _row(h: MeshIteration) -> str:
     nlp = "%sx%s" % (h.n_variables, h.n_constraints)
-    return ("%4d %5d %6d %13s %11.3e %11.3e %11.3e %16.10g %6s %8.3f %8.3f %8.3f%s"
+    start = "retry" if h.warm_start.endswith("(retry)") else h.warm_start
+    return ("%4d %5d %6d %13s %11.3e %11.3e %11.3e %16.10g %6s %6s %8.3f %8.3f %8.3f%s"
             % (h.iteration, h.n_intervals, h.n_collocation, nlp, h.max_error, h.max_dynamics,
-               h.max_path, h.objective, h.ipopt_iterations, h.build_time, h.solve_time,
+               h.max_path, h.objective, start, h.ipopt_iterations, h.build_time, h.solve_time,
                h.error_time, "" if h.status == "optimal" else "  " + h.status))
 
 
@@ -195,11 +202,14 @@ def _initialise(model, prev, warm_start, initialize) -> str:
         if initialize is not None:
             initialize(model)
         return "cold"
+    if warm_start == "auto":
+        accurate = max((e.max_error for e in prev[3].values()), default=np.inf) <= FULL_WARM_BELOW
+        warm_start = "full" if accurate else "primal"
     load_trajectories(model, prev[0], previous=prev[1], multipliers=(warm_start == "full"))
     return warm_start
 
 
-def _plot_history(hp, path):
+def _plot_history(hp, path, xlim=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -227,6 +237,8 @@ def _plot_history(hp, path):
         top.set(yscale="log", ylabel="collocation points per unit %s" % name,
                 title="%s: %s after %d meshes" % (name, hp.reason, len(hp.history)))
         bottom.set(yscale="log", ylabel="interval error", xlabel=name)
+        if xlim is not None:
+            bottom.set_xlim(*xlim)
         top.legend(fontsize=7, ncol=2)
         bottom.legend(fontsize=7)
     fig.tight_layout()
@@ -241,6 +253,22 @@ def _span(hp, name):
     """(lower, upper) of set ``name`` from the final result's grid."""
     traj = hp.result.trajectories.get(name) if hp.result is not None else None
     return (traj.grid.lower, traj.grid.upper) if traj is not None else (0.0, 1.0)
+
+
+def _solve(model, solver, options, scaling, warm) -> SolveResult:
+    """:func:`pyomo_ucav.solve`; an exception (e.g. an evaluation error at the
+    starting point) becomes a failed result so the loop keeps its last solution."""
+    t0 = time.perf_counter()
+    try:
+        return solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm)
+    except SolverUnavailable:
+        raise
+    except Exception as err:
+        logger.warning("solve_hp: solve raised %s: %s", type(err).__name__, err)
+        return SolveResult(status="error", message="%s: %s" % (type(err).__name__, err),
+                           solver=solver, objective=float("nan"), iterations=None,
+                           wall_time=time.perf_counter() - t0, n_variables=None,
+                           n_constraints=None)
 
 
 def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
@@ -262,7 +290,7 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
 def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3, 10),
              strategy: str = "curvature", max_iterations: int = 15, solver: str = "cyipopt",
              options: dict | None = None, scheme: str = "LGR", initialize=None, scaling=None,
-             verbose: bool = True, warm_start: str = "full", path_tol: float | None = None,
+             verbose: bool = True, warm_start: str = "auto", path_tol: float | None = None,
              error_measure: str = "integrated", bounds: str = "states",
              refine_options: dict | None = None, callback=None) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
@@ -283,8 +311,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
     scheme : ``'LGR'`` or ``'LGR-flipped'``.
     initialize : ``callable(model)`` run on the first discretised model.
     verbose : print the mesh report line by line.
-    warm_start : ``'full'`` (default), ``'primal'`` or ``'cold'``; see
-        :data:`WARM_STARTS`. A failed ``'full'`` solve is retried ``'primal'``.
+    warm_start : ``'auto'`` (default), ``'full'``, ``'primal'`` or ``'cold'``;
+        see :data:`WARM_STARTS`. A failed ``'full'`` solve is retried ``'primal'``.
     path_tol : tolerance on the relative path violation (default ``tol``).
     error_measure : ``'integrated'`` or ``'defect'`` (:func:`estimate_errors`).
     bounds : which variable bounds count as path constraints: ``'states'``,
@@ -318,15 +346,14 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         model, meshes = _discretise(build, meshes, mesh, scheme)
         warm = _initialise(model, prev, warm_start, initialize)
         t1 = time.perf_counter()
-        res = solve(model, solver=solver, options=options, scaling=scaling,
-                    warm_start=(warm == "full" and solver == "cyipopt"))
+        res = _solve(model, solver, options, scaling, warm == "full" and solver == "cyipopt")
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
             # singular first KKT factorisation); the primal warm start is kept
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
             model, _ = _discretise(build, meshes, mesh, scheme)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
-            res = solve(model, solver=solver, options=options, scaling=scaling)
+            res = _solve(model, solver, options, scaling, False)
         t2 = time.perf_counter()
         errors = estimate_errors(model, build, measure=error_measure, bounds=bounds,
                                  trajectories=res.trajectories) if res.ok else {}

@@ -149,51 +149,119 @@ def _set_derivatives(copy, ds, traj):
                 vd.set_value(float(vals[column[t]]), skip_validation=True)
 
 
-# -- residuals -------------------------------------------------------------------------
-def _match_odes(copy, ds, times):
-    """``{DerivativeVar data: ConstraintData}``: the user's ODE row of each derivative.
+# -- constraint rows at the fine points ---------------------------------------------
+@dataclass
+class _Row:
+    """One constraint at the loaded values: body, bounds (one frame), derivative coefficients."""
 
-    A derivative is matched to the active equality constraint indexed by ``ds``
-    (not a ``_disc_eq`` row) that contains it and no other derivative of the
-    same set; constraints left unmatched are the path constraints.
-    """
-    dvars = ComponentSet()
-    disc = ComponentSet()
-    for d in derivative_vars(copy, ds):
-        disc.add(d.parent_block().component(d.local_name + "_disc_eq"))
-        dvars.update(d.values())
+    body: float
+    lower: float | None
+    upper: float | None
+    equality: bool
+    coefs: list  # [(DerivativeVar data, d body / d it)]
+
+
+def _candidates(copy, ds, times):
+    """Active ConstraintData indexed by ``ds`` at ``times``, except the ``_disc_eq`` rows."""
+    disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq")
+                        for d in derivative_vars(copy, ds))
     times = set(times)
-    odes, path = ComponentMap(), []
+    out = []
     for con in copy.component_objects(Constraint, active=True, descend_into=True):
         loc = time_location(con, ds)
         if loc is None or con in disc:
             continue
-        for idx, cd in con.items():
-            if not cd.active or _split(idx, loc)[1] not in times:
-                continue
-            found = [v for v in identify_variables(cd.body, include_fixed=False) if v in dvars]
-            if cd.equality and len(found) == 1 and found[0] not in odes:
-                odes[found[0]] = cd
-            else:
-                path.append(cd)
+        out.extend(cd for idx, cd in con.items() if cd.active and _split(idx, loc)[1] in times)
+    return out
+
+
+def _rows_numeric(copy, rows, dvars):
+    """Bodies and Jacobian entries through PyNumero's ASL (fast on large expressions)."""
+    from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
+
+    nlp = PyomoNLP(copy)
+    row_of = ComponentMap((c, i) for i, c in enumerate(nlp.get_pyomo_constraints()))
+    dcol = {i: v for i, v in enumerate(nlp.get_pyomo_variables()) if v in dvars}
+    g, lb, ub = nlp.evaluate_constraints(), nlp.constraints_lb(), nlp.constraints_ub()
+    jac = nlp.evaluate_jacobian().tocsr()
+    out = ComponentMap()
+    for cd in rows:
+        i = row_of[cd]
+        sl = slice(jac.indptr[i], jac.indptr[i + 1])
+        coefs = [(dcol[j], float(v)) for j, v in zip(jac.indices[sl], jac.data[sl]) if j in dcol]
+        out[cd] = _Row(float(g[i]), float(lb[i]) if np.isfinite(lb[i]) else None,
+                       float(ub[i]) if np.isfinite(ub[i]) else None, cd.equality, coefs)
+    return out
+
+
+def _rows_symbolic(rows, dvars):
+    """The same by walking the Pyomo expressions (slow on large trees).
+
+    A row that cannot be evaluated at the interpolated values (a log or a
+    square root of a negative overshoot) gets a NaN body: an unknown error.
+    """
+    out = ComponentMap()
+    for cd in rows:
+        found = [v for v in identify_variables(cd.body, include_fixed=False) if v in dvars]
+        try:
+            body = float(value(cd.body))
+            coefs = [(v, float(differentiate(cd.body, wrt=v,
+                                             mode=differentiate.Modes.reverse_numeric)))
+                     for v in found]
+        except (ArithmeticError, ValueError):
+            body, coefs = float("nan"), [(v, float("nan")) for v in found]
+        out[cd] = _Row(body, value(cd.lower), value(cd.upper), cd.equality, coefs)
+    return out
+
+
+def _evaluate(copy, ds, times):
+    """``({DerivativeVar data: (row, coefficient)}, [path rows])`` at the fine points.
+
+    A derivative is matched to the active equality constraint indexed by ``ds``
+    (not a ``_disc_eq`` row) whose only derivative of the set it is: the
+    user's ODE; every other candidate row is a path constraint.
+    """
+    dvars = ComponentSet()
+    for d in derivative_vars(copy, ds):
+        dvars.update(d.values())
+    cands = _candidates(copy, ds, times)
+    try:
+        rows = _rows_numeric(copy, cands, dvars)
+    except Exception as err:  # no ASL, or a model PyNumero cannot take
+        logger.info("estimate_errors: PyNumero unavailable (%s); walking expressions", err)
+        rows = _rows_symbolic(cands, dvars)
+    odes, path = ComponentMap(), []
+    for cd in cands:
+        row = rows[cd]
+        if row.equality and len(row.coefs) == 1 and row.coefs[0][0] not in odes:
+            odes[row.coefs[0][0]] = (cd, row)
+        else:
+            path.append((cd, row))
     return odes, path
 
 
-def _residual(cd, dvar) -> float:
-    """``dX/dt - f`` from an ODE row ``g(dX/dt, ...) = c``: ``(body - c) / (d body / d dX/dt)``."""
-    coef = differentiate(cd.body, wrt=dvar, mode=differentiate.Modes.reverse_numeric)
-    if coef == 0:
+def _residual(row, coef) -> float:
+    """``dX/dt - f`` from an ODE row ``g(dX/dt, ...) = c``: ``(g - c) / (dg / d dX/dt)``.
+
+    NaN (an unknown, hence refined, error) when the row cannot be evaluated or
+    does not depend on the derivative there.
+    """
+    if not coef or not np.isfinite(coef):
         return float("nan")
-    return (value(cd.body) - value(cd.upper)) / coef
+    return (row.body - row.upper) / coef
 
 
-def _violation(lower, body, upper) -> float:
-    """Relative violation beyond the bounds, ``/ (1 + |bound|)``."""
+def _violation(lower, body, upper, scale_lower=None, scale_upper=None) -> float:
+    """Violation beyond the bounds, relative to ``1 + |bound|`` (inf if unknown)."""
+    if not np.isfinite(body):
+        return float("inf")
     v = 0.0
     if lower is not None and body < lower:
-        v = max(v, (lower - body) / (1.0 + abs(lower)))
+        ref = lower if scale_lower is None else scale_lower
+        v = max(v, (lower - body) / (1.0 + abs(ref)))
     if upper is not None and body > upper:
-        v = max(v, (body - upper) / (1.0 + abs(upper)))
+        ref = upper if scale_upper is None else scale_upper
+        v = max(v, (body - upper) / (1.0 + abs(ref)))
     return v
 
 
@@ -218,67 +286,82 @@ def curvature_ratio(tau, values, samples: int = CURVATURE_SAMPLES) -> float:
 
 
 # -- the estimate ---------------------------------------------------------------------------
+def _residuals(copy, ds, odes, colloc_map) -> dict:
+    """``{state key: {t: dX/dt - f}}`` at the fine collocation points (eq 34)."""
+    states = {}
+    for d in derivative_vars(copy, ds):
+        loc = time_location(d, ds)
+        state = d.get_state_var()
+        for idx, vd in d.items():
+            rest, t = _split(idx, loc)
+            hit = odes.get(vd)
+            if hit is None and t not in colloc_map:
+                continue  # the non-collocated end carries no residual
+            res = states.setdefault(_key(state.name, rest), {})
+            res[t] = float("nan") if hit is None else _residual(hit[1], hit[1].coefs[0][1])
+    for key in [k for k, r in states.items() if all(np.isnan(v) for v in r.values())]:
+        logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
+                       "its error is not estimated", key, ds.name)
+        del states[key]
+    return states
+
+
+def _dynamics_errors(grid, colloc, states, scale):
+    """Per state, (K,) integrated ``|(h/2) A r|`` and defect ``|(h/2) r|``, relative."""
+    K = grid.mesh.intervals
+    integrated = {key: np.zeros(K) for key in states}
+    defect = {key: np.zeros(K) for key in states}
+    for k in range(K):
+        # X_{2..} = X_1 + (h/2) A F with A = D[:, 1:]^-1 (both orientations)
+        A = np.linalg.inv(grid.diff[k][:, 1:])
+        h2 = grid.half_widths[k]
+        for key, res in states.items():
+            r = np.array([res.get(float(t), np.nan) for t in colloc[k]])
+            if not np.all(np.isfinite(r)):  # not evaluable there: refine
+                integrated[key][k] = defect[key][k] = np.inf
+                continue
+            integrated[key][k] = np.abs(h2 * (A @ r)).max() / scale[key]
+            defect[key][k] = np.abs(h2 * r).max() / scale[key]
+    return integrated, defect
+
+
+def _path_errors(path_rows, ds, interval_of, K) -> np.ndarray:
+    """(K,) relative violation of the path constraints at the fine points (eq 35)."""
+    path = np.zeros(K)
+    for cd, row in path_rows:
+        t = _split(cd.index(), time_location(cd.parent_component(), ds))[1]
+        # bounds as written by the user set the scale (PyNumero shifts constants)
+        v = _violation(row.lower, row.body, row.upper, value(cd.lower), value(cd.upper))
+        k = interval_of[t]
+        path[k] = max(path[k], v)
+    return path
+
+
 def _estimate_set(model_ds, copy_ds, copy, traj, measure, bounds):
     """The :class:`ErrorEstimate` of one set."""
     g_old, g = get_grid(model_ds), get_grid(copy_ds)
     K = g.mesh.intervals
     colloc = [g.support[k][g.collocated[k]] for k in range(K)]
-    times = np.concatenate(colloc)
-    odes, path_rows = _match_odes(copy, copy_ds, times)
-    states = {}  # state key -> {t: residual}
-    for d in derivative_vars(copy, copy_ds):
-        loc = time_location(d, copy_ds)
-        state = d.get_state_var()
-        for idx, vd in d.items():
-            cd = odes.get(vd)
-            rest, t = _split(idx, loc)
-            key = _key(state.name, rest)
-            if cd is None:
-                if t in g.colloc_map:
-                    states.setdefault(key, {})[t] = float("nan")
-                continue
-            states.setdefault(key, {})[t] = _residual(cd, vd)
-    unmatched = [k for k, r in states.items() if all(np.isnan(v) for v in r.values())]
-    for key in unmatched:
-        logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
-                       "its error is not estimated", key, copy_ds.name)
-        del states[key]
-    scale = {key: 1.0 + float(np.nanmax(np.abs(traj.values[key]))) for key in states}
-    half = g.half_widths
-    per_state_int = {key: np.zeros(K) for key in states}
-    per_state_def = {key: np.zeros(K) for key in states}
-    for k in range(K):
-        # X_{2..} = X_1 + (h/2) A F with A = D[:, 1:]^-1 (both orientations)
-        A = np.linalg.inv(g.diff[k][:, 1:])
-        for key, res in states.items():
-            r = np.array([res.get(float(t), np.nan) for t in colloc[k]])
-            r = np.nan_to_num(r, nan=0.0)
-            per_state_int[key][k] = np.abs(half[k] * (A @ r)).max() / scale[key]
-            per_state_def[key][k] = np.abs(half[k] * r).max() / scale[key]
-    path = np.zeros(K)
     interval_of = {float(t): k for k in range(K) for t in colloc[k]}
-    for cd in path_rows:
-        loc = time_location(cd.parent_component(), copy_ds)
-        t = _split(cd.index(), loc)[1]
-        v = _violation(value(cd.lower), value(cd.body), value(cd.upper))
-        path[interval_of[t]] = max(path[interval_of[t]], v)
+    odes, path_rows = _evaluate(copy, copy_ds, list(interval_of))
+    states = _residuals(copy, copy_ds, odes, g.colloc_map)
+    scale = {key: 1.0 + float(np.nanmax(np.abs(traj.values[key]))) for key in states}
+    integrated, defect = _dynamics_errors(g, colloc, states, scale)
+    path = _path_errors(path_rows, copy_ds, interval_of, K)
     if bounds != "none":
         _bound_violations(copy, copy_ds, interval_of, bounds, traj, path)
-    chosen = per_state_int if measure == "integrated" else per_state_def
-    keys = list(states)
-    worst, ratio = [], np.ones(K)
-    for k in range(K):
-        if not keys:
-            worst.append(None)
-            continue
-        wk = max(keys, key=lambda s: chosen[s][k])
-        worst.append(wk)
-        ratio[k] = _interval_curvature(traj, wk, g_old, k)
-    stack = lambda d: np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)  # noqa: E731
+    chosen = integrated if measure == "integrated" else defect
+    worst = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
+    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k)
+                      for k, w in enumerate(worst)])
+
+    def stack(d):
+        return np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)
+
     return ErrorEstimate(
         set_name=model_ds.name, mesh=g_old.mesh, measure=measure,
-        integrated=stack(per_state_int), defect=stack(per_state_def), path=path,
-        per_state=chosen, worst_state=worst, curvature_ratio=ratio,
+        integrated=stack(integrated), defect=stack(defect), path=path, per_state=chosen,
+        worst_state=worst, curvature_ratio=ratio,
         points=[g.support[k][1:] for k in range(K)], scale=scale)
 
 

@@ -17,7 +17,8 @@ from pyomo.dae import ContinuousSet
 from .mesh import Grid
 from .quadrature import interpolation_matrix
 
-__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories"]
+__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories",
+           "scalar_values"]
 
 
 class SolverUnavailable(RuntimeError):
@@ -102,6 +103,7 @@ class SolveResult:
     wall_time : seconds spent in the solve call.
     n_variables, n_constraints : NLP size.
     trajectories : ``{set name: Trajectory}`` for every LGR-discretised set.
+    scalars : ``{name: value}`` of every scalar Var (e.g. a free final time).
     costates : ``{set name: {state key: (times, costate)}}`` at the
         collocation times (and t_f for 'LGR'), from the collocation
         multipliers (:func:`pyomo_ucav.costate.estimate_costates`).
@@ -117,6 +119,7 @@ class SolveResult:
     n_constraints: int | None
     trajectories: dict = field(default_factory=dict)
     costates: dict = field(default_factory=dict)
+    scalars: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -134,6 +137,12 @@ class SolveResult:
         return ("SolveResult(status=%s, objective=%.10g, iterations=%s, wall=%.3fs, "
                 "nlp=%sx%s)" % (self.status, self.objective, self.iterations,
                                 self.wall_time, self.n_variables, self.n_constraints))
+
+
+def scalar_values(model) -> dict:
+    """``{name: value}`` of every non-indexed Var of ``model``."""
+    return {v.name: v.value for v in model.component_objects(Var, descend_into=True)
+            if not v.is_indexed()}
 
 
 def extract_trajectories(model) -> dict:
@@ -163,8 +172,10 @@ def _extrapolate_noncollocated(traj: Trajectory) -> None:
     if not loose:
         return
     where = [int(np.flatnonzero(traj.time == t)[0]) for t in loose]
+    others = np.ones(traj.time.size, dtype=bool)
+    others[where] = False
     for key, vals in traj.values.items():
-        if key not in traj.states and np.all(np.isfinite(vals)):
+        if key not in traj.states and np.all(np.isfinite(vals[others])):
             vals[where] = traj.evaluate(key, loose)
 
 

@@ -25,9 +25,10 @@ import numpy as np
 from pyomo.core import Constraint, Objective, Suffix, Var, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
-from .results import SolveResult, SolverUnavailable, extract_trajectories
+from .results import SolveResult, SolverUnavailable, extract_trajectories, scalar_values
 from .costate import estimate_costates
 from .scaling import apply_scaling
+from .transformation import fill_noncollocated
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -121,12 +122,15 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
         out = _solve_factory(model, solver, options, tee)
     wall = time.perf_counter() - t0
     status, message, iterations, nx, ng = out
+    trajectories = extract_trajectories(model)
+    if status in ("optimal", "acceptable"):
+        fill_noncollocated(model, trajectories)
     obj = next(model.component_data_objects(Objective, active=True), None)
     objective = float(value(obj)) if obj is not None else float("nan")
     result = SolveResult(
         status=status, message=message, solver=solver, objective=objective,
         iterations=iterations, wall_time=wall, n_variables=nx, n_constraints=ng,
-        trajectories=extract_trajectories(model),
+        trajectories=trajectories, scalars=scalar_values(model),
         costates=estimate_costates(model) if status in ("optimal", "acceptable") else {})
     if not result.ok:
         logger.warning("solve ended with status %r: %s", status, message)
@@ -137,7 +141,10 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
-    nlp = PyomoNLP(model)
+    try:
+        nlp = PyomoNLP(model)
+    except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
+        return "error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0, None, None
     counter = {"iter": 0}
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
@@ -148,7 +155,11 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
             progress(iter_count, obj_value, inf_pr)
         return deadline is None or time.perf_counter() < deadline
 
-    problem = CyIpoptNLP(nlp, intermediate_callback=intermediate)
+    try:
+        problem = CyIpoptNLP(nlp, intermediate_callback=intermediate)
+    except Exception as err:
+        return "error", "evaluation at the initial point failed: %s: %s" % (
+            type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints()
     obj_s, x_s, g_s = problem.scaling_factors()
     if any(s is not None for s in (obj_s, x_s, g_s)):
         problem.set_problem_scaling(

@@ -19,19 +19,25 @@ The transcription (paper eqs 26-33), interval ``k`` of half-width ``h_k/2``:
 What holds at the non-collocated point (``t_K`` for ``'LGR'``, ``t_0`` for
 ``'LGR-flipped'``): the state there is the polynomial's end value, so
 boundary conditions and every state-only constraint hold at it exactly. No
-collocation equation is written there: the DerivativeVar value and any control
-value at that point are free NLP variables that only the user's own
-constraints at that time tie down (as in pyomo.dae's ``LAGRANGE-RADAU`` at
-``t_0``). They are not part of any interpolating polynomial; the control
-polynomial of an interval passes through its ``N_k`` collocation values.
+collocation equation is written there, so every constraint that uses a
+derivative variable at that time (the user's ODE there) is deactivated
+(listed in ``disc_info['ucav_deactivated']``): it would only tie a free
+derivative to a free control, a singular direction of the KKT matrix. Path
+constraints on controls at that time stay active with the control value
+there a free NLP variable; it is not part of any interpolating polynomial
+(an interval's control polynomial passes through its ``N_k`` collocation
+values).
 """
 from __future__ import annotations
 
 import logging
+
+import numpy as np
 from collections.abc import Mapping
 
 from pyomo.common.config import ConfigDict, ConfigValue, In
-from pyomo.common.collections import ComponentMap
+from pyomo.common.collections import ComponentMap, ComponentSet
+from pyomo.core.expr.visitor import identify_variables
 from pyomo.core import Constraint, Expression, TransformationFactory, Var
 from pyomo.core.base.transformation import Transformation
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
@@ -46,6 +52,8 @@ __all__ = ["LGRTransformation", "get_grid", "lgr_sets"]
 
 #: key under which the Grid is stored in ``ContinuousSet.get_discretization_info()``
 GRID_KEY = "ucav_grid"
+#: key of the list of constraint names deactivated at non-collocated times
+DEACTIVATED_KEY = "ucav_deactivated"
 
 
 def get_grid(ds) -> Grid:
@@ -149,15 +157,17 @@ class LGRTransformation(Transformation):
             GRID_KEY: grid,
         })
         expand_components(model)
+        derivs = []
         for d in list(model.component_objects(DerivativeVar, descend_into=True)):
             wrts = d.get_continuousset_list()
-            if ds not in wrts:
+            if not any(s is ds for s in wrts):
                 continue
             if sum(1 for s in wrts if s is ds) > 1:
                 raise DAE_Error(
                     "DerivativeVar '%s' is a higher-order derivative; pyomo_ucav.lgr "
                     "supports first-order systems only: introduce an extra state" % d.name)
             self._add_collocation_equations(d, ds, grid)
+            derivs.append(d)
             if d.is_fully_discretized():
                 block = d.parent_block()
                 block.reclassify_component_type(d, Var)
@@ -165,6 +175,40 @@ class LGRTransformation(Transformation):
                 if lst is None:
                     block._pyomo_dae_reclassified_derivativevars = lst = []
                 lst.append(d)
+        info[DEACTIVATED_KEY] = self._deactivate_loose_derivatives(model, ds, grid, derivs)
+
+    @staticmethod
+    def _deactivate_loose_derivatives(model, ds, grid, derivs):
+        """Deactivate constraints that use a derivative at a non-collocated time.
+
+        No collocation equation defines the derivative there, so a constraint
+        using it (typically the user's ODE at t_f) would only tie a free
+        derivative to a free control: a zero-curvature direction that makes
+        the KKT matrix singular. Returns the names of what was deactivated.
+        """
+        loose = set(grid.non_collocated)
+        if not loose or not derivs:
+            return []
+        dvars = ComponentSet()
+        for d in derivs:
+            loc = d.get_state_var()._contset[ds]
+            for idx, vd in d.items():
+                if _index_tuple(idx)[loc] in loose:
+                    dvars.add(vd)
+        names = []
+        for con in model.component_objects(Constraint, active=True, descend_into=True):
+            if not con.is_indexed() or con.local_name.endswith("_disc_eq"):
+                continue
+            sets = list(con.index_set().subsets()) if con.index_set().dimen != 1 else [con.index_set()]
+            loc = next((i for i, st in enumerate(sets) if st is ds), None)
+            if loc is None:
+                continue
+            for idx, cd in con.items():
+                if _index_tuple(idx)[loc] in loose and cd.active and any(
+                        v in dvars for v in identify_variables(cd.body, include_fixed=True)):
+                    cd.deactivate()
+                    names.append(cd.name)
+        return names
 
     @staticmethod
     def _add_collocation_equations(d, ds, grid):
@@ -182,7 +226,8 @@ class LGRTransformation(Transformation):
             k, row = hit
             coef = grid.diff[k][row]
             pts = grid.support[k]
-            lhs = sum(c * state[idx[:loc] + (float(p),) + idx[loc + 1:]]
+            # plain floats: numpy-float x VarData takes a slow numpy path
+            lhs = sum(float(c) * state[idx[:loc] + (float(p),) + idx[loc + 1:]]
                       for c, p in zip(coef, pts))
             return lhs == half[k] * d[idx]
 
@@ -246,3 +291,69 @@ def state_keys(model, ds) -> set:
     for d in derivative_vars(model, ds):
         keys.update(_series(d.get_state_var(), ds, []).keys())
     return keys
+
+
+def fill_noncollocated(model, trajectories) -> int:
+    """Give the variables left out of the NLP at non-collocated times their polynomial value.
+
+    After a solve, a control (or derivative) at ``t_f`` (``'LGR'``) that no
+    active constraint uses keeps a stale value; it is set to its interval's
+    polynomial extrapolated there (a derivative: the derivative of its state
+    polynomial), so that reading ``m.u[t_f].value`` gives the reported value.
+    Variables the NLP did use keep the solver's value. Returns how many were set.
+    """
+    from .quadrature import interpolation_derivative_matrix
+    from .results import _key
+
+    count = 0
+    for ds in lgr_sets(model):
+        grid, traj = get_grid(ds), trajectories.get(ds.name)
+        loose = set(grid.non_collocated)
+        if traj is None or not loose:
+            continue
+        used = ComponentSet()
+        for con in model.component_data_objects(Constraint, active=True, descend_into=True):
+            idx = con.index()
+            parent = con.parent_component()
+            if parent.is_indexed() and _has(parent, ds) and not (
+                    set(_index_tuple(idx)) & loose):
+                continue
+            used.update(identify_variables(con.body, include_fixed=False))
+        for var in model.component_objects(Var, descend_into=True):
+            if not var.is_indexed() or not _has(var, ds):
+                continue
+            loc = next(i for i, st in enumerate(_subsets(var)) if st is ds)
+            state_of = var.get_state_var() if isinstance(var, DerivativeVar) else None
+            for idx, vd in var.items():
+                it = _index_tuple(idx)
+                t = it[loc]
+                if t not in loose or vd.fixed or vd in used:
+                    continue
+                rest = it[:loc] + it[loc + 1:]
+                if state_of is not None:
+                    key = _key(state_of.name, rest)
+                    k = int(grid.mesh.interval_of((t - grid.lower) / (grid.upper - grid.lower)))
+                    ys = traj.values[key][[int(np.flatnonzero(traj.time == p)[0])
+                                           for p in grid.support[k]]]
+                    s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
+                    val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys
+                                / grid.half_widths[k])
+                else:
+                    key = _key(var.name, rest)
+                    if key in traj.states:
+                        continue
+                    val = float(traj.evaluate(key, [t])[0])
+                if np.isfinite(val):
+                    vd.set_value(val, skip_validation=True)
+                    count += 1
+    return count
+
+
+def _has(component, ds) -> bool:
+    """Whether ``ds`` indexes ``component`` (by identity: equal sets compare equal)."""
+    return any(s is ds for s in _subsets(component))
+
+
+def _subsets(component):
+    index = component.index_set()
+    return list(index.subsets()) if index.dimen != 1 else [index]

@@ -7,9 +7,9 @@ a previous solution:
 * primal values: every Var indexed by an LGR set is given the previous
   interpolating polynomials (eqs 26-27) at the new node times -- a state
   through its ``N_k + 1`` support values, every other variable through its
-  ``N_k`` collocation values; keys match by name (``'x'``, ``'x[2]'``). A
-  non-state at a non-collocated time (``t_f`` for ``'LGR'``) keeps its old value
-  there, since no polynomial passes through it;
+  ``N_k`` collocation values (extrapolated to a non-collocated end, as
+  :class:`~pyomo_ucav.results.Trajectory` does); keys match by name
+  (``'x'``, ``'x[2]'``);
 * Vars not indexed by an LGR set (a free final time ``tf``, parameters) are
   copied by name from the previous model;
 * multipliers (optional) for IPOPT's warm start. A multiplier of a constraint
@@ -128,7 +128,7 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
 
 
 def _weights(grid: Grid, composite: bool) -> np.ndarray:
-    """Quadrature weight at each of ``grid.points`` (``w_i h_k/2`` or ``w_i``); NaN if not collocated."""
+    """Weight ``w_i h_k/2`` (composite) or ``w_i`` at each grid point, else NaN."""
     out = np.full(len(grid.points), np.nan)
     column = {float(p): i for i, p in enumerate(grid.points)}
     for k in range(grid.mesh.intervals):
@@ -154,13 +154,7 @@ class _SetMap:
         """``series`` over the old points -> values over the new points."""
         if is_state:
             return self.state @ series
-        out = self.control @ np.nan_to_num(series)
-        # no polynomial passes through a non-collocated point: keep its own value
-        for t, i in self.column.items():
-            j = self.old_column.get(t)
-            if j is not None and not self.old_colloc[j] and np.isfinite(series[j]):
-                out[i] = series[j]
-        return out
+        return self.control @ np.where(self.old_colloc, np.nan_to_num(series), 0.0)
 
     def move_multipliers(self, old_vals: np.ndarray, composite: bool,
                          linear: bool) -> np.ndarray:

@@ -1,0 +1,394 @@
+"""hp driver, error estimate and warm starts, against published and analytic optima.
+
+Problems: the hyper-sensitive problem (J* = 3.36206, algorithms.md §3.1), Bryson-Denham
+with x <= 1/9 (J* = 4, §3.4), and a smooth LQ problem x' = a x + u whose J* = ½ λ(0)
+follows from the Hamiltonian system (tests/hp_problems.py, §2.1).
+"""
+import numpy as np
+import pyomo.environ as pyo
+import pytest
+from scipy.linalg import expm
+
+import pyomo_ucav as pu
+import pyomo_ucav.error as error_mod
+from pyomo_ucav.driver import HPResult, solve_hp
+from pyomo_ucav.error import estimate_errors
+from pyomo_ucav.warmstart import interpolation_operator, load_trajectories
+
+from .conftest import requires_cyipopt
+from .hp_problems import benchmark, bryson_denham_indexed, lq, lq_optimum, two_sets
+
+pytestmark = requires_cyipopt
+
+HS = benchmark("hypersensitive")
+BD = benchmark("bryson_denham")
+
+
+def discretised(build, mesh, scheme="LGR"):
+    m = build()
+    pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh={"t": mesh}, scheme=scheme)
+    return m
+
+
+def solved(build, mesh, initialize=None, **opts):
+    m = discretised(build, mesh)
+    if initialize is not None:
+        initialize(m)
+    res = pu.solve(m, options=opts)
+    assert res.ok, res
+    return m, res
+
+
+# -- the driver on the three problems ----------------------------------------------------------
+@pytest.fixture(scope="module", params=["curvature", "ph"])
+def hypersensitive_hp(request):
+    return solve_hp(HS.build, tol=1e-6, strategy=request.param, initialize=HS.initialize,
+                    verbose=False)
+
+
+def test_hypersensitive_converges_to_published_optimum(hypersensitive_hp):
+    hp = hypersensitive_hp
+    assert hp.converged, hp.table()
+    assert hp.history[-1].max_error <= 1e-6
+    # J* = 3.36206 (GPOPS-II, pycollo's rtol 1e-5); asymptotic 3.3620569
+    assert hp.objective == pytest.approx(HS.objective, rel=1e-5)
+    assert hp.objective == pytest.approx(3.3620569, rel=2e-6)
+
+
+def test_hypersensitive_mesh_concentrates_at_both_ends(hypersensitive_hp):
+    mesh = hypersensitive_hp.mesh
+    mid = (np.asarray(mesh.breakpoints[:-1]) + mesh.breakpoints[1:]) / 2
+    density = np.asarray(mesh.degrees) / mesh.widths
+    left, right = density[mid < 1e-3], density[mid > 1 - 1e-3]
+    middle = density[np.abs(mid - 0.5) < 0.2]
+    assert left.size and right.size and middle.size
+    # boundary layers of width ~1e-3 of the span at each end: far denser than the middle
+    assert left.max() > 1e3 * middle.max() and right.max() > 1e3 * middle.max()
+    assert mesh.widths[0] < 1e-4 and mesh.widths[-1] < 1e-4
+
+
+def test_hypersensitive_objective_converges(hypersensitive_hp):
+    err = [abs(h.objective - HS.objective) for h in hypersensitive_hp.history]
+    assert err[-1] < 1e-4 < err[0]
+    assert err[-1] < 1e-3 * err[0]
+
+
+@pytest.mark.parametrize("strategy", ["curvature", "ph"])
+def test_bryson_denham_subdivides_near_corners(strategy):
+    hp = solve_hp(BD.build, tol=1e-6, strategy=strategy, initialize=BD.initialize, verbose=False)
+    assert hp.converged, hp.table()
+    assert hp.objective == pytest.approx(BD.objective, rel=1e-5)  # J* = 4/(9 l) = 4
+    mesh = hp.mesh
+    widths = mesh.widths
+    # the corners of u at t = 1/3 and 2/3 lie in the narrowest intervals ...
+    for corner in (1.0 / 3.0, 2.0 / 3.0):
+        k = int(mesh.interval_of(corner))
+        assert widths[k] <= 1.0 / 16.0, (corner, mesh)
+    # ... while the smooth arcs near t = 0, 1/2 and 1 keep wide ones
+    for smooth in (0.05, 0.95):
+        assert widths[int(mesh.interval_of(smooth))] >= 0.25 - 1e-12, mesh
+    assert mesh.intervals > 4  # it did subdivide
+    # the first mesh violates x <= 1/9 between the nodes; the last does not
+    assert hp.history[0].max_path > 1e-6 >= hp.history[-1].max_path
+
+
+@pytest.mark.parametrize("strategy", ["curvature", "ph"])
+def test_smooth_problem_raises_degree(strategy):
+    J = lq_optimum()
+    hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 4), tol=1e-8, strategy=strategy, verbose=False)
+    assert hp.converged, hp.table()
+    assert hp.mesh.intervals == 2  # no split: p-refinement only
+    assert max(hp.mesh.degrees) > 4
+    assert hp.objective == pytest.approx(J, rel=1e-10)
+    err = [abs(h.objective - J) for h in hp.history]
+    assert all(b < a for a, b in zip(err, err[1:])), err
+
+
+def test_smooth_problem_curvature_from_three_points():
+    hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-9, strategy="curvature", verbose=False)
+    assert hp.converged and hp.mesh.intervals == 2
+    assert hp.objective == pytest.approx(lq_optimum(), rel=1e-12)
+
+
+@pytest.mark.parametrize("node_range", [(2, 3), (3, 5), (5, 8), (8, 12)])
+def test_paper_node_ranges(node_range):
+    """The paper's node ranges (section 5.2.2) on Bryson-Denham."""
+    lo, hi = node_range
+    hp = solve_hp(BD.build, mesh=pu.Mesh.uniform(4, lo), tol=1e-5, degree_range=node_range,
+                  initialize=BD.initialize, verbose=False, max_iterations=12)
+    assert hp.converged, hp.table()
+    for h in hp.history:
+        assert all(lo <= n <= hi for _, degrees in h.meshes.values() for n in degrees)
+    assert hp.objective == pytest.approx(BD.objective, rel=1e-4)
+
+
+def test_two_sets_refined_independently():
+    meshes = {"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh.uniform(1, 3)}
+    hp = solve_hp(two_sets, mesh=meshes, tol=1e-8, verbose=False)
+    assert hp.converged
+    assert set(hp.meshes) == {"t1", "t2"} and set(hp.errors) == {"t1", "t2"}
+    assert hp.objective == pytest.approx(lq_optimum(a=1.0) + lq_optimum(a=-1.0), rel=1e-10)
+    with pytest.raises(ValueError, match="set name"):
+        solve_hp(two_sets, mesh=pu.Mesh.uniform(2, 3), verbose=False)
+
+
+def test_indexed_states_and_var_bounds():
+    """s[i, t] keys and a state Var bound as the path constraint give Bryson-Denham's J*."""
+    hp = solve_hp(bryson_denham_indexed, tol=1e-6, verbose=False)
+    assert hp.converged
+    assert hp.objective == pytest.approx(4.0, rel=1e-5)
+    assert hp.history[0].max_path > 1e-6  # the bound x <= 1/9 is checked between nodes
+    assert set(hp.errors["t"].per_state) == {"s[1]", "s[2]"}
+
+
+def test_model_instead_of_builder_is_cloned():
+    model = lq()
+    hp = solve_hp(model, mesh=pu.Mesh.uniform(2, 4), tol=1e-8, verbose=False)
+    assert hp.converged and hp.objective == pytest.approx(lq_optimum(), rel=1e-10)
+    assert model.t.get_discretization_info() == {}  # the given model stays undiscretised
+
+
+# -- stopping reasons, history, report -----------------------------------------------------------
+def test_max_iterations_and_history():
+    hp = solve_hp(HS.build, tol=1e-6, max_iterations=2, initialize=HS.initialize, verbose=False)
+    assert hp.reason == "max_iterations" and len(hp.history) == 2
+    h = hp.history[1]
+    assert h.iteration == 1 and h.n_collocation == sum(hp.mesh.degrees)
+    assert h.n_variables > hp.history[0].n_variables and h.ipopt_iterations > 0
+    assert h.build_time > 0 and h.solve_time > 0 and h.error_time > 0
+    assert hp.result is not None and hp.model is not None
+    assert hp.result.objective == pytest.approx(h.objective)
+
+
+def test_solve_failure_keeps_last_good_solution():
+    state = {"fail": False}
+
+    def build():
+        m = lq()
+        if state["fail"]:  # an infeasible model from the second mesh on
+            m.z = pyo.Var()
+            m.z_lo = pyo.Constraint(expr=m.z >= 1)
+            m.z_hi = pyo.Constraint(expr=m.z <= 0)
+        return m
+
+    def callback(row):
+        state["fail"] = True
+
+    hp = solve_hp(build, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False, callback=callback)
+    assert hp.reason == "solve_failed"
+    assert len(hp.history) == 2 and hp.history[1].status != "optimal"
+    assert hp.result.ok and hp.meshes["t"] == pu.Mesh.uniform(2, 3)  # the first, good one
+    assert hp.model.component("z") is None
+
+
+def test_callback_stops():
+    hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False,
+                  callback=lambda row: True)
+    assert hp.reason == "callback" and len(hp.history) == 1
+
+
+def test_verbose_table_and_plot(tmp_path, capsys):
+    hp = solve_hp(BD.build, tol=1e-4, initialize=BD.initialize, verbose=True)
+    out = capsys.readouterr().out
+    assert "max error" in out and "converged after" in out
+    assert len(hp.table().splitlines()) == len(hp.history) + 2
+    path = hp.plot(tmp_path / "mesh.png")
+    assert path.exists() and path.stat().st_size > 10_000
+    assert isinstance(hp, HPResult) and "converged" in str(hp)
+
+
+def test_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="warm_start"):
+        solve_hp(lq, warm_start="hot", verbose=False)
+    with pytest.raises(ValueError, match="strategy"):
+        solve_hp(lq, strategy="h", verbose=False)
+    with pytest.raises(TypeError, match="callable"):
+        solve_hp(42, verbose=False)
+
+
+# -- warm starts ----------------------------------------------------------------------------------
+def test_interpolation_operator_is_exact_on_the_grid():
+    m = discretised(lq, pu.Mesh([0, 0.3, 1], [4, 6]))
+    grid = pu.get_grid(m.t)
+    op = interpolation_operator(grid, grid.points, "state").toarray()
+    np.testing.assert_allclose(op, np.eye(len(grid.points)), atol=1e-14)
+    # a cubic is reproduced exactly by the degree-4/6 polynomials, derivative too
+    f = grid.points ** 3 - grid.points
+    t = np.linspace(0, 1, 37)
+    np.testing.assert_allclose(interpolation_operator(grid, t, "state") @ f, t ** 3 - t,
+                               atol=1e-13)
+    np.testing.assert_allclose(interpolation_operator(grid, t, "derivative") @ f, 3 * t ** 2 - 1,
+                               atol=1e-11)
+
+
+def test_reload_on_the_same_mesh_is_exact():
+    mesh = pu.Mesh.uniform(16, 4)
+    a, ra = solved(HS.build, mesh, HS.initialize)
+    b = discretised(HS.build, mesh)
+    report = load_trajectories(b, ra, previous=a)
+    assert report.missing == 0 and report.values > 0
+    reloaded = pu.results.extract_trajectories(b)["t"]
+    for key, vals in ra.trajectory.values.items():
+        np.testing.assert_allclose(reloaded[key], vals, rtol=1e-12, atol=1e-12, err_msg=key)
+    res = pu.solve(b, warm_start=True)
+    # at most the free non-collocated pair (u, dx/dt at t_f) to re-tie
+    assert res.ok and res.iterations <= 2
+
+
+@pytest.mark.parametrize("problem, warm", [("goddard", "full"), ("brachistochrone", "full"),
+                                           ("bryson_denham", "full")])
+def test_warm_start_beats_cold_start_on_the_same_mesh(problem, warm):
+    """Measured (16x4 -> 16x6): Goddard 24 -> 16, brachistochrone 22 -> 15,
+    Bryson-Denham 14 -> 9 IPOPT iterations. A primal-only warm start gains little
+    here (IPOPT's barrier start pushes the point off its bounds again)."""
+    bench = benchmark(problem)
+    coarse, fine = pu.Mesh.uniform(16, 4), pu.Mesh.uniform(16, 6)
+    a, ra = solved(bench.build, coarse, bench.initialize)
+    cold = pu.solve(discretised_init(bench, fine))
+    b = discretised(bench.build, fine)
+    load_trajectories(b, ra, previous=a, multipliers=(warm == "full"))
+    hot = pu.solve(b, warm_start=(warm == "full"))
+    assert cold.ok and hot.ok
+    assert hot.objective == pytest.approx(cold.objective, rel=1e-6)  # IPOPT tol 1e-8
+    assert hot.iterations < 0.8 * cold.iterations, (hot.iterations, cold.iterations)
+
+
+def discretised_init(bench, mesh):
+    m = discretised(bench.build, mesh)
+    if bench.initialize is not None:
+        bench.initialize(m)
+    return m
+
+
+@pytest.mark.parametrize("warm", ["primal", "full", "auto"])
+def test_warm_started_hp_run_needs_fewer_iterations(warm):
+    kw = dict(tol=1e-6, verbose=False, initialize=BD.initialize)
+    cold = solve_hp(BD.build, warm_start="cold", **kw)
+    hot = solve_hp(BD.build, warm_start=warm, **kw)
+    assert cold.converged and hot.converged
+    assert [h.meshes for h in hot.history] == [h.meshes for h in cold.history]
+    total = lambda hp: sum(h.ipopt_iterations for h in hp.history[1:])  # noqa: E731
+    assert total(hot) < total(cold), (total(hot), total(cold))
+
+
+def test_multipliers_move_as_quadrature_densities():
+    """Transferred duals of the ODE and collocation rows match the solved ones on a new mesh."""
+    a, ra = solved(lq, pu.Mesh.uniform(2, 6), tol=1e-12)
+    b = discretised(lq, pu.Mesh([0, 0.2, 0.6, 1], [7, 5, 8]))  # other widths and degrees
+    report = load_trajectories(b, ra, previous=a)
+    assert report.duals > 0
+    guess = {c.name: b.dual[c] for c in b.dual}
+    assert pu.solve(b, options={"tol": 1e-12}).ok
+    for name in ("ode", "dxdt_disc_eq"):
+        con = b.component(name)
+        g = np.array([guess[c.name] for c in con.values() if c.name in guess])
+        s = np.array([b.dual[c] for c in con.values() if c.name in guess])
+        assert np.abs(g - s).max() < 1e-3 * np.abs(s).max(), name
+
+
+def test_scalar_variables_are_copied():
+    def build():
+        m = lq()
+        m.z = pyo.Var(initialize=0.0)
+        m.z_def = pyo.Constraint(expr=m.z == m.x[1.0])
+        return m
+
+    a, ra = solved(build, pu.Mesh.uniform(2, 4))
+    b = discretised(build, pu.Mesh.uniform(3, 5))
+    assert load_trajectories(b, ra, previous=a).scalars == 1
+    assert b.z.value == pytest.approx(a.z.value, rel=1e-14) and b.z.value != 0.0
+    assert b.dual[b.z_def] == pytest.approx(a.dual[a.z_def])
+
+
+def test_source_may_be_the_solved_model():
+    a, ra = solved(bryson_denham_indexed, pu.Mesh.uniform(4, 4))
+    b = discretised(bryson_denham_indexed, pu.Mesh.uniform(5, 5))
+    report = load_trajectories(b, a)
+    assert report.missing == 0 and report.scalars == 0 and report.bound_multipliers > 0
+    x = np.array([b.s[1, t].value for t in b.t])
+    assert x.max() <= 1.0 / 9.0  # clipped into the Var bound
+
+
+# -- the error estimate --------------------------------------------------------------------------
+def test_error_estimate_follows_the_true_error():
+    """On x' = a x + u the integrated estimate tracks the true state error.
+
+    Measured: estimate / true = 0.28 (2 x 4 points) and 0.27 (3 x 5): the local
+    estimate sees the defect, not its propagation through the costate.
+    """
+    T, c, a = 2.0, 2.0, 1.0
+    M = np.array([[a, -1.0], [-1.0, -a]])
+    phi = expm(M * T)
+    lam0 = (c * phi[0, 0] - phi[1, 0]) / (phi[1, 1] - c * phi[0, 1])
+    s = np.linspace(0, 1, 201)
+    x_star = np.array([(expm(M * T * si) @ [1.0, lam0])[0] for si in s])
+    for mesh in (pu.Mesh.uniform(2, 4), pu.Mesh.uniform(3, 5)):
+        m, res = solved(lq, mesh, tol=1e-12)
+        est = estimate_errors(m, lq)["t"]
+        true = np.abs(res.trajectory.evaluate("x", s) - x_star).max() / (1 + np.abs(x_star).max())
+        assert true / 10 < est.integrated.max() < true, (est.integrated.max(), true)
+        assert est.defect.max() > est.integrated.max()
+
+
+def test_error_is_zero_when_the_dynamics_are_polynomial():
+    """x' = u: the state derivative and the control polynomial have the same degree.
+
+    A known blind spot of residual-based estimates: the defect vanishes identically.
+    """
+    m, _ = solved(lambda: lq(a=0.0), pu.Mesh.uniform(2, 3))
+    est = estimate_errors(m, lambda: lq(a=0.0))["t"]
+    assert est.max_error < 1e-13
+
+
+def test_error_uses_the_constraint_as_written():
+    """Scaling the ODE row (2 x' == 2 f) leaves the errors unchanged: r = body / coefficient."""
+    def scaled():
+        m = lq()
+        m.ode.deactivate()
+        m.ode2 = pyo.Constraint(
+            m.t, rule=lambda m, t: 2 * m.dxdt[t] == 2 * 2.0 * (m.x[t] + m.u[t]))
+        return m
+
+    m1, _ = solved(lq, pu.Mesh.uniform(2, 4), tol=1e-12)
+    m2, _ = solved(scaled, pu.Mesh.uniform(2, 4), tol=1e-12)
+    e1, e2 = estimate_errors(m1, lq)["t"], estimate_errors(m2, scaled)["t"]
+    assert e1.integrated.max() > 1e-8
+    np.testing.assert_allclose(e2.integrated, e1.integrated, rtol=1e-5)
+    np.testing.assert_allclose(e2.defect, e1.defect, rtol=1e-5)
+
+
+def test_numeric_and_symbolic_evaluation_agree(monkeypatch):
+    m, _ = solved(BD.build, pu.Mesh.uniform(4, 4), BD.initialize)
+    numeric = estimate_errors(m, BD.build)["t"]
+
+    def unavailable(*args):
+        raise RuntimeError("no ASL")
+
+    monkeypatch.setattr(error_mod, "_rows_numeric", unavailable)
+    symbolic = estimate_errors(m, BD.build)["t"]
+    for field in ("integrated", "defect", "path", "curvature_ratio"):
+        np.testing.assert_allclose(getattr(symbolic, field), getattr(numeric, field),
+                                   rtol=1e-8, atol=1e-15, err_msg=field)
+
+
+def test_bryson_denham_path_violation_where_the_corners_are():
+    m, _ = solved(BD.build, pu.Mesh.uniform(4, 4), BD.initialize)
+    est = estimate_errors(m, BD.build)["t"]
+    # x <= 1/9 holds at the nodes but the state polynomial crosses it between them
+    # in the intervals holding the junctions t = 1/3 and 2/3
+    assert est.path[1] > 1e-5 and est.path[2] > 1e-5
+    assert est.path[0] == 0.0 and est.path[3] == 0.0
+    assert est.worst_state[1] in ("x", "v")
+    with pytest.raises(ValueError, match="measure"):
+        estimate_errors(m, BD.build, measure="max")
+
+
+def test_flipped_scheme_error_estimate():
+    mesh = pu.Mesh.uniform(2, 4)
+    m = discretised(lq, mesh, scheme="LGR-flipped")
+    assert pu.solve(m, options={"tol": 1e-12}).ok
+    e_flip = estimate_errors(m, lq)["t"]
+    m2, _ = solved(lq, mesh, tol=1e-12)
+    e_lgr = estimate_errors(m2, lq)["t"]
+    # both orientations discretise to the same accuracy order
+    assert 0.1 < e_flip.integrated.max() / e_lgr.integrated.max() < 10
