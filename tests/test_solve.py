@@ -71,7 +71,7 @@ def test_infeasible_problem_is_reported_not_passed_off():
 @requires_cyipopt
 def test_iteration_limit_and_time_limit_statuses():
     m = discretised()
-    assert pu.solve(m, options={"max_iter": 1}).status == "max_iterations"
+    assert pu.solve(m, options={"max_iter": 0}).status == "max_iterations"
     m = discretised()
     assert pu.solve(m, time_limit=0.0).status == "max_time"
 

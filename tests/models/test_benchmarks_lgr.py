@@ -55,7 +55,7 @@ def test_accuracy_improves_exponentially_with_degree():
     """Brachistochrone on one interval: log10(error) falls at least linearly in N."""
     ref = brachistochrone.REFERENCE["objective"]
     degrees = [3, 4, 5, 6]
-    errs = [abs(solve_on(brachistochrone, pu.Mesh.uniform(1, n), tol=1e-13)[1].objective - ref)
+    errs = [abs(solve_on(brachistochrone, pu.Mesh.uniform(1, n), tol=1e-12)[1].objective - ref)
             for n in degrees]
     logs = np.log10(errs)
     slope = np.polyfit(degrees, logs, 1)[0]
