@@ -1,0 +1,1408 @@
+"""Online replanning of the formation (paper §4.1, §5.3) on the engine's rolling horizon.
+
+The formation flies its offline plan (`pyomo_ucav.horizon.Plan`).  This module
+supplies the three callables `pyomo_ucav.RollingHorizon` needs, and the glue:
+
+* **trigger** (Definition 3).  An *online event* of the scenario file becomes
+  known at its time (a sudden threat, new or moved targets, new target
+  assignments).  From then on the trigger checks the *remaining* plan (from
+  the current time to its end, on a ``region.check_step_s`` grid) against the
+  known situation and fires when a member's plan violates it:
+
+  - a threat: the plan comes closer to a sudden threat than its standoff
+    ``R_zone + dR_d`` (slant range from the site on the ground, the model's
+    hemispheres), or closer than ``R_zone`` to any other threat;
+  - a target: a member's assignment (target and its current position) is not
+    met by any release in the plan (a moved target, a new target, a new
+    assignment).
+
+  A situation that stays violated fires again (paper Step 3 -> Step 1), at most
+  ``region.max_attempts`` times.
+
+* **region** (Definition 4, eqs 13-15), per violating member and cause, along
+  the member's planned path (3-D arc length ``s``):
+
+  - ``d_i = 2 (r_d + dR_d)``: the diameter of the standoff sphere, the shortest
+    region that covers a straight path's whole passage through it; it meets
+    eq (13) ``d_i > 2 r_d + dR_d`` for dR_d > 0.  A threat: ``r_d`` = its zone
+    radius, ``dR_d`` = its standoff.  A target (our analogue, the paper defines
+    the region for threats only): ``r_d`` = the weapon's maximum release range,
+    ``dR_d = 0``, i.e. the stretch of path from which the target is in range;
+  - ``T_d`` = the arc length of the point of the plan closest to the threat
+    site (target); ``x_0 = s(t)``, ``v_0 = ds/dt`` at the detection;
+    ``tau_0`` = ``region.compute_time_s``, by default the replanning budget
+    (a window must be computed before it is flown);
+  - eq (14): ``S_0 = T_d - d_i/2`` if ``x_0 + v_0 tau_0 <= T_d - d_i/2``, else
+    ``x_0 + v_0 tau_0``; eq (15): ``S_f = S_0 + d_i``; both converted to
+    times on the plan.
+
+  Then (ours): for a threat the region is widened, where needed, to start
+  ``region.edge_margin_s`` before the plan first violates the standoff and to
+  end that long after it last does (a curved path can be inside the sphere
+  for longer than a chord); it never starts before ``t + tau_0``, lasts at
+  least ``region.min_length_s`` and ends at the plan's end at the latest.
+  The region of the event is the union over its causes (one window covers
+  both members: the formation model couples them).
+
+* **replan** (the window problem): the same formation model
+  (`model.build_model` on a window scenario) over ``[t0, t1]`` with a fixed
+  duration, every state at ``t0`` fixed from the executing plan, the known
+  threats (sudden ones with their standoff as a hard constraint, in addition
+  to the hemisphere), targets and assignments, on an hp-adaptive LGR mesh with
+  the paper's online node range [3, 5] (`pyomo_ucav.solve_hp`).  Objective:
+  eq (12) over the window (the time term is a constant), plus
+
+  - ``rejoin`` (the window ends the region): with ``window.rejoin = "hard"``
+    the final position, speed and angles (every state but the mass) equal the
+    plan at ``t1`` -- the executed trajectory is continuous there; with
+    ``"soft"`` a terminal cost of weight ``window.rejoin_weight``;
+  - otherwise a terminal cost ``window.terminal_weight * sum((x(t1) - plan(t1)) / scale)^2``
+    (scales 1 km, 50 m/s, 0.2 rad) pulling towards the plan.
+
+  Releases: a member's assignment that the window overrides is handled inside
+  the window (a release phase boundary with the model's launch basket and
+  mass drop): a matching release of the plan inside ``[t0, t1)``, or, for an
+  assignment the plan does not meet, when the target is reachable in the
+  window (always in the rejoin window).  A release of the plan that no longer
+  matches an assignment (a target that moved) and lies inside the window is
+  dropped with the plan it belonged to.  The commanded time ``t_ic`` (eq 9) is
+  kept for assignments of the offline scenario; new ones have none.
+
+  The window NLP is kept small (``window.interval_s`` per interval, degree 3,
+  at most ``window.max_refinements`` hp refinements, stopped when the next one
+  would not fit in the budget; IPOPT's ``max_wall_time`` is the budget).  The
+  engine rejects a window that fails or is later than its budget; the previous
+  plan continues.
+
+`run_online(path)` loads an online scenario file (`load_online`; the offline
+scenario it names, the offline plan from ``offline_result`` or solved with the
+hp planner), runs `pyomo_ucav.RollingHorizon` (one printed line per window),
+checks the executed (spliced) trajectory on a fine grid and writes figures
+like the paper's Figs 17-24 and ``result.json`` (`pyomo_ucav.io.write_json`).
+
+After a region whose last window was accepted, the formation continues on
+the offline path; the masses there are the offline masses shifted by the
+difference at the region's end (fuel, weapons released in the window): the
+tail is spliced as ``"offline (mass offset)"``.  It is not re-optimised for
+the changed mass (reported as ``mass_offset_kg``).
+"""
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import time
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import pyomo.environ as pyo
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
+
+from . import formation, threats as thr
+from . import objective as obj_terms
+from .guess import set_derivatives_from_rates
+from .mathops import NUMPY
+from .model import build_model
+from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from .solution import extract
+from .variables import CONTROLS, STATES, bounds, si_scale
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["OnlineScenario", "load_online", "PiecewiseTrajectory", "offline_trajectory",
+           "Situation", "Cause", "Event", "RegionSpec", "replanning_region", "arc_length",
+           "OnlinePlanner", "OnlineResult", "run_online", "plot_online", "PAPER"]
+
+#: the paper's reported online results (§5.3): replanning runtime [s] and objective value
+PAPER = {"online_case1": {"runtime_s": 14.74, "objective": 56.34, "region_s": (25.0, 45.0)},
+         "online_case2": {"runtime_s": 14.67, "objective": 56.37, "region_s": (65.0, 85.0)}}
+
+# terminal-cost scales (model units: km, km/s, rad)
+TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 0.2}
+MATCH_KM = 1e-3  # a release matches an assignment when aimed within 1 m of the target's position
+Name = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z0-9_\-]+$")]
+
+
+# ============================================================================== schema
+class _Section(BaseModel):
+    """A TOML table: unknown keys are errors, values immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data):
+        if isinstance(data, dict):
+            unknown = sorted(set(data) - set(cls.model_fields))
+            if unknown:
+                raise PydanticCustomError(
+                    "unknown_key", "unknown key '{key}'; allowed keys: {allowed}",
+                    {"key": unknown[0], "allowed": ", ".join(cls.model_fields)})
+        return data
+
+
+class PopupThreat(_Section):
+    """A sudden threat (Definition 3): a threat type of the offline scenario at (x, y) km."""
+
+    name: Name
+    type: Name
+    position_km: tuple[float, float]
+    standoff_km: float | None = Field(None, ge=0.0, le=50.0)  # dR_d of this threat; default region.standoff_km
+
+
+class TargetUpdate(_Section):
+    """A new target, or a known target's new position (x, y, z) km."""
+
+    name: Name
+    position_km: tuple[float, float, float]
+
+
+class OnlineEventSpec(_Section):
+    """What becomes known at ``time_s``: threats, target updates, new assignments vehicle -> target."""
+
+    time_s: float = Field(ge=0.0, le=3600.0)
+    description: str = ""
+    threats: list[PopupThreat] = []
+    targets: list[TargetUpdate] = []
+    assign: dict[Name, Name] = {}
+
+
+class HorizonSettings(_Section):
+    """Rolling horizon (paper §4.1.1): T, l, the wall-clock budget per window, trigger spacing."""
+
+    horizon_s: float = Field(15.0, gt=0.0, le=600.0)  # T
+    execution_s: float = Field(10.0, gt=0.0, le=600.0)  # l
+    budget_s: float | None = Field(None, gt=0.0, le=3600.0)  # default: execution_s
+    check_every_s: float = Field(1.0, gt=0.0, le=60.0)
+
+
+class RegionSettings(_Section):
+    """Replanning region (Definition 4, eqs 13-15) and trigger settings (see module doc)."""
+
+    standoff_km: float = Field(3.0, ge=0.0, le=50.0)  # dR_d
+    compute_time_s: float | None = Field(None, ge=0.0, le=600.0)  # tau_0; default: the budget
+    target_radius_km: float | None = Field(None, gt=0.0, le=50.0)  # r_d of a target; default weapon range max
+    edge_margin_s: float = Field(1.0, ge=0.0, le=60.0)
+    min_length_s: float = Field(6.0, gt=0.0, le=600.0)
+    max_attempts: int = Field(2, ge=1, le=10)
+    check_step_s: float = Field(0.25, gt=0.0, le=10.0)
+
+
+class WindowSettings(_Section):
+    """The window NLP: mesh (paper §5.3: node range [3, 5]), hp settings, rejoin and terminal costs."""
+
+    node_range: tuple[Annotated[int, Field(ge=1, le=30)], Annotated[int, Field(ge=1, le=30)]] = (3, 5)
+    degree: int = Field(3, ge=1, le=30)
+    interval_s: float = Field(3.0, gt=0.0, le=100.0)
+    tol: float = Field(1e-3, gt=0.0, lt=1.0)
+    max_refinements: int = Field(2, ge=0, le=20)
+    rejoin: Literal["hard", "soft"] = "hard"
+    terminal_weight: float = Field(0.01, ge=0.0, le=1e3)
+    rejoin_weight: float = Field(10.0, ge=0.0, le=1e6)
+    min_phase_s: float = Field(1.0, gt=0.0, le=30.0)
+    refine_fraction: float = Field(0.6, gt=0.0, le=1.0)
+    solver_options: dict[str, float | int | str] = {}
+
+
+class OnlineScenario(_Section):
+    """An online experiment: the offline scenario it starts from, events, horizon, region, window."""
+
+    title: str
+    description: str = ""
+    offline: str  # offline scenario TOML, relative to this file
+    offline_result: str | None = None  # result.json of the offline plan, relative to the cwd or the repo
+    horizon: HorizonSettings = HorizonSettings()
+    region: RegionSettings = RegionSettings()
+    window: WindowSettings = WindowSettings()
+    events: list[OnlineEventSpec] = Field(min_length=1, max_length=50)
+
+    @property
+    def budget_s(self):
+        return self.horizon.budget_s if self.horizon.budget_s is not None else self.horizon.execution_s
+
+    @property
+    def compute_time_s(self):
+        return self.region.compute_time_s if self.region.compute_time_s is not None else self.budget_s
+
+
+def _dotted(loc):
+    out = ""
+    for key in loc:
+        out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else str(key))
+    return out
+
+
+def _describe(err):
+    loc = tuple(k for k in err["loc"] if not (isinstance(k, str) and (
+        k in ("float", "int", "str", "none") or k.startswith("constrained-"))))
+    if err["type"] == "unknown_key":
+        return _dotted(loc + (err["ctx"]["key"],)), err["msg"]
+    if err["type"] == "missing":
+        return _dotted(loc), "required field is missing"
+    if err["type"] in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        return _dotted(loc), f"value {err['input']!r} is out of range: {err['msg'].lower()}"
+    return _dotted(loc), f"{err['msg']} (got {err.get('input')!r})"
+
+
+def load_online(path):
+    """Read an online scenario file; returns ``(OnlineScenario, offline Scenario)``.
+
+    Raises `ScenarioError` naming the file and the field (dotted path), as
+    `scenario.load_scenario` does for the offline file it names.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot read file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
+    try:
+        spec = OnlineScenario.model_validate(data)
+    except ValidationError as exc:
+        field_, message = _describe(exc.errors()[0])
+        if len(exc.errors()) > 1:
+            message += f" (and {len(exc.errors()) - 1} more error(s))"
+        raise ScenarioError(path, field_, message) from None
+    offline_path = (path.parent / spec.offline)
+    if not offline_path.exists():
+        raise ScenarioError(path, "offline", f"offline scenario {spec.offline!r} not found "
+                            f"(looked for {offline_path})")
+    base = load_scenario(offline_path)
+    check_online(spec, base, path)
+    return spec, base
+
+
+def check_online(spec, base, source="<online>"):
+    """Refuse online settings the planner cannot use (names, types, ranges); `ScenarioError`."""
+    def fail(field_, message):
+        raise ScenarioError(source, field_, message)
+
+    h = spec.horizon
+    if h.execution_s > h.horizon_s:
+        fail("horizon.execution_s", f"value {h.execution_s} must not exceed horizon.horizon_s = {h.horizon_s}")
+    w = spec.window
+    if w.node_range[0] > w.node_range[1]:
+        fail("window.node_range", f"lower bound {w.node_range[0]} above upper bound {w.node_range[1]}")
+    if not w.node_range[0] <= w.degree <= w.node_range[1]:
+        fail("window.degree", f"value {w.degree} outside window.node_range {list(w.node_range)}")
+    names = {t.name for t in base.threats}
+    targets = {t.name for t in base.targets}
+    vehicles = set(base.vehicle_names)
+    last = -math.inf
+    margin = base.threat_model.zone_margin_km
+    for k, ev in enumerate(spec.events):
+        f = f"events[{k}]"
+        if ev.time_s < last:
+            fail(f"{f}.time_s", f"events must be in time order ({ev.time_s} < {last})")
+        last = ev.time_s
+        for j, t in enumerate(ev.threats):
+            if t.type not in base.threat_types:
+                fail(f"{f}.threats[{j}].type", f"unknown threat type {t.type!r}; known: {sorted(base.threat_types)}")
+            if t.name in names:
+                fail(f"{f}.threats[{j}].name", f"duplicate threat name {t.name!r}")
+            names.add(t.name)
+            r = base.threat_types[t.type].zone_radius_km + margin
+            for v in base.vehicles:
+                for which in ("start", "withdrawal"):
+                    p = getattr(v, which)
+                    if math.dist((p.x_km, p.y_km, p.z_km), (*t.position_km, 0.0)) < r:
+                        fail(f"{f}.threats[{j}].position_km", f"{v.name}'s {which} point lies inside its zone")
+        for j, t in enumerate(ev.targets):
+            targets.add(t.name)
+        for vname, tname in ev.assign.items():
+            if vname not in vehicles:
+                fail(f"{f}.assign.{vname}", f"unknown vehicle {vname!r}; known: {sorted(vehicles)}")
+            if tname not in targets:
+                fail(f"{f}.assign.{vname}", f"unknown target {tname!r}; known: {sorted(targets)}")
+    # every target must stay attackable from outside every zone once all events are known
+    sit = Situation.build(spec, base, math.inf)
+    for name, pos in sit.targets.items():
+        for th in sit.threats:
+            if math.dist(pos, (*th.position_km, 0.0)) < th.zone_radius_km + margin:
+                fail("events", f"target {name} at {pos} km lies inside the zone of {th.name}")
+
+
+# ============================================================================== trajectories
+class _Lagrange:
+    """Per mesh interval, the polynomial through given nodes (barycentric form), vectorised."""
+
+    def __init__(self, breaks, t, values, use, closed):
+        self.breaks = np.asarray(breaks, float)
+        eps = 1e-9 * max(1.0, abs(self.breaks[-1]))
+        self.pieces = []
+        for a, b in zip(self.breaks[:-1], self.breaks[1:]):
+            sel = use & (t >= a - eps) & ((t <= b + eps) if closed else (t < b - eps))
+            nodes, vals = t[sel], values[sel]
+            nodes, first = np.unique(nodes, return_index=True)
+            vals = vals[first]
+            diff = nodes[:, None] - nodes[None, :]
+            np.fill_diagonal(diff, 1.0)
+            self.pieces.append((nodes, 1.0 / diff.prod(axis=1), vals))
+
+    def __call__(self, tq):
+        tq = np.asarray(tq, float)
+        k_of = np.clip(np.searchsorted(self.breaks, tq, side="right") - 1, 0, len(self.pieces) - 1)
+        out = np.empty((tq.size, self.pieces[0][2].shape[1]))
+        for k in np.unique(k_of):
+            sel = k_of == k
+            nodes, w, vals = self.pieces[k]
+            d = tq[sel][:, None] - nodes[None, :]
+            hit = d == 0.0
+            d[hit] = 1.0
+            q = w[None, :] / d
+            rows = hit.any(axis=1)
+            q[rows] = hit[rows].astype(float)
+            out[sel] = (q @ vals) / q.sum(axis=1, keepdims=True)
+        return out
+
+
+class PiecewiseTrajectory:
+    """``t -> {"vehicle.var": values}`` of an extracted solution (`solution.extract`, or its JSON).
+
+    States are the interpolating polynomials through their ``N_k + 1`` support
+    values, controls through their ``N_k`` collocation values (paper eqs
+    26-27); a time on a phase boundary (a release) belongs to the later phase.
+    ``releases``: ``[{"time", "vehicle", "target", "target_km"}]``.
+    """
+
+    def __init__(self, solution, target_positions, label=""):
+        self.label = label
+        self.vehicles = list(solution["vehicles"])
+        phases = solution["phases"]
+        self.phase_t0 = np.array([ph["t0"] for ph in phases], float)
+        self.t0, self.t1 = float(phases[0]["t0"]), float(phases[-1]["tf"])
+        self.pieces = {}
+        for v in self.vehicles:
+            for p, ph in enumerate(solution["vehicles"][v]):
+                t = np.asarray(ph["t"], float)
+                mask = np.asarray(ph["collocated"], bool)
+                xs = np.column_stack([np.asarray(ph[s], float) for s in STATES])
+                us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
+                self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True),
+                                     _Lagrange(ph["breaks"], t, us, mask, False))
+        self.releases = [{"time": float(r["time"]), "vehicle": r["vehicle"], "target": r["target"],
+                          "target_km": tuple(float(c) for c in target_positions[r["target"]])}
+                         for r in solution["releases"]]
+
+    def __call__(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        p_of = np.clip(np.searchsorted(self.phase_t0, t, side="right") - 1, 0, len(self.phase_t0) - 1)
+        out = {f"{v}.{n}": np.empty(t.shape) for v in self.vehicles for n in STATES + CONTROLS}
+        for p in np.unique(p_of):
+            sel = p_of == p
+            for v in self.vehicles:
+                xs, us = self.pieces[v, p]
+                xv, uv = xs(t[sel]), us(t[sel])
+                for j, s in enumerate(STATES):
+                    out[f"{v}.{s}"][sel] = xv[:, j]
+                for j, c in enumerate(CONTROLS):
+                    out[f"{v}.{c}"][sel] = uv[:, j]
+        return out
+
+
+class _MassOffset:
+    """A trajectory with a constant mass offset per vehicle (the offline tail after a rejoin)."""
+
+    def __init__(self, base, offsets_t):
+        self.base, self.offsets = base, dict(offsets_t)
+        self.releases = list(getattr(base, "releases", []))
+        self.label = getattr(base, "label", "") + " (mass offset)"
+
+    def __call__(self, t):
+        out = self.base(t)
+        for v, dm in self.offsets.items():
+            out[f"{v}.m"] = out[f"{v}.m"] + dm
+        return out
+
+
+def offline_trajectory(solution, scenario):
+    """The offline plan's trajectory (from `solution.extract` or the ``model.solution`` of a result file)."""
+    return PiecewiseTrajectory(solution, {t.name: t.position_km for t in scenario.targets}, "offline")
+
+
+def _owner(plan, t):
+    """Index of the plan segment that owns time t (the newest covering it, as `Plan.__call__`)."""
+    for i in range(len(plan.segments) - 1, -1, -1):
+        a, b, _, _ = plan.segments[i]
+        if a <= t < b or (t == b == plan.end):
+            return i
+    return None
+
+
+def plan_releases(plan):
+    """Releases that the plan flies: those of each segment at times the segment owns."""
+    out = []
+    for i, (_, _, ev, label) in enumerate(plan.segments):
+        for r in getattr(ev, "releases", []):
+            if _owner(plan, r["time"]) == i:
+                out.append({**r, "segment": label})
+    return sorted(out, key=lambda r: r["time"])
+
+
+# ============================================================================== situation
+@dataclass(frozen=True)
+class ThreatInfo:
+    """A known threat: position (x, y) km, zone radius, and the standoff dR_d of a sudden one."""
+
+    name: str
+    type: str
+    kind: str
+    position_km: tuple
+    zone_radius_km: float
+    standoff_km: float | None = None  # None: an offline threat
+    detected_s: float | None = None
+
+    @property
+    def clearance_km(self):
+        """Distance a plan must keep: R_zone + dR_d for a sudden threat, R_zone otherwise."""
+        return self.zone_radius_km + (self.standoff_km or 0.0)
+
+
+@dataclass(frozen=True)
+class Assignment:
+    vehicle: str
+    target: str
+    position_km: tuple
+    commanded_time_s: float | None
+
+
+@dataclass(frozen=True)
+class Situation:
+    """What the formation knows at a time: threats, targets, assignments (offline + events so far)."""
+
+    detected: tuple
+    threats: tuple
+    targets: dict
+    assignments: dict
+
+    @classmethod
+    def build(cls, spec, base, t):
+        types = base.threat_types
+        threats = [ThreatInfo(th.name, th.type, types[th.type].kind, tuple(th.position_km),
+                              types[th.type].zone_radius_km) for th in base.threats]
+        targets = {tg.name: tuple(tg.position_km) for tg in base.targets}
+        assignments = {v.name: (Assignment(v.name, v.target, targets[v.target], v.release_time_s)
+                                if v.target else None) for v in base.vehicles}
+        detected = []
+        for k, ev in enumerate(spec.events):
+            if ev.time_s > t:
+                break
+            detected.append(k)
+            for th in ev.threats:
+                dr = th.standoff_km if th.standoff_km is not None else spec.region.standoff_km
+                threats.append(ThreatInfo(th.name, th.type, types[th.type].kind, tuple(th.position_km),
+                                          types[th.type].zone_radius_km, dr, ev.time_s))
+            for tg in ev.targets:
+                targets[tg.name] = tuple(tg.position_km)
+            for vname, tname in ev.assign.items():
+                old = assignments.get(vname)
+                keep_tic = old is not None and old.target == tname and old.position_km == targets[tname]
+                assignments[vname] = Assignment(vname, tname, targets[tname],
+                                                old.commanded_time_s if keep_tic else None)
+            # a target that moved moves every assignment on it; t_ic no longer applies
+            for vname, a in list(assignments.items()):
+                if a is not None and targets[a.target] != a.position_km:
+                    assignments[vname] = Assignment(vname, a.target, targets[a.target], None)
+        return cls(tuple(detected), tuple(threats), targets, assignments)
+
+
+def _matches(release, assignment):
+    return (release["vehicle"] == assignment.vehicle
+            and math.dist(release["target_km"], assignment.position_km) < MATCH_KM)
+
+
+# ============================================================================== region, eqs 13-15
+def arc_length(t, xyz):
+    """Cumulative 3-D path length [km] of positions ``xyz`` (n x 3) at times ``t``."""
+    step = np.linalg.norm(np.diff(np.asarray(xyz, float), axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(step)])
+
+
+@dataclass
+class RegionSpec:
+    """The replanning region of one cause (Definition 4): lengths [km] along the path, times [s]."""
+
+    d_i: float  # eq (13): 2 (r_d + dR_d)
+    T_d: float  # arc length of the plan's point closest to the threat (target)
+    t_Td: float
+    x0_v0_tau0: float  # x_0 + v_0 tau_0
+    S_0: float  # eq (14)
+    S_f: float  # eq (15)
+    t_start: float
+    t_end: float
+    branch: str  # "T_d - d_i/2" or "x_0 + v_0 tau_0" (which case of eq 14)
+    v0_km_s: float
+
+
+def replanning_region(t, xyz, centre_km, r_d, delta_r, tau0):
+    """Eqs (13)-(15) along a planned path.
+
+    ``t`` (n,) and ``xyz`` (n x 3, km) sample the member's plan from the
+    current time ``t[0]`` (its position x_0) on; ``centre_km`` is the threat
+    (target) position T_d on the ground; ``r_d`` its action radius, ``delta_r``
+    the safe distance dR_d, ``tau0`` the replanning computing time.
+    """
+    t, xyz = np.asarray(t, float), np.asarray(xyz, float)
+    s = arc_length(t, xyz)
+    c = np.asarray(centre_km, float)
+    k = int(np.argmin(np.linalg.norm(xyz - c[None, :], axis=1)))
+    T_d = float(s[k])
+    d_i = 2.0 * (r_d + delta_r)  # > 2 r_d + dR_d (eq 13) for dR_d > 0
+    v0 = float((s[1] - s[0]) / (t[1] - t[0])) if len(t) > 1 else 0.0
+    early = v0 * tau0  # x_0 = s(t[0]) = 0
+    if early <= T_d - d_i / 2.0:
+        S_0, branch = T_d - d_i / 2.0, "T_d - d_i/2"
+    else:
+        S_0, branch = early, "x_0 + v_0 tau_0"
+    S_f = S_0 + d_i
+    to_t = lambda S: float(np.interp(S, s, t)) if S <= s[-1] else float(t[-1])  # noqa: E731
+    return RegionSpec(d_i, T_d, float(t[k]), early, S_0, S_f, to_t(S_0), to_t(S_f), branch, v0)
+
+
+# ============================================================================== planner
+@dataclass
+class Cause:
+    """Why the trigger fired: a member's plan violates a threat's clearance or misses an assignment."""
+
+    kind: str  # "threat" or "target"
+    vehicle: str
+    name: str
+    centre_km: tuple
+    r_d: float
+    delta_r: float
+    t_first: float
+    t_last: float
+    t_closest: float
+    distance_km: float  # threat: min slant range; target: min horizontal distance
+    required_km: float | None = None
+
+
+@dataclass
+class Event:
+    """A trigger event (Definition 3): when, the situation, and the causes."""
+
+    time: float
+    situation: Situation
+    causes: list
+    attempt: int
+
+    def __repr__(self):
+        return "Event(t=%.1f, %s)" % (self.time, ", ".join(
+            f"{c.kind} {c.name} for {c.vehicle}" for c in self.causes))
+
+
+class OnlinePlanner:
+    """Trigger, region and replan callables for `pyomo_ucav.RollingHorizon` (module doc)."""
+
+    def __init__(self, spec, base, offline, source="<online>"):
+        from pyomo_ucav.horizon import Plan
+
+        self.spec, self.base, self.source = spec, base, str(source)
+        self.offline = offline
+        self.plan = Plan(offline.t0, offline.t1, offline, label="offline")
+        self.vehicles = base.vehicle_names
+        self.budget = spec.budget_s
+        self.tau0 = spec.compute_time_s
+        self.attempts = {}
+        self.regions, self.windows = [], []
+        self.announced = set()
+        self.weapon_range_max = base.weapon.range_km[1]
+
+    # ------------------------------------------------------------------ trigger (Definition 3)
+    def situation_at(self, t):
+        return Situation.build(self.spec, self.base, t)
+
+    def violations(self, plan, t, sit):
+        """Causes (`Cause`) for which the plan from t on violates ``sit``."""
+        step = self.spec.region.check_step_s
+        tt = np.unique(np.concatenate([np.arange(t, plan.end, step), [plan.end]]))
+        vals = plan(tt)
+        rels = plan_releases(plan)
+        causes = []
+        for v in self.vehicles:
+            x, y, z = (vals[f"{v}.{k}"] for k in "xyz")
+            for th in sit.threats:
+                d = np.sqrt((x - th.position_km[0]) ** 2 + (y - th.position_km[1]) ** 2 + z**2)
+                bad = d < th.clearance_km - 1e-6
+                if bad.any():
+                    causes.append(Cause("threat", v, th.name, (*th.position_km, 0.0), th.zone_radius_km,
+                                        th.standoff_km or self.base.threat_model.zone_margin_km,
+                                        float(tt[bad][0]), float(tt[bad][-1]), float(tt[np.argmin(d)]),
+                                        float(d.min()), th.clearance_km))
+            a = sit.assignments.get(v)
+            if a is not None and not any(_matches(r, a) for r in rels):
+                dh = np.hypot(x - a.position_km[0], y - a.position_km[1])
+                r_d = self.spec.region.target_radius_km or self.weapon_range_max
+                causes.append(Cause("target", v, a.target, a.position_km, r_d, 0.0, float(t), float(t),
+                                    float(tt[np.argmin(dh)]), float(dh.min())))
+        return causes
+
+    def trigger(self, t, plan):
+        sit = self.situation_at(t)
+        for k in sit.detected:
+            if k not in self.announced:
+                self.announced.add(k)
+                ev = self.spec.events[k]
+                logger.info("t=%.1f s: event %d known (%s)", t, k, ev.description)
+        if not sit.detected:
+            return None
+        causes = self.violations(plan, t, sit)
+        if not causes:
+            return None
+        n = self.attempts.get(sit.detected, 0)
+        if n >= self.spec.region.max_attempts:
+            return None
+        self.attempts[sit.detected] = n + 1
+        return Event(float(t), sit, causes, n + 1)
+
+    # ------------------------------------------------------------------ region (Definition 4)
+    def region(self, event, t, plan):
+        rs = self.spec.region
+        step = rs.check_step_s
+        tt = np.unique(np.concatenate([np.arange(t, plan.end, step), [plan.end]]))
+        vals = plan(tt)
+        parts = []
+        for c in event.causes:
+            xyz = np.column_stack([vals[f"{c.vehicle}.{k}"] for k in "xyz"])
+            spec = replanning_region(tt, xyz, c.centre_km, c.r_d, c.delta_r, self.tau0)
+            a, b = spec.t_start, spec.t_end
+            if c.kind == "threat":  # ours: cover the whole violation, with a margin
+                a, b = min(a, c.t_first - rs.edge_margin_s), max(b, c.t_last + rs.edge_margin_s)
+            parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
+        t_s = max(min(p["t_start"] for p in parts), t + self.tau0)
+        t_e = max(max(p["t_end"] for p in parts), t_s + rs.min_length_s)
+        t_e = min(t_e, plan.end)
+        late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat"
+                and p["cause"]["t_first"] < t_s]
+        rec = {"event_time": t, "attempt": event.attempt, "t_start": t_s, "t_end": t_e,
+               "tau0_s": self.tau0, "parts": parts, "starts_inside_violation": late}
+        self.regions.append(rec)
+        if late:
+            logger.warning("region [%.1f, %.1f]: starts after the plan already violates %s",
+                           t_s, t_e, late)
+        return t_s, t_e
+
+    # ------------------------------------------------------------------ replan (window problem)
+    def window_releases(self, sit, plan, t0, t1, rejoin, x0):
+        """Releases the window [t0, t1] must contain, in time order: [(vehicle, Assignment, t_guess)]."""
+        rels = plan_releases(plan)
+        w = self.spec.window
+        out = []
+        for v in self.vehicles:
+            a = sit.assignments.get(v)
+            if a is None:
+                continue
+            matching = [r for r in rels if _matches(r, a)]
+            if any(r["time"] < t0 for r in matching):
+                continue  # already flown
+            inside = [r for r in matching if t0 <= r["time"] < t1]
+            if inside:
+                out.append((v, a, inside[0]["time"]))
+                continue
+            if any(r["time"] >= t1 for r in matching):
+                continue  # stays in the plan after the window
+            dh = math.hypot(x0[v]["x"] - a.position_km[0], x0[v]["y"] - a.position_km[1])
+            gap = max(0.0, dh - 0.8 * self.weapon_range_max)
+            room = t1 - t0 - 2.0 * w.min_phase_s
+            need = gap / max(0.8 * x0[v]["v"], 1e-3)
+            if rejoin or need <= room:
+                out.append((v, a, t0 + w.min_phase_s + min(need + 1.0, room)))
+        out.sort(key=lambda r: r[2])
+        # keep the guessed times inside the window and min_phase_s apart
+        lo, hi = t0 + w.min_phase_s, t1 - w.min_phase_s
+        fixed, last = [], lo - w.min_phase_s
+        for v, a, tg in out:
+            tg = min(max(tg, lo, last + 0.5 * w.min_phase_s), hi)
+            fixed.append((v, a, tg))
+            last = tg
+        return fixed
+
+    def replan(self, event, t0, t1, state0, plan, budget, rejoin):
+        import pyomo_ucav
+        start = time.perf_counter()
+        sit, w = event.situation, self.spec.window
+        x0 = {v: {s: float(state0[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
+        ref = plan(np.array([t1]))
+        x_ref = {v: {s: float(ref[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
+        releases = self.window_releases(sit, plan, t0, t1, rejoin, x0)
+        wscn, bounds_t, releases = window_scenario(self.base, sit, t0, t1, releases, w)
+        hard = rejoin and w.rejoin == "hard"
+        if rejoin and not hard:
+            weight = w.rejoin_weight
+        else:
+            weight = 0.0 if hard else w.terminal_weight
+        popups = [th for th in sit.threats if th.standoff_km]
+        skipped = [(v, th.name) for th in popups for v in self.vehicles
+                   if math.dist((x0[v]["x"], x0[v]["y"], x0[v]["z"]), (*th.position_km, 0.0))
+                   < th.clearance_km + self.base.threat_model.zone_margin_km]
+        commanded = [a.commanded_time_s is not None for _, a, _ in releases]
+        build = lambda: build_window_model(  # noqa: E731
+            wscn, t1, x0, x_ref if hard else None, x_ref, weight, popups, skipped, commanded,
+            self.base.threat_model.zone_margin_km, w)
+        guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0)  # noqa: E731
+        meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(
+            max(1, int(round((b - a) / w.interval_s))), w.degree) for p, (a, b) in enumerate(bounds_t)}
+        options = {**self.base.solver.options, **w.solver_options,
+                   "max_wall_time": float(max(budget - (time.perf_counter() - start), 0.5))}
+        history = []
+
+        def stop_if_late(row):
+            history.append(row)
+            spent = time.perf_counter() - start
+            last = row.build_time + row.solve_time + row.error_time
+            return spent + 1.5 * last > w.refine_fraction * budget
+
+        hp = pyomo_ucav.solve_hp(build, mesh=meshes, tol=w.tol, degree_range=tuple(w.node_range),
+                                 strategy="curvature", max_iterations=w.max_refinements + 1,
+                                 solver=self.base.solver.name, options=options, initialize=guess,
+                                 verbose=False, callback=stop_if_late)
+        res = hp.result
+        info = {"t0": t0, "t1": t1, "rejoin": rejoin, "rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
+                "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
+                              "commanded_time_s": a.commanded_time_s, "guess_s": tg} for v, a, tg in releases],
+                "standoff_skipped": skipped, "hp_reason": hp.reason,
+                "mesh_history": [{"iteration": h.iteration, "points": h.n_collocation,
+                                  "variables": h.n_variables, "constraints": h.n_constraints,
+                                  "status": h.status, "max_error": h.max_error, "ipopt": h.ipopt_iterations,
+                                  "build_s": h.build_time, "solve_s": h.solve_time, "error_s": h.error_time}
+                                 for h in hp.history],
+                "state0": x0, "reference_t1": x_ref}
+        iterations = sum(h.ipopt_iterations or 0 for h in hp.history)
+        if res is None or not res.ok:
+            info["wall_s"] = time.perf_counter() - start
+            self.windows.append(info)
+            return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
+                                         iterations=iterations, info=info)
+        sol = extract(hp.model, wscn)
+        traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0)
+        traj.window = info
+        info.update(objective=sol["objective"], nlp_objective=res.objective,
+                    terminal_cost=pyo.value(hp.model.window_terminal), solution=sol,
+                    release_result=sol["releases"])
+        info["wall_s"] = time.perf_counter() - start
+        self.windows.append(info)
+        return pyomo_ucav.WindowPlan(True, traj, status=res.status, objective=res.objective,
+                                     iterations=iterations, info=info)
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, verbose=True):
+        """Run `pyomo_ucav.RollingHorizon` over the whole plan; returns its `HorizonResult`."""
+        from pyomo_ucav.horizon import RollingHorizon
+
+        h = self.spec.horizon
+        rh = RollingHorizon(self.plan, self.trigger, self.region, self.replan, horizon=h.horizon_s,
+                            execution=h.execution_s, budget=self.budget, check_every=h.check_every_s,
+                            verbose=verbose)
+        res = rh.run()
+        self.apply_mass_offsets(res)
+        return res
+
+    def apply_mass_offsets(self, res):
+        """After each region whose last window was accepted: the offline tail with the masses shifted."""
+        for reg in self.regions:
+            t_e = reg["t_end"]
+            last = [r for r in res.records if abs(r.t1 - t_e) < 1e-9 and r.executed_until >= t_e - 1e-9]
+            if not last or not last[-1].accepted or t_e >= self.plan.end - 1e-9:
+                reg["mass_offset_kg"] = None
+                continue
+            i = _owner(self.plan, t_e)
+            seg = self.plan.segments[i]
+            before = self.plan(np.array([t_e - 1e-9]))
+            after = seg[2](np.array([t_e]))
+            off = {v: float(before[f"{v}.m"][0] - after[f"{v}.m"][0]) for v in self.vehicles}
+            reg["mass_offset_kg"] = {v: 1e3 * dm for v, dm in off.items()}
+            if any(abs(dm) > 1e-9 for dm in off.values()):
+                self.plan.splice(t_e, seg[1], _MassOffset(seg[2], off), seg[3] + " (mass offset)")
+
+
+# ============================================================================== window model
+def window_scenario(base, sit, t0, t1, releases, w):
+    """The offline scenario turned into the window problem's scenario; returns (scenario, phase spans).
+
+    Known threats and targets, window times; members with a release in the
+    window keep their assignment as ``target`` (``release_time_s`` = t_ic, or
+    the guessed time just to order the phases), the others have none.
+    """
+    d = base.model_dump(mode="json")
+    d["title"] = f"{base.title} | window [{t0:.2f}, {t1:.2f}] s"
+    d["threats"] = [{"name": th.name, "type": th.type, "position_km": list(th.position_km)} for th in sit.threats]
+    d["targets"] = [{"name": n, "position_km": list(p)} for n, p in sit.targets.items()]
+    by_vehicle = {v: (a, tg) for v, a, tg in releases}
+    for veh in d["vehicles"]:
+        a, tg = by_vehicle.get(veh["name"], (None, None))
+        veh["target"] = a.target if a else None
+        veh["release_time_s"] = (a.commanded_time_s if a.commanded_time_s is not None else tg) if a else None
+    ms = w.min_phase_s
+    d["mission"].update(start_time_s=t0, final_time_s=[t0 + 0.5 * (t1 - t0), t1 + 1.0], final_time_guess_s=t1,
+                        release_window_s=[t0 + ms, t1 - ms])
+    cuts = [t0] + [tg for _, _, tg in releases] + [t1]
+    d["mesh"] = {"intervals": [max(1, int(round((b - a) / w.interval_s))) for a, b in zip(cuts[:-1], cuts[1:])],
+                 "degree": w.degree, "node_range": list(w.node_range), "tol": w.tol,
+                 "max_refinements": w.max_refinements}
+    scn = scenario_from_dict(d, source=f"window [{t0:.2f}, {t1:.2f}] s")
+    # the model orders the phases by release_time_s, then file order: follow it
+    order = [e.vehicle for e in scn.release_events()]
+    releases = sorted(releases, key=lambda r: order.index(r[0]))
+    cuts, last = [t0], t0
+    for _, _, tg in releases:
+        last = min(max(tg, last + 0.5 * ms), t1 - ms)
+        cuts.append(last)
+    cuts.append(t1)
+    return scn, list(zip(cuts[:-1], cuts[1:])), releases
+
+
+def build_window_model(wscn, t1, x0, x1, x_ref, weight, popups, skipped, commanded, zone_margin_km, w):
+    """`model.build_model` of the window scenario, turned into the window problem (module doc)."""
+    m = build_model(wscn)
+    first, last = m.phase[m.P.first()], m.phase[m.P.last()]
+    t_a, t_b = first.t.first(), last.t.last()
+    for v in m.V:
+        for s in STATES:
+            var = getattr(first, s)[v, t_a]
+            var.set_value(x0[v][s], skip_validation=True)
+            var.fix()
+        for s in "xyz":
+            getattr(last, s)[v, t_b].unfix()
+        if x1 is not None:
+            for s in STATES:
+                if s != "m":
+                    var = getattr(last, s)[v, t_b]
+                    var.set_value(x1[v][s], skip_validation=True)
+                    var.fix()
+    # fixed window duration (the model's t_f window is replaced)
+    m.final_time.deactivate()
+    first.T.setlb(w.min_phase_s)  # the model's phase-1 bound is an absolute time (start at 0)
+    if len(m.P) == 1:
+        first.T.fix(t1 - wscn.mission.start_time_s)
+    else:
+        m.window_duration = pyo.Constraint(expr=m.t_final == t1)
+    # eq (9) only for releases with a commanded time
+    for e in m.E_TIMED:
+        if not commanded[e - 1]:
+            m.time_error[e].deactivate()
+            m.s_plus[e].fix(0.0)
+            m.s_minus[e].fix(0.0)
+    sites = {s.name: s for s in m.ucav.sites}
+    margin = 1e3 * zone_margin_km
+    scn = wscn
+    r_sep = scn.formation.safe_distance_km + scn.formation.separation_margin_km
+    if x1 is None:  # free end position: the model skips zones and separation there
+        m.window_end_zone = pyo.Constraint(m.V, m.THREAT, rule=lambda m, i, k: thr.zone_clearance_ratio(
+            sites[k], 1e3 * last.x[i, t_b], 1e3 * last.y[i, t_b], 1e3 * last.z[i, t_b], margin) >= 1.0)
+        m.window_end_separation = pyo.Constraint(m.PAIR, rule=lambda m, k: formation.separation_sq(
+            *((last.x[i, t_b], last.y[i, t_b], last.z[i, t_b]) for i in m.ucav.pairs[k])) / r_sep**2 >= 1.0)
+    # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), hard
+    m.POPUP = pyo.Set(initialize=[th.name for th in popups], ordered=True)
+    radius = {th.name: th.clearance_km + zone_margin_km for th in popups}
+    where = {th.name: th.position_km for th in popups}
+    skip = set(skipped)
+
+    def standoff(b, i, k, t):
+        p = b.index()
+        if (i, k) in skip or (p == m.P.first() and t == b.t.first()) or (
+                x1 is not None and p == m.P.last() and t == b.t.last()):
+            return pyo.Constraint.Skip
+        cx, cy = where[k]
+        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / radius[k] ** 2 >= 1.0
+    for p in m.P:
+        b = m.phase[p]
+        b.standoff = pyo.Constraint(m.V, m.POPUP, b.t, rule=standoff)
+    # terminal cost towards the plan at t1 (soft rejoin or pull)
+    m.window_terminal = pyo.Expression(expr=weight * sum(
+        ((getattr(last, s)[i, t_b] - x_ref[i][s]) / TERMINAL_SCALE[s]) ** 2 for i in m.V for s in TERMINAL_SCALE))
+    m.objective.deactivate()
+    m.window_objective = pyo.Objective(expr=m.objective.expr + m.window_terminal)
+    return m
+
+
+def initialize_window(m, wscn, plan, spans, releases, t0):
+    """Initial guess of a window from the executing plan (masses shifted by the window's releases)."""
+    rels = plan_releases(plan)
+    drop = wscn.weapon.mass_kg / si_scale("m")
+    lim = bounds(wscn)
+    for p in m.P:
+        b = m.phase[p]
+        a, e = spans[p - 1]
+        if not b.T.fixed:
+            b.T.set_value(e - a)
+        taus = list(b.t)
+        tt = a + (e - a) * np.array(taus)
+        vals = plan(tt)
+        for v in m.V:
+            jumps = np.array([sum(1 for r in rels if r["vehicle"] == v and t0 < r["time"] <= t) for t in tt])
+            done = sum(1 for q, (rv, _, _) in enumerate(releases) if rv == v and q < p - 1)
+            for j, tau in enumerate(taus):
+                for s in STATES:
+                    var = getattr(b, s)[v, tau]
+                    if var.fixed:
+                        continue
+                    val = vals[f"{v}.{s}"][j]
+                    if s == "m":
+                        val = val + drop * jumps[j] - drop * done
+                    lo, hi = lim[s]
+                    var.set_value(float(np.clip(val, lo if lo is not None else -np.inf,
+                                                hi if hi is not None else np.inf)))
+                for c in CONTROLS:
+                    lo, hi = lim[c]
+                    getattr(b, c)[v, tau].set_value(float(np.clip(vals[f"{v}.{c}"][j], lo, hi)))
+    for e in m.E_TIMED:
+        if not m.s_plus[e].fixed:
+            err = spans[e - 1][1] - m.ucav.events[e - 1].commanded_time_s
+            m.s_plus[e].set_value(max(err, 0.0))
+            m.s_minus[e].set_value(max(-err, 0.0))
+    set_derivatives_from_rates(m)
+    return m
+
+
+# ============================================================================== run, checks, output
+@dataclass
+class OnlineResult:
+    """What `run_online` produced (the JSON document is ``doc``)."""
+
+    spec: OnlineScenario
+    base: Scenario
+    planner: OnlinePlanner
+    horizon: object  # pyomo_ucav.horizon.HorizonResult
+    checks: dict
+    doc: dict
+    figures: list = field(default_factory=list)
+    out_dir: Path | None = None
+
+    @property
+    def plan(self):
+        return self.planner.plan
+
+    @property
+    def records(self):
+        return self.horizon.records
+
+
+def _repo_root():
+    return Path(__file__).resolve().parents[2]
+
+
+def resolve_offline_result(spec, source):
+    """Path of the offline result file named by the online scenario, or None if absent."""
+    if not spec.offline_result:
+        return None
+    for base in (Path.cwd(), _repo_root(), Path(source).parent):
+        p = base / spec.offline_result
+        if p.exists():
+            return p
+    return None
+
+
+def load_offline_solution(path, offline_toml):
+    """``(solution, reason)`` from a ``pyomo-ucav plan`` result file; solution None if unusable."""
+    from pyomo_ucav.io import read_json
+
+    doc = read_json(path)
+    if doc.get("status") not in ("optimal", "acceptable"):
+        return None, f"{path}: status {doc.get('status')!r}"
+    if doc.get("scenario") is not None and doc["scenario"] != Path(offline_toml).read_text():
+        return None, f"{path} was planned for another version of {offline_toml}"
+    return doc["model"]["solution"], f"loaded {path}"
+
+
+def solve_offline(base, verbose=True):
+    """The offline plan with the hp planner (the scenario's mesh and node range); returns the solution dict."""
+    from pyomo_ucav.plan import run_plan
+
+    from .protocol import plan_spec
+
+    hp = run_plan(plan_spec(base), verbose=verbose)
+    if hp.result is None or not hp.result.ok:
+        raise RuntimeError(f"offline planning failed ({hp.reason})")
+    return extract(hp.model, base)
+
+
+def sample(plan, t):
+    """The executed (spliced) trajectory at times t: {"vehicle.var": array}."""
+    return plan(np.asarray(t, float))
+
+
+def executed_checks(planner, res, dt=0.05):
+    """Fine-grid checks of the executed trajectory (see the report's ``checks``)."""
+    plan, base = planner.plan, planner.base
+    t = np.arange(plan.start, plan.end, dt)
+    t = np.append(t, plan.end)
+    vals = plan(t)
+    sit = planner.situation_at(math.inf)
+    out = {"grid_step_s": dt, "zone_clearance_km": {}, "standoff_margin_km": {}}
+    for v in planner.vehicles:
+        x, y, z = (vals[f"{v}.{k}"] for k in "xyz")
+        for th in sit.threats:
+            d = np.sqrt((x - th.position_km[0]) ** 2 + (y - th.position_km[1]) ** 2 + z**2)
+            after = t >= (th.detected_s or 0.0)
+            out["zone_clearance_km"][f"{v}/{th.name}"] = float((d - th.zone_radius_km).min())
+            if th.standoff_km:
+                out["standoff_margin_km"][f"{v}/{th.name}"] = float((d[after] - th.clearance_km).min())
+    sep = []
+    for a, b in formation.member_pairs(planner.vehicles):
+        d = np.sqrt(sum((vals[f"{a}.{k}"] - vals[f"{b}.{k}"]) ** 2 for k in "xyz"))
+        sep.append(float(d.min()))
+    out["min_separation_km"] = min(sep) if sep else math.inf
+    out["safe_distance_km"] = base.formation.safe_distance_km
+    # jumps of the executed trajectory where its owner changes
+    gaps = []
+    for tb in sorted({s[0] for s in plan.segments[1:]} | {s[1] for s in plan.segments[1:]}):
+        if not plan.start < tb < plan.end:
+            continue
+        a, b = plan(np.array([tb - 1e-7])), plan(np.array([tb]))
+        g = {"t": tb, "from": plan.label_at(tb - 1e-7), "to": plan.label_at(tb)}
+        for v in planner.vehicles:
+            g[v] = {"position_m": 1e3 * float(math.sqrt(sum((a[f"{v}.{k}"][0] - b[f"{v}.{k}"][0]) ** 2 for k in "xyz"))),
+                    "speed_m_s": 1e3 * abs(float(a[f"{v}.v"][0] - b[f"{v}.v"][0])),
+                    "angle_deg": float(np.degrees(max(abs(a[f"{v}.{k}"][0] - b[f"{v}.{k}"][0])
+                                                      for k in ("gamma", "psi", "alpha", "beta", "mu")))),
+                    "mass_kg": 1e3 * abs(float(a[f"{v}.m"][0] - b[f"{v}.m"][0]))}
+        gaps.append(g)
+    out["splices"] = gaps
+    out["max_splice_position_gap_m"] = max((g[v]["position_m"] for g in gaps for v in planner.vehicles), default=0.0)
+    out["max_splice_angle_gap_deg"] = max((g[v]["angle_deg"] for g in gaps for v in planner.vehicles), default=0.0)
+    wd = {}
+    for v in base.vehicles:
+        p = np.array([vals[f"{v.name}.{k}"][-1] for k in "xyz"])
+        wd[v.name] = 1e3 * float(np.linalg.norm(p - [v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km]))
+    out["withdrawal_error_m"] = wd
+    # the mission's assignments as flown
+    flown = plan_releases(plan)
+    out["releases"] = flown
+    out["assignments_met"] = {v: (a is None or any(_matches(r, a) for r in flown))
+                              for v, a in sit.assignments.items()}
+    out["objective"] = executed_objective(planner, t, vals, flown, sit)
+    return out
+
+
+def executed_objective(planner, t, vals, flown, sit):
+    """Eq (12) terms of the executed trajectory, whole mission and inside the replanning regions."""
+    from scipy.integrate import trapezoid
+
+    base = planner.base
+    sites = _sites(base, sit)
+    w = base.weights
+    r_safe, width = 1e3 * base.formation.safe_distance_km, 1e3 * base.formation.collision_width_km
+
+    def terms(mask):
+        tm = t[mask]
+        p_thr = sum(thr.joint_probability(sites, 1e3 * vals[f"{v}.x"][mask], 1e3 * vals[f"{v}.y"][mask],
+                                          1e3 * vals[f"{v}.z"][mask], 1e3 * vals[f"{v}.v"][mask], NUMPY)
+                    for v in planner.vehicles)
+        col = 0.0
+        for a, b in formation.member_pairs(planner.vehicles):
+            dsq = 1e6 * sum((vals[f"{a}.{k}"][mask] - vals[f"{b}.{k}"][mask]) ** 2 for k in "xyz")
+            col = col + obj_terms.collision_indicator(dsq, r_safe, width, NUMPY)
+        return {"time": float(tm[-1] - tm[0]), "threat": float(trapezoid(p_thr, tm)),
+                "collision": float(trapezoid(col, tm))}
+
+    whole = terms(np.ones_like(t, bool))
+    coop = 0.0
+    for r in flown:
+        a = sit.assignments.get(r["vehicle"])
+        if a is not None and _matches(r, a) and a.commanded_time_s is not None:
+            coop += abs(r["time"] - a.commanded_time_s)
+    whole["cooperative_time"] = coop
+    weights = {"time": w.time, "threat": w.threat, "collision": w.collision, "cooperative_time": w.cooperative_time}
+    out = {"mission": {"terms": whole, "J_paper": sum(weights[k] * whole[k] for k in whole),
+                       "J": sum(weights[k] * whole[k] for k in whole) / w.time_scale_s}}
+    regions = []
+    for reg in planner.regions:
+        mask = (t >= reg["t_start"]) & (t <= reg["t_end"])
+        if mask.sum() < 2:
+            continue
+        rt = terms(mask)
+        rt["cooperative_time"] = 0.0
+        regions.append({"t_start": reg["t_start"], "t_end": reg["t_end"], "terms": rt,
+                        "J_paper": sum(weights[k] * rt[k] for k in rt)})
+    out["regions"] = regions
+    return out
+
+
+def _sites(base, sit):
+    from .threats import ThreatSite
+
+    types = base.threat_types
+    out = []
+    for th in sit.threats:
+        tt = types[th.type]
+        out.append(ThreatSite(name=th.name, kind=tt.kind, x=1e3 * th.position_km[0], y=1e3 * th.position_km[1],
+                              zone_radius=1e3 * tt.zone_radius_km, r50=1e3 * tt.r50_km if tt.r50_km else None,
+                              exponent=tt.exponent_c1, p_max=tt.p_max, width=1e3 * tt.width_km,
+                              speed_scale=tt.speed_scale_m_s))
+    return out
+
+
+def _record_dict(r, window):
+    return {"event": repr(r.event), "t0": r.t0, "t1": r.t1, "executed_until": r.executed_until,
+            "status": r.status, "accepted": r.accepted, "wall_time_s": r.wall_time, "budget_s": r.budget,
+            "faster_than_budget": r.wall_time <= r.budget, "ipopt_iterations": r.iterations,
+            "nlp_objective": r.objective, "reason": r.reason,
+            "window": {k: v for k, v in (window or {}).items() if k not in ("solution",)}}
+
+
+def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=True):
+    """Run an online scenario end to end (module doc); returns an `OnlineResult`.
+
+    ``offline``: the offline plan as a solution dict (`solution.extract`), a
+    result file path, or None (the file's ``offline_result`` if present and
+    planned for the current offline scenario, else solved with the hp planner).
+    Prints one line per window; with ``out_dir`` writes the figures and
+    ``result.json`` there.
+    """
+    from pyomo_ucav.io import write_json
+
+    logging.getLogger("pyomo.core").setLevel(logging.ERROR)  # W1002 on values a hair outside bounds
+    scenario_path = Path(scenario_path)
+    spec, base = load_online(scenario_path)
+    offline_toml = scenario_path.parent / spec.offline
+    t_start = time.perf_counter()
+    if offline is None:
+        path = resolve_offline_result(spec, scenario_path)
+        solution, why = (load_offline_solution(path, offline_toml) if path else (None, "no offline result file"))
+        if solution is None:
+            if verbose:
+                print(f"offline plan: {why}; solving {offline_toml} with the hp planner")
+            solution, why = solve_offline(base, verbose), "solved with the hp planner"
+    elif isinstance(offline, (str, Path)):
+        solution, why = load_offline_solution(offline, offline_toml)
+        if solution is None:
+            raise ValueError(why)
+    else:
+        solution, why = offline, "given"
+    offline_time = time.perf_counter() - t_start
+    if verbose:
+        print(f"{spec.title}\noffline plan: {why}")
+    planner = OnlinePlanner(spec, base, offline_trajectory(solution, base), scenario_path)
+    res = planner.run(verbose=verbose)
+    checks = executed_checks(planner, res)
+    windows = {round(w["t0"], 9): w for w in planner.windows}
+    recs = [_record_dict(r, windows.get(round(r.t0, 9))) for r in res.records]
+    walls = [r.wall_time for r in res.records]
+    key = scenario_path.stem
+    summary = {
+        "events": len(res.events), "windows": len(res.records),
+        "accepted": sum(r.accepted for r in res.records),
+        "all_accepted": all(r.accepted for r in res.records),
+        "replan_wall_time_total_s": float(sum(walls)), "replan_wall_time_max_s": max(walls, default=0.0),
+        "budget_s": planner.budget, "all_within_budget": all(r.wall_time <= r.budget for r in res.records),
+        "regions": [(g["t_start"], g["t_end"]) for g in planner.regions],
+        "window_objective_sum": float(sum(w["objective"]["J"] for w in planner.windows if "objective" in w)),
+        "window_objective_paper_sum": float(sum(w["objective"]["J_paper"] for w in planner.windows
+                                                if "objective" in w)),
+        "paper": PAPER.get(key),
+    }
+    doc = {"online_scenario_file": str(scenario_path), "online_scenario": scenario_path.read_text(),
+           "offline_scenario_file": str(offline_toml), "offline_source": why, "offline_time_s": offline_time,
+           "settings": spec.model_dump(mode="json"), "summary": summary,
+           "events": [{"time": t, "event": repr(e), "causes": [asdict(c) for c in e.causes]} for t, e in res.events],
+           "regions": planner.regions, "replans": recs, "checks": checks,
+           "executed": _executed_samples(planner)}
+    out = OnlineResult(spec, base, planner, res, checks, doc, [], Path(out_dir) if out_dir else None)
+    if verbose:
+        _print_summary(out)
+    if out_dir:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if figures:
+            out.figures = plot_online(out, out_dir)
+            doc["figures"] = [str(f) for f in out.figures]
+        write_json(out_dir / "result.json", doc)
+        if verbose:
+            print(f"wrote {out_dir / 'result.json'} and {len(out.figures)} figures")
+    return out
+
+
+def _executed_samples(planner, dt=0.5):
+    plan = planner.plan
+    t = np.append(np.arange(plan.start, plan.end, dt), plan.end)
+    vals = plan(t)
+    labels = [plan.label_at(x) for x in t]
+    return {"t": t, "segment": labels, "units": {s: u for s, u in (("x", "km"), ("y", "km"), ("z", "km"),
+                                                                   ("v", "km/s"), ("m", "t"))},
+            "values": {k: vals[k] for k in vals}}
+
+
+def _print_summary(out):
+    s, c = out.doc["summary"], out.checks
+    print(f"windows: {s['windows']} ({s['accepted']} accepted), replanning wall time total "
+          f"{s['replan_wall_time_total_s']:.2f} s, max {s['replan_wall_time_max_s']:.2f} s "
+          f"(budget {s['budget_s']:.1f} s per window)")
+    for reg in out.planner.regions:
+        print(f"  region [{reg['t_start']:.2f}, {reg['t_end']:.2f}] s from the event at {reg['event_time']:.1f} s")
+    print(f"  executed: min separation {c['min_separation_km']:.3f} km (R_safe {c['safe_distance_km']}), "
+          f"min standoff margin {min(c['standoff_margin_km'].values(), default=math.nan):.3f} km, "
+          f"min zone clearance {min(c['zone_clearance_km'].values()):.3f} km, "
+          f"max splice gap {c['max_splice_position_gap_m']:.3g} m")
+    mo = c["objective"]["mission"]
+    print(f"  objective of the executed mission: J_paper (T_ref = 1 s) {mo['J_paper']:.3f}; "
+          f"windows: sum J_paper {s['window_objective_paper_sum']:.3f}")
+    if s.get("paper"):
+        print(f"  paper: replanning runtime {s['paper']['runtime_s']} s, objective {s['paper']['objective']}")
+
+
+# ============================================================================== figures
+LEADER_OFF, FOLLOWER_OFF = "tab:blue", "tab:cyan"  # paper Figs 17-24: offline blue / cyan
+LEADER_ON, FOLLOWER_ON = "red", "magenta"  # replanned: red / magenta
+
+
+def _colours(base):
+    names = sorted(base.vehicle_names, key=lambda n: base.vehicle(n).role != "leader")
+    off = [LEADER_OFF, FOLLOWER_OFF, "tab:green", "tab:olive"]
+    on = [LEADER_ON, FOLLOWER_ON, "darkorange", "purple"]
+    return ({n: off[k % 4] for k, n in enumerate(names)}, {n: on[k % 4] for k, n in enumerate(names)})
+
+
+def _replanned_mask(plan, t):
+    return np.array([plan.label_at(x).startswith("replan") for x in t])
+
+
+def _hemisphere(ax, centre, radius, colour, ls):
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 36), np.linspace(0, np.pi / 2, 10))
+    ax.plot_wireframe(centre[0] + radius * np.cos(u) * np.sin(v), centre[1] + radius * np.sin(u) * np.sin(v),
+                      radius * np.cos(v), color=colour, lw=0.4, alpha=0.35, linestyle=ls)
+
+
+def _save(fig, path):
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_online(out, out_dir):
+    """Figures like the paper's Figs 17-20 (case 1) / 21-24 (case 2); returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    planner, base = out.planner, out.base
+    plan, offline = planner.plan, planner.offline
+    t = np.append(np.arange(plan.start, plan.end, 0.1), plan.end)
+    ex, off = plan(t), offline(t)
+    rep = _replanned_mask(plan, t)
+    c_off, c_on = _colours(base)
+    sit = planner.situation_at(math.inf)
+    title = out.spec.title
+    paths = []
+
+    # -- Fig 17 / 21: trajectories (2-D, zoom with every window's plan, 3-D)
+    fig = plt.figure(figsize=(19, 6.4))
+    ax2, axz = fig.add_subplot(1, 3, 1), fig.add_subplot(1, 3, 2)
+    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
+    for th in sit.threats:
+        tt = base.threat_types[th.type]
+        col = "tab:red" if tt.kind == "radar" else "tab:olive"
+        new = th.detected_s is not None
+        for ax in (ax2, axz):
+            ax.add_patch(plt.Circle(th.position_km, th.zone_radius_km, fill=True, alpha=0.10, color=col))
+            ax.add_patch(plt.Circle(th.position_km, th.zone_radius_km, fill=False, color=col,
+                                    ls=":" if new else ("--" if tt.kind == "radar" else "-"), lw=1.6 if new else 1.0))
+            if new:
+                ax.add_patch(plt.Circle(th.position_km, th.clearance_km, fill=False, color="k", ls=":", lw=0.8))
+            ax.annotate(th.name + (f" (new, {th.detected_s:g} s)" if new else ""), th.position_km,
+                        ha="center", va="center", fontsize=7, color=col)
+        _hemisphere(ax3, th.position_km, th.zone_radius_km, col, ":" if new else "-")
+    old_targets = {tg.name: tg.position_km for tg in base.targets}
+    for ax in (ax2, axz):
+        for n, p in sit.targets.items():
+            ax.plot(p[0], p[1], "k.", ms=10)
+            ax.annotate(n, p[:2], xytext=(4, 4), textcoords="offset points", fontsize=8)
+            if n in old_targets and tuple(old_targets[n]) != tuple(p):
+                q = old_targets[n]
+                ax.plot(q[0], q[1], "x", color="grey", ms=7)
+                ax.annotate("", p[:2], q[:2], arrowprops={"arrowstyle": "->", "color": "grey"})
+    for v in planner.vehicles:
+        for ax in (ax2, axz):
+            ax.plot(off[f"{v}.x"], off[f"{v}.y"], color=c_off[v], lw=1.6, label=f"{v} offline")
+            xe, ye = np.where(rep, ex[f"{v}.x"], np.nan), np.where(rep, ex[f"{v}.y"], np.nan)
+            ax.plot(xe, ye, color=c_on[v], lw=2.2, label=f"{v} replanned (executed)")
+        ax3.plot(off[f"{v}.x"], off[f"{v}.y"], off[f"{v}.z"], color=c_off[v], lw=1.4)
+        ax3.plot(np.where(rep, ex[f"{v}.x"], np.nan), np.where(rep, ex[f"{v}.y"], np.nan),
+                 np.where(rep, ex[f"{v}.z"], np.nan), color=c_on[v], lw=2.2)
+    for w in planner.windows:  # every window's whole plan (dotted), in the zoom
+        if "solution" not in w:
+            continue
+        for v in planner.vehicles:
+            xs = np.concatenate([ph["x"] for ph in w["solution"]["vehicles"][v]])
+            ys = np.concatenate([ph["y"] for ph in w["solution"]["vehicles"][v]])
+            axz.plot(xs, ys, ":", color=c_on[v], lw=0.9)
+            axz.plot(xs[0], ys[0], "|", color="k", ms=8)
+    for r in plan_releases(plan):
+        v = r["vehicle"]
+        p = plan(np.array([r["time"] - 1e-9]))
+        for ax in (ax2, axz):
+            ax.plot(p[f"{v}.x"][0], p[f"{v}.y"][0], "*", color=c_on[v] if r["segment"].startswith("replan")
+                    else c_off[v], ms=13, mec="k", label=f"release {v} -> {r['target']} ({r['time']:.1f} s)")
+    for ax in (ax2, axz):
+        ax.set(xlabel="x (North) [km]", ylabel="y (East) [km]")
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+    ax2.set_title("(a) 2-D: offline and executed replanned trajectories")
+    ax2.legend(fontsize=6.5, loc="lower right")
+    if rep.any():
+        sel = rep
+        xs = np.concatenate([ex[f"{v}.x"][sel] for v in planner.vehicles])
+        ys = np.concatenate([ex[f"{v}.y"][sel] for v in planner.vehicles])
+        pad = 3.0
+        axz.set_xlim(xs.min() - pad, xs.max() + pad)
+        axz.set_ylim(ys.min() - pad, ys.max() + pad)
+    axz.set_title("(b) replanning region: windows' plans (dotted, | = window start)")
+    ax3.set(xlabel="x [km]", ylabel="y [km]", zlabel="z [km]", title="(c) 3-D")
+    ax3.view_init(elev=28, azim=-125)
+    fig.suptitle(f"{title}: replanned trajectories (cf. paper Fig 17 / 21)")
+    paths.append(_save(fig, out_dir / "online_trajectories.png"))
+
+    # -- Figs 18 / 22 and 19 / 23: controls and states
+    spans = [(g["t_start"], g["t_end"]) for g in planner.regions]
+    panels_u = [("alpha_dot", "(a) alpha rate [deg/s]", np.degrees), ("beta_dot", "(b) beta rate [deg/s]", np.degrees),
+                ("mu_dot", "(c) mu rate [deg/s]", np.degrees), ("delta", "(d) throttle [-]", lambda a: a)]
+    panels_x = [("v", "(a) v [m/s]", lambda a: 1e3 * a), ("gamma", "(b) gamma [deg]", np.degrees),
+                ("psi", "(c) psi [deg]", np.degrees), ("m", "(d) m [kg]", lambda a: 1e3 * a),
+                ("alpha", "(e) alpha [deg]", np.degrees), ("beta", "(f) beta [deg]", np.degrees),
+                ("mu", "(g) mu [deg]", np.degrees), ("z", "(h) z [km]", lambda a: a)]
+    for name, panels, shape, fname in (("controls", panels_u, (2, 2), "online_controls.png"),
+                                       ("states", panels_x, (2, 4), "online_states.png")):
+        fig, axes = plt.subplots(*shape, figsize=(5 * shape[1], 3.6 * shape[0]), sharex=True)
+        for ax, (key, ttl, conv) in zip(np.atleast_1d(axes).flat, panels):
+            for v in planner.vehicles:
+                ax.plot(t, conv(off[f"{v}.{key}"]), color=c_off[v], lw=1.2, label=f"{v} offline")
+                ax.plot(t, conv(np.where(rep, ex[f"{v}.{key}"], np.nan)), color=c_on[v], lw=1.6,
+                        label=f"{v} replanned")
+            for a, b in spans:
+                ax.axvspan(a, b, color="grey", alpha=0.1)
+            ax.set(title=ttl)
+            ax.grid(alpha=0.3)
+        np.atleast_1d(axes).flat[0].legend(fontsize=7)
+        fig.suptitle(f"{title}: {name} (grey: replanning region; cf. paper Fig {18 if name == 'controls' else 19}"
+                     f" / {22 if name == 'controls' else 23})")
+        paths.append(_save(fig, out_dir / fname))
+
+    # -- Fig 20 / 24: relative distance with R_safe
+    fig, ax = plt.subplots(figsize=(9, 4.6))
+    for a, b in formation.member_pairs(planner.vehicles):
+        d_off = np.sqrt(sum((off[f"{a}.{k}"] - off[f"{b}.{k}"]) ** 2 for k in "xyz"))
+        d_ex = np.sqrt(sum((ex[f"{a}.{k}"] - ex[f"{b}.{k}"]) ** 2 for k in "xyz"))
+        ax.plot(t, d_off, color="tab:blue", lw=1.4, label=f"|{a} - {b}| offline")
+        ax.plot(t, np.where(rep, d_ex, np.nan), color="red", lw=2.0, label=f"|{a} - {b}| replanned (executed)")
+    ax.axhline(base.formation.safe_distance_km, color="tab:blue", ls="--",
+               label=f"R_safe = {base.formation.safe_distance_km} km")
+    for a, b in spans:
+        ax.axvspan(a, b, color="grey", alpha=0.1)
+    ax.set(xlabel="time [s]", ylabel="relative distance [km]",
+           title=f"{title}: relative distance (cf. paper Fig 20 / 24)")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    paths.append(_save(fig, out_dir / "online_separation.png"))
+    return paths

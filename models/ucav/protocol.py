@@ -1,0 +1,41 @@
+"""The ``pyomo-ucav plan`` protocol (see pyomo_ucav/cli.py): `plan_spec` and `report`.
+
+``pyomo-ucav plan models/scenarios/offline_case1.toml --out runs/case1`` imports
+this package (``[model] module = "models.ucav"``), calls ``load_scenario``,
+hands `plan_spec` to the engine's hp-adaptive driver and finally calls
+`report` with the driver's result.
+"""
+from pathlib import Path
+
+from .guess import initialize
+from .model import build_model
+from .plots import plot_all
+from .recheck import recheck
+from .solution import extract
+
+
+def plan_spec(scenario):
+    """A `pyomo_ucav.PlanSpec` for ``scenario``: builder, one mesh per phase set, hp settings."""
+    import pyomo_ucav
+    from pyomo_ucav.plan import PlanSpec
+
+    degree = scenario.mesh.degree
+    meshes = {f"phase[{p}].t": pyomo_ucav.Mesh.uniform(k, degree)
+              for p, k in enumerate(scenario.intervals_per_phase(), start=1)}
+    return PlanSpec(
+        build=lambda: build_model(scenario), mesh=meshes,
+        initialize=lambda model: initialize(model, scenario), tol=scenario.mesh.tol,
+        degree_range=tuple(scenario.mesh.node_range), strategy="curvature",
+        max_iterations=scenario.mesh.max_refinements, solver=scenario.solver.name,
+        options=dict(scenario.solver.options), scheme="LGR")
+
+
+def report(hp_result, scenario, out_dir):
+    """Figures into ``out_dir`` and the model's part of the result document."""
+    sol = extract(hp_result.model, scenario)
+    check = recheck(sol, scenario)
+    figures = plot_all(sol, scenario, Path(out_dir))
+    return {"solution": sol, "recheck": {"worst": check.worst(), "violations": check.violations(),
+                                         "state_error": check.state_error,
+                                         "releases": check.releases, "objective": check.objective},
+            "figures": [str(f) for f in figures]}

@@ -1,0 +1,432 @@
+"""Independent re-check of a solved formation trajectory.
+
+Shares no transcription with the NLP: it only reads the node values of the
+solution (`solution.extract`), interpolates the controls with monotone
+polynomials through the collocated points of every mesh interval (the
+representation of paper eq 27; PCHIP is available too), re-integrates eqs
+(1)-(2) with `scipy.integrate.solve_ivp` (DOP853, rtol 1e-9) from the solved
+state at the start of every mesh interval (and, for the open-loop drift, of
+every phase), and on a fine time grid of the re-integrated trajectory
+recomputes:
+
+* the state deviation from the solution (at the solution's points);
+* the clearance to every threat hemisphere and every pairwise separation;
+* every bound (Table 2) and eq (6) limit;
+* boundary conditions (Table 3), the weapon release (range, cone, mass drop);
+* the objective integrals (eqs 8, 11) by fine quadrature;
+* eq (7): integrated next to eqs (1)-(2) for each follower, compared with the
+  leader's position rotated into the follower's wind frame.
+
+`recheck(solution, scenario)` returns a `RecheckReport`; ``report.worst()``
+summarises it and ``report.violations(tol)`` lists what exceeds a tolerance.
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp, trapezoid
+from scipy.interpolate import PchipInterpolator
+
+from . import dynamics, formation, threats, vehicle, weapon
+from . import objective as obj_terms
+from .envelope import envelope_terms
+from .mathops import NUMPY
+from .model import initial_state
+from .variables import CONTROLS, STATES, bounds, si_scale
+
+FINE_POINTS_PER_PHASE = 400
+RTOL, ATOL = 1e-9, 1e-9
+POSITION_TOL_M = 25.0  # a quarter of the model's 100 m zone margin (parameters.ZONE_MARGIN_M)
+NODE_TOL = 1e-5  # above IPOPT's tol = 1e-6 on O(1)-scaled constraints
+STATE_BOUND_FRACTION = 0.01  # between nodes, a state may pass a bound by 1 % of its range ...
+ALTITUDE_TOL_KM = 0.02  # ... except altitude: 20 m below H_safe = 200 m leaves >= 180 m to the ground
+
+
+@dataclass
+class RecheckReport:
+    """Worst violations found by `recheck` (distances in km unless the name says m).
+
+    state_error: state -> max |re-integrated - solved| at the solution's points, model
+        units (km, km/s, rad, t); the re-integration restarts at every mesh interval
+    position_error_m: the same for the 3-D position [m] (local, per interval)
+    drift_m: open-loop position drift [m] when integrating whole phases (information:
+        the point-mass dynamics amplify any error, so this grows with the phase length)
+    zone_clearance_km: (vehicle, threat) -> min over time of distance - R_zone (< 0: inside)
+    separation_km: (a, b) -> min distance between members
+    bound_violation: name -> max amount beyond a bound on the fine grid (between nodes;
+        model units, eq 6 terms scaled as in the model)
+    bound_violation_nodes: the same at the solution's own points (controls where collocated)
+    boundary: start / withdrawal errors of the solution
+    releases: per release: range_km, cone_margin_km, mass_drop_kg, time_s
+    objective: model vs re-computed terms [s]
+    relative_motion_error_m: eq (7) integrated vs rotated position difference
+    failures: re-integrations that did not reach their interval end
+    state_tolerance: default between-node tolerance of each state bound (model units)
+    """
+
+    state_error: dict = field(default_factory=dict)
+    position_error_m: float = 0.0
+    drift_m: float = 0.0
+    zone_clearance_km: dict = field(default_factory=dict)
+    separation_km: dict = field(default_factory=dict)
+    bound_violation: dict = field(default_factory=dict)
+    bound_violation_nodes: dict = field(default_factory=dict)
+    boundary: dict = field(default_factory=dict)
+    releases: list = field(default_factory=list)
+    objective: dict = field(default_factory=dict)
+    relative_motion_error_m: float = 0.0
+    safe_distance_km: float = 0.0
+    failures: list = field(default_factory=list)
+    state_tolerance: dict = field(default_factory=dict)
+
+    def worst(self):
+        """Flat summary of the worst numbers."""
+        def top(d):
+            return (max(d.values(), default=0.0), max(d, key=d.get, default=None))
+        fine, fine_name = top(self.bound_violation)
+        nodes, nodes_name = top(self.bound_violation_nodes)
+        return {
+            "position_error_m": self.position_error_m, "drift_m": self.drift_m,
+            "min_zone_clearance_km": min(self.zone_clearance_km.values(), default=math.inf),
+            "min_separation_km": min(self.separation_km.values(), default=math.inf),
+            "max_bound_violation_nodes": nodes, "worst_bound_nodes": nodes_name,
+            "max_bound_violation_between_nodes": fine, "worst_bound_between_nodes": fine_name,
+            "start_error": self.boundary.get("start_error", 0.0),
+            "withdrawal_error_m": self.boundary.get("withdrawal_error_m", 0.0),
+            "relative_motion_error_m": self.relative_motion_error_m,
+        }
+
+    def violations(self, position_m=POSITION_TOL_M, node_tol=NODE_TOL, state_tol=None, path_tol=None):
+        """Human-readable list of the checks that fail the tolerances (empty: passed).
+
+        position_m: local re-integration error; default a quarter of the 100 m zone
+            margin, so the flown path keeps >= 75 m of it.
+        node_tol: bounds and eq (6) at the solution's points (the NLP's own tolerance).
+        state_tol: state bounds between nodes, {state: model units}; default
+            ``state_tolerance`` (STATE_BOUND_FRACTION of each range, ALTITUDE_TOL_KM for z).
+        path_tol: control bounds and eq (6) terms between nodes (scaled); None = not
+            checked (they are the discretisation error the hp refinement reduces).
+        """
+        w, out = self.worst(), [f"re-integration failed: {f}" for f in self.failures]
+        if w["position_error_m"] > position_m:
+            out.append(f"re-integrated position deviates {w['position_error_m']:.1f} m > {position_m} m")
+        if w["min_zone_clearance_km"] < 0.0:
+            out.append(f"inside a threat zone by {-w['min_zone_clearance_km']:.3f} km")
+        if w["min_separation_km"] < self.safe_distance_km:
+            out.append(f"separation {w['min_separation_km']:.3f} km < R_safe {self.safe_distance_km} km")
+        if w["max_bound_violation_nodes"] > node_tol:
+            out.append(f"at the nodes, {w['worst_bound_nodes']} exceeded by {w['max_bound_violation_nodes']:.2e}")
+        state_tol = self.state_tolerance if state_tol is None else state_tol
+        for name, value in self.bound_violation.items():
+            tol = state_tol.get(name) if name in STATES else path_tol
+            if tol is not None and value > tol:
+                out.append(f"between nodes, {name} exceeded by {value:.2e} > {tol}")
+        for r in self.releases:
+            if r["range_violation_km"] > 1e-3 or r["cone_margin_km"] < -1e-3 or r["mass_drop_error_kg"] > 1e-3:
+                out.append(f"release of {r['vehicle']} violates its condition: {r}")
+        if w["start_error"] > node_tol or w["withdrawal_error_m"] > 1e3 * node_tol:
+            out.append(f"boundary conditions off: {self.boundary}")
+        if w["relative_motion_error_m"] > 1e-2:
+            out.append(f"eq (7) disagrees with the rotated position by {w['relative_motion_error_m']:.2e} m")
+        return out
+
+
+# ----------------------------------------------------------------------------- helpers
+class PiecewisePolynomial:
+    """Per mesh interval, the polynomial through the control values at its collocated points.
+
+    This is how a collocation method represents a control (paper eq 27); it
+    makes alpha, beta, mu (integrals of their rate controls) exact at the nodes.
+    ``values`` is (points x controls); evaluation returns one value per control
+    (barycentric formula, second form).
+    """
+
+    def __init__(self, breaks, t, values, left_collocated=True):
+        self.breaks = np.asarray(breaks)
+        self.pieces = []
+        eps = 1e-9 * max(abs(self.breaks[-1]), 1.0)
+        for a, b in zip(self.breaks[:-1], self.breaks[1:]):
+            # LGR owns [a, b) (paper), flipped Radau owns (a, b] (pyomo.dae)
+            inside = ((t >= a - eps) & (t < b - eps)) if left_collocated else ((t > a + eps) & (t <= b + eps))
+            nodes = t[inside]
+            diff = nodes[:, None] - nodes[None, :]
+            np.fill_diagonal(diff, 1.0)
+            self.pieces.append((nodes, 1.0 / diff.prod(axis=1), values[inside]))
+
+    def __call__(self, t):
+        k = int(np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.pieces) - 1))
+        nodes, w, y = self.pieces[k]
+        d = t - nodes
+        hit = np.flatnonzero(d == 0.0)
+        if hit.size:
+            return y[hit[0]]
+        q = w / d
+        return q @ y / q.sum()
+
+
+class _Pchip:
+    """PCHIP through all collocated points of a phase (the alternative `_control_interpolants` offers)."""
+
+    def __init__(self, t, values):
+        self.f = PchipInterpolator(t, values, axis=0, extrapolate=True)
+
+    def __call__(self, t):
+        return self.f(t)
+
+
+def _control_interpolants(ph, method="polynomial"):
+    """One callable t -> array of the controls (SI, order `CONTROLS`) for one phase (real time).
+
+    ``method``: "polynomial" (`PiecewisePolynomial`, default) or "pchip" (monotone
+    piecewise cubic through all collocated points of the phase).
+    """
+    mask = ph["collocated"]
+    t = ph["t"][mask]
+    values = np.column_stack([ph[c][mask] * si_scale(c) for c in CONTROLS])
+    if method == "pchip":
+        return _Pchip(t, values)
+    return PiecewisePolynomial(ph["breaks"], t, values, left_collocated=bool(mask[0]))
+
+
+def _rhs_factory(scenario, controls_by_vehicle, names):
+    """f(t, y) of eqs (1)-(2) for the vehicles in ``names`` (stacked SI states)."""
+    params = scenario.vehicle_params()
+    wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
+    n = len(STATES)
+
+    def control_at(name, t):
+        # not clipped to the bounds: the interpolant is what the transcription represents,
+        # and its excursions between nodes show up as bound violations in the report
+        return dict(zip(CONTROLS, controls_by_vehicle[name](t)))
+
+    def rhs(t, y):
+        out = []
+        for k, name in enumerate(names):
+            s = dict(zip(STATES, y[k * n:(k + 1) * n]))
+            u = control_at(name, t)
+            f = vehicle.forces(s, u["delta"], params, NUMPY)
+            r = vehicle.state_rates(s, u, f, params, wind, wind_rate, NUMPY)
+            out.extend(r[x] for x in STATES)
+        return np.array(out)
+    return rhs, control_at
+
+
+class _Piecewise:
+    """A re-integrated trajectory made of one dense solve_ivp solution per time slice."""
+
+    def __init__(self, breaks, pieces):
+        self.breaks, self.pieces = np.asarray(breaks), pieces
+
+    def __call__(self, t):
+        t = np.atleast_1d(t)
+        k = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.pieces) - 1)
+        out = np.empty((self.pieces[0].sol(t[:1]).shape[0], t.size))
+        for j in np.unique(k):
+            out[:, k == j] = self.pieces[j].sol(t[k == j])
+        return out
+
+
+def _node_states(phases_of, name, p, t):
+    """Solved states (SI) of ``name`` at the node of phase p closest to time t."""
+    ph = phases_of[name][p]
+    j = int(np.argmin(np.abs(ph["t"] - t)))
+    return [ph[s][j] * si_scale(s) for s in STATES]
+
+
+def _simulate_phase(scenario, phases_of, p, names, restart="interval", failures=None):
+    """Re-integrate all ``names`` over phase p with their interpolated controls.
+
+    ``restart="interval"`` starts again from the solved state at every mesh
+    interval (local error, what a collocation method controls); "phase" starts
+    once at the phase start (open-loop drift).  Returns (trajectory, control_at).
+    """
+    failures = [] if failures is None else failures
+    ctrl = {name: _control_interpolants(phases_of[name][p]) for name in names}
+    rhs, control_at = _rhs_factory(scenario, ctrl, names)
+    ph0 = phases_of[names[0]][p]
+    breaks = ph0["breaks"] if restart == "interval" else ph0["t"][[0, -1]]
+    pieces = []
+    for a, b in zip(breaks[:-1], breaks[1:]):
+        y0 = np.concatenate([_node_states(phases_of, name, p, a) for name in names])
+        sol = solve_ivp(rhs, (a, b), y0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
+        if not sol.success:  # kept (extrapolated past the failure) and reported
+            failures.append(f"phase {p + 1}, [{a:.2f}, {b:.2f}] s: {sol.message}")
+        pieces.append(sol)
+    return _Piecewise(breaks, pieces), control_at
+
+
+def _states_on(traj, t, k):
+    """State dict (SI arrays) of vehicle number k of a re-integrated trajectory at times t."""
+    n = len(STATES)
+    return dict(zip(STATES, traj(t)[k * n:(k + 1) * n]))
+
+
+# ----------------------------------------------------------------------------- the check
+def recheck(solution, scenario):
+    """Re-integrate and re-check a solution from `solution.extract` (see module doc)."""
+    lim = bounds(scenario)
+    tol = {s: STATE_BOUND_FRACTION * (hi - lo) for s, (lo, hi) in lim.items()
+           if s in STATES and lo is not None and hi is not None}
+    rep = RecheckReport(safe_distance_km=scenario.formation.safe_distance_km,
+                        state_tolerance={**tol, "z": ALTITUDE_TOL_KM})
+    names = scenario.vehicle_names
+    phases_of = solution["vehicles"]
+    sites = scenario.threat_sites()
+    r_safe, width = 1e3 * scenario.formation.safe_distance_km, 1e3 * scenario.formation.collision_width_km
+    leader = next(v.name for v in scenario.vehicles if v.role == "leader")
+    rep.state_error = {s: 0.0 for s in STATES}
+    thr_int = col_int = 0.0
+    for p in range(len(solution["phases"])):
+        traj, control_at = _simulate_phase(scenario, phases_of, p, names, "interval", rep.failures)
+        drift, _ = _simulate_phase(scenario, phases_of, p, names, "phase", [])
+        ph0 = phases_of[names[0]][p]
+        t_fine = np.linspace(ph0["t"][0], ph0["t"][-1], FINE_POINTS_PER_PHASE)
+        fine = {}
+        for k, name in enumerate(names):
+            ph = phases_of[name][p]
+            _node_checks(rep, ph, scenario)
+            at_nodes = _states_on(traj, ph["t"], k)
+            for s in STATES:
+                rep.state_error[s] = max(rep.state_error[s], float(np.max(np.abs(at_nodes[s] / si_scale(s) - ph[s]))))
+            rep.position_error_m = max(rep.position_error_m, _position_gap(at_nodes, ph))
+            rep.drift_m = max(rep.drift_m, _position_gap(_states_on(drift, ph["t"], k), ph))
+            st = _states_on(traj, t_fine, k)
+            fine[name] = st
+            u = {c: np.array([control_at(name, t)[c] for t in t_fine]) for c in CONTROLS}
+            _check_bounds(rep.bound_violation, st, u, lim)
+            _check_envelope(rep.bound_violation, st, u, scenario)
+            for site in sites:
+                d = np.sqrt(threats.distance_sq(site, st["x"], st["y"], st["z"]))
+                key = (name, site.name)
+                clearance = float((d - site.zone_radius).min()) / 1e3
+                rep.zone_clearance_km[key] = min(rep.zone_clearance_km.get(key, math.inf), clearance)
+            thr_int += trapezoid(threats.joint_probability(sites, st["x"], st["y"], st["z"], st["v"], NUMPY), t_fine)
+        for a, b in formation.member_pairs(names):
+            d_sq = formation.separation_sq(*((fine[n]["x"], fine[n]["y"], fine[n]["z"]) for n in (a, b)))
+            rep.separation_km[(a, b)] = min(rep.separation_km.get((a, b), math.inf), float(np.sqrt(d_sq.min())) / 1e3)
+            col_int += trapezoid(obj_terms.collision_indicator(d_sq, r_safe, width, NUMPY), t_fine)
+        for name in names:
+            if name != leader:
+                rep.relative_motion_error_m = max(rep.relative_motion_error_m,
+                                                  relative_motion_check(scenario, phases_of, p, leader, name))
+    _check_boundaries(rep, solution, scenario)
+    _check_releases(rep, solution, scenario)
+    terms = solution["objective"]["terms"]
+    rep.objective = {"threat_model": terms["threat"], "threat_recomputed": thr_int,
+                     "collision_model": terms["collision"], "collision_recomputed": col_int,
+                     "time_model": terms["time"],
+                     "time_recomputed": solution["phases"][-1]["tf"] - scenario.mission.start_time_s}
+    return rep
+
+
+def _position_gap(states_si, ph):
+    """Max 3-D distance [m] between re-integrated and solved positions at the solution's points."""
+    return float(np.max(np.sqrt(sum((states_si[s] - ph[s] * 1e3) ** 2 for s in ("x", "y", "z")))))
+
+
+def _node_checks(rep, ph, scenario):
+    """Bounds and eq (6) at the solution's own points (states everywhere, controls where collocated)."""
+    state = {s: ph[s] * si_scale(s) for s in STATES}
+    mask = ph["collocated"]
+    _check_bounds(rep.bound_violation_nodes, state, {c: ph[c] * si_scale(c) for c in CONTROLS}, bounds(scenario), mask)
+    sub = {k: (v[mask] if isinstance(v, np.ndarray) and v.shape == mask.shape else v) for k, v in ph.items()}
+    st = {s: sub[s] * si_scale(s) for s in STATES}
+    u = {c: sub[c] * si_scale(c) for c in CONTROLS}
+    _check_envelope(rep.bound_violation_nodes, st, u, scenario)
+
+
+def _check_envelope(store, st, u, scenario):
+    """Eq (6) coupled limits (numpy evaluation of `envelope.envelope_terms`)."""
+    params = scenario.vehicle_params()
+    f = vehicle.forces(st, u["delta"], params, NUMPY)
+    rates = vehicle.state_rates(st, u, f, params, scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2, NUMPY)
+    for term, (val, lo, hi) in envelope_terms(st, u, f, rates, scenario.envelope_limits(), params.g, NUMPY).items():
+        _worse(store, term, _excess(val, lo, hi))
+
+
+def _excess(val, lo, hi):
+    out = 0.0
+    if lo is not None:
+        out = max(out, float(np.max(lo - val)))
+    if hi is not None:
+        out = max(out, float(np.max(val - hi)))
+    return out
+
+
+def _worse(store, key, value):
+    store[key] = max(store.get(key, 0.0), value)
+
+
+def _check_bounds(store, st, u, lim, control_mask=None):
+    """Table 2 bounds in model units (controls only where ``control_mask`` is True)."""
+    for name in STATES + CONTROLS:
+        lo, hi = lim[name]
+        val = (st[name] if name in STATES else u[name]) / si_scale(name)
+        if name in CONTROLS and control_mask is not None:
+            val = val[control_mask]
+        _worse(store, name, _excess(val, lo, hi))
+
+
+def _check_boundaries(rep, solution, scenario):
+    """Initial state and withdrawal position (paper Table 3) of the solution."""
+    start_err = wd_sol = 0.0
+    for v in scenario.vehicles:
+        first, last = solution["vehicles"][v.name][0], solution["vehicles"][v.name][-1]
+        for s, value in initial_state(v).items():
+            start_err = max(start_err, abs(first[s][0] - value))
+        goal = 1e3 * np.array([v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km])
+        wd_sol = max(wd_sol, float(np.linalg.norm(1e3 * np.array([last[s][-1] for s in "xyz"]) - goal)))
+    rep.boundary = {"start_error": start_err, "withdrawal_error_m": wd_sol}
+
+
+def _check_releases(rep, solution, scenario):
+    """Release condition (ref §4) and the mass jump at each phase boundary."""
+    r_lo, r_hi = scenario.weapon.range_km
+    cone = math.radians(scenario.weapon.cone_deg)
+    for e, rel in enumerate(solution["releases"]):
+        ph = solution["vehicles"][rel["vehicle"]][e]
+        p = np.array([ph[s][-1] for s in "xyz"])
+        p_t = np.array(scenario.target(rel["target"]).position_km)
+        d = float(np.linalg.norm(p - p_t))
+        margin = float(weapon.release_cone_margin(p, ph["gamma"][-1], ph["psi"][-1], p_t, cone, NUMPY))
+        drop = rel["mass_before_kg"] - rel["mass_after_kg"]
+        rep.releases.append({"vehicle": rel["vehicle"], "time_s": rel["time"], "range_km": d,
+                             "range_violation_km": max(r_lo - d, d - r_hi, 0.0), "cone_margin_km": margin,
+                             "mass_drop_kg": drop, "mass_drop_error_kg": abs(drop - scenario.weapon.mass_kg)})
+
+
+def relative_motion_check(scenario, phases_of, p, leader, follower):
+    """Integrate eq (7) next to eqs (1)-(2) over phase p; max deviation [m] from the rotated difference.
+
+    The leader and follower are re-integrated with their solved controls; eq (7)
+    uses the follower's exact frame rates (ref §1.4).  Its initial value is the
+    rotated difference at the phase start.
+    """
+    names = [leader, follower]
+    ctrl = {name: _control_interpolants(phases_of[name][p]) for name in names}
+    rhs_xy, control_at = _rhs_factory(scenario, ctrl, names)
+    params = scenario.vehicle_params()
+    n = len(STATES)
+
+    def rhs(t, y):
+        base = rhs_xy(t, y[:2 * n])
+        sl, sw = dict(zip(STATES, y[:n])), dict(zip(STATES, y[n:2 * n]))
+        uw = control_at(follower, t)
+        r = vehicle.state_rates(sw, uw, vehicle.forces(sw, uw["delta"], params, NUMPY), params,
+                                scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2, NUMPY)
+        p_w, q_w, r_w = dynamics.wind_axes_rates(sw["gamma"], sw["mu"], r["gamma"], r["psi"], uw["mu_dot"], NUMPY)
+        rd_dot = formation.relative_motion_rates(y[2 * n:], sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"],
+                                                 sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY)
+        return np.concatenate([base, rd_dot])
+
+    y0 = np.concatenate([[phases_of[name][p][s][0] * si_scale(s) for s in STATES] for name in names])
+    sl0, sw0 = dict(zip(STATES, y0[:n])), dict(zip(STATES, y0[n:]))
+    rd0 = formation.relative_position((sl0["x"], sl0["y"], sl0["z"]), (sw0["x"], sw0["y"], sw0["z"]),
+                                      sw0["gamma"], sw0["psi"], sw0["mu"], NUMPY)
+    t = phases_of[leader][p]["t"]
+    sol = solve_ivp(rhs, (t[0], t[-1]), np.concatenate([y0, rd0]), method="DOP853", rtol=RTOL, atol=ATOL,
+                    t_eval=np.linspace(t[0], t[-1], 200))
+    y = sol.y
+    direct = np.array(formation.relative_position(
+        (y[0], y[1], y[2]), (y[n], y[n + 1], y[n + 2]), y[n + 4], y[n + 5], y[n + 9], NUMPY))
+    return float(np.max(np.abs(direct - y[2 * n:])))

@@ -1,0 +1,31 @@
+"""Shared fixtures of the UCAV model tests: scenario paths and one coarse solve per case."""
+from pathlib import Path
+
+import pytest
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "models" / "scenarios"
+
+
+def _cyipopt_available():
+    try:
+        import pyomo_ucav
+        return pyomo_ucav.solver_available("cyipopt")
+    except ImportError:
+        import pyomo.environ as pyo
+        return pyo.SolverFactory("cyipopt").available(exception_flag=False)
+
+
+requires_cyipopt = pytest.mark.skipif(not _cyipopt_available(), reason="cyipopt/ASL not available")
+
+
+@pytest.fixture(scope="session")
+def scenario_dir():
+    return SCENARIOS
+
+
+@pytest.fixture(scope="session")
+def case1_coarse():
+    """Offline case 1 solved once on a coarse mesh (8 intervals x 4 LGR points per phase)."""
+    from models.ucav import run_scenario
+
+    return run_scenario(SCENARIOS / "offline_case1.toml", intervals=8, degree=4)

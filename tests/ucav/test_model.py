@@ -1,0 +1,75 @@
+"""Structure of the undiscretised multi-phase model, and what discretisation does to it."""
+import pyomo.environ as pyo
+import pytest
+from pyomo.dae import ContinuousSet, DerivativeVar, Integral
+
+from models.ucav import build_model, discretize, initialize, load_scenario
+from models.ucav.transcribe import collocated_points, lgr_engine
+from models.ucav.variables import CONTROLS, STATES
+
+
+@pytest.fixture(scope="module")
+def case1(scenario_dir):
+    return load_scenario(scenario_dir / "offline_case1.toml")
+
+
+def test_undiscretised_multiphase_structure(case1):
+    m = build_model(case1)
+    assert list(m.P) == [1, 2] and list(m.E) == [1]  # one release -> two phases
+    for p in m.P:
+        b = m.phase[p]
+        assert isinstance(b.t, ContinuousSet) and list(b.t) == [0.0, 1.0]  # normalised time, not discretised
+        assert b.T.lb > 0
+        for s in STATES:
+            assert isinstance(getattr(b, "d" + s), DerivativeVar)
+        for c in CONTROLS:
+            assert getattr(b, c)["leader", 0.0].lb is not None
+        assert isinstance(b.J_threat, Integral) and isinstance(b.J_collision, Integral)
+    # boundary conditions of paper Table 3 are fixed variables
+    assert m.phase[1].psi["leader", 0.0].fixed and m.phase[1].psi["leader", 0.0].value == pytest.approx(1.0471976)
+    assert m.phase[2].x["follower", 1.0].fixed and m.phase[2].x["follower", 1.0].value == 29.0
+    assert not m.phase[2].v["follower", 1.0].fixed  # terminal speed free
+    # the mass jump of the release sits in the linkage constraint of the releasing vehicle only
+    for name in ("leader", "follower"):
+        m.phase[1].m[name, 1.0].set_value(15.0)
+        m.phase[2].m[name, 0.0].set_value(14.7)  # [t]: 300 kg less after the boundary
+
+    def residual(con):
+        return pyo.value(con.body) - pyo.value(con.upper)
+    assert residual(m.link[2, "m", "leader"]) == pytest.approx(0.0, abs=1e-12)
+    assert abs(residual(m.link[2, "m", "follower"])) == pytest.approx(0.3)
+
+
+def test_every_pair_is_constrained_for_n_members(scenario_dir):
+    m = build_model(load_scenario(scenario_dir / "formation3.toml"))
+    assert len(m.V) == 3 and len(m.PAIR) == 3
+    assert list(m.P) == [1, 2, 3] and len(m.E_TIMED) == 2
+
+
+@pytest.mark.parametrize("method", ["dae", "lgr"])
+def test_discretisation_keeps_integrals_on_every_point(case1, method):
+    if method == "lgr" and lgr_engine() is None:
+        pytest.skip("pyomo_ucav not importable")
+    m = build_model(case1)
+    discretize(m, case1, intervals=3, degree=3, method=method)
+    b = m.phase[2]
+    assert len(b.t) == 3 * 3 + 1
+    # the Integral uses the collocation points, not just tau = 0 and 1 (transcribe.rebuild_integrals)
+    expr = str(b.J_threat.expr)
+    assert sum(f"leader,{t}]" in expr for t in collocated_points(b)) >= 3 * 3 - 1
+    initialize(m, case1)
+    assert 0.0 < pyo.value(m.J_threat) < pyo.value(m.J_time) * len(m.V)
+
+
+def test_initial_guess_respects_bounds_and_boundary_conditions(case1):
+    m = build_model(case1)
+    discretize(m, case1, intervals=4, degree=4)
+    initialize(m, case1)
+    for p in m.P:
+        b = m.phase[p]
+        for name in STATES + CONTROLS:
+            for v in getattr(b, name).values():
+                assert (v.lb is None or v.value >= v.lb - 1e-12) and (v.ub is None or v.value <= v.ub + 1e-12)
+    # the phases tile [0, t_f] and the release happens near the commanded time scale
+    assert pyo.value(m.t_final) == pytest.approx(sum(pyo.value(m.phase[p].T) for p in m.P))
+    assert 20.0 <= pyo.value(m.t_release[1]) <= 150.0
