@@ -1,7 +1,7 @@
 # Every target first runs the idempotent set-up (seconds when already done).
 PY := .venv/bin/python
 
-.PHONY: setup main test study bench
+.PHONY: setup main test study bench node-range
 setup:
 	@bash scripts/setup.sh
 
@@ -20,3 +20,7 @@ study: setup
 bench: setup
 	$(PY) bench/bench_engine.py
 	$(PY) bench/bench_hp.py
+
+# paper Tables 5 and 6, Figs 15 and 16 (long: runs/node_range/)
+node-range: setup
+	$(PY) examples/node_range_study.py
