@@ -30,11 +30,19 @@ SMOOTHING_WINDOW_S = 5.0  # half-width of the moving average of the lifted altit
 
 
 @dataclass
-class GuessPlan:
-    """The straight-line guess: phase layout [s] and, per vehicle, a dense path.
+class GuessPath:
+    """One vehicle's guessed path on a dense time grid."""
 
-    paths[name] = (t [s], positions [km] (n x 3), fuel burnt [kg] up to t).
-    """
+    t: np.ndarray  # [s]
+    pos: np.ndarray  # (n x 3) [km]
+    vel: np.ndarray  # (n x 3) [km/s]
+    psi: np.ndarray  # unwrapped heading of the path, continuous from the initial heading [rad]
+    fuel: np.ndarray  # fuel burnt up to t [kg]
+
+
+@dataclass
+class GuessPlan:
+    """The straight-line guess: phase layout [s] and one `GuessPath` per vehicle."""
 
     phase_start: list
     phase_duration: list
@@ -119,7 +127,10 @@ def straight_line_plan(scenario, clear_zones=None):
         pos = np.column_stack([np.interp(t, times, [c[k] for c in corners[v.name]]) for k in range(3)])
         if clear_zones:
             pos[:, 2] = _over_zones(s, t, pos)
-        paths[v.name] = (t, pos, _fuel_burnt(s, t, pos))
+        vel = np.gradient(pos, t, axis=0)
+        psi = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
+        psi += _unwrap_near(psi[0], math.radians(v.start.psi_deg)) - psi[0]
+        paths[v.name] = GuessPath(t, pos, vel, psi, _fuel_burnt(s, t, pos, vel, v.start.m_kg / 1e3))
     bounds = [t0] + t_events + [t_f]
     return GuessPlan(bounds[:-1], list(np.diff(bounds)), paths)
 
@@ -145,17 +156,11 @@ def _unwrap_near(angle, reference):
     return reference + (angle - reference + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _velocity(t, pos):
-    return np.gradient(pos, t, axis=0)
-
-
-def _fuel_burnt(scenario, t, pos):
-    """Fuel burnt [kg] along a guessed path at trim thrust (eq 2: m_dot = -c T)."""
-    vel = _velocity(t, pos)
+def _fuel_burnt(scenario, t, pos, vel, m0):
+    """Fuel burnt [kg] along a guessed path at trim thrust (eq 2: m_dot = -c T); m0 in t."""
     speed = np.clip(np.linalg.norm(vel, axis=1), scenario.airframe.speed_min_m_s / 1e3,
                     scenario.airframe.speed_max_m_s / 1e3)
     gamma = np.arctan2(vel[:, 2], np.hypot(vel[:, 0], vel[:, 1]))
-    m0 = scenario.vehicles[0].start.m_kg / 1e3
     thrust = np.array([_trim(scenario, {"z": p[2], "v": v, "m": m0, "gamma": g})[2]
                        for p, v, g in zip(pos, speed, gamma)])
     c = scenario.airframe.fuel_coeff_kg_per_n_s
@@ -165,27 +170,23 @@ def _fuel_burnt(scenario, t, pos):
 def guess_state(scenario, vehicle_spec, path, t, released):
     """State dict (model units) of the guess of one vehicle at time t [s].
 
-    ``path`` is the vehicle's entry of `GuessPlan.paths`; ``released`` says
+    ``path`` is the vehicle's `GuessPath`; ``released`` says
     whether its weapon is gone.  Speed, gamma and psi relax from their initial
     values; alpha and delta are the 1-g trim values.
     """
     x0 = initial_state(vehicle_spec)
-    tt, pos, fuel = path
-    a = scenario.airframe
-    vel = _velocity(tt, pos)
-    psi_path = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
-    psi_path += _unwrap_near(psi_path[0], x0["psi"]) - psi_path[0]
-    p = [float(np.interp(t, tt, pos[:, k])) for k in range(3)]
-    vx, vy, vz = (float(np.interp(t, tt, vel[:, k])) for k in range(3))
+    tt, a = path.t, scenario.airframe
+    p = [float(np.interp(t, tt, path.pos[:, k])) for k in range(3)]
+    vx, vy, vz = (float(np.interp(t, tt, path.vel[:, k])) for k in range(3))
     v_path = float(np.clip(math.sqrt(vx**2 + vy**2 + vz**2), a.speed_min_m_s / 1e3, a.speed_max_m_s / 1e3))
     gamma_path = math.atan2(vz, math.hypot(vx, vy))
     dt = t - scenario.mission.start_time_s
     relax_v, relax_a = math.exp(-dt / SPEED_RELAX_S), math.exp(-dt / ANGLE_RELAX_S)
-    lost = float(np.interp(t, tt, fuel)) + (scenario.weapon.mass_kg if released else 0.0)
+    lost = float(np.interp(t, tt, path.fuel)) + (scenario.weapon.mass_kg if released else 0.0)
     state = {"x": p[0], "y": p[1], "z": p[2],
              "v": v_path + (x0["v"] - v_path) * relax_v,
              "gamma": gamma_path + (x0["gamma"] - gamma_path) * relax_a,
-             "psi": float(np.interp(t, tt, psi_path)) + (x0["psi"] - psi_path[0]) * relax_a,
+             "psi": float(np.interp(t, tt, path.psi)) + (x0["psi"] - path.psi[0]) * relax_a,
              "m": x0["m"] - lost / 1e3, "beta": 0.0, "mu": 0.0}
     state["alpha"], state["delta"], _ = _trim(scenario, state)
     return state

@@ -1,94 +1,102 @@
 """Online replanning of the formation (paper §4.1, §5.3) on the engine's rolling horizon.
 
-The formation flies its offline plan (`pyomo_ucav.horizon.Plan`).  This module
-supplies the three callables `pyomo_ucav.RollingHorizon` needs, and the glue:
+The formation flies its offline plan (a `pyomo_ucav.horizon.Plan`; values
+``"vehicle.var"`` in model units).  This module supplies the three callables
+of `pyomo_ucav.RollingHorizon` and the glue (`run_online`).
 
-* **trigger** (Definition 3).  An *online event* of the scenario file becomes
-  known at its time (a sudden threat, new or moved targets, new target
-  assignments).  From then on the trigger checks the *remaining* plan (from
-  the current time to its end, on a ``region.check_step_s`` grid) against the
-  known situation and fires when a member's plan violates it:
+**Trigger** (Definition 3).  An event of the online scenario file becomes
+known at its time: sudden threats, new or moved targets, new assignments
+(vehicle -> target).  From then on, at every check, the *remaining* plan (to
+the formation's withdrawal, on a ``region.check_step_s`` grid) is tested
+against the known situation; the trigger fires when a member's plan
 
-  - a threat: the plan comes closer to a sudden threat than its standoff
-    ``R_zone + dR_d`` (slant range from the site on the ground, the model's
-    hemispheres), or closer than ``R_zone`` to any other threat;
-  - a target: a member's assignment (target and its current position) is not
-    met by any release in the plan (a moved target, a new target, a new
-    assignment).
+* comes closer to a sudden threat than ``R_zone + dR_d`` (slant range from the
+  site on the ground, the model's hemispheres; ``dR_d`` = ``region.standoff_km``
+  or the threat's ``standoff_km``), or closer than ``R_zone`` to any other threat;
+* does not meet the member's assignment: no release of the plan by that member
+  at the target's current position (a moved target, a new target or assignment).
 
-  A situation that stays violated fires again (paper Step 3 -> Step 1), at most
-  ``region.max_attempts`` times.
+A situation still violated after replanning fires again (paper Step 3 ->
+Step 1), at most ``region.max_attempts`` times.
 
-* **region** (Definition 4, eqs 13-15), per violating member and cause, along
-  the member's planned path (3-D arc length ``s``):
+**Region** (Definition 4, eqs 13-15), per cause, along the member's planned
+path (3-D arc length s; `replanning_region`):
 
-  - ``d_i = 2 (r_d + dR_d)``: the diameter of the standoff sphere, the shortest
-    region that covers a straight path's whole passage through it; it meets
-    eq (13) ``d_i > 2 r_d + dR_d`` for dR_d > 0.  A threat: ``r_d`` = its zone
-    radius, ``dR_d`` = its standoff.  A target (our analogue, the paper defines
-    the region for threats only): ``r_d`` = the weapon's maximum release range,
-    ``dR_d = 0``, i.e. the stretch of path from which the target is in range;
-  - ``T_d`` = the arc length of the point of the plan closest to the threat
-    site (target); ``x_0 = s(t)``, ``v_0 = ds/dt`` at the detection;
-    ``tau_0`` = ``region.compute_time_s``, by default the replanning budget
-    (a window must be computed before it is flown);
-  - eq (14): ``S_0 = T_d - d_i/2`` if ``x_0 + v_0 tau_0 <= T_d - d_i/2``, else
-    ``x_0 + v_0 tau_0``; eq (15): ``S_f = S_0 + d_i``; both converted to
-    times on the plan.
+* ``d_i = 2 (r_d + dR_d)``: the diameter of the standoff sphere, the shortest
+  region that covers a straight path's whole passage through it; it meets
+  eq (13) ``d_i > 2 r_d + dR_d`` for ``dR_d > 0``.  Threat: ``r_d`` = zone
+  radius.  Target (our analogue; the paper defines the region for threats):
+  ``r_d`` = the weapon's maximum release range, ``dR_d = 0`` -- the stretch
+  of path from which the target is in range;
+* ``T_d`` = arc length of the plan's point closest to the site (target);
+  ``x_0 = s(t)``, ``v_0 = ds/dt`` at the detection, ``tau_0`` =
+  ``region.compute_time_s``, by default the replanning budget (a window must
+  be computed before it is flown);
+* eq (14): ``S_0 = T_d - d_i/2`` if ``x_0 + v_0 tau_0 <= T_d - d_i/2``, else
+  ``x_0 + v_0 tau_0``; eq (15): ``S_f = S_0 + d_i``; converted to times on the plan.
 
-  Then (ours): for a threat the region is widened, where needed, to start
-  ``region.edge_margin_s`` before the plan first violates the standoff and to
-  end that long after it last does (a curved path can be inside the sphere
-  for longer than a chord); it never starts before ``t + tau_0``, lasts at
-  least ``region.min_length_s`` and ends at the plan's end at the latest.
-  The region of the event is the union over its causes (one window covers
-  both members: the formation model couples them).
+Ours, on top: a threat's region starts at least ``region.edge_margin_s``
+before the plan first violates the enforced radius and ends at least
+``region.rejoin_room_s`` after it last does (room for the last window to get
+back onto the plan; a curved path can also stay inside longer than a chord);
+a target's region starts before a release of the plan that the change made
+obsolete, when it can.  The event's region is the union over its causes
+(one window covers the whole formation), never starts before ``t + tau_0``,
+lasts at least ``region.min_length_s`` and ends at the plan's end at the latest.
 
-* **replan** (the window problem): the same formation model
-  (`model.build_model` on a window scenario) over ``[t0, t1]`` with a fixed
-  duration, every state at ``t0`` fixed from the executing plan, the known
-  threats (sudden ones with their standoff as a hard constraint, in addition
-  to the hemisphere), targets and assignments, on an hp-adaptive LGR mesh with
-  the paper's online node range [3, 5] (`pyomo_ucav.solve_hp`).  Objective:
-  eq (12) over the window (the time term is a constant), plus
+**Window problem** (`build_window_model`): the same formation model
+(`model.build_model` on a window scenario, `window_scenario`) over
+``[t0, t1]`` with a fixed duration; every state at ``t0`` fixed from the
+executing plan; the known threats, targets and assignments; an hp-adaptive
+LGR mesh in the paper's online node range [3, 5] (`pyomo_ucav.solve_hp`).
+Additions to eq (12) over the window (whose time term is then a constant):
 
-  - ``rejoin`` (the window ends the region): with ``window.rejoin = "hard"``
-    the final position, speed and angles (every state but the mass) equal the
-    plan at ``t1`` -- the executed trajectory is continuous there; with
-    ``"soft"`` a terminal cost of weight ``window.rejoin_weight``;
-  - otherwise a terminal cost ``window.terminal_weight * sum((x(t1) - plan(t1)) / scale)^2``
-    (scales 1 km, 50 m/s, 0.2 rad) pulling towards the plan.
+* a sudden threat's standoff ``R_zone + dR_d`` (+ the model's zone margin) is
+  a hard constraint, for a member starting closer: "no closer than at the start";
+* the window ends on the path of the plan that follows it, each member ``k``
+  ``shift_k`` seconds late (``|shift| <= window.max_shift_s``; the plan's states
+  as polynomials in the shift, not across a release).  The offline plan is
+  time optimal -- full throttle throughout, on the q_max boundary at times -- so
+  after a detour no member can be back on it *at the same time*, and an exact
+  match of every state is out of reach of a coarse window mesh.  Hence, in
+  the region's last window (``rejoin``): the positions are equal
+  (``window.rejoin_states``), the other states cost ``window.rejoin_weight``;
+  in the others: ``window.terminal_weight`` on position, speed and angles;
+* the delay costs eq (12)'s time term: ``omega_1 max_k shift_k / T_ref``;
+* ``window.tracking_weight * int sum((x - plan) / scale)^2 dt / T_ref``: keeps a
+  member that need not change on its plan (without it the short, myopic
+  window re-trims an unaffected member -- bank against sideslip -- and its
+  rejoin fails).
 
-  Releases: a member's assignment that the window overrides is handled inside
-  the window (a release phase boundary with the model's launch basket and
-  mass drop): a matching release of the plan inside ``[t0, t1)``, or, for an
-  assignment the plan does not meet, when the target is reachable in the
-  window (always in the rejoin window).  A release of the plan that no longer
-  matches an assignment (a target that moved) and lies inside the window is
-  dropped with the plan it belonged to.  The commanded time ``t_ic`` (eq 9) is
-  kept for assignments of the offline scenario; new ones have none.
+Releases: an assignment that the window overrides is flown inside it (a phase
+boundary with the model's launch basket and mass drop): a matching release of
+the plan inside ``[t0, t1)``, or, for an assignment the plan does not meet,
+when the target is reachable in the window (always in the last window).  A
+release of the plan that no longer matches (a moved target) and lies in the
+window is dropped with the plan it belonged to.  The commanded time ``t_ic``
+(eq 9) stays for the offline scenario's assignments; new ones have none.
 
-  The window NLP is kept small (``window.interval_s`` per interval, degree 3,
-  at most ``window.max_refinements`` hp refinements, stopped when the next one
-  would not fit in the budget; IPOPT's ``max_wall_time`` is the budget).  The
-  engine rejects a window that fails or is later than its budget; the previous
-  plan continues.
+The window NLP is small (``window.interval_s`` per interval, degree 3 to
+start); hp refinements (at most ``window.max_refinements``) only while the
+next one is predicted to fit in ``window.refine_fraction`` of the budget;
+IPOPT's ``max_wall_time`` is the budget.  The engine rejects a window that
+fails or is later than its budget, and the previous plan continues.
 
-`run_online(path)` loads an online scenario file (`load_online`; the offline
-scenario it names, the offline plan from ``offline_result`` or solved with the
-hp planner), runs `pyomo_ucav.RollingHorizon` (one printed line per window),
-checks the executed (spliced) trajectory on a fine grid and writes figures
-like the paper's Figs 17-24 and ``result.json`` (`pyomo_ucav.io.write_json`).
+**After the region** (`OnlinePlanner.settle`): behind an accepted last window
+the formation flies the plan it rejoined, each member shifted by its delay,
+masses offset by the window's (fuel, weapons): a `ShiftedTrajectory`.  The
+plan is held ``horizon.hold_s`` past the offline end (`HeldTrajectory`, dead
+reckoning) so that a delayed member still reaches its withdrawal point.
 
-After a region whose last window was accepted, the formation continues on
-the offline path; the masses there are the offline masses shifted by the
-difference at the region's end (fuel, weapons released in the window): the
-tail is spliced as ``"offline (mass offset)"``.  It is not re-optimised for
-the changed mass (reported as ``mass_offset_kg``).
+`run_online(path)` loads the online scenario (`load_online`), the offline
+plan (``offline_result`` if it was planned for the current offline file, else
+the hp planner), runs the rolling horizon (one printed line per window),
+re-checks the executed (spliced) trajectory on a fine grid
+(`executed_checks`) and writes figures like Figs 17-24 (`plot_online`) and
+``result.json`` (`pyomo_ucav.io.write_json`).
 """
 from __future__ import annotations
 
-import copy
 import logging
 import math
 import time
@@ -99,6 +107,7 @@ from typing import Annotated, Literal
 
 import numpy as np
 import pyomo.environ as pyo
+from pyomo.dae import Integral
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
@@ -113,7 +122,8 @@ from .variables import CONTROLS, STATES, bounds, si_scale
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["OnlineScenario", "load_online", "PiecewiseTrajectory", "offline_trajectory",
+__all__ = ["OnlineScenario", "load_online", "check_online", "PiecewiseTrajectory", "offline_trajectory",
+           "HeldTrajectory", "ShiftedTrajectory", "plan_releases", "ensure_offline", "executed_checks",
            "Situation", "Cause", "Event", "RegionSpec", "replanning_region", "arc_length",
            "OnlinePlanner", "OnlineResult", "run_online", "plot_online", "PAPER"]
 
@@ -123,6 +133,8 @@ PAPER = {"online_case1": {"runtime_s": 14.74, "objective": 56.34, "region_s": (2
 
 # terminal-cost scales (model units: km, km/s, rad)
 TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 0.2}
+# tracking-cost scales (model units): the terminal ones, and 0.1 rad for the aerodynamic angles
+TRACKING_SCALE = {**TERMINAL_SCALE, "alpha": 0.1, "beta": 0.1, "mu": 0.1}
 MATCH_KM = 1e-3  # a release matches an assignment when aimed within 1 m of the target's position
 Name = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z0-9_\-]+$")]
 
@@ -178,6 +190,7 @@ class HorizonSettings(_Section):
     execution_s: float = Field(10.0, gt=0.0, le=600.0)  # l
     budget_s: float | None = Field(None, gt=0.0, le=3600.0)  # default: execution_s
     check_every_s: float = Field(1.0, gt=0.0, le=60.0)
+    hold_s: float = Field(30.0, ge=0.0, le=600.0)  # plan continued past the offline end (HeldTrajectory)
 
 
 class RegionSettings(_Section):
@@ -186,7 +199,8 @@ class RegionSettings(_Section):
     standoff_km: float = Field(3.0, ge=0.0, le=50.0)  # dR_d
     compute_time_s: float | None = Field(None, ge=0.0, le=600.0)  # tau_0; default: the budget
     target_radius_km: float | None = Field(None, gt=0.0, le=50.0)  # r_d of a target; default weapon range max
-    edge_margin_s: float = Field(1.0, ge=0.0, le=60.0)
+    edge_margin_s: float = Field(1.0, ge=0.0, le=60.0)  # lead before the first violation
+    rejoin_room_s: float = Field(15.0, ge=0.0, le=600.0)  # room after the last violation
     min_length_s: float = Field(6.0, gt=0.0, le=600.0)
     max_attempts: int = Field(2, ge=1, le=10)
     check_step_s: float = Field(0.25, gt=0.0, le=10.0)
@@ -201,10 +215,14 @@ class WindowSettings(_Section):
     tol: float = Field(1e-3, gt=0.0, lt=1.0)
     max_refinements: int = Field(2, ge=0, le=20)
     rejoin: Literal["hard", "soft"] = "hard"
+    # with rejoin = "hard": the states equal to the plan at the rejoin; the others get rejoin_weight
+    rejoin_states: list[Literal["x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu"]] = ["x", "y", "z"]
     terminal_weight: float = Field(0.01, ge=0.0, le=1e3)
     rejoin_weight: float = Field(10.0, ge=0.0, le=1e6)
     min_phase_s: float = Field(1.0, gt=0.0, le=30.0)
-    refine_fraction: float = Field(0.6, gt=0.0, le=1.0)
+    max_shift_s: float = Field(8.0, ge=0.0, le=60.0)  # |delay| of the rejoin along the plan's path
+    tracking_weight: float = Field(0.1, ge=0.0, le=1e3)  # pull of the whole window towards the plan
+    refine_fraction: float = Field(0.6, gt=0.0, le=1.0)  # refine only while the budget allows
     solver_options: dict[str, float | int | str] = {}
 
 
@@ -390,6 +408,12 @@ class PiecewiseTrajectory:
                           "target_km": tuple(float(c) for c in target_positions[r["target"]])}
                          for r in solution["releases"]]
 
+    def smooth_interval(self, t):
+        """(start, end) of the phase containing t: the states are smooth inside it."""
+        p = int(np.clip(np.searchsorted(self.phase_t0, t, side="right") - 1, 0, len(self.phase_t0) - 1))
+        return (float(self.phase_t0[p]) if p else -math.inf,
+                float(self.phase_t0[p + 1]) if p + 1 < len(self.phase_t0) else self.t1)
+
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, float))
         p_of = np.clip(np.searchsorted(self.phase_t0, t, side="right") - 1, 0, len(self.phase_t0) - 1)
@@ -406,18 +430,74 @@ class PiecewiseTrajectory:
         return out
 
 
-class _MassOffset:
-    """A trajectory with a constant mass offset per vehicle (the offline tail after a rejoin)."""
+class HeldTrajectory:
+    """A trajectory continued after its end by holding course (dead reckoning, controls held).
 
-    def __init__(self, base, offsets_t):
-        self.base, self.offsets = base, dict(offsets_t)
-        self.releases = list(getattr(base, "releases", []))
-        self.label = getattr(base, "label", "") + " (mass offset)"
+    The plan runs ``hold_s`` past the offline end so that a tail rejoined with
+    a delay (`ShiftedTrajectory`) can still reach the withdrawal point.
+    """
+
+    def __init__(self, base, hold_s):
+        self.base, self.hold_s = base, float(hold_s)
+        self.t0, self.t_end, self.t1 = base.t0, base.t1, base.t1 + float(hold_s)
+        self.arrival = {v: base.t1 for v in base.vehicles}
+        self.releases = list(base.releases)
+        self.vehicles = base.vehicles
+        self.label = base.label
+        self._last = base(np.array([base.t1]))
+
+    def smooth_interval(self, t):
+        if t >= self.t_end:
+            return self.t_end, math.inf
+        a, b = self.base.smooth_interval(t)
+        return a, (b if b < self.t_end else self.t_end)
 
     def __call__(self, t):
-        out = self.base(t)
-        for v, dm in self.offsets.items():
-            out[f"{v}.m"] = out[f"{v}.m"] + dm
+        t = np.atleast_1d(np.asarray(t, float))
+        late = t > self.t_end
+        out = self.base(np.minimum(t, self.t_end))
+        if late.any():
+            dt = t[late] - self.t_end
+            for v in self.vehicles:
+                g, p, spd = (self._last[f"{v}.{k}"][0] for k in ("gamma", "psi", "v"))
+                for k, rate in (("x", spd * math.cos(g) * math.cos(p)), ("y", spd * math.cos(g) * math.sin(p)),
+                                ("z", spd * math.sin(g))):
+                    out[f"{v}.{k}"][late] = self._last[f"{v}.{k}"][0] + rate * dt
+                for c in ("alpha_dot", "beta_dot", "mu_dot"):
+                    out[f"{v}.{c}"][late] = 0.0
+        return out
+
+
+class ShiftedTrajectory:
+    """``base`` delayed by ``shift[vehicle]`` seconds, masses offset per vehicle: the plan's tail after a rejoin."""
+
+    def __init__(self, base, shift, mass_offset, t_from):
+        self.base, self.shift, self.mass_offset = base, {v: float(x) for v, x in shift.items()}, dict(mass_offset)
+        self.releases = [{**r, "time": r["time"] + self.shift[r["vehicle"]]} for r in getattr(base, "releases", [])
+                         if r["time"] + self.shift[r["vehicle"]] >= t_from]
+        self.vehicles = base.vehicles
+        end = getattr(base, "arrival", None) or {v: getattr(base, "t_end", base.t1) for v in self.vehicles}
+        self.arrival = {v: end[v] + self.shift[v] for v in self.vehicles}  # at the withdrawal point
+        self.t_end = max(self.arrival.values())
+        self.label = "%s shifted %s" % (getattr(base, "label", "plan"), ", ".join(
+            f"{v} {x:+.2f} s" for v, x in self.shift.items()))
+
+    def smooth_interval(self, t):
+        lo, hi = -math.inf, math.inf
+        for v, dt in self.shift.items():
+            a, b = self.base.smooth_interval(t - dt)
+            lo, hi = max(lo, a + dt), min(hi, b + dt)
+        return lo, hi
+
+    def __call__(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        out = {}
+        for v in self.vehicles:
+            vals = self.base(t - self.shift[v])
+            for k, x in vals.items():
+                if k.startswith(v + "."):
+                    out[k] = x
+            out[f"{v}.m"] = out[f"{v}.m"] + self.mass_offset.get(v, 0.0)
         return out
 
 
@@ -605,7 +685,8 @@ class OnlinePlanner:
 
         self.spec, self.base, self.source = spec, base, str(source)
         self.offline = offline
-        self.plan = Plan(offline.t0, offline.t1, offline, label="offline")
+        held = HeldTrajectory(offline, spec.horizon.hold_s)
+        self.plan = Plan(held.t0, held.t1, held, label="offline")
         self.vehicles = base.vehicle_names
         self.budget = spec.budget_s
         self.tau0 = spec.compute_time_s
@@ -621,7 +702,10 @@ class OnlinePlanner:
     def violations(self, plan, t, sit):
         """Causes (`Cause`) for which the plan from t on violates ``sit``."""
         step = self.spec.region.check_step_s
-        tt = np.unique(np.concatenate([np.arange(t, plan.end, step), [plan.end]]))
+        end = mission_end_time(plan)  # not the held course after the withdrawal
+        if t >= end:
+            return []
+        tt = np.unique(np.concatenate([np.arange(t, end, step), [end]]))
         vals = plan(tt)
         rels = plan_releases(plan)
         causes = []
@@ -631,9 +715,11 @@ class OnlinePlanner:
                 d = np.sqrt((x - th.position_km[0]) ** 2 + (y - th.position_km[1]) ** 2 + z**2)
                 bad = d < th.clearance_km - 1e-6
                 if bad.any():
+                    # the window enforces clearance + the model's zone margin: time the violation by it
+                    near = d < th.clearance_km + (self.base.threat_model.zone_margin_km if th.standoff_km else 0.0)
                     causes.append(Cause("threat", v, th.name, (*th.position_km, 0.0), th.zone_radius_km,
                                         th.standoff_km or self.base.threat_model.zone_margin_km,
-                                        float(tt[bad][0]), float(tt[bad][-1]), float(tt[np.argmin(d)]),
+                                        float(tt[near][0]), float(tt[near][-1]), float(tt[np.argmin(d)]),
                                         float(d.min()), th.clearance_km))
             a = sit.assignments.get(v)
             if a is not None and not any(_matches(r, a) for r in rels):
@@ -644,6 +730,7 @@ class OnlinePlanner:
         return causes
 
     def trigger(self, t, plan):
+        self.settle(plan)
         sit = self.situation_at(t)
         for k in sit.detected:
             if k not in self.announced:
@@ -673,7 +760,13 @@ class OnlinePlanner:
             spec = replanning_region(tt, xyz, c.centre_km, c.r_d, c.delta_r, self.tau0)
             a, b = spec.t_start, spec.t_end
             if c.kind == "threat":  # ours: cover the whole violation, with a margin
-                a, b = min(a, c.t_first - rs.edge_margin_s), max(b, c.t_last + rs.edge_margin_s)
+                a, b = min(a, c.t_first - rs.edge_margin_s), max(b, c.t_last + rs.rejoin_room_s)
+            else:  # ours: start before a release of the plan the new assignment makes obsolete
+                asg = event.situation.assignments[c.vehicle]
+                stale = [r["time"] for r in plan_releases(plan) if r["vehicle"] == c.vehicle
+                         and r["time"] >= t + self.tau0 + rs.edge_margin_s and not _matches(r, asg)]
+                if stale:
+                    a = min(a, min(stale) - rs.edge_margin_s)
             parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
         t_s = max(min(p["t_start"] for p in parts), t + self.tau0)
         t_e = max(max(p["t_end"] for p in parts), t_s + rs.min_length_s)
@@ -724,30 +817,59 @@ class OnlinePlanner:
         return fixed
 
     def replan(self, event, t0, t1, state0, plan, budget, rejoin):
-        import pyomo_ucav
+        """Solve the window [t0, t1] (module doc); its record is appended to ``self.windows``."""
         start = time.perf_counter()
+        info = {"t0": t0, "t1": t1, "rejoin": rejoin}
+        self.windows.append(info)  # one entry per call, in the engine's record order
+        try:
+            return self._replan(event, t0, t1, state0, plan, budget, rejoin, info, start)
+        except Exception as err:
+            info.update(error=f"{type(err).__name__}: {err}", wall_s=time.perf_counter() - start)
+            raise
+
+    def _replan(self, event, t0, t1, state0, plan, budget, rejoin, info, start):
+        import pyomo_ucav
+
         sit, w = event.situation, self.spec.window
         x0 = {v: {s: float(state0[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
-        ref = plan(np.array([t1]))
-        x_ref = {v: {s: float(ref[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
+        # the window ends on the path of the plan that follows it (owner of t1), shift seconds late
+        ref_traj = plan.segments[_owner(plan, t1)][2]
+        ref = reference_polynomials(ref_traj, t1, w.max_shift_s, self.vehicles, t1 - t0 - w.min_phase_s)
         releases = self.window_releases(sit, plan, t0, t1, rejoin, x0)
         wscn, bounds_t, releases = window_scenario(self.base, sit, t0, t1, releases, w)
         hard = rejoin and w.rejoin == "hard"
-        if rejoin and not hard:
-            weight = w.rejoin_weight
-        else:
-            weight = 0.0 if hard else w.terminal_weight
+        weight = w.rejoin_weight if rejoin else w.terminal_weight
         popups = [th for th in sit.threats if th.standoff_km]
-        skipped = [(v, th.name) for th in popups for v in self.vehicles
-                   if math.dist((x0[v]["x"], x0[v]["y"], x0[v]["z"]), (*th.position_km, 0.0))
-                   < th.clearance_km + self.base.threat_model.zone_margin_km]
+        # standoff radius per member: R_zone + dR_d + margin, or less if the window starts closer
+        # (then "no closer than at the start"); none if it starts inside the zone itself
+        margin = self.base.threat_model.zone_margin_km
+        radius, skipped = {}, []
+        for th in popups:
+            for v in self.vehicles:
+                d0 = math.dist((x0[v]["x"], x0[v]["y"], x0[v]["z"]), (*th.position_km, 0.0))
+                r = th.clearance_km + margin
+                if d0 <= th.zone_radius_km:
+                    skipped.append((v, th.name))
+                elif d0 < r:
+                    radius[v, th.name] = d0 - 1e-3
+                    skipped.append((v, th.name, "reduced to %.3f km" % (d0 - 1e-3)))
+                else:
+                    radius[v, th.name] = r
         commanded = [a.commanded_time_s is not None for _, a, _ in releases]
+        cache = {}
+
+        def track(tq):  # the (continuous) executing plan at one time, cached
+            key = round(float(tq), 9)
+            if key not in cache:
+                vals = _continuous_guess(plan, np.array([key]), t0, t1)
+                cache[key] = {k: float(x[0]) for k, x in vals.items()}
+            return cache[key]
         build = lambda: build_window_model(  # noqa: E731
-            wscn, t1, x0, x_ref if hard else None, x_ref, weight, popups, skipped, commanded,
-            self.base.threat_model.zone_margin_km, w)
+            wscn, t1, x0, ref, hard, weight, popups, radius, commanded,
+            self.base.threat_model.zone_margin_km, w, track, bounds_t)
         guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0)  # noqa: E731
-        meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(
-            max(1, int(round((b - a) / w.interval_s))), w.degree) for p, (a, b) in enumerate(bounds_t)}
+        meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
+                  for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
         options = {**self.base.solver.options, **w.solver_options,
                    "max_wall_time": float(max(budget - (time.perf_counter() - start), 0.5))}
         history = []
@@ -756,37 +878,38 @@ class OnlinePlanner:
             history.append(row)
             spent = time.perf_counter() - start
             last = row.build_time + row.solve_time + row.error_time
-            return spent + 1.5 * last > w.refine_fraction * budget
+            # a refined mesh has had 2.4-3.4 times the points (and the cost) of the one before
+            return spent + 3.0 * last > w.refine_fraction * budget
 
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, tol=w.tol, degree_range=tuple(w.node_range),
                                  strategy="curvature", max_iterations=w.max_refinements + 1,
                                  solver=self.base.solver.name, options=options, initialize=guess,
                                  verbose=False, callback=stop_if_late)
         res = hp.result
-        info = {"t0": t0, "t1": t1, "rejoin": rejoin, "rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
+        info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
                 "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
                               "commanded_time_s": a.commanded_time_s, "guess_s": tg} for v, a, tg in releases],
                 "standoff_skipped": skipped, "hp_reason": hp.reason,
                 "mesh_history": [{"iteration": h.iteration, "points": h.n_collocation,
                                   "variables": h.n_variables, "constraints": h.n_constraints,
-                                  "status": h.status, "max_error": h.max_error, "ipopt": h.ipopt_iterations,
+                                  "status": h.status, "max_error": h.max_error, "max_dynamics": h.max_dynamics,
+                                  "max_path": h.max_path, "ipopt": h.ipopt_iterations,
                                   "build_s": h.build_time, "solve_s": h.solve_time, "error_s": h.error_time}
                                  for h in hp.history],
-                "state0": x0, "reference_t1": x_ref}
+                "state0": x0, "reference": ref_traj, "reference_label": getattr(ref_traj, "label", ""),
+                "reference_fit_error": ref["fit_error"], "shift_range_s": ref["range"]})
         iterations = sum(h.ipopt_iterations or 0 for h in hp.history)
         if res is None or not res.ok:
             info["wall_s"] = time.perf_counter() - start
-            self.windows.append(info)
             return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
                                          iterations=iterations, info=info)
         sol = extract(hp.model, wscn)
         traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0)
-        traj.window = info
         info.update(objective=sol["objective"], nlp_objective=res.objective,
-                    terminal_cost=pyo.value(hp.model.window_terminal), solution=sol,
-                    release_result=sol["releases"])
+                    terminal_cost=pyo.value(hp.model.window_terminal),
+                    shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
+                    solution=sol, release_result=sol["releases"], trajectory=traj)
         info["wall_s"] = time.perf_counter() - start
-        self.windows.append(info)
         return pyomo_ucav.WindowPlan(True, traj, status=res.status, objective=res.objective,
                                      iterations=iterations, info=info)
 
@@ -800,28 +923,41 @@ class OnlinePlanner:
                             execution=h.execution_s, budget=self.budget, check_every=h.check_every_s,
                             verbose=verbose)
         res = rh.run()
-        self.apply_mass_offsets(res)
+        self.settle(self.plan)
         return res
 
-    def apply_mass_offsets(self, res):
-        """After each region whose last window was accepted: the offline tail with the masses shifted."""
-        for reg in self.regions:
-            t_e = reg["t_end"]
-            last = [r for r in res.records if abs(r.t1 - t_e) < 1e-9 and r.executed_until >= t_e - 1e-9]
-            if not last or not last[-1].accepted or t_e >= self.plan.end - 1e-9:
-                reg["mass_offset_kg"] = None
+    def settle(self, plan):
+        """Splice the tail behind every newly accepted rejoin window: the plan it rejoined, shifted.
+
+        The window ended on the plan's path at ``t1 - shift`` (`build_window_model`);
+        from ``t1`` on the formation flies that plan ``shift`` seconds late, with
+        the masses offset by the window's (fuel, releases).  Called by the trigger
+        before it looks at the plan, and after the run.
+        """
+        owners = {id(seg[2]) for seg in plan.segments}
+        for w in self.windows:
+            traj = w.get("trajectory")
+            if not w["rejoin"] or w.get("settled") or traj is None or id(traj) not in owners:
                 continue
-            i = _owner(self.plan, t_e)
-            seg = self.plan.segments[i]
-            before = self.plan(np.array([t_e - 1e-9]))
-            after = seg[2](np.array([t_e]))
-            off = {v: float(before[f"{v}.m"][0] - after[f"{v}.m"][0]) for v in self.vehicles}
-            reg["mass_offset_kg"] = {v: 1e3 * dm for v, dm in off.items()}
-            if any(abs(dm) > 1e-9 for dm in off.values()):
-                self.plan.splice(t_e, seg[1], _MassOffset(seg[2], off), seg[3] + " (mass offset)")
+            w["settled"] = True
+            t1, ref = w["t1"], w["reference"]
+            end = traj(np.array([t1]))
+            dm = {v: float(end[f"{v}.m"][0] - ref(np.array([t1 - w["shift_s"][v]]))[f"{v}.m"][0])
+                  for v in self.vehicles}
+            w["mass_offset_kg"] = {v: 1e3 * x for v, x in dm.items()}
+            tail = ShiftedTrajectory(ref, w["shift_s"], dm, t1)
+            w["tail"] = tail.label
+            plan.splice(t1, plan.end, tail, tail.label)
 
 
 # ============================================================================== window model
+def initial_intervals(spans, interval_s):
+    """Mesh intervals per phase: one per ``interval_s``; a release phase (free duration) at least 2."""
+    if len(spans) == 1:
+        return [max(1, math.ceil((spans[0][1] - spans[0][0]) / interval_s - 1e-9))]
+    return [max(2, math.ceil((b - a) / interval_s - 1e-9)) for a, b in spans]
+
+
 def window_scenario(base, sit, t0, t1, releases, w):
     """The offline scenario turned into the window problem's scenario; returns (scenario, phase spans).
 
@@ -842,7 +978,7 @@ def window_scenario(base, sit, t0, t1, releases, w):
     d["mission"].update(start_time_s=t0, final_time_s=[t0 + 0.5 * (t1 - t0), t1 + 1.0], final_time_guess_s=t1,
                         release_window_s=[t0 + ms, t1 - ms])
     cuts = [t0] + [tg for _, _, tg in releases] + [t1]
-    d["mesh"] = {"intervals": [max(1, int(round((b - a) / w.interval_s))) for a, b in zip(cuts[:-1], cuts[1:])],
+    d["mesh"] = {"intervals": initial_intervals(list(zip(cuts[:-1], cuts[1:])), w.interval_s),
                  "degree": w.degree, "node_range": list(w.node_range), "tol": w.tol,
                  "max_refinements": w.max_refinements}
     scn = scenario_from_dict(d, source=f"window [{t0:.2f}, {t1:.2f}] s")
@@ -857,8 +993,58 @@ def window_scenario(base, sit, t0, t1, releases, w):
     return scn, list(zip(cuts[:-1], cuts[1:])), releases
 
 
-def build_window_model(wscn, t1, x0, x1, x_ref, weight, popups, skipped, commanded, zone_margin_km, w):
-    """`model.build_model` of the window scenario, turned into the window problem (module doc)."""
+REJOIN_STATES = ("x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu")
+SHIFT_DEGREE = 6  # polynomial degree of the plan's states as functions of the shift
+
+
+def reference_polynomials(traj, t1, max_shift, vehicles, max_delay):
+    """The plan ``traj`` at ``t1 - shift`` as polynomials in ``u = shift / scale`` (power basis).
+
+    ``shift`` lies in ``[-max_shift, min(max_shift, max_delay)]``, clipped to
+    the trajectory's domain: > 0 rejoins behind (late), < 0 ahead.  Returns
+    {"range", "scale", "coef": {(vehicle, state): coefficients}, "fit_error": max |fit - plan| per state}.
+    """
+    lo, hi = -max_shift, min(max_shift, max(max_delay, 0.0))
+    lo = max(lo, t1 - getattr(traj, "t1", math.inf))
+    hi = min(hi, t1 - getattr(traj, "t0", -math.inf))
+    if hasattr(traj, "smooth_interval"):  # do not fit across a phase boundary (a release: kinks)
+        a, b = traj.smooth_interval(t1)
+        lo, hi = max(lo, t1 - b + 1e-6), min(hi, t1 - a - 1e-6)
+    lo, hi = min(lo, 0.0), max(hi, 0.0)
+    scale = max(abs(lo), abs(hi), 1e-9)
+    shifts = np.linspace(lo, hi, 41)
+    fine = np.linspace(lo, hi, 161)
+    vals, check = traj(t1 - shifts), traj(t1 - fine)
+    coef, err = {}, {}
+    for v in vehicles:
+        for st in REJOIN_STATES:
+            if hi - lo < 1e-9:
+                c = np.array([vals[f"{v}.{st}"][0]])
+            else:
+                c = np.polynomial.Chebyshev.fit(shifts / scale, vals[f"{v}.{st}"], SHIFT_DEGREE,
+                                                domain=[-1, 1]).convert(kind=np.polynomial.Polynomial).coef
+            coef[v, st] = c
+            e = np.abs(np.polynomial.polynomial.polyval(fine / scale, c) - check[f"{v}.{st}"]).max()
+            err[st] = max(err.get(st, 0.0), float(e))
+    return {"range": (lo, hi), "scale": scale, "coef": coef, "fit_error": err}
+
+
+def _horner(coef, u):
+    expr = float(coef[-1])
+    for c in coef[-2::-1]:
+        expr = expr * u + float(c)
+    return expr
+
+
+def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commanded, zone_margin_km, w,
+                       track=None, spans=None):
+    """`model.build_model` of the window scenario, turned into the window problem (module doc).
+
+    ``ref`` (`reference_polynomials`): the plan after the window as a function of
+    the free shift ``m.shift``; ``hard``: the final states equal it, else the
+    terminal cost ``weight * sum((x(t1) - ref) / scale)^2``.  The delay costs
+    eq (12)'s time weight: ``omega_1 shift / T_ref``.
+    """
     m = build_model(wscn)
     first, last = m.phase[m.P.first()], m.phase[m.P.last()]
     t_a, t_b = first.t.first(), last.t.last()
@@ -869,12 +1055,6 @@ def build_window_model(wscn, t1, x0, x1, x_ref, weight, popups, skipped, command
             var.fix()
         for s in "xyz":
             getattr(last, s)[v, t_b].unfix()
-        if x1 is not None:
-            for s in STATES:
-                if s != "m":
-                    var = getattr(last, s)[v, t_b]
-                    var.set_value(x1[v][s], skip_validation=True)
-                    var.fix()
     # fixed window duration (the model's t_f window is replaced)
     m.final_time.deactivate()
     first.T.setlb(w.min_phase_s)  # the model's phase-1 bound is an absolute time (start at 0)
@@ -890,35 +1070,83 @@ def build_window_model(wscn, t1, x0, x1, x_ref, weight, popups, skipped, command
             m.s_minus[e].fix(0.0)
     sites = {s.name: s for s in m.ucav.sites}
     margin = 1e3 * zone_margin_km
-    scn = wscn
-    r_sep = scn.formation.safe_distance_km + scn.formation.separation_margin_km
-    if x1 is None:  # free end position: the model skips zones and separation there
+    r_sep = wscn.formation.safe_distance_km + wscn.formation.separation_margin_km
+    if not hard:  # free end position: the model skips zones and separation there
         m.window_end_zone = pyo.Constraint(m.V, m.THREAT, rule=lambda m, i, k: thr.zone_clearance_ratio(
             sites[k], 1e3 * last.x[i, t_b], 1e3 * last.y[i, t_b], 1e3 * last.z[i, t_b], margin) >= 1.0)
         m.window_end_separation = pyo.Constraint(m.PAIR, rule=lambda m, k: formation.separation_sq(
             *((last.x[i, t_b], last.y[i, t_b], last.z[i, t_b]) for i in m.ucav.pairs[k])) / r_sep**2 >= 1.0)
     # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), hard
     m.POPUP = pyo.Set(initialize=[th.name for th in popups], ordered=True)
-    radius = {th.name: th.clearance_km + zone_margin_km for th in popups}
     where = {th.name: th.position_km for th in popups}
-    skip = set(skipped)
 
     def standoff(b, i, k, t):
         p = b.index()
-        if (i, k) in skip or (p == m.P.first() and t == b.t.first()) or (
-                x1 is not None and p == m.P.last() and t == b.t.last()):
+        if (i, k) not in radius or (p == m.P.first() and t == b.t.first()) or (
+                hard and p == m.P.last() and t == b.t.last()):
             return pyo.Constraint.Skip
         cx, cy = where[k]
-        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / radius[k] ** 2 >= 1.0
+        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / radius[i, k] ** 2 >= 1.0
     for p in m.P:
         b = m.phase[p]
         b.standoff = pyo.Constraint(m.V, m.POPUP, b.t, rule=standoff)
-    # terminal cost towards the plan at t1 (soft rejoin or pull)
+    # the end of the window on the following plan's path, shift seconds late
+    lo, hi = ref["range"]
+    m.shift = pyo.Var(m.V, bounds=(lo, hi), initialize=0.0, doc="delay of each member's rejoin along the plan [s]")
+    m.shift_max = pyo.Var(bounds=(lo, hi), initialize=0.0, doc="delay of the formation's withdrawal [s]")
+    if hi - lo < 1e-9:
+        m.shift.fix(0.0)
+        m.shift_max.fix(0.0)
+    else:
+        m.shift_bound = pyo.Constraint(m.V, rule=lambda m, i: m.shift[i] <= m.shift_max)
+    m.REJOIN = pyo.Set(initialize=REJOIN_STATES, ordered=True)
+    m.window_reference = pyo.Expression(m.V, m.REJOIN, rule=lambda m, i, s: _horner(
+        ref["coef"][i, s], m.shift[i] / ref["scale"]))
+    equal = tuple(w.rejoin_states) if hard else ()
+    if equal:
+        m.REJOIN_EQUAL = pyo.Set(initialize=equal, ordered=True)
+        m.window_rejoin = pyo.Constraint(m.V, m.REJOIN_EQUAL, rule=lambda m, i, s: (
+            getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s] == 0.0)
+    soft = [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal]
     m.window_terminal = pyo.Expression(expr=weight * sum(
-        ((getattr(last, s)[i, t_b] - x_ref[i][s]) / TERMINAL_SCALE[s]) ** 2 for i in m.V for s in TERMINAL_SCALE))
+        ((getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s]) ** 2
+        for i in m.V for s in soft))
+    wts = wscn.weights
+    m.window_delay = pyo.Expression(expr=wts.time * m.shift_max / wts.time_scale_s)  # eq (12): t_f grows
+    # tracking: int sum ((x - plan) / scale)^2 dt, the plan at the guessed phase times
+    total = 0.0
+    if track is not None and w.tracking_weight > 0.0:
+        for p in m.P:
+            b = m.phase[p]
+            a, e = spans[p - 1]
+            b.J_track = Integral(b.t, wrt=b.t, rule=lambda b, t, a=a, e=e: b.T * sum(
+                ((getattr(b, s)[i, t] - track(a + (e - a) * t)[f"{i}.{s}"]) / TRACKING_SCALE[s]) ** 2
+                for i in m.V for s in TRACKING_SCALE))
+            total = total + b.J_track
+        total = w.tracking_weight * total / wts.time_scale_s
+    m.window_tracking = pyo.Expression(expr=total)
     m.objective.deactivate()
-    m.window_objective = pyo.Objective(expr=m.objective.expr + m.window_terminal)
+    m.window_objective = pyo.Objective(expr=m.objective.expr + m.window_terminal + m.window_delay
+                                       + m.window_tracking)
     return m
+
+
+def _continuous_guess(plan, tt, t0, t1):
+    """The plan at times tt, with every jump where its owner changes inside (t0, t1) faded out by t1.
+
+    (A window's plan ends off the following plan when that one could not be
+    met; the guess of the next window starts on the former and ends on the latter.)
+    """
+    vals = plan(tt)
+    for tb in sorted({seg[0] for seg in plan.segments} | {seg[1] for seg in plan.segments}):
+        if not t0 < tb < t1 - 1e-9:
+            continue
+        before, after = plan(np.array([tb - 1e-9])), plan(np.array([tb]))
+        fade = np.where(tt >= tb, (t1 - tt) / (t1 - tb), 0.0)
+        for k in vals:
+            if k.rsplit(".", 1)[1] in STATES and not k.endswith(".m"):
+                vals[k] = vals[k] + (before[k][0] - after[k][0]) * fade
+    return vals
 
 
 def initialize_window(m, wscn, plan, spans, releases, t0):
@@ -933,7 +1161,7 @@ def initialize_window(m, wscn, plan, spans, releases, t0):
             b.T.set_value(e - a)
         taus = list(b.t)
         tt = a + (e - a) * np.array(taus)
-        vals = plan(tt)
+        vals = _continuous_guess(plan, tt, t0, spans[-1][1])
         for v in m.V:
             jumps = np.array([sum(1 for r in rels if r["vehicle"] == v and t0 < r["time"] <= t) for t in tt])
             done = sum(1 for q, (rv, _, _) in enumerate(releases) if rv == v and q < p - 1)
@@ -1010,6 +1238,32 @@ def load_offline_solution(path, offline_toml):
     return doc["model"]["solution"], f"loaded {path}"
 
 
+def ensure_offline(scenario_path, verbose=True):
+    """The offline result file the online scenario names; planned with ``pyomo-ucav plan`` if missing or stale.
+
+    Returns its path (``offline_result``, relative to the repository when not
+    found from the working directory).
+    """
+    from pyomo_ucav.cli import main as cli_main
+
+    scenario_path = Path(scenario_path)
+    spec, _ = load_online(scenario_path)
+    offline_toml = scenario_path.parent / spec.offline
+    path = resolve_offline_result(spec, scenario_path)
+    why = "missing"
+    if path is not None:
+        solution, why = load_offline_solution(path, offline_toml)
+        if solution is not None:
+            return path
+    path = path or (_repo_root() / (spec.offline_result or f"runs/{offline_toml.stem}/result.json"))
+    if verbose:
+        print(f"offline plan {path}: {why}; planning {offline_toml} (pyomo-ucav plan)")
+    rc = cli_main(["plan", str(offline_toml), "--out", str(path.parent)] + ([] if verbose else ["--quiet"]))
+    if rc != 0 or not path.exists():
+        raise RuntimeError(f"offline planning of {offline_toml} failed (exit status {rc})")
+    return path
+
+
 def solve_offline(base, verbose=True):
     """The offline plan with the hp planner (the scenario's mesh and node range); returns the solution dict."""
     from pyomo_ucav.plan import run_plan
@@ -1030,11 +1284,12 @@ def sample(plan, t):
 def executed_checks(planner, res, dt=0.05):
     """Fine-grid checks of the executed trajectory (see the report's ``checks``)."""
     plan, base = planner.plan, planner.base
-    t = np.arange(plan.start, plan.end, dt)
-    t = np.append(t, plan.end)
+    mission_end = mission_end_time(plan)
+    t = np.append(np.arange(plan.start, mission_end, dt), mission_end)
     vals = plan(t)
     sit = planner.situation_at(math.inf)
-    out = {"grid_step_s": dt, "zone_clearance_km": {}, "standoff_margin_km": {}}
+    out = {"grid_step_s": dt, "mission_end_s": mission_end, "offline_end_s": planner.offline.t1,
+           "zone_clearance_km": {}, "standoff_margin_km": {}}
     for v in planner.vehicles:
         x, y, z = (vals[f"{v}.{k}"] for k in "xyz")
         for th in sit.threats:
@@ -1066,11 +1321,13 @@ def executed_checks(planner, res, dt=0.05):
     out["splices"] = gaps
     out["max_splice_position_gap_m"] = max((g[v]["position_m"] for g in gaps for v in planner.vehicles), default=0.0)
     out["max_splice_angle_gap_deg"] = max((g[v]["angle_deg"] for g in gaps for v in planner.vehicles), default=0.0)
-    wd = {}
+    wd, arrival = {}, arrival_times(plan)
     for v in base.vehicles:
-        p = np.array([vals[f"{v.name}.{k}"][-1] for k in "xyz"])
+        at = plan(np.array([arrival[v.name]]))
+        p = np.array([at[f"{v.name}.{k}"][0] for k in "xyz"])
         wd[v.name] = 1e3 * float(np.linalg.norm(p - [v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km]))
     out["withdrawal_error_m"] = wd
+    out["arrival_s"] = arrival
     # the mission's assignments as flown
     flown = plan_releases(plan)
     out["releases"] = flown
@@ -1078,6 +1335,17 @@ def executed_checks(planner, res, dt=0.05):
                               for v, a in sit.assignments.items()}
     out["objective"] = executed_objective(planner, t, vals, flown, sit)
     return out
+
+
+def arrival_times(plan):
+    """{vehicle: when the executed plan reaches its withdrawal point} (the tail owning the plan's end)."""
+    seg = plan.segments[_owner(plan, plan.end)][2]
+    return {v: float(x) for v, x in seg.arrival.items()}
+
+
+def mission_end_time(plan):
+    """When the formation has withdrawn (the last member's arrival): eq (12)'s t_f."""
+    return max(arrival_times(plan).values())
 
 
 def executed_objective(planner, t, vals, flown, sit):
@@ -1143,7 +1411,7 @@ def _record_dict(r, window):
             "status": r.status, "accepted": r.accepted, "wall_time_s": r.wall_time, "budget_s": r.budget,
             "faster_than_budget": r.wall_time <= r.budget, "ipopt_iterations": r.iterations,
             "nlp_objective": r.objective, "reason": r.reason,
-            "window": {k: v for k, v in (window or {}).items() if k not in ("solution",)}}
+            "window": {k: v for k, v in (window or {}).items() if k not in ("solution", "reference", "trajectory")}}
 
 
 def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=True):
@@ -1181,8 +1449,7 @@ def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=
     planner = OnlinePlanner(spec, base, offline_trajectory(solution, base), scenario_path)
     res = planner.run(verbose=verbose)
     checks = executed_checks(planner, res)
-    windows = {round(w["t0"], 9): w for w in planner.windows}
-    recs = [_record_dict(r, windows.get(round(r.t0, 9))) for r in res.records]
+    recs = [_record_dict(r, w) for r, w in zip(res.records, planner.windows)]
     walls = [r.wall_time for r in res.records]
     key = scenario_path.stem
     summary = {
@@ -1287,9 +1554,13 @@ def plot_online(out, out_dir):
     import matplotlib.pyplot as plt
 
     planner, base = out.planner, out.base
-    plan, offline = planner.plan, planner.offline
-    t = np.append(np.arange(plan.start, plan.end, 0.1), plan.end)
+    plan = planner.plan
+    offline = plan.segments[0][2]  # the offline plan, held past its end
+    t_end = max(mission_end_time(plan), planner.offline.t1)
+    t = np.append(np.arange(plan.start, t_end, 0.1), t_end)
     ex, off = plan(t), offline(t)
+    t_off = t <= planner.offline.t1
+    off = {k: np.where(t_off, x, np.nan) for k, x in off.items()}
     rep = _replanned_mask(plan, t)
     c_off, c_on = _colours(base)
     sit = planner.situation_at(math.inf)
@@ -1358,7 +1629,10 @@ def plot_online(out, out_dir):
         axz.set_xlim(xs.min() - pad, xs.max() + pad)
         axz.set_ylim(ys.min() - pad, ys.max() + pad)
     axz.set_title("(b) replanning region: windows' plans (dotted, | = window start)")
-    ax3.set(xlabel="x [km]", ylabel="y [km]", zlabel="z [km]", title="(c) 3-D")
+    lo, hi = np.array(ax3.get_xlim3d()), np.array(ax3.get_ylim3d())
+    ax3.set_zlim3d(0, ax3.get_zlim3d()[1])
+    ax3.set_box_aspect((np.ptp(lo), np.ptp(hi), 3.0 * ax3.get_zlim3d()[1]))
+    ax3.set(xlabel="x [km]", ylabel="y [km]", zlabel="z [km]", title="(c) 3-D (altitude x3)")
     ax3.view_init(elev=28, azim=-125)
     fig.suptitle(f"{title}: replanned trajectories (cf. paper Fig 17 / 21)")
     paths.append(_save(fig, out_dir / "online_trajectories.png"))

@@ -54,7 +54,7 @@ def main(argv=None):
     """Command line of ``python -m models.ucav``; returns 0 on an optimal solve."""
     parser = argparse.ArgumentParser(prog="python -m models.ucav", description=__doc__.split("\n")[0])
     parser.add_argument("scenario", help="scenario TOML file")
-    parser.add_argument("--out", default=None, help="directory for the figures and summary.json")
+    parser.add_argument("--out", default=None, help="directory for the figures and summary.txt")
     parser.add_argument("--intervals", type=int, default=None, help="mesh intervals per phase")
     parser.add_argument("--degree", type=int, default=None, help="LGR points per interval")
     parser.add_argument("--method", default="auto", choices=("auto", "lgr", "dae"))

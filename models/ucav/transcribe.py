@@ -1,11 +1,14 @@
 """Discretise and solve a formation model.
 
-`discretize` applies one transformation per phase set ``m.phase[p].t``:
-``pyomo_ucav.lgr`` when the engine is importable, otherwise pyomo.dae's
-``dae.collocation`` with LAGRANGE-RADAU (flipped LGR, the same points).
-Controls at the non-collocated point of each phase (tau = 0 for flipped
-Radau) enter no collocation equation; `tie_free_controls` equates them to the
-nearest collocated value so the NLP has no free directions.
+`discretize` discretises every phase set ``m.phase[p].t``: with
+``pyomo_ucav.lgr`` (the paper's LGR, one mesh per set, one call) when the
+engine is importable, otherwise with pyomo.dae's ``dae.collocation``
+LAGRANGE-RADAU (flipped LGR), one call per set followed by
+`rebuild_integrals`.  Controls at the non-collocated point of each phase
+(tau = 1 for LGR, tau = 0 for flipped Radau) enter no collocation equation;
+`tie_free_controls` equates them to the nearest collocated value so the NLP
+has no free directions (the hp driver of pyomo_ucav, which discretises by
+itself, works without this: those controls are bounded).
 
 `solve` runs IPOPT (``pyomo_ucav.solve``, or ``SolverFactory('cyipopt')``
 without the engine) with the scenario's options and returns a `SolveSummary`

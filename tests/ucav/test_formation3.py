@@ -11,8 +11,8 @@ pytestmark = [requires_cyipopt, pytest.mark.solver]
 
 @pytest.fixture(scope="module")
 def formation3(scenario_dir):
-    # 6 intervals x 4 points per phase: ~20 s; coarser meshes may land in a detour local optimum
-    return run_scenario(scenario_dir / "formation3.toml", intervals=6, degree=4, check=False)
+    # 4 intervals x 4 points per phase (~100 IPOPT iterations); the scenario's own mesh is in test_slow
+    return run_scenario(scenario_dir / "formation3.toml", intervals=4, degree=4, check=False)
 
 
 def test_three_aircraft_solve(formation3):
