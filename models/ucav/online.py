@@ -42,7 +42,7 @@ back onto the plan; a curved path can also stay inside longer than a chord);
 a target's region starts before a release of the plan that the change made
 obsolete, when it can.  The event's region is the union over its causes
 (one window covers the whole formation), never starts before ``t + tau_0``,
-lasts at least ``region.min_length_s`` and ends at the plan's end at the latest.
+lasts at least ``region.min_length_s`` and ends at the formation's withdrawal at the latest.
 
 **Window problem** (`build_window_model`): the same formation model
 (`model.build_model` on a window scenario, `window_scenario`) over
@@ -770,7 +770,7 @@ class OnlinePlanner:
             parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
         t_s = max(min(p["t_start"] for p in parts), t + self.tau0)
         t_e = max(max(p["t_end"] for p in parts), t_s + rs.min_length_s)
-        t_e = min(t_e, plan.end)
+        t_e = min(t_e, mission_end_time(plan))  # a window must not fly past the withdrawal point
         late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat"
                 and p["cause"]["t_first"] < t_s]
         rec = {"event_time": t, "attempt": event.attempt, "t_start": t_s, "t_end": t_e,
@@ -959,11 +959,12 @@ def initial_intervals(spans, interval_s):
 
 
 def window_scenario(base, sit, t0, t1, releases, w):
-    """The offline scenario turned into the window problem's scenario; returns (scenario, phase spans).
+    """The offline scenario turned into the window problem's scenario.
 
     Known threats and targets, window times; members with a release in the
     window keep their assignment as ``target`` (``release_time_s`` = t_ic, or
     the guessed time just to order the phases), the others have none.
+    Returns ``(scenario, guessed phase spans, releases in the model's phase order)``.
     """
     d = base.model_dump(mode="json")
     d["title"] = f"{base.title} | window [{t0:.2f}, {t1:.2f}] s"
@@ -1041,9 +1042,12 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
     """`model.build_model` of the window scenario, turned into the window problem (module doc).
 
     ``ref`` (`reference_polynomials`): the plan after the window as a function of
-    the free shift ``m.shift``; ``hard``: the final states equal it, else the
-    terminal cost ``weight * sum((x(t1) - ref) / scale)^2``.  The delay costs
-    eq (12)'s time weight: ``omega_1 shift / T_ref``.
+    each member's free shift ``m.shift[k]``; ``hard``: the states
+    ``w.rejoin_states`` at t1 equal it, the others cost ``weight * ((x(t1) - ref) / scale)^2``
+    (without ``hard``: position, speed and angles do).  The delay costs eq (12)'s
+    time weight, ``omega_1 max_k shift_k / T_ref``; ``track`` (the executing plan
+    at one time) gives the tracking cost over the guessed phase ``spans``.
+    ``radius[(member, threat)]``: the standoff kept from each sudden threat.
     """
     m = build_model(wscn)
     first, last = m.phase[m.P.first()], m.phase[m.P.last()]
@@ -1340,7 +1344,8 @@ def executed_checks(planner, res, dt=0.05):
 def arrival_times(plan):
     """{vehicle: when the executed plan reaches its withdrawal point} (the tail owning the plan's end)."""
     seg = plan.segments[_owner(plan, plan.end)][2]
-    return {v: float(x) for v, x in seg.arrival.items()}
+    arrival = getattr(seg, "arrival", None) or {v: getattr(seg, "t1", plan.end) for v in seg.vehicles}
+    return {v: float(x) for v, x in arrival.items()}
 
 
 def mission_end_time(plan):
@@ -1647,7 +1652,7 @@ def plot_online(out, out_dir):
                 ("mu", "(g) mu [deg]", np.degrees), ("z", "(h) z [km]", lambda a: a)]
     for name, panels, shape, fname in (("controls", panels_u, (2, 2), "online_controls.png"),
                                        ("states", panels_x, (2, 4), "online_states.png")):
-        fig, axes = plt.subplots(*shape, figsize=(5 * shape[1], 3.6 * shape[0]), sharex=True)
+        fig, axes = plt.subplots(*shape, figsize=(max(14, 5 * shape[1]), 3.8 * shape[0]), sharex=True)
         for ax, (key, ttl, conv) in zip(np.atleast_1d(axes).flat, panels):
             for v in planner.vehicles:
                 ax.plot(t, conv(off[f"{v}.{key}"]), color=c_off[v], lw=1.2, label=f"{v} offline")
@@ -1658,7 +1663,7 @@ def plot_online(out, out_dir):
             ax.set(title=ttl)
             ax.grid(alpha=0.3)
         np.atleast_1d(axes).flat[0].legend(fontsize=7)
-        fig.suptitle(f"{title}: {name} (grey: replanning region; cf. paper Fig {18 if name == 'controls' else 19}"
+        fig.suptitle(f"{title}\n{name} (grey: replanning region; cf. paper Fig {18 if name == 'controls' else 19}"
                      f" / {22 if name == 'controls' else 23})")
         paths.append(_save(fig, out_dir / fname))
 

@@ -1,0 +1,290 @@
+"""Online replanning (paper §4.1, §5.3): region eqs 13-15, trigger, window solves, online cases 1 and 2.
+
+Fast tests use a synthetic plan (two members in straight, level, trimmed flight)
+so that the trigger, the region and one real rolling-horizon run (two window
+NLPs) take seconds.  The full online cases start from the offline case-1 plan on
+a coarse mesh (the session fixture ``case1_coarse``) and are marked slow.
+
+Wall times are reported (printed and in the result), never asserted: the
+tests assert the solver status and the engine's acceptance.  The synthetic run
+uses a generous budget so that a loaded machine does not turn "late" into a
+failure; the scenario files use the paper's l = 10 s.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+from models.ucav import ScenarioError, load_scenario, scenario_from_dict, vehicle
+from models.ucav.mathops import NUMPY
+from models.ucav.online import (OnlinePlanner, OnlineScenario, PiecewiseTrajectory, check_online,
+                                load_online, plan_releases, replanning_region, run_online)
+from models.ucav.variables import STATES, si_scale
+
+from .conftest import SCENARIOS, requires_cyipopt
+
+SPEED_KM_S = 0.3
+ALTITUDE_KM = 3.0
+LANES_KM = {"leader": 3.0, "follower": 0.0}  # y of each member's straight track
+
+
+# ----------------------------------------------------------------------------- a synthetic plan
+def synthetic_base():
+    """Offline case 1 without threats and attacks; members start level on parallel northbound tracks."""
+    doc = load_scenario(SCENARIOS / "offline_case1.toml").model_dump(mode="json")
+    doc["threats"] = []
+    for v in doc["vehicles"]:
+        y = LANES_KM[v["name"]]
+        v.update(target=None, release_time_s=None)
+        v["start"].update(x_km=0.0, y_km=y, z_km=ALTITUDE_KM, v_m_s=1e3 * SPEED_KM_S, gamma_deg=0.0,
+                          psi_deg=0.0)
+        v["withdrawal"].update(x_km=18.0, y_km=y, z_km=ALTITUDE_KM)
+    return scenario_from_dict(doc, "synthetic")
+
+
+def trim(base, mass_t):
+    """alpha, delta of straight level flight at SPEED_KM_S and ALTITUDE_KM (v_dot = gamma_dot = 0)."""
+    params = base.vehicle_params()
+
+    def residual(u):
+        s = {"x": 0.0, "y": 0.0, "z": 1e3 * ALTITUDE_KM, "v": 1e3 * SPEED_KM_S, "gamma": 0.0, "psi": 0.0,
+             "m": 1e3 * mass_t, "alpha": u[0], "beta": 0.0, "mu": 0.0}
+        c = {"alpha_dot": 0.0, "beta_dot": 0.0, "mu_dot": 0.0, "delta": u[1]}
+        r = vehicle.state_rates(s, c, vehicle.forces(s, u[1], params, NUMPY), params, (0, 0, 0), (0, 0, 0), NUMPY)
+        return [r["v"], r["gamma"]]
+    return fsolve(residual, [0.05, 0.5])
+
+
+def straight_level_solution(base, duration=70.0):
+    """An extracted-solution-like dict of steady straight level flight (positions linear in time)."""
+    t = np.linspace(0.0, duration, 29)
+    breaks = t[::4]
+    colloc = np.ones_like(t, bool)
+    colloc[-1] = False
+    vehicles = {}
+    for v in base.vehicles:
+        m = v.start.m_kg / 1e3
+        alpha, delta = trim(base, m)
+        ph = {"t": t, "collocated": colloc, "breaks": breaks, "x": SPEED_KM_S * t,
+              "y": np.full_like(t, LANES_KM[v.name]), "z": np.full_like(t, ALTITUDE_KM),
+              "v": np.full_like(t, SPEED_KM_S), "gamma": 0 * t, "psi": 0 * t, "m": np.full_like(t, m),
+              "alpha": np.full_like(t, alpha), "beta": 0 * t, "mu": 0 * t, "alpha_dot": 0 * t,
+              "beta_dot": 0 * t, "mu_dot": 0 * t, "delta": np.full_like(t, delta)}
+        vehicles[v.name] = [ph]
+    return {"vehicles": vehicles, "phases": [{"index": 1, "t0": 0.0, "tf": duration}], "releases": []}
+
+
+def synthetic_spec(base, popup_km=(9.0, 0.0), **events):
+    spec = OnlineScenario.model_validate({
+        "title": "synthetic", "offline": "(synthetic)",
+        "horizon": {"budget_s": 120.0},  # generous: wall time is reported, not asserted
+        "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
+        "events": [{"time_s": 5.0, "threats": [{"name": "popup", "type": "SAM-B", "position_km": list(popup_km)}],
+                    **events}]})
+    check_online(spec, base, "synthetic")
+    return spec
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    base = synthetic_base()
+    return base, straight_level_solution(base)
+
+
+def planner_for(base, sol, spec):
+    return OnlinePlanner(spec, base, PiecewiseTrajectory(sol, {t.name: t.position_km for t in base.targets}))
+
+
+# ----------------------------------------------------------------------------- eqs 13-15
+def test_region_eqs_13_to_15_on_a_straight_path():
+    # a path along x at 0.3 km/s and 3 km altitude; the threat T_d on the ground at (9, 0) km
+    t = np.arange(0.0, 100.25, 0.25)
+    xyz = np.column_stack([0.3 * t, 0 * t, 3.0 + 0 * t])
+    r = replanning_region(t, xyz, (9.0, 0.0, 0.0), r_d=2.0, delta_r=1.0, tau0=10.0)
+    assert r.d_i == pytest.approx(6.0) and r.d_i > 2 * 2.0 + 1.0  # eq (13)
+    assert r.T_d == pytest.approx(9.0) and r.t_Td == pytest.approx(30.0)  # closest point (9, 0, 3)
+    # eq (14): x0 + v0 tau0 = 3 km <= T_d - d_i/2 = 6 km, so S_0 = 6 km (t = 20 s); eq (15): S_f = 12 km
+    assert r.branch == "T_d - d_i/2"
+    assert (r.S_0, r.S_f) == pytest.approx((6.0, 12.0))
+    assert (r.t_start, r.t_end) == pytest.approx((20.0, 40.0))
+    # a longer computing time: x0 + v0 tau0 = 7.5 km > 6 km, the region starts there
+    r = replanning_region(t, xyz, (9.0, 0.0, 0.0), r_d=2.0, delta_r=1.0, tau0=25.0)
+    assert r.branch == "x_0 + v_0 tau_0"
+    assert (r.S_0, r.S_f, r.t_start, r.t_end) == pytest.approx((7.5, 13.5, 25.0, 45.0))
+    # measured from the current position: the same times when the plan is sampled from t = 5 s
+    k = t >= 5.0
+    r = replanning_region(t[k], xyz[k], (9.0, 0.0, 0.0), r_d=2.0, delta_r=1.0, tau0=10.0)
+    assert (r.T_d, r.t_start, r.t_end) == pytest.approx((7.5, 20.0, 40.0))
+
+
+# ----------------------------------------------------------------------------- trigger
+def test_trigger_fires_for_a_threat_on_the_path_and_not_for_one_far_away(synthetic):
+    base, sol = synthetic
+    pl = planner_for(base, sol, synthetic_spec(base))
+    assert pl.trigger(4.0, pl.plan) is None  # not yet detected
+    ev = pl.trigger(5.0, pl.plan)
+    assert ev is not None and [(c.kind, c.vehicle, c.name) for c in ev.causes] == [("threat", "follower", "popup")]
+    c = ev.causes[0]
+    assert c.distance_km == pytest.approx(ALTITUDE_KM, abs=1e-6)  # straight over the site
+    assert c.required_km == pytest.approx(2.0 + 1.5)  # SAM-B zone + standoff
+    assert c.t_closest == pytest.approx(30.0)
+    # the region: eqs 13-15 from t = 5 s (d_i = 7 km: 18.33 to 41.67 s), then ours: the plan is within
+    # the enforced 3.6 km while |x - 9| < 1.99 km (23.4 to 36.6 s) and rejoin_room_s = 5 s
+    t_s, t_e = pl.region(ev, 5.0, pl.plan)
+    assert t_s == pytest.approx(5.0 + (7.5 - 3.5) / SPEED_KM_S, abs=1e-6)
+    assert t_e == pytest.approx(5.0 + (7.5 + 3.5) / SPEED_KM_S, abs=1e-6)
+    part = pl.regions[-1]["parts"][0]
+    assert part["eqs_13_15"]["branch"] == "T_d - d_i/2" and part["eqs_13_15"]["d_i"] == pytest.approx(7.0)
+
+    far = planner_for(base, sol, synthetic_spec(base, popup_km=(9.0, 40.0)))
+    assert all(far.trigger(t, far.plan) is None for t in np.arange(0.0, 70.0, 1.0))
+
+
+def test_trigger_fires_when_a_target_moves_or_is_assigned(synthetic):
+    base, sol = synthetic
+    spec = synthetic_spec(base, popup_km=(9.0, 40.0), targets=[{"name": "target-1", "position_km": [20.0, 1.0, 0.0]}],
+                          assign={"follower": "target-1"})
+    pl = planner_for(base, sol, spec)
+    ev = pl.trigger(5.0, pl.plan)
+    assert [(c.kind, c.vehicle, c.name) for c in ev.causes] == [("target", "follower", "target-1")]
+    assert ev.situation.assignments["follower"].position_km == (20.0, 1.0, 0.0)
+
+
+def test_online_files_load_and_errors_name_file_and_field(tmp_path):
+    for case in (1, 2):
+        spec, base = load_online(SCENARIOS / f"online_case{case}.toml")
+        assert (spec.horizon.horizon_s, spec.horizon.execution_s, tuple(spec.window.node_range)) == (15.0, 10.0, (3, 5))
+    bad = tmp_path / "bad.toml"
+    text = (SCENARIOS / "online_case1.toml").read_text().replace(
+        'offline = "offline_case1.toml"', f'offline = "{SCENARIOS / "offline_case1.toml"}"')
+    bad.write_text(text.replace("horizon_s = 15.0", "horizon_s = -1.0"))
+    with pytest.raises(ScenarioError, match=r"bad\.toml: horizon\.horizon_s: value -1\.0 is out of range"):
+        load_online(bad)
+    bad.write_text(text.replace("[window]", "[window]\nnodes = 4"))
+    with pytest.raises(ScenarioError, match=r"bad\.toml: window\.nodes: unknown key 'nodes'"):
+        load_online(bad)
+    bad.write_text(text.replace('type = "SAM-B"', 'type = "SAM-Z"'))
+    with pytest.raises(ScenarioError, match=r"events\[0\]\.threats\[0\]\.type: unknown threat type 'SAM-Z'"):
+        load_online(bad)
+
+
+# ----------------------------------------------------------------------------- executed-trajectory checks
+def _fine(plan, t0, t1, dt=0.02):
+    t = np.append(np.arange(t0, t1, dt), t1)
+    return t, plan(t)
+
+
+def _distance(vals, v, centre):
+    return np.sqrt((vals[f"{v}.x"] - centre[0]) ** 2 + (vals[f"{v}.y"] - centre[1]) ** 2 + vals[f"{v}.z"] ** 2)
+
+
+def assert_windows_continuous(plan, records, tol_m=1e-3):
+    """At every accepted window start the executed trajectory does not jump (every state)."""
+    for r in records:
+        if not r.accepted:
+            continue
+        a, b = plan(np.array([r.t0 - 1e-7])), plan(np.array([r.t0]))
+        for k in a:
+            name = k.rsplit(".", 1)[1]
+            if name in STATES:
+                assert abs(a[k][0] - b[k][0]) * si_scale(name) < (tol_m if name in "xyz" else 1e-3), (r.t0, k)
+
+
+@requires_cyipopt
+@pytest.mark.solver
+def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
+    """Two real window solves: detour around the sudden threat, rejoin the plan's path."""
+    base, sol = synthetic
+    pl = planner_for(base, sol, synthetic_spec(base))
+    res = pl.run(verbose=True)
+    printed = capsys.readouterr().out
+    windows = [x for r in res.records for x in (r.t0, r.t1, r.executed_until)]
+    assert windows == pytest.approx([18.333, 33.333, 28.333, 28.333, 41.667, 41.667], abs=1e-3)  # T = 15, l = 10 s
+    assert all(r.accepted and r.status in ("optimal", "acceptable") for r in res.records), printed
+    assert len(res.events) == 1 and "replan@18.3" in pl.plan.label_at(25.0)
+    t, vals = _fine(pl.plan, 5.0, 60.0)
+    popup = (9.0, 0.0)
+    for v in ("leader", "follower"):
+        assert _distance(vals, v, popup).min() >= 2.0 + 1.5 - 1e-3, v  # zone + standoff, on a fine grid
+    sep = np.sqrt(sum((vals[f"leader.{k}"] - vals[f"follower.{k}"]) ** 2 for k in "xyz"))
+    assert sep.min() >= base.formation.safe_distance_km
+    assert_windows_continuous(pl.plan, res.records)
+    # at the region's end: back on the plan's path (positions equal, the other states close)
+    t_e = res.records[-1].t1
+    a, b = pl.plan(np.array([t_e - 1e-7])), pl.plan(np.array([t_e]))
+    assert "shifted" in pl.plan.label_at(t_e)
+    for v in ("leader", "follower"):
+        assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 1.0
+        assert abs(np.degrees(a[f"{v}.psi"][0] - b[f"{v}.psi"][0])) < 1.0
+    print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records])
+
+
+# ----------------------------------------------------------------------------- the paper's online cases
+def _check_case(out, new_threat, n_releases):
+    res, plan, scn = out.horizon, out.plan, out.base
+    assert len(res.events) >= 1 and res.records
+    assert all(r.accepted and r.status in ("optimal", "acceptable") for r in res.records), [
+        (r.t0, r.status, r.reason) for r in res.records]
+    sit = out.planner.situation_at(math.inf)
+    th = next(x for x in sit.threats if x.name == new_threat)
+    t_det = th.detected_s
+    t, vals = _fine(plan, t_det, out.checks["mission_end_s"])
+    for v in scn.vehicle_names:  # recomputed here on a 0.02 s grid
+        d = _distance(vals, v, th.position_km)
+        assert d.min() > th.zone_radius_km, v  # outside the new threat's zone ...
+        assert d.min() >= th.clearance_km - 2e-3, v  # ... and its standoff
+        for other in sit.threats:
+            assert _distance(vals, v, other.position_km).min() > other.zone_radius_km, (v, other.name)
+    sep = np.sqrt(sum((vals[f"leader.{k}"] - vals[f"follower.{k}"]) ** 2 for k in "xyz"))
+    assert sep.min() >= scn.formation.safe_distance_km
+    assert_windows_continuous(plan, res.records)
+    for reg in out.planner.regions:  # the region's end: on the offline plan's path again
+        t_e = reg["t_end"]
+        a, b = plan(np.array([t_e - 1e-7])), plan(np.array([t_e]))
+        assert plan.label_at(t_e).startswith("offline shifted")
+        for v in scn.vehicle_names:
+            assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 5.0
+    assert all(out.checks["assignments_met"].values())
+    assert max(out.checks["withdrawal_error_m"].values()) < 1.0
+    assert len(plan_releases(plan)) == n_releases
+    doc = json.loads((out.out_dir / "result.json").read_text())
+    assert doc["format"] == "pyomo_ucav.result/1" and len(doc["replans"]) == len(res.records)
+    assert all({"status", "wall_time_s", "budget_s", "accepted"} <= set(r) for r in doc["replans"])
+    assert all(f.stat().st_size > 20_000 for f in out.figures)
+    print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records],
+          "budget", res.records[0].budget)
+
+
+@requires_cyipopt
+@pytest.mark.solver
+@pytest.mark.slow
+def test_online_case1_sudden_threat(case1_coarse, tmp_path):
+    assert case1_coarse.summary.optimal
+    out = run_online(SCENARIOS / "online_case1.toml", out_dir=tmp_path, offline=case1_coarse.solution)
+    ev = out.horizon.events[0]
+    assert ev[0] == pytest.approx(10.0)  # detected at 10 s (paper)
+    assert {(c.kind, c.name) for c in ev[1].causes} == {("threat", "Threat-7")}
+    _check_case(out, "Threat-7", n_releases=1)
+    (rel,) = plan_releases(out.plan)  # the leader's attack on target-1 survives the replanning
+    assert rel["vehicle"] == "leader" and rel["target"] == "target-1"
+
+
+@requires_cyipopt
+@pytest.mark.solver
+@pytest.mark.slow
+def test_online_case2_mission_change(case1_coarse, tmp_path):
+    out = run_online(SCENARIOS / "online_case2.toml", out_dir=tmp_path, offline=case1_coarse.solution)
+    ev = out.horizon.events[0]
+    assert ev[0] == pytest.approx(50.0)  # the new mission and threat at 50 s (paper)
+    assert {("target", "leader", "target-2"), ("target", "follower", "target-1")} <= {
+        (c.kind, c.vehicle, c.name) for c in ev[1].causes}
+    _check_case(out, "Threat-7", n_releases=2)
+    rels = {r["vehicle"]: r for r in plan_releases(out.plan)}
+    assert rels["leader"]["target_km"] == (17.0, 22.0, 0.0) and rels["follower"]["target_km"] == (20.0, 18.5, 0.0)
+    # every release happened inside a replanned window, with the 300 kg mass drop
+    for v, r in rels.items():
+        assert out.plan.label_at(r["time"]).startswith("replan")
+        before, after = out.plan(np.array([r["time"] - 1e-6])), out.plan(np.array([r["time"]]))
+        assert 1e3 * (before[f"{v}.m"][0] - after[f"{v}.m"][0]) == pytest.approx(300.0, abs=0.5)
