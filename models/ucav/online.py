@@ -108,15 +108,14 @@ from typing import Annotated, Literal
 import numpy as np
 import pyomo.environ as pyo
 from pyomo.dae import Integral
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
-from pydantic_core import PydanticCustomError
+from pydantic import Field, ValidationError
 
 from . import formation, threats as thr
 from . import objective as obj_terms
 from .guess import set_derivatives_from_rates
 from .mathops import NUMPY
 from .model import build_model
-from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from .scenario import Name, Scenario, ScenarioError, _Section, load_scenario, scenario_from_dict
 from .solution import extract
 from .variables import CONTROLS, STATES, bounds, si_scale
 
@@ -136,27 +135,9 @@ TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 
 # tracking-cost scales (model units): the terminal ones, and 0.1 rad for the aerodynamic angles
 TRACKING_SCALE = {**TERMINAL_SCALE, "alpha": 0.1, "beta": 0.1, "mu": 0.1}
 MATCH_KM = 1e-3  # a release matches an assignment when aimed within 1 m of the target's position
-Name = Annotated[str, Field(min_length=1, max_length=40, pattern=r"^[A-Za-z0-9_\-]+$")]
 
 
 # ============================================================================== schema
-class _Section(BaseModel):
-    """A TOML table: unknown keys are errors, values immutable."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _known_keys(cls, data):
-        if isinstance(data, dict):
-            unknown = sorted(set(data) - set(cls.model_fields))
-            if unknown:
-                raise PydanticCustomError(
-                    "unknown_key", "unknown key '{key}'; allowed keys: {allowed}",
-                    {"key": unknown[0], "allowed": ", ".join(cls.model_fields)})
-        return data
-
-
 class PopupThreat(_Section):
     """A sudden threat (Definition 3): a threat type of the offline scenario at (x, y) km."""
 
