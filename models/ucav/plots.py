@@ -26,6 +26,7 @@ from .variables import bounds  # noqa: E402
 AIRCRAFT_COLOURS = ("tab:blue", "tab:cyan", "tab:orange", "tab:green", "tab:purple", "tab:brown")
 THREAT_COLOURS = {"radar": "tab:red", "sam": "tab:olive"}
 Z_EXAGGERATION = 3.0  # vertical stretch of the 3-D view
+PAIR_COLOURS = ("tab:red", "tab:purple", "tab:green", "tab:brown", "tab:pink", "tab:gray")  # red first (Fig 10)
 
 
 def aircraft_colours(scenario):
@@ -162,13 +163,13 @@ def plot_states(solution, scenario, path):
 
 def plot_separation(solution, scenario, path):
     """Figs 10/14: distance between every pair of members, with R_safe."""
-    colours = aircraft_colours(scenario)
+    colours = aircraft_colours(scenario)  # release lines
     fig, ax = plt.subplots(figsize=(8, 4.5))
     styles = ["-", "--", "-.", ":"]
     for k, (a, b) in enumerate(member_pairs(scenario.vehicle_names)):
         t, _ = _series(solution, a, "x")
         d = np.sqrt(sum((_series(solution, a, s)[1] - _series(solution, b, s)[1]) ** 2 for s in "xyz"))
-        ax.plot(t, d, styles[k % len(styles)], color=colours[b] if k else "tab:red", lw=1.8,
+        ax.plot(t, d, styles[k % len(styles)], color=PAIR_COLOURS[k % len(PAIR_COLOURS)], lw=1.8,
                 label=f"|{a} - {b}|")
     ax.axhline(scenario.formation.safe_distance_km, color="tab:blue", ls="--",
                label=f"R_safe = {scenario.formation.safe_distance_km} km")

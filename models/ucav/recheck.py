@@ -1,7 +1,7 @@
 """Independent re-check of a solved formation trajectory.
 
 Shares no transcription with the NLP: it only reads the node values of the
-solution (`solution.extract`), interpolates the controls with monotone
+solution (`solution.extract`), interpolates the controls with the
 polynomials through the collocated points of every mesh interval (the
 representation of paper eq 27; PCHIP is available too), re-integrates eqs
 (1)-(2) with `scipy.integrate.solve_ivp` (DOP853, rtol 1e-9) from the solved
