@@ -181,10 +181,9 @@ def _extrapolate_noncollocated(traj: Trajectory) -> None:
 
 def _series(var, ds, times) -> dict:
     """``{key: array over times}`` for a Var indexed by ``ds`` (and possibly more)."""
-    if not var.is_indexed():
-        return {}
-    sets = list(var.index_set().subsets()) if var.index_set().dimen != 1 else [var.index_set()]
-    loc = next((i for i, s in enumerate(sets) if s is ds), None)
+    from .transformation import time_position
+
+    loc = time_position(var, ds)
     if loc is None:
         return {}
     rows = {}

@@ -42,7 +42,7 @@ from pyomo.core import Constraint, Expression, TransformationFactory, Var
 from pyomo.core.base.transformation import Transformation
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.dae.diffvar import DAE_Error
-from pyomo.dae.misc import block_fully_discretized, expand_components
+from pyomo.dae.misc import expand_components
 
 from .mesh import SCHEMES, Grid, Mesh
 
@@ -101,8 +101,9 @@ class LGRTransformation(Transformation):
         config = self.CONFIG(kwds)
         for ds, mesh in self._meshes(model, config.wrt, config.mesh).items():
             self._discretize_set(model, ds, mesh, config.scheme)
-        if block_fully_discretized(model):
-            self._rebuild_integrals(model)
+        # per Integral, once its own set is discretised (pyomo.dae waits for the
+        # whole block, and misses sets on sub-blocks transformed one at a time)
+        self._rebuild_integrals(model)
 
     # -- which sets, which meshes -------------------------------------------------
     @staticmethod
@@ -199,8 +200,7 @@ class LGRTransformation(Transformation):
         for con in model.component_objects(Constraint, active=True, descend_into=True):
             if not con.is_indexed() or con.local_name.endswith("_disc_eq"):
                 continue
-            sets = list(con.index_set().subsets()) if con.index_set().dimen != 1 else [con.index_set()]
-            loc = next((i for i, st in enumerate(sets) if st is ds), None)
+            loc = time_position(con, ds)
             if loc is None:
                 continue
             for idx, cd in con.items():
@@ -244,6 +244,8 @@ class LGRTransformation(Transformation):
         for integral in list(model.component_objects(Integral, descend_into=True)):
             ds = integral.get_continuousset()
             info = ds.get_discretization_info()
+            if "scheme" not in info:
+                continue  # its set is not discretised yet: a later apply_to does it
             rule = _integrand(integral)
             block = integral.parent_block()
             block.reclassify_component_type(integral, Expression)
@@ -322,7 +324,7 @@ def fill_noncollocated(model, trajectories) -> int:
         for var in model.component_objects(Var, descend_into=True):
             if not var.is_indexed() or not _has(var, ds):
                 continue
-            loc = next(i for i, st in enumerate(_subsets(var)) if st is ds)
+            loc = time_position(var, ds)
             state_of = var.get_state_var() if isinstance(var, DerivativeVar) else None
             for idx, vd in var.items():
                 it = _index_tuple(idx)
@@ -347,6 +349,22 @@ def fill_noncollocated(model, trajectories) -> int:
                     vd.set_value(val, skip_validation=True)
                     count += 1
     return count
+
+
+def time_position(component, ds):
+    """Position of ``ds`` in the flattened index tuple of ``component``, or None.
+
+    Counts the dimension of every set before it (a 2-D set before ``t`` takes
+    two places), by identity (equal sets compare equal in Pyomo).
+    """
+    if not component.is_indexed():
+        return None
+    pos = 0
+    for st in _subsets(component):
+        if st is ds:
+            return pos
+        pos += st.dimen if isinstance(st.dimen, int) else 1
+    return None
 
 
 def _has(component, ds) -> bool:

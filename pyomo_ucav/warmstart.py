@@ -72,9 +72,9 @@ def _subsets(component):
 
 def time_location(component, ds):
     """Position of ContinuousSet ``ds`` in the index of ``component``, or None."""
-    if not component.is_indexed():
-        return None
-    return next((i for i, s in enumerate(_subsets(component)) if s is ds), None)
+    from .transformation import time_position
+
+    return time_position(component, ds)
 
 
 def _split(idx, loc):

@@ -180,3 +180,52 @@ def test_user_breakpoint_is_kept_exactly():
     m.t.add(1.0)
     LGR.apply_to(m, wrt=m.t, mesh=pu.Mesh([0, 0.2, 1], [3, 3]))
     assert 1.0 in m.t and len(m.t) == 7
+
+
+def test_integrals_on_sub_block_sets_transformed_one_at_a_time():
+    """Each phase's Integral becomes LGR quadrature when its own set is discretised."""
+    m = pe.ConcreteModel()
+    m.P = pe.Set(initialize=[1, 2])
+
+    def phase(b, p):
+        b.t = dae.ContinuousSet(bounds=(0, 1))
+        b.q = pe.Var(b.t)
+        b.J = dae.Integral(b.t, wrt=b.t, rule=lambda b, t: b.q[t])
+
+    m.phase = pe.Block(m.P, rule=phase)
+    LGR.apply_to(m, wrt=m.phase[1].t, mesh=pu.Mesh.uniform(2, 3))
+    LGR.apply_to(m, wrt=m.phase[2].t, mesh=pu.Mesh.uniform(1, 4))
+    for p in m.P:
+        for t in m.phase[p].t:
+            m.phase[p].q[t].fix(t ** 3)  # exact for LGR here; the trapezoid rule is not
+        assert pe.value(m.phase[p].J) == pytest.approx(0.25, rel=1e-13)
+
+
+@requires_cyipopt
+def test_two_dimensional_set_before_time():
+    """A 2-D index set before t: trajectories and hp error estimates find t's position."""
+    def build():
+        m = pe.ConcreteModel()
+        m.PAIR = pe.Set(initialize=[("a", "b"), ("c", "d")], dimen=2)
+        m.t = dae.ContinuousSet(bounds=(0, 1))
+        m.x = pe.Var(m.PAIR, m.t, initialize=1.0)
+        m.u = pe.Var(m.PAIR, m.t, bounds=(-2, 2))
+        m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+        m.ode = pe.Constraint(m.PAIR, m.t, rule=lambda m, i, j, t: m.dx[i, j, t] == m.u[i, j, t])
+        # cost as a state (pyomo.dae's Integral itself cannot take a 2-D set)
+        m.q = pe.Var(m.PAIR, m.t, initialize=0.0)
+        m.dq = dae.DerivativeVar(m.q, wrt=m.t)
+        m.cost = pe.Constraint(m.PAIR, m.t, rule=lambda m, i, j, t:
+                               m.dq[i, j, t] == m.x[i, j, t] ** 2 + m.u[i, j, t] ** 2)
+        for p in m.PAIR:
+            m.x[p + (0,)].fix(1.0)
+            m.q[p + (0,)].fix(0.0)
+        m.obj = pe.Objective(expr=sum(m.q[p + (1,)] for p in m.PAIR))
+        return m
+
+    hp = pu.solve_hp(build, mesh=pu.Mesh.uniform(2, 4), tol=1e-7, verbose=False)
+    assert hp.result.ok
+    tr = hp.result.trajectory
+    assert {"x[a,b]", "x[c,d]", "u[a,b]"} <= set(tr.keys())
+    # min ∫x²+u², x' = u, x(0)=1, free end: J = tanh(1) per pair
+    assert hp.objective == pytest.approx(2 * np.tanh(1.0), rel=1e-7)
