@@ -100,7 +100,6 @@ from __future__ import annotations
 import logging
 import math
 import time
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
@@ -115,7 +114,8 @@ from . import objective as obj_terms
 from .guess import set_derivatives_from_rates
 from .mathops import NUMPY
 from .model import build_model
-from .scenario import Name, Scenario, ScenarioError, _Section, load_scenario, scenario_from_dict
+from .scenario import (Name, Scenario, ScenarioError, _Section, load_scenario, read_toml,
+                       scenario_from_dict)
 from .solution import extract
 from .variables import CONTROLS, STATES, bounds, si_scale
 
@@ -254,13 +254,7 @@ def load_online(path):
     `scenario.load_scenario` does for the offline file it names.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise ScenarioError(path, "", f"cannot read file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
+    data = read_toml(path)
     try:
         spec = OnlineScenario.model_validate(data)
     except ValidationError as exc:

@@ -340,17 +340,21 @@ class Scenario(_Section):
 
 
 # ----------------------------------------------------------------------------- loading
-def load_scenario(path):
-    """Read, validate and check a scenario TOML file; raise `ScenarioError` if unusable."""
+def read_toml(path):
+    """The parsed TOML file at ``path``; `ScenarioError` if unreadable or not TOML."""
     path = Path(path)
     try:
         with path.open("rb") as fh:
-            data = tomllib.load(fh)
+            return tomllib.load(fh)
     except OSError as exc:
         raise ScenarioError(path, "", f"cannot read file ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
-    return scenario_from_dict(data, source=path)
+
+
+def load_scenario(path):
+    """Read, validate and check a scenario TOML file; raise `ScenarioError` if unusable."""
+    return scenario_from_dict(read_toml(path), source=Path(path))
 
 
 def scenario_from_dict(data, source="<dict>"):
