@@ -115,7 +115,8 @@ def cmd_plan(args) -> int:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="pyomo-ucav", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="pyomo-ucav", description="Plan trajectories for a scenario file with the hp-adaptive LGR planner.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("plan", help="plan trajectories for a scenario file")
     p.add_argument("scenario", help="scenario TOML file")
