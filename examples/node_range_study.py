@@ -70,7 +70,8 @@ def figure(case, scn, rows, path):
         ax = fig.add_subplot(2, 2, i + 1, projection="3d")
         for t in scn.threats:
             tt = scn.threat_types[t.type]
-            _hemisphere(ax, t.position_km, tt.zone_radius_km, THREAT_COLOURS[tt.kind], tt.kind == "radar")
+            _hemisphere(ax, t.position_km, tt.zone_radius_km, THREAT_COLOURS[tt.kind],
+                        "--" if tt.kind == "radar" else "-")
         if row["solution"] is not None:
             for name in scn.vehicle_names:
                 xyz = [_series(row["solution"], name, k)[1] for k in "xyz"]

@@ -116,6 +116,7 @@ from .mathops import NUMPY
 from .model import build_model
 from .scenario import (Name, Scenario, ScenarioError, _Section, load_scenario, read_toml,
                        scenario_from_dict)
+from .plots import _hemisphere, _save
 from .solution import extract
 from .variables import CONTROLS, STATES, bounds, si_scale
 
@@ -1507,23 +1508,6 @@ def _colours(base):
 
 def _replanned_mask(plan, t):
     return np.array([plan.label_at(x).startswith("replan") for x in t])
-
-
-def _hemisphere(ax, centre, radius, colour, ls):
-    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 36), np.linspace(0, np.pi / 2, 10))
-    ax.plot_wireframe(centre[0] + radius * np.cos(u) * np.sin(v), centre[1] + radius * np.sin(u) * np.sin(v),
-                      radius * np.cos(v), color=colour, lw=0.4, alpha=0.35, linestyle=ls)
-
-
-def _save(fig, path):
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
 
 
 def plot_online(out, out_dir):

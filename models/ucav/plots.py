@@ -50,12 +50,13 @@ def _release_lines(ax, solution, colours):
         ax.axvline(rel["time"], color=colours[rel["vehicle"]], ls=":", lw=1)
 
 
-def _hemisphere(ax, centre, radius, colour, dashed):
+def _hemisphere(ax, centre, radius, colour, linestyle="-"):
+    """A threat zone's hemisphere as a wireframe on a 3-D axis."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 36), np.linspace(0, np.pi / 2, 10))
     x = centre[0] + radius * np.cos(u) * np.sin(v)
     y = centre[1] + radius * np.sin(u) * np.sin(v)
     z = radius * np.cos(v)
-    ax.plot_wireframe(x, y, z, color=colour, lw=0.4, alpha=0.35, linestyle="--" if dashed else "-")
+    ax.plot_wireframe(x, y, z, color=colour, lw=0.4, alpha=0.35, linestyle=linestyle)
 
 
 def plot_trajectories(solution, scenario, path):
@@ -74,7 +75,7 @@ def plot_trajectories(solution, scenario, path):
         ax2.add_patch(plt.Circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
                                  ls="--" if dashed else "-", lw=1.2, label=label))
         ax2.annotate(t.name, t.position_km, ha="center", va="center", fontsize=7, color=c)
-        _hemisphere(ax3, t.position_km, tt.zone_radius_km, c, dashed)
+        _hemisphere(ax3, t.position_km, tt.zone_radius_km, c, "--" if dashed else "-")
     for tg in scenario.targets:
         for ax in (ax2,):
             ax.plot(*tg.position_km[:2], "k.", ms=10)
