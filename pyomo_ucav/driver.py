@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from pyomo.core import TransformationFactory
 
-from .error import estimate_errors, fresh_model as _fresh
+from .error import estimate_errors, fresh_model as _fresh, path_location
 from .mesh import Mesh
 from .refine import RefineConfig, refine
+from .residuals import ConstraintTemplates, NotCompilable
 from .results import SolveResult, SolverUnavailable
 from .solve import solve
 from .warmstart import load_trajectories
@@ -338,6 +339,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
     history, good = [], None  # good: (result, model, meshes, errors)
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
+    templates = None  # the model's constraints compiled on the first solved mesh
     if verbose:
         print(_HEADER)
         print(_RULE)
@@ -355,8 +357,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
             res = _solve(model, solver, options, scaling, False)
         t2 = time.perf_counter()
-        errors = estimate_errors(model, build, measure=error_measure, bounds=bounds,
-                                 trajectories=res.trajectories) if res.ok else {}
+        errors, templates = _estimate(model, build, res, templates, error_measure, bounds)
         row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),
                       warm)
         history.append(row)
@@ -391,6 +392,26 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
     return out
 
 
+def _estimate(model, build, res, templates, measure, bounds):
+    """``(errors, templates)``: the estimate of a solved mesh from the templates of
+    the first one (built here once); ``False`` templates: the model cannot be
+    templated, so every mesh uses the fine copy."""
+    if not res.ok:
+        return {}, templates
+    if templates is None:
+        try:
+            templates = ConstraintTemplates(model)
+        except NotCompilable as err:
+            logger.info("solve_hp: constraint templates unavailable (%s); the error estimate "
+                        "builds a fine copy per mesh", err)
+            templates = False
+    method = "template" if templates else "copy"
+    errors = estimate_errors(model, build, measure=measure, bounds=bounds,
+                             trajectories=res.trajectories, method=method,
+                             templates=templates or None)
+    return errors, templates
+
+
 def _met(errors, tol, path_tol) -> bool:
     return all(np.all(e.dynamics <= tol) and np.all(e.path <= path_tol)
                for e in errors.values())
@@ -403,6 +424,7 @@ class _Scaled:
         ratio = tol / path_tol if np.isfinite(path_tol) and path_tol > 0 else 0.0
         self.interval_error = np.fmax(est.dynamics, est.path * ratio)
         self.curvature_ratio = est.curvature_ratio
+        self.path_location = path_location(est.path_where, est.path * ratio, est.dynamics)
 
 
 def _for_refine(est, tol, path_tol):

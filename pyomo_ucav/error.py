@@ -40,7 +40,10 @@ from pyomo.core.expr.calculus.derivatives import differentiate
 from pyomo.core.expr.visitor import identify_variables
 from pyomo.common.collections import ComponentMap, ComponentSet
 
+from pyomo.dae import DerivativeVar
+
 from .mesh import Mesh
+from .residuals import ConstraintTemplates, NotCompilable, variable_bounds
 from .quadrature import interpolation_derivative_matrix
 from .results import _key, extract_trajectories
 from .transformation import derivative_vars, get_grid, lgr_sets
@@ -48,9 +51,11 @@ from .warmstart import interpolation_operator, load_trajectories, time_location,
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["ErrorEstimate", "estimate_errors", "curvature_ratio", "MEASURES"]
+__all__ = ["ErrorEstimate", "estimate_errors", "curvature_ratio", "fine_grid", "MEASURES",
+           "METHODS"]
 
 MEASURES = ("integrated", "defect")
+METHODS = ("auto", "template", "copy")
 
 #: number of equispaced samples of the curvature (gpopsCurvature.m uses 501)
 CURVATURE_SAMPLES = 501
@@ -75,6 +80,11 @@ class ErrorEstimate:
     points : per interval, the fine points (set units) the errors refer to.
     scale : ``{state key: 1 + max |X|}`` used for the normalisation.
     elapsed : seconds spent in the estimate (build, load, evaluate).
+    path_where : (K,) where the largest path violation of each interval is, as
+        a fraction of the set's span (NaN where there is none): where the
+        path-aware refinement puts its breakpoints.
+    path_rows : (K,) name of the row (constraint or bound) with that violation.
+    method : ``'template'`` or ``'copy'`` (see :func:`estimate_errors`).
     """
 
     set_name: str
@@ -89,6 +99,9 @@ class ErrorEstimate:
     points: list = field(repr=False, default_factory=list)
     scale: dict = field(default_factory=dict)
     elapsed: float = 0.0
+    path_where: np.ndarray = None
+    path_rows: list = field(default_factory=list)
+    method: str = "copy"
 
     @property
     def dynamics(self) -> np.ndarray:
@@ -103,6 +116,20 @@ class ErrorEstimate:
     @property
     def max_error(self) -> float:
         return float(np.max(self.interval_error))
+
+    @property
+    def path_location(self) -> np.ndarray | None:
+        """(K,) :attr:`path_where` where the path violation drives the interval
+        error (``path >= dynamics``), NaN elsewhere; None if unknown."""
+        return path_location(self.path_where, self.path, self.dynamics)
+
+
+def path_location(where, path, dynamics):
+    """``where`` where ``path > 0`` and ``path >= dynamics``, NaN elsewhere (None if unknown)."""
+    if where is None:
+        return None
+    drives = (np.asarray(path) > 0) & (np.asarray(path) >= np.asarray(dynamics))
+    return np.where(drives, where, np.nan)
 
 
 # -- building and loading the fine copy ------------------------------------------
@@ -388,15 +415,100 @@ def _interval_curvature(traj, key, grid, k) -> float:
     return curvature_ratio(grid.tau[k], y)
 
 
-def estimate_errors(model, build, measure: str = "integrated", bounds: str = "states",
-                    trajectories=None) -> dict:
+# -- the estimate from compiled templates (no second model) ----------------------------
+def fine_grid(grid):
+    """The grid with ``N_k + 1`` points on the same breakpoints (exactly the same floats)."""
+    return Mesh(grid.mesh.breakpoints, [n + 1 for n in grid.mesh.degrees]).grid(
+        grid.lower, grid.upper, grid.scheme, snap=[float(b) for b in grid.breaks[1:-1]])
+
+
+def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
+    """The :class:`ErrorEstimate` of one set from :class:`~pyomo_ucav.residuals.ConstraintTemplates`."""
+    g_old = get_grid(ds)
+    g = fine_grid(g_old)
+    K = g.mesh.intervals
+    traj = trajectories[ds.name]
+    colloc = [g.support[k][g.collocated[k]] for k in range(K)]
+    times = np.concatenate(colloc)
+    k_of = np.concatenate([np.full(len(c), k) for k, c in enumerate(colloc)])
+    vals = templates.evaluate(model, trajectories, ds.name, times)
+    # eq 34: dX/dt - f at the fine collocation points, per state
+    states = {}
+    for key, i in templates.sets[ds.name].odes.items():
+        r = np.where(vals.exists[i], vals.residual(i), np.nan)
+        states[key] = dict(zip(times.tolist(), r.tolist()))
+    for key in sorted(traj.states - set(states)):
+        logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
+                       "its error is not estimated", key, ds.name)
+    scale = {key: 1.0 + float(np.nanmax(np.abs(traj.values[key]))) for key in states}
+    integrated, defect = _dynamics_errors(g, colloc, states, scale)
+    # eq 35: path rows and variable bounds at the same points
+    worst = np.zeros(times.size)
+    which = np.full(times.size, "", dtype=object)
+    for i, row in enumerate(vals.rows):
+        if row.ode_of is not None:
+            continue
+        v = np.where(vals.exists[i], vals.violation(i), 0.0)
+        better = v > worst
+        worst, which = np.where(better, v, worst), np.where(better, row.name, which)
+    if bounds != "none":
+        keys = set(traj.states) if bounds == "states" else {
+            k for k in traj.values if not _is_derivative_key(model, ds, k)}
+        limits = variable_bounds(model, ds, keys, times)
+        ops = {}
+        for key, (lb, ub) in limits.items():
+            kind = "state" if key in traj.states else "control"
+            if kind not in ops:
+                ops[kind] = interpolation_operator(traj.grid, times, kind)
+            x = ops[kind] @ np.nan_to_num(traj.values[key])
+            with np.errstate(invalid="ignore"):
+                v = np.fmax(np.nan_to_num((lb - x) / (1.0 + np.abs(lb)), nan=0.0),
+                            np.nan_to_num((x - ub) / (1.0 + np.abs(ub)), nan=0.0))
+            v = np.maximum(v, 0.0)
+            better = v > worst
+            worst, which = np.where(better, v, worst), np.where(better, key, which)
+    path = np.zeros(K)
+    path_where = np.full(K, np.nan)
+    path_rows = [None] * K
+    for k in range(K):
+        sel = np.flatnonzero(k_of == k)
+        j = sel[int(np.argmax(worst[sel]))]
+        path[k] = worst[j]
+        if worst[j] > 0:
+            path_where[k] = (times[j] - g.lower) / (g.upper - g.lower)
+            path_rows[k] = which[j]
+    chosen = integrated if measure == "integrated" else defect
+    worst_state = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
+    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k)
+                      for k, w in enumerate(worst_state)])
+
+    def stack(d):
+        return np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)
+
+    return ErrorEstimate(
+        set_name=ds.name, mesh=g_old.mesh, measure=measure,
+        integrated=stack(integrated), defect=stack(defect), path=path, per_state=chosen,
+        worst_state=worst_state, curvature_ratio=ratio,
+        points=[g.support[k][1:] for k in range(K)], scale=scale, path_where=path_where,
+        path_rows=path_rows, method="template")
+
+
+def _is_derivative_key(model, ds, key):
+    name = key.split("[", 1)[0]
+    comp = model.find_component(name)
+    return isinstance(comp, DerivativeVar)
+
+
+def estimate_errors(model, build=None, measure: str = "integrated", bounds: str = "states",
+                    trajectories=None, method: str = "auto", templates=None) -> dict:
     """Per-interval error estimate of a solved model, ``{set name: ErrorEstimate}``.
 
     Parameters
     ----------
     model : the solved model (discretised by ``pyomo_ucav.lgr``).
-    build : the builder that made it: a callable returning a fresh
-        undiscretised model, or an undiscretised model (cloned).
+    build : the builder that made it (a callable returning a fresh
+        undiscretised model, or an undiscretised model, cloned); needed by
+        ``method='copy'`` only.
     measure : ``'integrated'`` (Patterson-Hager-Rao, default) or ``'defect'``
         (eq 34 scaled by ``h_k/2``): which one is :attr:`ErrorEstimate.dynamics`.
         Both are always computed.
@@ -404,13 +516,47 @@ def estimate_errors(model, build, measure: str = "integrated", bounds: str = "st
         ``'all'`` (also controls and algebraic variables) or ``'none'``.
     trajectories : the solution's ``{set name: Trajectory}``; extracted from
         ``model`` when omitted.
+    method : ``'template'`` -- the model's constraints compiled once
+        (:class:`~pyomo_ucav.residuals.ConstraintTemplates`) and evaluated at
+        the ``N_k + 1`` points of every interval; ``'copy'`` -- a second model
+        with ``N_k + 1`` points per interval, loaded and evaluated through
+        PyNumero (the original method; needs ``build``); ``'auto'`` (default)
+        -- the templates, or the copy when the model cannot be templated.
+    templates : :class:`~pyomo_ucav.residuals.ConstraintTemplates` built
+        earlier from a model of the same builder (the hp driver passes the
+        ones of its first mesh); built from ``model`` when omitted.
     """
     if measure not in MEASURES:
         raise ValueError("measure must be one of %s, got %r" % (MEASURES, measure))
     if bounds not in ("states", "all", "none"):
         raise ValueError("bounds must be 'states', 'all' or 'none', got %r" % (bounds,))
+    if method not in METHODS:
+        raise ValueError("method must be one of %s, got %r" % (METHODS, method))
     t0 = time.perf_counter()
     trajectories = trajectories or extract_trajectories(model)
+    if method != "copy":
+        try:
+            templates = templates or ConstraintTemplates(model)
+        except NotCompilable as err:
+            if method == "template" or build is None:
+                raise
+            logger.info("estimate_errors: no templates (%s); using a fine copy", err)
+            method = "copy"
+    if method == "copy":
+        if build is None:
+            raise ValueError("estimate_errors(method='copy') needs the model's builder")
+        out = _estimate_copy(model, build, measure, bounds, trajectories)
+    else:
+        out = {ds.name: _estimate_set_template(ds, templates, model, trajectories, measure,
+                                               bounds) for ds in lgr_sets(model)}
+    elapsed = time.perf_counter() - t0
+    for est in out.values():
+        est.elapsed = elapsed
+    return out
+
+
+def _estimate_copy(model, build, measure, bounds, trajectories) -> dict:
+    """The original estimate: a second model with ``N_k + 1`` points per interval."""
     copy = _fine_copy(model, build)
     load_trajectories(copy, trajectories, previous=model, multipliers=False, clip=False)
     out = {}
@@ -419,7 +565,4 @@ def estimate_errors(model, build, measure: str = "integrated", bounds: str = "st
         traj = trajectories[ds.name]
         _set_derivatives(copy, copy_ds, traj)
         out[ds.name] = _estimate_set(ds, copy_ds, copy, traj, measure, bounds)
-    elapsed = time.perf_counter() - t0
-    for est in out.values():
-        est.elapsed = elapsed
     return out

@@ -15,6 +15,20 @@ has ``N_k`` collocation points and error ``e_k``; ``eps`` is the tolerance and
 
 Intervals with ``e_k <= eps`` are kept; optionally (``reduce=True``) their
 degree is lowered where the error is far below the tolerance.
+
+Path constraints (``path_split=True``, the default): where the violation of a
+path constraint or bound between the nodes drives ``e_k`` (it is at least the
+dynamics error) and its location ``s*`` is known, the interval is split at
+``s*`` into two intervals of the same degree instead of following either rule.
+The violation comes from an arc where a constraint becomes active or
+inactive -- a corner of the control, a kink of the state -- that a
+polynomial cannot follow inside one interval: raising the degree buys about
+one decimal per mesh there (measured on the UCAV cases, issue 7), a
+breakpoint at the corner removes it. This is the idea of the path-aware rules
+of the hp literature (breakpoints where the constraints switch, e.g. Liu,
+Hager & Rao's discontinuity detection, 2018, and Zhao & Shang's
+switching-point detection); the exact rule here is ours. ``s*`` is clipped
+to ``[path_edge, 1 - path_edge]`` of the interval.
 """
 from __future__ import annotations
 
@@ -49,6 +63,9 @@ class RefineConfig:
         would pass ``N_max``; ``'cap'`` -- raise to ``N_max`` first, as GPOPS 4 does.
     reduce : lower the degree of intervals far more accurate than needed.
     min_width : never create intervals narrower than this fraction of the span.
+    path_split : split at the location of a path violation that drives the
+        error (module doc); needs an error object with ``path_location``.
+    path_edge : closest a path split comes to an interval end (fraction of it).
     """
 
     tol: float = 1e-6
@@ -59,6 +76,8 @@ class RefineConfig:
     overflow: str = "split"
     reduce: bool = False
     min_width: float = 1e-9
+    path_split: bool = True
+    path_edge: float = 0.02
 
     def __post_init__(self):
         lo, hi = self.degree_range
@@ -72,6 +91,8 @@ class RefineConfig:
             raise ValueError("overflow must be 'split' or 'cap', got %r" % (self.overflow,))
         if not self.tol > 0:
             raise ValueError("tol must be positive, got %r" % (self.tol,))
+        if not 0.0 < self.path_edge < 0.5:
+            raise ValueError("path_edge must be in (0, 0.5), got %r" % (self.path_edge,))
 
 
 @dataclass(frozen=True)
@@ -79,12 +100,14 @@ class Decision:
     """What happens to one interval: ``action`` in keep/raise/lower/split.
 
     ``degree`` is the new degree (of every subinterval for a split) and
-    ``pieces`` the number of equal-width subintervals (1 unless split).
+    ``pieces`` the number of subintervals (1 unless split): equal widths, or
+    split at the fractions ``at`` of the interval (``len(at) == pieces - 1``).
     """
 
     action: str
     degree: int
     pieces: int = 1
+    at: tuple = ()
 
 
 # -- the two rules ------------------------------------------------------------------------
@@ -166,10 +189,15 @@ def plan(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> list:
     e, ratio = _as_arrays(mesh, errors, curvature)
     if config.strategy == "curvature" and ratio is None:
         raise ValueError("strategy 'curvature' needs the curvature ratio of each interval")
+    where = _path_locations(mesh, errors) if config.path_split else None
     out = []
     for k, (n, ek) in enumerate(zip(mesh.degrees, e)):
         if ek <= config.tol:
             out.append(_reduce_decision(n, ek, config) if config.reduce else Decision("keep", n))
+            continue
+        if where is not None and np.isfinite(where[k]):
+            s = min(max(where[k], config.path_edge), 1.0 - config.path_edge)
+            out.append(_guard_width(Decision("split", n, 2, (s,)), mesh.widths[k], n, config))
             continue
         if config.strategy == "curvature":
             dec = _curvature_decision(n, min(ek, 1e300), ratio[k], config)
@@ -179,10 +207,29 @@ def plan(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> list:
     return out
 
 
+def _path_locations(mesh, errors):
+    """(K,) where in each interval (fraction of it) a path violation drives the
+    error, NaN elsewhere; None when ``errors`` does not say."""
+    loc = getattr(errors, "path_location", None)
+    if loc is None:
+        return None
+    loc = np.asarray(loc, dtype=float).ravel()
+    if loc.shape != (mesh.intervals,):
+        raise ValueError("path_location has %d entries, expected %d" % (loc.size, mesh.intervals))
+    bp = np.asarray(mesh.breakpoints)
+    return (loc - bp[:-1]) / np.diff(bp)
+
+
 def _guard_width(dec, width, n, cfg) -> Decision:
     """Replace a split below ``min_width`` by the largest allowed degree raise."""
-    if dec.action != "split" or width / dec.pieces >= cfg.min_width:
+    smallest = width * min(np.diff((0.0,) + tuple(dec.at) + (1.0,))) if dec.at else \
+        width / dec.pieces
+    if dec.action != "split" or smallest >= cfg.min_width:
         return dec
+    if dec.at:
+        dec = Decision("split", dec.degree, dec.pieces)
+        if width / dec.pieces >= cfg.min_width:
+            return dec
     pieces = int(width // cfg.min_width)
     if pieces >= 2:
         return Decision("split", dec.degree, pieces)
@@ -197,7 +244,10 @@ def apply_plan(mesh: Mesh, decisions) -> Mesh:
     bp, deg = [0.0], []
     for k, dec in enumerate(decisions):
         a, b = mesh.breakpoints[k], mesh.breakpoints[k + 1]
-        inner = np.linspace(a, b, dec.pieces + 1)[1:]
+        if dec.at:
+            inner = a + (b - a) * np.array(tuple(dec.at) + (1.0,))
+        else:
+            inner = np.linspace(a, b, dec.pieces + 1)[1:]
         inner[-1] = b  # keep the old breakpoint exactly
         bp.extend(float(x) for x in inner)
         deg.extend([dec.degree] * dec.pieces)

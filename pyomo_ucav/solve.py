@@ -121,10 +121,10 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     else:
         out = _solve_factory(model, solver, options, tee)
     wall = time.perf_counter() - t0
-    status, message, iterations, nx, ng = out
+    status, message, iterations, nx, ng, used = out
     trajectories = extract_trajectories(model)
     if status in ("optimal", "acceptable"):
-        fill_noncollocated(model, trajectories)
+        fill_noncollocated(model, trajectories, used)
     obj = next(model.component_data_objects(Objective, active=True), None)
     objective = float(value(obj)) if obj is not None else float("nan")
     result = SolveResult(
@@ -144,7 +144,8 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
     try:
         nlp = PyomoNLP(model)
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
-        return "error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0, None, None
+        return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
+                None, None, None)
     counter = {"iter": 0}
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
@@ -159,7 +160,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
         problem = CyIpoptNLP(nlp, intermediate_callback=intermediate)
     except Exception as err:
         return "error", "evaluation at the initial point failed: %s: %s" % (
-            type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints()
+            type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints(), None
     obj_s, x_s, g_s = problem.scaling_factors()
     if any(s is not None for s in (obj_s, x_s, g_s)):
         problem.set_problem_scaling(
@@ -185,7 +186,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
                 x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
     except Exception as err:  # evaluation errors, bad options
         return "error", "cyipopt raised %s: %s" % (type(err).__name__, err), \
-            counter["iter"], nlp.n_primals(), nlp.n_constraints()
+            counter["iter"], nlp.n_primals(), nlp.n_constraints(), None
     finally:
         problem.close()
     _load(model, nlp, x, info)
@@ -194,7 +195,8 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
         status = "max_time"
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
-    return status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints()
+    return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(),
+            nlp.get_pyomo_variables())
 
 
 def _load(model, nlp, x, info):
@@ -232,7 +234,8 @@ def _solve_factory(model, solver, options, tee):
         with redirect_stdout(buf):
             res = opt.solve(model, tee=True, options=options, load_solutions=False)
     except Exception as err:
-        return "error", "%s raised %s: %s" % (solver, type(err).__name__, err), None, None, None
+        return ("error", "%s raised %s: %s" % (solver, type(err).__name__, err), None, None,
+                None, None)
     log = buf.getvalue()
     if tee:
         print(log)
@@ -245,4 +248,5 @@ def _solve_factory(model, solver, options, tee):
     iters = re.findall(r"Number of Iterations\.*:\s*(\d+)", log)
     nx = getattr(res.problem, "number_of_variables", None)
     ng = getattr(res.problem, "number_of_constraints", None)
-    return status, str(res.solver.message or tc), (int(iters[-1]) if iters else None), nx, ng
+    return (status, str(res.solver.message or tc), (int(iters[-1]) if iters else None), nx, ng,
+            None)

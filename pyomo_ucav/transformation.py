@@ -295,36 +295,41 @@ def state_keys(model, ds) -> set:
     return keys
 
 
-def fill_noncollocated(model, trajectories) -> int:
+def fill_noncollocated(model, trajectories, used=None) -> int:
     """Give the variables left out of the NLP at non-collocated times their polynomial value.
 
     After a solve, a control (or derivative) at ``t_f`` (``'LGR'``) that no
     active constraint uses keeps a stale value; it is set to its interval's
     polynomial extrapolated there (a derivative: the derivative of its state
     polynomial), so that reading ``m.u[t_f].value`` gives the reported value.
-    Variables the NLP did use keep the solver's value. Returns how many were set.
+    Variables the NLP did use keep the solver's value.
+
+    ``used``: the variables of the NLP (``PyomoNLP.get_pyomo_variables()``, as
+    :func:`pyomo_ucav.solve` passes them); without it they are found by
+    walking the active constraints that are not indexed by an LGR set or sit
+    at a non-collocated time. Returns how many were set.
     """
     from .quadrature import interpolation_derivative_matrix
     from .results import _key
 
+    sets = [ds for ds in lgr_sets(model) if get_grid(ds).non_collocated]
+    if not sets:
+        return 0
+    if used is None:
+        used = _used_at_loose_times(model, sets)
+    elif not isinstance(used, ComponentSet):
+        used = ComponentSet(used)
     count = 0
-    for ds in lgr_sets(model):
+    for ds in sets:
         grid, traj = get_grid(ds), trajectories.get(ds.name)
         loose = set(grid.non_collocated)
-        if traj is None or not loose:
+        if traj is None:
             continue
-        used = ComponentSet()
-        for con in model.component_data_objects(Constraint, active=True, descend_into=True):
-            idx = con.index()
-            parent = con.parent_component()
-            if parent.is_indexed() and _has(parent, ds) and not (
-                    set(_index_tuple(idx)) & loose):
-                continue
-            used.update(identify_variables(con.body, include_fixed=False))
+        column = {float(p): i for i, p in enumerate(traj.time)}
         for var in model.component_objects(Var, descend_into=True):
-            if not var.is_indexed() or not _has(var, ds):
-                continue
             loc = time_position(var, ds)
+            if loc is None:
+                continue
             state_of = var.get_state_var() if isinstance(var, DerivativeVar) else None
             for idx, vd in var.items():
                 it = _index_tuple(idx)
@@ -335,8 +340,7 @@ def fill_noncollocated(model, trajectories) -> int:
                 if state_of is not None:
                     key = _key(state_of.name, rest)
                     k = int(grid.mesh.interval_of((t - grid.lower) / (grid.upper - grid.lower)))
-                    ys = traj.values[key][[int(np.flatnonzero(traj.time == p)[0])
-                                           for p in grid.support[k]]]
+                    ys = traj.values[key][[column[float(p)] for p in grid.support[k]]]
                     s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
                     val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys
                                 / grid.half_widths[k])
@@ -349,6 +353,25 @@ def fill_noncollocated(model, trajectories) -> int:
                     vd.set_value(val, skip_validation=True)
                     count += 1
     return count
+
+
+def _used_at_loose_times(model, sets) -> ComponentSet:
+    """Variables of the active constraints that could hold a variable at a
+    non-collocated time: those not indexed by an LGR set, and those at such a time."""
+    loose = {id(ds): set(get_grid(ds).non_collocated) for ds in lgr_sets(model)}
+    lgr = lgr_sets(model)
+    used = ComponentSet()
+    for con in model.component_objects(Constraint, active=True, descend_into=True):
+        hits = [(ds, time_position(con, ds)) for ds in lgr]
+        hits = [(ds, loc) for ds, loc in hits if loc is not None]
+        for idx, cd in con.items():
+            if not cd.active:
+                continue
+            it = _index_tuple(idx)
+            if hits and not any(it[loc] in loose[id(ds)] for ds, loc in hits):
+                continue
+            used.update(identify_variables(cd.body, include_fixed=False))
+    return used
 
 
 def time_position(component, ds):

@@ -1,0 +1,437 @@
+"""A model's own constraints evaluated at any times, from templates compiled once.
+
+After a solve, the error estimate (eqs 34-35) and every check "between the
+nodes" need the user's ODE right-hand sides and path constraints at times
+that are not nodes of the NLP. :class:`ConstraintTemplates` takes, for every
+constraint indexed by an LGR set and every value of its other indices (a
+*row*: ``ode['x', 'leader', t]`` for all ``t``), the constraint at one
+collocation time, and compiles all rows of the set into one vectorised numpy
+function (:mod:`pyomo_ucav.vectorize`) whose inputs are the time series of the
+variables it uses (``'phase[1].x[leader]'``) and the scalars (``phase[1].T``).
+:meth:`ConstraintTemplates.evaluate` then feeds it the solved polynomials
+(eqs 26-28: states through their support values, derivatives as the
+derivative of their state polynomial, every other variable through its
+collocation values) at any array of times.
+
+Templates refer to components by name, so one set of templates serves every
+model the same builder makes: the hp driver builds it on the first mesh and
+reuses it on all the others.
+
+The assumption, as for ``pyomo.dae.Simulator``'s templates: the constraint at
+time ``t`` is the same function of the variables at ``t`` for every ``t`` (no
+``t`` written into the expression, no rule that branches on ``t`` except to
+skip a time). It is checked when the templates are built: at three times
+spread over each set, every row's compiled value must equal Pyomo's value of
+that constraint; a model that breaks it raises :class:`NotCompilable` (the
+error estimate then falls back to its second-model method).
+
+Which rows exist at a time that is not a node: the rows that exist (and are
+active) at a node strictly inside the same interval, else at the interval's
+start -- so a rule that skips ``t = t_0`` or ``t = t_f`` skips only there.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyomo.common.collections import ComponentSet
+from pyomo.core import Constraint, Var, value
+from pyomo.dae import ContinuousSet, DerivativeVar
+
+from .results import _key
+from .transformation import _subsets, derivative_vars, get_grid, lgr_sets, time_position
+from .vectorize import NotCompilable, compile_expressions
+from .warmstart import _split, interpolation_operator
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["ConstraintTemplates", "SetTemplate", "Row", "RowValues", "NotCompilable",
+           "CHECK_RTOL"]
+
+#: relative agreement required between a compiled row and Pyomo's value of it
+CHECK_RTOL = 1e-9
+#: relative step of the central difference giving an ODE row's derivative coefficient
+DERIVATIVE_STEP = 1e-4
+
+
+@dataclass(frozen=True)
+class Row:
+    """One constraint family at fixed other indices, as a function of time.
+
+    ``ode_of`` is the state key whose derivative this row defines (an active
+    equality using exactly one derivative of the set, not yet claimed by
+    another row, as the user's ODE ``dxdt[t] == f``), else None (a path
+    constraint). ``lower``/``upper``: the constraint's bounds (None: none).
+    """
+
+    component: str
+    rest: tuple
+    equality: bool
+    lower: float | None
+    upper: float | None
+    ode_of: str | None = None
+
+    @property
+    def name(self) -> str:
+        return _key(self.component, self.rest)
+
+
+@dataclass(frozen=True)
+class _Slot:
+    """An input of the compiled function: a series of the set, or a scalar by name."""
+
+    key: str                 # series key ('phase[1].x[leader]') or component data name
+    component: str = ""      # the Var's name (series only)
+    rest: tuple = ()
+    kind: str = "scalar"     # 'state' | 'control' | 'derivative' | 'scalar'
+    state_key: str = ""      # for 'derivative': the key of its state series
+
+
+@dataclass
+class RowValues:
+    """Rows of one set evaluated at ``times``.
+
+    ``body[i]``, ``exists[i]``: arrays over ``times`` for :attr:`SetTemplate.rows`
+    ``[i]``; ``coefficient[i]``: ``d body / d (dx/dt)`` for ODE rows (else None).
+    """
+
+    times: np.ndarray
+    rows: list
+    body: list
+    exists: list
+    coefficient: list
+
+    def residual(self, i) -> np.ndarray:
+        """``dx/dt - f`` of ODE row ``i``: ``(body - rhs) / coefficient`` (eq 34)."""
+        row = self.rows[i]
+        coef = self.coefficient[i]
+        with np.errstate(all="ignore"):
+            r = (self.body[i] - row.upper) / coef
+        return np.where(np.isfinite(coef) & (coef != 0), r, np.nan)
+
+    def violation(self, i) -> np.ndarray:
+        """Violation beyond the bounds relative to ``1 + |bound|`` (inf where not evaluable)."""
+        row, body = self.rows[i], self.body[i]
+        v = np.zeros_like(body)
+        if row.lower is not None:
+            v = np.maximum(v, (row.lower - body) / (1.0 + abs(row.lower)))
+        if row.upper is not None:
+            v = np.maximum(v, (body - row.upper) / (1.0 + abs(row.upper)))
+        return np.where(np.isfinite(body), v, np.inf)
+
+
+@dataclass
+class SetTemplate:
+    """The compiled rows of one ContinuousSet: bodies, and the ODE rows' coefficients."""
+
+    set_name: str
+    rows: list
+    slots: list
+    bodies: object = field(repr=False)
+    coefficients: object = field(repr=False)
+    coefficient_rows: list = field(default_factory=list)
+    derivative_of: dict = field(default_factory=dict)  # ODE row index -> its derivative's slot key
+
+    @property
+    def derivative_keys(self) -> set:
+        return set(self.derivative_of.values())
+
+    @property
+    def odes(self) -> dict:
+        """``{state key: row index}``."""
+        return {r.ode_of: i for i, r in enumerate(self.rows) if r.ode_of is not None}
+
+    def __call__(self, inputs: dict, coefficients: bool = True):
+        """``(bodies, coefficients)`` from ``{slot key: value}``: lists over the rows
+        (a coefficient is None for a path row).
+
+        The coefficient ``d body / d (dx/dt)`` of an ODE row is a central
+        difference with step ``DERIVATIVE_STEP * (1 + |dx/dt|)``, every
+        derivative input moved at once (each ODE row holds exactly one): exact
+        to rounding for the usual ODE row, linear in its derivative.
+        """
+        bodies = [np.array(b, dtype=float) for b in self.bodies([inputs[k] for k in self.bodies.inputs])]
+        coefs = [None] * len(self.rows)
+        if coefficients and self.coefficient_rows:
+            moved = {}
+            for sign in (1.0, -1.0):
+                args = []
+                for k in self.coefficients.inputs:
+                    v = inputs[k]
+                    if k in self.derivative_keys:
+                        v = np.asarray(v, dtype=float)
+                        v = v + sign * DERIVATIVE_STEP * (1.0 + np.abs(v))
+                    args.append(v)
+                moved[sign] = self.coefficients(args)
+            steps = {k: 2.0 * DERIVATIVE_STEP * (1.0 + np.abs(np.asarray(inputs[k], dtype=float)))
+                     for k in self.derivative_keys}
+            for j, i in enumerate(self.coefficient_rows):
+                coefs[i] = (moved[1.0][j] - moved[-1.0][j]) / steps[self.derivative_of[i]]
+        return bodies, coefs
+
+
+class ConstraintTemplates:
+    """Templates of every row indexed by an LGR set of ``model`` (see module doc).
+
+    Parameters
+    ----------
+    model : a model discretised by ``pyomo_ucav.lgr`` (values at the nodes are
+        used for the check; a solved model is the natural choice).
+    """
+
+    def __init__(self, model):
+        t0 = time.perf_counter()
+        self.sets = {}
+        for ds in lgr_sets(model):
+            self.sets[ds.name] = _build_set(model, ds)
+        self.build_time = time.perf_counter() - t0
+        logger.debug("ConstraintTemplates: %s in %.3f s", {
+            n: "%d rows, %d ops" % (len(s.rows), s.bodies.n_operations)
+            for n, s in self.sets.items()}, self.build_time)
+
+    def evaluate(self, model, trajectories, set_name: str, times) -> RowValues:
+        """Every row of ``set_name`` at ``times`` (set units) from the polynomials of
+        ``trajectories[set_name]``; scalars and which rows exist are read from ``model``."""
+        tpl = self.sets[set_name]
+        traj = trajectories[set_name]
+        ds = model.find_component(set_name)
+        times = np.asarray(times, dtype=float)
+        ops = {}
+
+        def op(kind):
+            if kind not in ops:
+                ops[kind] = interpolation_operator(traj.grid, times, kind)
+            return ops[kind]
+
+        inputs = {}
+        for s in tpl.slots:
+            if s.kind == "scalar":
+                inputs[s.key] = _scalar(model, s.key)
+            elif s.kind == "derivative":
+                inputs[s.key] = op("derivative") @ traj.values[s.state_key]
+            else:
+                inputs[s.key] = op(s.kind) @ np.nan_to_num(traj.values[s.key])
+        bodies, coefs = tpl(inputs)
+        exists = _existence(model, ds, tpl.rows, times)
+        return RowValues(times, tpl.rows, bodies, exists, coefs)
+
+
+# -- building ------------------------------------------------------------------------------
+def _scalar(model, name):
+    comp = model.find_component(name)
+    if comp is None:
+        raise KeyError("ConstraintTemplates: the model has no component %r" % name)
+    return float(value(comp))
+
+
+def _indexed_by_continuous_set(component) -> bool:
+    return component.is_indexed() and any(
+        isinstance(s, ContinuousSet) for s in _subsets(component))
+
+
+def _representative(items, grid, breaks):
+    """The row's data at a collocation time strictly inside an interval (else any collocated)."""
+    inner = [(t, cd) for t, cd in items if t in grid.colloc_map and t not in breaks]
+    pool = inner or [(t, cd) for t, cd in items if t in grid.colloc_map]
+    return pool[len(pool) // 2] if pool else None
+
+
+def _build_set(model, ds) -> SetTemplate:
+    grid = get_grid(ds)
+    derivs = derivative_vars(model, ds)
+    disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq") for d in derivs)
+    state_keys = set()
+    for d in derivs:
+        sv = d.get_state_var()
+        loc = time_position(sv, ds)
+        for idx in sv.keys():
+            state_keys.add(_key(sv.name, _split(idx, loc)[0]))
+    slots, slot_of = [], {}
+    locs = {}
+    breaks = set(float(b) for b in grid.breaks)
+
+    def leaf_key(leaf):
+        parent = leaf.parent_component()
+        if leaf.is_parameter_type():
+            if _indexed_by_continuous_set(parent):
+                raise NotCompilable("parameter %s is indexed by a ContinuousSet" % parent.name)
+            return _slot(slots, slot_of, _Slot(leaf.name)), None
+        pid = id(parent)
+        if pid not in locs:
+            locs[pid] = time_position(parent, ds)
+        loc = locs[pid]
+        if loc is None:
+            if _indexed_by_continuous_set(parent):
+                raise NotCompilable("%s is indexed by another ContinuousSet" % leaf.name)
+            return _slot(slots, slot_of, _Slot(leaf.name)), None
+        rest, t = _split(leaf.index(), loc)
+        key = _key(parent.name, rest)
+        if isinstance(parent, DerivativeVar):
+            sv = parent.get_state_var()
+            slot = _Slot(key, parent.name, rest, "derivative", _key(sv.name, rest))
+            return _slot(slots, slot_of, slot), (t, key)
+        kind = "state" if key in state_keys else "control"
+        return _slot(slots, slot_of, _Slot(key, parent.name, rest, kind)), (t, None)
+
+    reps = []  # (component, rest, t, ConstraintData)
+    for con in model.component_objects(Constraint, active=True, descend_into=True):
+        loc = time_position(con, ds)
+        if loc is None or con in disc:
+            continue
+        rows = {}
+        for idx, cd in con.items():
+            if cd.active:
+                rest, t = _split(idx, loc)
+                rows.setdefault(rest, []).append((t, cd))
+        for rest, items in rows.items():
+            rep = _representative(items, grid, breaks)
+            if rep is not None:
+                reps.append((con, rest, rep[0], rep[1]))
+    bodies = compile_expressions([cd.body for _, _, _, cd in reps], leaf_key)
+    rows, claimed, coef_rows, derivative_of = [], set(), [], {}
+    for i, (con, rest, t, cd) in enumerate(reps):
+        tags = bodies.leaf_times[i]
+        times = {tag[0] for tag in tags}
+        if times - {t}:
+            raise NotCompilable("%s uses variables at other times (%s)" % (
+                cd.name, sorted(times - {t})[:3]))
+        dkeys = {tag[1] for tag in tags if tag[1] is not None}
+        lower, upper = value(cd.lower), value(cd.upper)
+        ode_of = None
+        if cd.equality and len(dkeys) == 1:
+            dkey = dkeys.pop()
+            dslot = slots[slot_of[dkey]]
+            if dslot.state_key not in claimed:
+                ode_of = dslot.state_key
+                claimed.add(ode_of)
+                coef_rows.append(i)
+                derivative_of[i] = dkey
+        rows.append(Row(con.name, rest, bool(cd.equality),
+                        None if lower is None else float(lower),
+                        None if upper is None else float(upper), ode_of))
+    # the ODE rows alone, for d body / d (dx/dt) by central differences
+    coefficients = compile_expressions([reps[i][3].body for i in coef_rows], leaf_key)
+    tpl = SetTemplate(ds.name, rows, list(slots), bodies, coefficients, coef_rows, derivative_of)
+    _check(model, ds, tpl, reps)
+    return tpl
+
+
+def _index(rest, loc, t):
+    """The component index of ``rest`` with time ``t`` inserted at ``loc``."""
+    idx = rest[:loc] + (t,) + rest[loc:]
+    return idx[0] if len(idx) == 1 else idx
+
+
+def _slot(slots, slot_of, slot) -> str:
+    if slot.key not in slot_of:
+        slot_of[slot.key] = len(slots)
+        slots.append(slot)
+    return slot.key
+
+
+def _check(model, ds, tpl, reps):
+    """Compiled rows against Pyomo's own values at three collocation times (module doc)."""
+    colloc = get_grid(ds).collocation_times()
+    picks = sorted({float(colloc[i]) for i in (1 % colloc.size, colloc.size // 2, -1)})
+    for t in picks:
+        inputs = {s.key: _slot_value(model, ds, s, t) for s in tpl.slots}
+        if any(v is None or not np.isfinite(v) for v in inputs.values()):
+            continue  # nothing to compare at a time with unset values
+        bodies, _ = tpl(inputs, coefficients=False)
+        for i, (con, rest, _, _) in enumerate(reps):
+            idx = _index(rest, time_position(con, ds), t)
+            if idx not in con or not con[idx].active:
+                continue
+            cd = con[idx]
+            try:
+                ref = float(value(cd.body))
+            except (ArithmeticError, ValueError):
+                continue
+            if not np.isclose(bodies[i], ref, rtol=CHECK_RTOL, atol=CHECK_RTOL):
+                raise NotCompilable(
+                    "%s: the template of row %s at t=%r gives %r, Pyomo %r (an explicit "
+                    "time dependence?)" % (ds.name, tpl.rows[i].name, t, float(bodies[i]), ref))
+            lo, hi = value(cd.lower), value(cd.upper)
+            if (lo, hi) != (tpl.rows[i].lower, tpl.rows[i].upper):
+                raise NotCompilable("%s: bounds of %s change with time" % (ds.name, cd.name))
+
+
+def _slot_value(model, ds, slot, t):
+    if slot.kind == "scalar":
+        return _scalar(model, slot.key)
+    comp = model.find_component(slot.component)
+    return comp[_index(slot.rest, time_position(comp, ds), t)].value
+
+
+def _existence(model, ds, rows, times) -> list:
+    """Per row, a boolean array over ``times`` (module doc)."""
+    grid = get_grid(ds)
+    frac = (times - grid.lower) / (grid.upper - grid.lower)
+    k_of = grid.mesh.interval_of(frac)
+    breaks = set(float(b) for b in grid.breaks)
+    node = set(float(p) for p in grid.points)
+    by_component = {}
+    for row in rows:
+        by_component.setdefault(row.component, []).append(row)
+    out = {}
+    for name, rws in by_component.items():
+        con = model.find_component(name)
+        loc = time_position(con, ds)
+        active = {}
+        for idx, cd in con.items():
+            if cd.active:
+                rest, t = _split(idx, loc)
+                active.setdefault(rest, set()).add(t)
+        for row in rws:
+            at = active.get(row.rest, set())
+            interior, start = np.zeros(grid.mesh.intervals, bool), np.zeros(grid.mesh.intervals, bool)
+            for t in at:
+                if t in breaks:
+                    kk = int(np.searchsorted(grid.breaks, t))
+                    if kk < grid.mesh.intervals:
+                        start[kk] = True
+                else:
+                    interior[int(grid.mesh.interval_of((t - grid.lower) /
+                                                       (grid.upper - grid.lower)))] = True
+            has_interior = np.array([len(grid.support[k]) > 2 for k in range(grid.mesh.intervals)])
+            new = np.where(has_interior, interior, start)
+            mask = np.array([(float(t) in at) if float(t) in node else bool(new[k])
+                             for t, k in zip(times, k_of)], dtype=bool)
+            out[id(row)] = mask
+    return [out[id(r)] for r in rows]
+
+
+def variable_bounds(model, ds, keys, times):
+    """``{key: (lb, ub)}`` arrays over ``times`` for Var series ``keys`` of set ``ds``:
+    the bounds at the nearest node (NaN where none, or where that node is fixed)."""
+    grid = get_grid(ds)
+    pts = grid.points
+    nearest = np.clip(np.searchsorted(pts, times), 0, pts.size - 1)
+    left = np.clip(nearest - 1, 0, pts.size - 1)
+    nearest = np.where(np.abs(pts[left] - times) < np.abs(pts[nearest] - times), left, nearest)
+    column = {float(p): i for i, p in enumerate(pts)}
+    out = {}
+    for var in model.component_objects(Var, descend_into=True):
+        loc = time_position(var, ds)
+        if loc is None or isinstance(var, DerivativeVar):
+            continue
+        series = {}
+        for idx, vd in var.items():
+            rest, t = _split(idx, loc)
+            key = _key(var.name, rest)
+            if key not in keys:
+                continue
+            lb, ub, fx = series.setdefault(key, (np.full(pts.size, np.nan), np.full(pts.size, np.nan),
+                                                 np.zeros(pts.size, bool)))
+            j = column[t]
+            lb[j] = np.nan if vd.lb is None else vd.lb
+            ub[j] = np.nan if vd.ub is None else vd.ub
+            fx[j] = vd.fixed
+        for key, (lb, ub, fx) in series.items():
+            lo, hi = lb[nearest], ub[nearest]
+            exact = np.isin(times, pts)
+            skip = exact & fx[nearest]
+            out[key] = (np.where(skip, np.nan, lo), np.where(skip, np.nan, hi))
+    return out
