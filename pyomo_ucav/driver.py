@@ -59,6 +59,12 @@ class MeshIteration:
     build_time, solve_time, error_time : seconds (build includes the transformation
         and the warm start).
     warm_start : how this mesh was initialised.
+    timings : seconds by stage: ``build`` (the builder), ``transform``
+        (``pyomo_ucav.lgr``), ``initialize`` (callback or warm start),
+        ``nlp_setup`` (NL writing, PyNumero set-up), ``ipopt`` (evaluations
+        included), ``evaluations`` (function and derivative calls), ``post``
+        (trajectories, costates), ``error`` (eqs 34-35, templates included on
+        the first mesh), ``refine``; a retried solve adds to its stages.
     """
 
     iteration: int
@@ -77,6 +83,7 @@ class MeshIteration:
     solve_time: float = 0.0
     error_time: float = 0.0
     warm_start: str = "cold"
+    timings: dict = field(default_factory=dict)
 
     @property
     def n_intervals(self) -> int:
@@ -188,12 +195,19 @@ def _initial_meshes(model, mesh) -> dict:
     return out
 
 
-def _discretise(build, meshes, mesh, scheme):
-    """A fresh model on ``meshes`` (the initial ``mesh`` argument when None): (model, meshes)."""
+def _discretise(build, meshes, mesh, scheme, clock=None):
+    """A fresh model on ``meshes`` (the initial ``mesh`` argument when None): (model, meshes).
+
+    ``clock``: a dict that receives the seconds of ``build`` and ``transform``."""
+    t0 = time.perf_counter()
     model = _fresh(build)
     if meshes is None:
         meshes = _initial_meshes(model, mesh)
+    t1 = time.perf_counter()
     TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=dict(meshes), scheme=scheme)
+    if clock is not None:
+        clock["build"] = clock.get("build", 0.0) + t1 - t0
+        clock["transform"] = clock.get("transform", 0.0) + time.perf_counter() - t1
     return model, meshes
 
 
@@ -344,22 +358,29 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         print(_HEADER)
         print(_RULE)
     for it in range(max_iterations):
+        clock = {}
         t0 = time.perf_counter()
-        model, meshes = _discretise(build, meshes, mesh, scheme)
+        model, meshes = _discretise(build, meshes, mesh, scheme, clock)
+        t_init = time.perf_counter()
         warm = _initialise(model, prev, warm_start, initialize)
+        clock["initialize"] = time.perf_counter() - t_init
         t1 = time.perf_counter()
         res = _solve(model, solver, options, scaling, warm == "full" and solver == "cyipopt")
+        _add(clock, res.timings)
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
             # singular first KKT factorisation); the primal warm start is kept
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
-            model, _ = _discretise(build, meshes, mesh, scheme)
+            model, _ = _discretise(build, meshes, mesh, scheme, clock)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
             res = _solve(model, solver, options, scaling, False)
+            _add(clock, res.timings)
         t2 = time.perf_counter()
         errors, templates = _estimate(model, build, res, templates, error_measure, bounds)
+        clock["error"] = time.perf_counter() - t2
         row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),
                       warm)
+        row.timings = clock
         history.append(row)
         if verbose:
             print(_row(row), flush=True)
@@ -375,8 +396,10 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         if callback is not None and callback(row):
             reason = "callback"
             break
+        t3 = time.perf_counter()
         new = {name: refine(meshes[name], _for_refine(errors[name], tol, path_tol), cfg)
                for name in meshes}
+        clock["refine"] = time.perf_counter() - t3
         if new == meshes:
             reason = "stalled"
             break
@@ -410,6 +433,12 @@ def _estimate(model, build, res, templates, measure, bounds):
                              trajectories=res.trajectories, method=method,
                              templates=templates or None)
     return errors, templates
+
+
+def _add(clock, timings):
+    for key, seconds in (timings or {}).items():
+        if key != "solver":
+            clock[key] = clock.get(key, 0.0) + seconds
 
 
 def _met(errors, tol, path_tol) -> bool:

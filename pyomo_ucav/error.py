@@ -30,6 +30,7 @@ the same points; the violation beyond the bounds is divided by
 """
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from dataclasses import dataclass, field
@@ -293,6 +294,14 @@ def _violation(lower, body, upper, scale_lower=None, scale_upper=None) -> float:
 
 
 # -- curvature ----------------------------------------------------------------------------
+@functools.lru_cache(maxsize=64)
+def _curvature_matrices(tau_bytes, samples):
+    """d/dtau at the support points and at ``samples`` equispaced points (one per degree)."""
+    tau = np.frombuffer(tau_bytes)
+    s = np.linspace(-1.0, 1.0, samples)
+    return interpolation_derivative_matrix(tau, tau), interpolation_derivative_matrix(tau, s)
+
+
 def curvature_ratio(tau, values, samples: int = CURVATURE_SAMPLES) -> float:
     """``max kappa / mean kappa`` of the interpolant through ``(tau, values)`` on [-1, 1].
 
@@ -300,10 +309,10 @@ def curvature_ratio(tau, values, samples: int = CURVATURE_SAMPLES) -> float:
     Rao 2011, as GPOPS 4's ``gpopsCurvature.m``; derivatives here are exact
     polynomial derivatives instead of finite differences).
     """
-    s = np.linspace(-1.0, 1.0, samples)
-    d_sup = interpolation_derivative_matrix(tau, tau) @ values  # x' at the support
-    x1 = interpolation_derivative_matrix(tau, s) @ values
-    x2 = interpolation_derivative_matrix(tau, s) @ d_sup
+    d_tau, d_s = _curvature_matrices(np.asarray(tau, dtype=float).tobytes(), samples)
+    d_sup = d_tau @ values  # x' at the support
+    x1 = d_s @ values
+    x2 = d_s @ d_sup
     kappa = np.abs(x2) / (1.0 + x1 ** 2) ** 1.5
     mean = kappa.mean()
     scale = np.abs(values).max() + 1.0
@@ -409,8 +418,8 @@ def _bound_violations(copy, ds, interval_of, bounds, traj, path):
             path[k] = max(path[k], _violation(vd.lb, vd.value, vd.ub))
 
 
-def _interval_curvature(traj, key, grid, k) -> float:
-    index = {float(p): i for i, p in enumerate(traj.time)}
+def _interval_curvature(traj, key, grid, k, index=None) -> float:
+    index = index or {float(p): i for i, p in enumerate(traj.time)}
     y = traj.values[key][[index[float(p)] for p in grid.support[k]]]
     return curvature_ratio(grid.tau[k], y)
 
@@ -431,7 +440,8 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
     colloc = [g.support[k][g.collocated[k]] for k in range(K)]
     times = np.concatenate(colloc)
     k_of = np.concatenate([np.full(len(c), k) for k, c in enumerate(colloc)])
-    vals = templates.evaluate(model, trajectories, ds.name, times)
+    ops = {}
+    vals = templates.evaluate(model, trajectories, ds.name, times, ops)
     # eq 34: dX/dt - f at the fine collocation points, per state
     states = {}
     for key, i in templates.sets[ds.name].odes.items():
@@ -455,7 +465,6 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
         keys = set(traj.states) if bounds == "states" else {
             k for k in traj.values if not _is_derivative_key(model, ds, k)}
         limits = variable_bounds(model, ds, keys, times)
-        ops = {}
         for key, (lb, ub) in limits.items():
             kind = "state" if key in traj.states else "control"
             if kind not in ops:
@@ -479,7 +488,8 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
             path_rows[k] = which[j]
     chosen = integrated if measure == "integrated" else defect
     worst_state = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
-    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k)
+    index = {float(p): i for i, p in enumerate(traj.time)}
+    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k, index)
                       for k, w in enumerate(worst_state)])
 
     def stack(d):

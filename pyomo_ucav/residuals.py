@@ -191,14 +191,17 @@ class ConstraintTemplates:
             n: "%d rows, %d ops" % (len(s.rows), s.bodies.n_operations)
             for n, s in self.sets.items()}, self.build_time)
 
-    def evaluate(self, model, trajectories, set_name: str, times) -> RowValues:
+    def evaluate(self, model, trajectories, set_name: str, times, ops=None) -> RowValues:
         """Every row of ``set_name`` at ``times`` (set units) from the polynomials of
-        ``trajectories[set_name]``; scalars and which rows exist are read from ``model``."""
+        ``trajectories[set_name]``; scalars and which rows exist are read from ``model``.
+
+        ``ops``: a dict caching the interpolation operators to ``times`` by kind
+        (filled here; pass the same dict to reuse them for these times)."""
         tpl = self.sets[set_name]
         traj = trajectories[set_name]
         ds = model.find_component(set_name)
         times = np.asarray(times, dtype=float)
-        ops = {}
+        ops = {} if ops is None else ops
 
         def op(kind):
             if kind not in ops:
@@ -368,10 +371,16 @@ def _slot_value(model, ds, slot, t):
 def _existence(model, ds, rows, times) -> list:
     """Per row, a boolean array over ``times`` (module doc)."""
     grid = get_grid(ds)
-    frac = (times - grid.lower) / (grid.upper - grid.lower)
-    k_of = grid.mesh.interval_of(frac)
-    breaks = set(float(b) for b in grid.breaks)
-    node = set(float(p) for p in grid.points)
+    K = grid.mesh.intervals
+    span = grid.upper - grid.lower
+    pts = grid.points
+    column = {float(p): i for i, p in enumerate(pts)}
+    node_k = grid.mesh.interval_of((pts - grid.lower) / span)
+    is_break = np.isin(pts, grid.breaks)
+    start_k = np.searchsorted(grid.breaks, pts)  # interval a breakpoint starts
+    has_interior = np.array([len(grid.support[k]) > 2 for k in range(K)])
+    k_of = grid.mesh.interval_of((times - grid.lower) / span)
+    at_node = np.array([column.get(float(t), -1) for t in times])
     by_component = {}
     for row in rows:
         by_component.setdefault(row.component, []).append(row)
@@ -383,23 +392,16 @@ def _existence(model, ds, rows, times) -> list:
         for idx, cd in con.items():
             if cd.active:
                 rest, t = _split(idx, loc)
-                active.setdefault(rest, set()).add(t)
+                active.setdefault(rest, []).append(column[t])
         for row in rws:
-            at = active.get(row.rest, set())
-            interior, start = np.zeros(grid.mesh.intervals, bool), np.zeros(grid.mesh.intervals, bool)
-            for t in at:
-                if t in breaks:
-                    kk = int(np.searchsorted(grid.breaks, t))
-                    if kk < grid.mesh.intervals:
-                        start[kk] = True
-                else:
-                    interior[int(grid.mesh.interval_of((t - grid.lower) /
-                                                       (grid.upper - grid.lower)))] = True
-            has_interior = np.array([len(grid.support[k]) > 2 for k in range(grid.mesh.intervals)])
-            new = np.where(has_interior, interior, start)
-            mask = np.array([(float(t) in at) if float(t) in node else bool(new[k])
-                             for t, k in zip(times, k_of)], dtype=bool)
-            out[id(row)] = mask
+            on = np.zeros(pts.size, bool)
+            on[active.get(row.rest, [])] = True
+            interior = np.zeros(K, bool)
+            interior[node_k[on & ~is_break]] = True
+            start = np.zeros(K + 1, bool)
+            start[start_k[on & is_break]] = True
+            new = np.where(has_interior, interior, start[:K])
+            out[id(row)] = np.where(at_node >= 0, on[np.maximum(at_node, 0)], new[k_of])
     return [out[id(r)] for r in rows]
 
 
@@ -418,9 +420,10 @@ def variable_bounds(model, ds, keys, times):
         if loc is None or isinstance(var, DerivativeVar):
             continue
         series = {}
+        name = var.name
         for idx, vd in var.items():
             rest, t = _split(idx, loc)
-            key = _key(var.name, rest)
+            key = _key(name, rest)
             if key not in keys:
                 continue
             lb, ub, fx = series.setdefault(key, (np.full(pts.size, np.nan), np.full(pts.size, np.nan),

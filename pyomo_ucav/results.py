@@ -107,6 +107,10 @@ class SolveResult:
     costates : ``{set name: {state key: (times, costate)}}`` at the
         collocation times (and t_f for 'LGR'), from the collocation
         multipliers (:func:`pyomo_ucav.costate.estimate_costates`).
+    timings : seconds by stage: ``nlp_setup`` (NL writing and PyNumero's ASL
+        set-up), ``ipopt`` (the solve, evaluations included), ``evaluations``
+        (IPOPT's calls for functions and derivatives), ``post`` (trajectories,
+        costates); ``solver`` for the whole solver call.
     """
 
     status: str
@@ -120,6 +124,7 @@ class SolveResult:
     trajectories: dict = field(default_factory=dict)
     costates: dict = field(default_factory=dict)
     scalars: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:

@@ -116,36 +116,63 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
         if model.component(name) is None:
             model.add_component(name, Suffix(direction=Suffix.IMPORT))
     t0 = time.perf_counter()
+    timings = {}
     if solver == "cyipopt":
-        out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress)
+        out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings)
     else:
         out = _solve_factory(model, solver, options, tee)
     wall = time.perf_counter() - t0
+    timings.setdefault("solver", wall)
+    t1 = time.perf_counter()
     status, message, iterations, nx, ng, used = out
     trajectories = extract_trajectories(model)
     if status in ("optimal", "acceptable"):
         fill_noncollocated(model, trajectories, used)
     obj = next(model.component_data_objects(Objective, active=True), None)
     objective = float(value(obj)) if obj is not None else float("nan")
+    costates = estimate_costates(model) if status in ("optimal", "acceptable") else {}
+    timings["post"] = time.perf_counter() - t1
     result = SolveResult(
         status=status, message=message, solver=solver, objective=objective,
         iterations=iterations, wall_time=wall, n_variables=nx, n_constraints=ng,
-        trajectories=trajectories, scalars=scalar_values(model),
-        costates=estimate_costates(model) if status in ("optimal", "acceptable") else {})
+        trajectories=trajectories, scalars=scalar_values(model), costates=costates,
+        timings=timings)
     if not result.ok:
         logger.warning("solve ended with status %r: %s", status, message)
     return result
 
 
-def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
+def _timed_problem(base, clock):
+    """``base`` (CyIpoptNLP) with its evaluation callbacks timed into ``clock['evaluations']``."""
+
+    def timed(name):
+        method = getattr(base, name)
+
+        def call(self, *args):
+            t0 = time.perf_counter()
+            try:
+                return method(self, *args)
+            finally:
+                clock["evaluations"] += time.perf_counter() - t0
+        return call
+
+    names = ("objective", "gradient", "constraints", "jacobian", "hessian")
+    return type("TimedCyIpoptNLP", (base,), {n: timed(n) for n in names})
+
+
+def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None):
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
+    timings = {} if timings is None else timings
+    timings["evaluations"] = 0.0
+    t0 = time.perf_counter()
     try:
         nlp = PyomoNLP(model)
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
         return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
                 None, None, None)
+    timings["nlp_setup"] = time.perf_counter() - t0
     counter = {"iter": 0}
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
@@ -157,7 +184,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
         return deadline is None or time.perf_counter() < deadline
 
     try:
-        problem = CyIpoptNLP(nlp, intermediate_callback=intermediate)
+        problem = _timed_problem(CyIpoptNLP, timings)(nlp, intermediate_callback=intermediate)
     except Exception as err:
         return "error", "evaluation at the initial point failed: %s: %s" % (
             type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints(), None
@@ -178,6 +205,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
         problem.add_option(k, v)
     lagrange, zl, zu = (_initial_multipliers(model, nlp) if warm_start else ([], [], []))
     buf = io.StringIO()
+    t1 = time.perf_counter()
     try:
         if tee:
             x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
@@ -189,6 +217,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress):
             counter["iter"], nlp.n_primals(), nlp.n_constraints(), None
     finally:
         problem.close()
+        timings["ipopt"] = time.perf_counter() - t1
     _load(model, nlp, x, info)
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:

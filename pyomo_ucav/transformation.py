@@ -40,6 +40,7 @@ from pyomo.common.collections import ComponentMap, ComponentSet
 from pyomo.core.expr.visitor import identify_variables
 from pyomo.core import Constraint, Expression, TransformationFactory, Var
 from pyomo.core.base.transformation import Transformation
+from pyomo.core.expr.numeric_expr import LinearExpression
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.dae.diffvar import DAE_Error
 from pyomo.dae.misc import expand_components
@@ -224,12 +225,12 @@ class LGRTransformation(Transformation):
             if hit is None:
                 return Constraint.Skip
             k, row = hit
-            coef = grid.diff[k][row]
-            pts = grid.support[k]
-            # plain floats: numpy-float x VarData takes a slow numpy path
-            lhs = sum(float(c) * state[idx[:loc] + (float(p),) + idx[loc + 1:]]
-                      for c, p in zip(coef, pts))
-            return lhs == half[k] * d[idx]
+            coefs = [float(c) for c in grid.diff[k][row]] + [-float(half[k])]
+            xs = [state[idx[:loc] + (float(p),) + idx[loc + 1:]] for p in grid.support[k]]
+            # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt), built directly: a sum
+            # of products would create N + 1 intermediate expressions per row
+            return LinearExpression(constant=0.0, linear_coefs=coefs,
+                                    linear_vars=xs + [d[idx]]) == 0.0
 
         block = d.parent_block()
         name = d.local_name + "_disc_eq"

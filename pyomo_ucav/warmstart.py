@@ -106,16 +106,18 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
     column = {float(p): i for i, p in enumerate(grid.points)}
     k_of = grid.mesh.interval_of((times - grid.lower) / (grid.upper - grid.lower))
     rows, cols, vals = [], [], []
+    memo = {}  # intervals of one degree at the same reference points share a matrix
     for k in np.unique(k_of):
         sel = np.flatnonzero(k_of == k)
         a, b = grid.breaks[k], grid.breaks[k + 1]
         s = 2.0 * (times[sel] - a) / (b - a) - 1.0
         pick = (slice(None) if kind in ("state", "derivative") else grid.collocated[k])
         pts, tau = grid.support[k][pick], grid.tau[k][pick]
-        if kind == "derivative":
-            mat = interpolation_derivative_matrix(tau, s) * (2.0 / (b - a))
-        else:
-            mat = interpolation_matrix(tau, s)
+        key = (tau.tobytes(), np.round(s, 13).tobytes())
+        if key not in memo:
+            memo[key] = (interpolation_derivative_matrix(tau, s) if kind == "derivative"
+                         else interpolation_matrix(tau, s))
+        mat = memo[key] * (2.0 / (b - a)) if kind == "derivative" else memo[key]
         idx = [column[float(p)] for p in pts]
         rows.append(np.repeat(sel, len(idx)))
         cols.append(np.tile(idx, len(sel)))

@@ -202,3 +202,57 @@ def test_refine_imports_no_pyomo():
             "bad = [m for m in sys.modules if m == 'pyomo' or m.startswith('pyomo.')]; "
             "assert not bad, bad" % str(pkg))
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# -- path-aware splits -------------------------------------------------------------------------
+class _PathErrors:
+    """An error object as pyomo_ucav.error gives it: interval errors and path locations."""
+
+    def __init__(self, interval_error, path_location, curvature_ratio=None):
+        self.interval_error = np.asarray(interval_error, dtype=float)
+        self.path_location = np.asarray(path_location, dtype=float)
+        self.curvature_ratio = (np.ones(len(interval_error)) if curvature_ratio is None
+                                else np.asarray(curvature_ratio, dtype=float))
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_path_violation_splits_at_its_location(strategy):
+    mesh = Mesh([0.0, 0.5, 1.0], [6, 6])
+    # interval 0: the dynamics drive its error; interval 1: a path violation at s = 0.62
+    errors = _PathErrors([1e-3, 1e-3], [np.nan, 0.62])
+    cfg = RefineConfig(tol=1e-4, degree_range=(6, 12), strategy=strategy)
+    new = refine(mesh, errors, cfg)
+    assert new.breakpoints[-3:] == (0.5, 0.62, 1.0)
+    assert new.degrees[-2:] == (6, 6)  # both pieces keep the interval's degree
+    first = [d for b, d in zip(new.breakpoints, new.degrees) if b < 0.5]
+    assert sum(first) > 6  # raised or split by the dynamics rule
+    off = refine(mesh, errors, RefineConfig(tol=1e-4, degree_range=(6, 12), strategy=strategy,
+                                            path_split=False))
+    assert 0.62 not in off.breakpoints
+
+
+def test_path_split_is_kept_off_the_interval_ends():
+    mesh = Mesh.uniform(1, 5)
+    cfg = RefineConfig(tol=1e-4, degree_range=(3, 10), path_edge=0.05)
+    new = refine(mesh, _PathErrors([1e-2], [0.999]), cfg)
+    assert new.breakpoints == (0.0, 0.95, 1.0)
+    new = refine(mesh, _PathErrors([1e-2], [0.0]), cfg)
+    assert new.breakpoints == (0.0, 0.05, 1.0)
+
+
+def test_converged_intervals_ignore_their_path_location():
+    mesh = Mesh.uniform(2, 5)
+    new = refine(mesh, _PathErrors([1e-5, 1e-5], [0.3, 0.7]), RefineConfig(tol=1e-4))
+    assert new == mesh
+
+
+def test_path_split_respects_min_width():
+    mesh = Mesh([0.0, 1e-6, 1.0], [4, 4])
+    cfg = RefineConfig(tol=1e-4, degree_range=(3, 8), min_width=1e-6)
+    dec = plan(mesh, _PathErrors([1e-2, 0.0], [5e-7, np.nan]), cfg)
+    assert dec[0].action == "raise" and dec[0].degree == 8  # cannot split below min_width
+
+
+def test_path_edge_is_validated():
+    with pytest.raises(ValueError, match="path_edge"):
+        RefineConfig(path_edge=0.6)

@@ -118,3 +118,30 @@ def test_warm_start_from_own_solution_converges_immediately():
     pu.solve(m)
     res = pu.solve(m, warm_start=True)
     assert res.ok and res.iterations <= 2
+
+
+def test_noncollocated_controls_get_their_polynomial_value():
+    """A control at t_f that no constraint uses is set to its interval's polynomial there,
+    whether the NLP's variable list is given (cyipopt) or found by walking constraints."""
+    from pyomo_ucav.transformation import fill_noncollocated
+
+    from .hp_problems import two_sets
+
+    m = two_sets()
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(
+        m, mesh={"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh([0, 0.4, 1], [2, 4])})
+    res = pu.solve(m, options={"tol": 1e-10})
+    assert res.ok
+    for name in ("u1", "u2"):
+        comp, ds = m.component(name), m.component("t" + name[1])
+        tf = ds.last()
+        expect = res.trajectories[ds.name].evaluate(name, [tf])[0]
+        assert comp[tf].value == pytest.approx(expect, rel=1e-12)
+        assert abs(expect) > 1e-6  # the extrapolation is a real value, not a zero
+        comp[tf].set_value(123.0)
+    walked = fill_noncollocated(m, res.trajectories)  # no variable list: the walk
+    assert walked == 2 + 2  # u1, u2 and the two derivatives at t_f
+    for name in ("u1", "u2"):
+        comp, ds = m.component(name), m.component("t" + name[1])
+        assert comp[ds.last()].value == pytest.approx(
+            res.trajectories[ds.name].evaluate(name, [ds.last()])[0], rel=1e-12)

@@ -136,30 +136,37 @@ def _phase_block(b, p):
     for name in STATES:
         b.add_component("d" + name, DerivativeVar(getattr(b, name), wrt=b.t))
 
-    # eqs (3)-(5): Mach, dynamic pressure [Pa] and forces [N] as shared Expressions
+    # eqs (3)-(5): Mach, dynamic pressure [Pa] and forces [N] as shared Expressions.
+    # `vehicle.forces`, `state_rates` and `envelope_terms` return every term of one
+    # point at once; `_per_point` computes them once per (vehicle, tau) for all the
+    # Expression/Constraint entries of that point (5 forces, 10 rates, 8 envelope terms)
     b.mach = pyo.Expression(m.V, b.t, rule=lambda b, i, t: atmosphere.mach(
         1e3 * b.v[i, t], 1e3 * b.z[i, t], PYOMO))
     b.qbar = pyo.Expression(m.V, b.t, rule=lambda b, i, t: atmosphere.dynamic_pressure(
         1e3 * b.v[i, t], 1e3 * b.z[i, t]))
-    b.force = pyo.Expression(m.FORCE, m.V, b.t, rule=lambda b, name, i, t: vehicle.forces(
-        _si_state(b, i, t), b.delta[i, t], data.params, PYOMO, mach=b.mach[i, t],
-        qbar=b.qbar[i, t])[name])
+    forces_at = _per_point(lambda i, t: vehicle.forces(
+        _si_state(b, i, t), b.delta[i, t], data.params, PYOMO, mach=b.mach[i, t], qbar=b.qbar[i, t]))
+    b.force = pyo.Expression(m.FORCE, m.V, b.t, rule=lambda b, name, i, t: forces_at(i, t)[name])
 
     # eqs (1)-(2): SI rates of every state, and the collocated ODE in model units
     wind, wind_rate = scn.wind.velocity_m_s, scn.wind.acceleration_m_s2
-    b.rate = pyo.Expression(m.STATE, m.V, b.t, rule=lambda b, s, i, t: vehicle.state_rates(
+    rates_at = _per_point(lambda i, t: vehicle.state_rates(
         _si_state(b, i, t), _si_control(b, i, t), _forces(b, i, t), data.params, wind, wind_rate,
-        PYOMO)[s])
+        PYOMO))
+    b.rate = pyo.Expression(m.STATE, m.V, b.t, rule=lambda b, s, i, t: rates_at(i, t)[s])
     b.ode = pyo.Constraint(m.STATE, m.V, b.t, rule=lambda b, s, i, t: getattr(b, "d" + s)[i, t]
                            == b.T * b.rate[s, i, t] / si_scale(s))
 
     # eq (6): coupled envelope limits (simple bounds are Var bounds)
+    envelope_at = _per_point(lambda i, t: envelope_terms(
+        _si_state(b, i, t), _si_control(b, i, t), _forces(b, i, t),
+        {"gamma": b.rate["gamma", i, t], "psi": b.rate["psi", i, t]}, data.limits, data.params.g,
+        PYOMO))
+
     def envelope_rule(b, name, i, t):
         if t == b.t.first() and name not in CONTROL_TERMS:
             return pyo.Constraint.Skip  # fixed initial state / equal to the previous phase's end
-        rates = {"gamma": b.rate["gamma", i, t], "psi": b.rate["psi", i, t]}
-        value, lo, hi = envelope_terms(_si_state(b, i, t), _si_control(b, i, t), _forces(b, i, t),
-                                       rates, data.limits, data.params.g, PYOMO)[name]
+        value, lo, hi = envelope_at(i, t)[name]
         return (lo, value, hi)
     b.envelope = pyo.Constraint(m.ENVELOPE, m.V, b.t, rule=envelope_rule)
 
@@ -194,6 +201,23 @@ def _phase_block(b, p):
     rate_max = {c: data.bounds[c][1] for c in RATE_CONTROLS}
     b.J_smoothing = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(
         (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in RATE_CONTROLS for i in m.V))
+
+
+def _per_point(terms):
+    """``terms(i, t)`` (a dict of every term at one point) computed once per ``(i, t)``.
+
+    The rules of ``force``, ``rate`` and ``envelope`` are called once per term and
+    point; without this each call rebuilt all the terms of its point (a 5x, 10x
+    and 8x repetition measured in the model build and the LGR transformation).
+    """
+    cache = {}
+
+    def at(i, t):
+        key = (i, t)
+        if key not in cache:
+            cache[key] = terms(i, t)
+        return cache[key]
+    return at
 
 
 def _pos(b, i, t):
