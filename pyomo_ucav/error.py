@@ -4,17 +4,28 @@ The solution's polynomials are evaluated at more points than were
 collocated -- the ``N_k + 1`` LGR points of each interval, as GPOPS-II does
 (Patterson, Hager & Rao 2015; ``../shared/reference/algorithms.md`` §1.2) --
 and the residuals are computed **from the model's own constraint
-expressions**: a second copy of the problem is built from the same builder,
-discretised with the same breakpoints and degrees ``N_k + 1``, loaded with the
-interpolated values (states and controls through their polynomials, each
-DerivativeVar set to the derivative of its state polynomial), and the bodies
-of its constraints are evaluated there.
+expressions**, in one of two ways:
+
+* ``method='template'`` (the default through ``'auto'``): the constraints
+  compiled once into a vectorised numpy function
+  (:class:`pyomo_ucav.residuals.ConstraintTemplates`) and fed the
+  polynomials at the fine points -- no second model, no NL file; the hp
+  driver builds the templates on its first mesh and reuses them;
+* ``method='copy'`` (the original, and the fallback for a model the templates
+  cannot serve): a second copy of the problem is built from the same builder,
+  discretised with the same breakpoints and degrees ``N_k + 1``, loaded with
+  the interpolated values (states and controls through their polynomials,
+  each DerivativeVar set to the derivative of its state polynomial), and the
+  bodies of its constraints are evaluated through PyNumero.
+
+Both give the same numbers (tested to 1e-9).
 
 For every state ``i`` and fine collocation point ``s_l`` of interval ``k``:
 
 * dynamics residual (eq 34): ``r_il = dX_i/dt(s_l) - f_i(X(s_l), U(s_l))``, read
   from the user's ODE constraint containing the DerivativeVar and divided by
-  its coefficient there (reverse-mode numeric differentiation);
+  its coefficient there (the Jacobian entry for the copy, a central
+  difference for the templates);
 * ``'integrated'`` error (Patterson-Hager-Rao): ``X_i(s_l) - Y_i(s_l)`` with
   ``Y = X_1 + (h_k/2) A f``, the LGR integral of the dynamics over the fine
   points. Because ``X`` has degree ``N_k`` the fine integration matrix ``A``
@@ -26,7 +37,9 @@ Both are divided by ``1 + max |X_i|`` over the whole phase (the GPOPS-II
 state's scale. Path constraints (eq 35): every other active constraint indexed
 by the set and (by default) the bounds of the state variables, evaluated at
 the same points; the violation beyond the bounds is divided by
-``1 + |bound|``.
+``1 + |bound|``. The template method also records where in each interval the
+path violation is largest (:attr:`ErrorEstimate.path_where`), which the
+path-aware refinement (:mod:`pyomo_ucav.refine`) splits at.
 """
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ Units and scaling of the model (all O(1)–O(100)):
   ``mass`` = m/m_0 (dimensionless), forces (``thrust``, ``drag``, ``lift``) in units of W_0,
   ``tf`` in seconds, normalised time ``t = time/tf``; the objective is ``tf`` in s.
 
-Tables (read from ``shared/data/f4/``, located relative to the repository) and fits. Every
+Tables (read from ``models/data/f4/`` in this repository) and fits. Every
 fit is a closed-form expression of :mod:`._interp` (exact identities of cubic splines and
 cubic RBFs, with |u| regularised as sqrt(u^2 + delta^2), delta = 1e-4): IPOPT gets exact first
 and second derivatives (the functions are C2 like the splines they reproduce), and thrust and
@@ -68,8 +68,8 @@ from ._interp import SmoothRBF, SmoothSpline
 
 __all__ = ["build", "initialize", "fits", "DATA_DIR", "REFERENCE"]
 
-#: repository root is two levels above this module; the data live in ``../shared/data/f4``
-DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "f4"
+#: the F-4 tables, inside the repository (``models/data/f4``, sources in its README)
+DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "f4"
 
 REFERENCE = {
     "objective": 320.45,

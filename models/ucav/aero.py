@@ -1,6 +1,6 @@
 """Aerodynamic coefficients and forces of eqs (4)-(5), plus C_L,max of eq (6).
 
-Smooth closed forms fitted to Bryson's F-4 table (shared/data/f4/aero_bryson1969.csv,
+Smooth closed forms fitted to Bryson's F-4 table (models/data/f4/aero_bryson1969.csv,
 ref §3.3): dymos' tanh fits, with dymos' linear branch at Ma = 1.15 replaced by a
 softplus so that every coefficient is C-infinity.  Fit error against the table:
 C_L_alpha within 0.11, C_D0 within 0.001, eta within 0.07 (tests/ucav/test_vehicle.py).

@@ -1,7 +1,7 @@
 """Thrust (eq 3) and fuel flow (eq 2, last line).
 
 T_max(Ma, h) is a log-polynomial fitted to Bryson's F-4 table (2 x J79, afterburner;
-shared/data/f4/thrust_bryson1969_raw_klbf.csv, 63 valid cells with 0.2 <= Ma <= 1.8,
+models/data/f4/thrust_bryson1969_raw_klbf.csv, 63 valid cells with 0.2 <= Ma <= 1.8,
 h <= 12.19 km): always positive and C-infinity; max error 3.7 %, rms 1.7 kN (ref §3.5).
 """
 from .mathops import ops_for

@@ -20,6 +20,7 @@ recomputes:
 `recheck(solution, scenario)` returns a `RecheckReport`; ``report.worst()``
 summarises it and ``report.violations(tol)`` lists what exceeds a tolerance.
 """
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -143,6 +144,7 @@ class PiecewisePolynomial:
 
     def __init__(self, breaks, t, values, left_collocated=True):
         self.breaks = np.asarray(breaks)
+        self._breaks = [float(b) for b in self.breaks]
         self.pieces = []
         eps = 1e-9 * max(abs(self.breaks[-1]), 1.0)
         for a, b in zip(self.breaks[:-1], self.breaks[1:]):
@@ -154,12 +156,14 @@ class PiecewisePolynomial:
             self.pieces.append((nodes, 1.0 / diff.prod(axis=1), values[inside]))
 
     def __call__(self, t):
-        k = int(np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.pieces) - 1))
+        # bisect on a list: np.searchsorted + np.clip cost more than the formula (solve_ivp
+        # calls this for every vehicle at every stage of every step)
+        k = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), len(self.pieces) - 1)
         nodes, w, y = self.pieces[k]
         d = t - nodes
-        hit = np.flatnonzero(d == 0.0)
-        if hit.size:
-            return y[hit[0]]
+        hit = d == 0.0
+        if hit.any():
+            return y[hit.argmax()]
         q = w / d
         return q @ y / q.sum()
 

@@ -10,7 +10,7 @@ import pytest
 from models.ucav import aero, atmosphere, propulsion, vehicle
 from models.ucav.mathops import NUMPY, PYOMO, ops_for
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "f4"
+DATA = Path(__file__).resolve().parents[2] / "models" / "data" / "f4"
 
 
 def _rows(name):
@@ -18,7 +18,6 @@ def _rows(name):
         return [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
 
 
-@pytest.mark.skipif(not DATA.exists(), reason="shared F-4 data not present")
 def test_aero_fits_match_bryson_table_within_ref_errors():
     # ucav_model.md §3.3: C_L_alpha within 0.11, C_D0 within 0.001, eta within 0.07
     rows = np.array(_rows("aero_bryson1969.csv")[1:], float)
@@ -28,7 +27,6 @@ def test_aero_fits_match_bryson_table_within_ref_errors():
     assert np.max(np.abs(aero.induced_drag_factor(mach) - rows[:, 3])) < 0.07
 
 
-@pytest.mark.skipif(not DATA.exists(), reason="shared F-4 data not present")
 def test_thrust_fit_matches_bryson_table_within_ref_errors():
     # ucav_model.md §3.5: max relative error 3.7 %, max absolute 5.9 kN over the valid cells
     rows = _rows("thrust_bryson1969_raw_klbf.csv")
