@@ -60,8 +60,7 @@ def load_model_module(scenario_path: Path):
                 spec.loader.exec_module(module)
                 return module
         raise CLIError("%s: model.module file %r not found" % (scenario_path, name))
-    if str(Path.cwd()) not in sys.path:
-        sys.path.insert(0, str(Path.cwd()))
+    _add_package_root(scenario_path, name.split(".")[0])
     try:
         module = importlib.import_module(name)
     except ImportError as err:
@@ -71,6 +70,17 @@ def load_model_module(scenario_path: Path):
         raise CLIError("model module %r lacks the plan protocol functions %s"
                        % (name, ", ".join(missing)))
     return module
+
+
+def _add_package_root(scenario_path: Path, top: str) -> None:
+    """Put on ``sys.path`` the nearest folder above the scenario file that holds package
+    ``top`` (so ``models.ucav`` is found from any working directory), else the working
+    directory; an installed package is found anyway."""
+    for folder in [Path.cwd()] + list(Path(scenario_path).resolve().parents):
+        if (folder / top / "__init__.py").exists() or (folder / (top + ".py")).exists():
+            if str(folder) not in sys.path:
+                sys.path.insert(0, str(folder))
+            return
 
 
 def cmd_plan(args) -> int:

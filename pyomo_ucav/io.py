@@ -49,6 +49,7 @@ def write_json(path, doc: dict) -> Path:
     payload = json.dumps({"format": FORMAT, **to_jsonable(doc)}, indent=1, allow_nan=False)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would outlive the rename
         with os.fdopen(fd, "w") as fh:
             fh.write(payload)
             fh.flush()
@@ -59,6 +60,13 @@ def write_json(path, doc: dict) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def read_json(path) -> dict:

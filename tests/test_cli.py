@@ -60,3 +60,37 @@ def test_result_writer_refuses_nan_and_keeps_old_file(tmp_path):
     with pytest.raises(TypeError):
         write_json(p, {"a": object()})
     assert json.loads(p.read_text())["a"] == 1
+
+
+def test_result_file_has_the_permissions_of_other_outputs(tmp_path):
+    """The atomic write's temporary file is 0600; the result must not keep that."""
+    import os
+
+    from pyomo_ucav.io import write_json
+    mask = os.umask(0o022)
+    try:
+        p = write_json(tmp_path / "r.json", {"a": 1})
+        other = tmp_path / "figure.png"
+        other.write_bytes(b"x")
+        assert (p.stat().st_mode & 0o777) == (other.stat().st_mode & 0o777) == 0o644
+    finally:
+        os.umask(mask)
+
+
+def test_model_module_is_found_from_any_directory(tmp_path):
+    """`pyomo-ucav plan <repo>/models/scenarios/x.toml` run elsewhere finds `models.ucav`."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    scenario = root / "models" / "scenarios" / "offline_case1.toml"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # the engine as installed
+    code = ("from pathlib import Path; from pyomo_ucav.cli import load_model_module; "
+            "m = load_model_module(Path(%r)); print(m.__name__, m.__file__)" % str(scenario))
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    name, path = proc.stdout.split()
+    assert name == "models.ucav" and Path(path).resolve().is_relative_to(root)
