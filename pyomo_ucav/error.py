@@ -54,8 +54,6 @@ from pyomo.core.expr.calculus.derivatives import differentiate
 from pyomo.core.expr.visitor import identify_variables
 from pyomo.common.collections import ComponentMap, ComponentSet
 
-from pyomo.dae import DerivativeVar
-
 from .mesh import Mesh
 from .residuals import ConstraintTemplates, NotCompilable, variable_bounds
 from .quadrature import interpolation_derivative_matrix
@@ -475,8 +473,9 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
         better = v > worst
         worst, which = np.where(better, v, worst), np.where(better, row.name, which)
     if bounds != "none":
+        derivs = [d.name for d in derivative_vars(model, ds)]
         keys = set(traj.states) if bounds == "states" else {
-            k for k in traj.values if not _is_derivative_key(model, ds, k)}
+            k for k in traj.values if not any(k == d or k.startswith(d + "[") for d in derivs)}
         limits = variable_bounds(model, ds, keys, times)
         for key, (lb, ub) in limits.items():
             kind = "state" if key in traj.states else "control"
@@ -514,12 +513,6 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
         worst_state=worst_state, curvature_ratio=ratio,
         points=[g.support[k][1:] for k in range(K)], scale=scale, path_where=path_where,
         path_rows=path_rows, method="template")
-
-
-def _is_derivative_key(model, ds, key):
-    name = key.split("[", 1)[0]
-    comp = model.find_component(name)
-    return isinstance(comp, DerivativeVar)
 
 
 def estimate_errors(model, build=None, measure: str = "integrated", bounds: str = "states",

@@ -31,10 +31,10 @@ def solved(build, meshes, scheme="LGR", initialize=None):
     return m, res
 
 
-def assert_same_estimate(m, build, res=None):
+def assert_same_estimate(m, build, res=None, bounds="states"):
     traj = res.trajectories if res is not None else None
-    copy = estimate_errors(m, build, method="copy", trajectories=traj)
-    tpl = estimate_errors(m, build, method="template", trajectories=traj)
+    copy = estimate_errors(m, build, method="copy", trajectories=traj, bounds=bounds)
+    tpl = estimate_errors(m, build, method="template", trajectories=traj, bounds=bounds)
     assert set(copy) == set(tpl)
     for name in copy:
         assert tpl[name].method == "template" and copy[name].method == "copy"
@@ -66,6 +66,8 @@ def test_templates_reproduce_the_fine_copy_estimate(case):
     m, res = solved(build, meshes, scheme, init)
     est = assert_same_estimate(m, build, res)
     assert max(e.max_error for e in est.values()) > 0  # something was measured
+    assert_same_estimate(m, build, res, bounds="all")
+    assert_same_estimate(m, build, res, bounds="none")
 
 
 def test_path_violation_is_located_where_it_is_largest():

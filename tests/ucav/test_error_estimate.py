@@ -28,12 +28,14 @@ def solved_case1():
     return spec, m, res
 
 
-def test_templates_give_the_fine_copy_estimate(solved_case1):
+@pytest.mark.parametrize("bounds", ["states", "all"])
+def test_templates_give_the_fine_copy_estimate(solved_case1, bounds):
     from pyomo_ucav.error import estimate_errors
 
     spec, m, res = solved_case1
-    copy = estimate_errors(m, spec.build, method="copy", trajectories=res.trajectories)
-    tpl = estimate_errors(m, method="template", trajectories=res.trajectories)
+    copy = estimate_errors(m, spec.build, method="copy", trajectories=res.trajectories,
+                           bounds=bounds)
+    tpl = estimate_errors(m, method="template", trajectories=res.trajectories, bounds=bounds)
     assert sorted(tpl) == ["phase[1].t", "phase[2].t"]
     for name in copy:
         for field in ("integrated", "defect", "path", "curvature_ratio"):
