@@ -10,7 +10,7 @@
 
 Not in the paper: a small control-smoothing term
 w_s int sum_i [(alpha_dot/alpha_dot_max)^2 + (beta_dot/..)^2 + (mu_dot/..)^2] dt / T_ref
-(``weights.control_smoothing``, default 0.01).  The paper's objective does not
+(``weights.control_smoothing``, default 0.1, `parameters.CONTROL_SMOOTHING`).  The paper's objective does not
 depend on the rate controls except through the states, so they chatter at
 their bounds; the term removes that at < 1 % of J.  It is reported separately
 and is not part of `weighted_objective`.

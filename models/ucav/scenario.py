@@ -55,7 +55,28 @@ class _Section(BaseModel):
                 raise PydanticCustomError(
                     "unknown_key", "unknown key '{key}'; allowed keys: {allowed}",
                     {"key": unknown[0], "allowed": ", ".join(cls.model_fields)})
+            for key, value in data.items():
+                # pydantic's lax mode would read "2.0" as 2.0: a quoted number is a typo
+                if _has_quoted_number(value, cls.model_fields[key].annotation):
+                    raise PydanticCustomError(
+                        "number_type", "needs a number, got the string '{value}' (remove the quotes)",
+                        {"key": key, "value": value})
         return data
+
+
+def _numeric(annotation) -> bool:
+    return annotation in (int, float) or any(_numeric(a) for a in typing.get_args(annotation)
+                                              if a is not str)
+
+
+def _has_quoted_number(value, annotation) -> bool:
+    """A string (or a string inside a list) where the field's type allows no string."""
+    allows_str = annotation is str or str in typing.get_args(annotation)
+    if isinstance(value, str):
+        return not allows_str and _numeric(annotation)
+    if isinstance(value, list):
+        return any(isinstance(v, str) for v in value) and _numeric(annotation) and not allows_str
+    return False
 
 
 # ----------------------------------------------------------------------------- vehicles
@@ -431,6 +452,8 @@ def _describe(err):
         return _dotted(loc + (err["ctx"]["key"],)), err["msg"]
     if kind == "missing":
         return _dotted(loc), "required field is missing"
+    if kind == "number_type":
+        return _dotted(loc + (err["ctx"]["key"],)), err["msg"]
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         allowed = _allowed_range(loc)
         return _dotted(loc), f"value {err['input']!r} is out of range; allowed: {allowed or err['msg']}"

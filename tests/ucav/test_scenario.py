@@ -121,3 +121,17 @@ def test_threat_type_fields_can_be_overridden(tmp_path, scenario_dir):
     s = load_scenario(path)
     assert s.threat_types["SAM-B"].zone_radius_km == 2.1
     assert s.threat_types["SAM-B"].kind == "sam"  # other fields keep their defaults
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("z_km = 1.8", 'z_km = "1.8"', "vehicles[0].start.z_km"),
+    ("final_time_s = [60.0, 200.0]", 'final_time_s = [60.0, "200"]', "mission.final_time_s"),
+])
+def test_quoted_numbers_are_refused(tmp_path, scenario_dir, old, new, field):
+    msg = _error(_write(tmp_path, scenario_dir, old, new))
+    assert field in msg and "needs a number" in msg and "remove the quotes" in msg
+
+
+def test_names_may_still_be_strings(scenario_dir):
+    s = load_scenario(scenario_dir / "offline_case1.toml")
+    assert s.vehicles[0].name == "leader" and isinstance(s.vehicles[0].target, str)
