@@ -24,6 +24,7 @@ import argparse
 import importlib
 import importlib.util
 import logging
+import signal
 import sys
 import time
 import tomllib
@@ -135,11 +136,22 @@ def main(argv=None) -> int:
     p.set_defaults(func=cmd_plan)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         return args.func(args)
     except CLIError as err:
         print("pyomo-ucav: %s" % err, file=sys.stderr)
         return 2
+    except KeyboardInterrupt as err:
+        # result files are written atomically at the very end: none is left half-written
+        print("pyomo-ucav: %s; no result file written" % (err or "interrupted"), file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _terminated(signum, frame):
+    raise KeyboardInterrupt("terminated (SIGTERM)")
 
 
 if __name__ == "__main__":

@@ -94,3 +94,28 @@ def test_model_module_is_found_from_any_directory(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     name, path = proc.stdout.split()
     assert name == "models.ucav" and Path(path).resolve().is_relative_to(root)
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_interrupted_plan_leaves_no_result_and_says_so(tmp_path, sig):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pyomo_ucav.cli", "plan",
+         str(root / "models" / "scenarios" / "offline_case1.toml"), "--out", str(out), "--quiet"],
+        cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=dict(os.environ, PYTHONPATH=str(root)))
+    time.sleep(6.0)  # imports done, inside the hp loop
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert "no result file written" in err
+    assert not (out / "result.json").exists()
+    assert not any(p.name.endswith(".tmp") for p in out.glob(".*")) if out.exists() else True
