@@ -397,19 +397,27 @@ def _estimate_set(model_ds, copy_ds, copy, traj, measure, bounds):
     path = _path_errors(path_rows, copy_ds, interval_of, K)
     if bounds != "none":
         _bound_violations(copy, copy_ds, interval_of, bounds, traj, path)
+    return _assemble(model_ds.name, g_old, g, traj, measure, integrated, defect, path, scale,
+                     method="copy")
+
+
+def _assemble(set_name, g_old, g, traj, measure, integrated, defect, path, scale, **extra):
+    """The :class:`ErrorEstimate` from per-state errors: worst state, curvature, maxima."""
+    K = g_old.mesh.intervals
     chosen = integrated if measure == "integrated" else defect
     worst = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
-    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k)
+    index = {float(p): i for i, p in enumerate(traj.time)}
+    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k, index)
                       for k, w in enumerate(worst)])
 
     def stack(d):
         return np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)
 
     return ErrorEstimate(
-        set_name=model_ds.name, mesh=g_old.mesh, measure=measure,
+        set_name=set_name, mesh=g_old.mesh, measure=measure,
         integrated=stack(integrated), defect=stack(defect), path=path, per_state=chosen,
         worst_state=worst, curvature_ratio=ratio,
-        points=[g.support[k][1:] for k in range(K)], scale=scale)
+        points=[g.support[k][1:] for k in range(K)], scale=scale, **extra)
 
 
 def _bound_violations(copy, ds, interval_of, bounds, traj, path):
@@ -429,8 +437,7 @@ def _bound_violations(copy, ds, interval_of, bounds, traj, path):
             path[k] = max(path[k], _violation(vd.lb, vd.value, vd.ub))
 
 
-def _interval_curvature(traj, key, grid, k, index=None) -> float:
-    index = index or {float(p): i for i, p in enumerate(traj.time)}
+def _interval_curvature(traj, key, grid, k, index) -> float:
     y = traj.values[key][[index[float(p)] for p in grid.support[k]]]
     return curvature_ratio(grid.tau[k], y)
 
@@ -498,21 +505,8 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
         if worst[j] > 0:
             path_where[k] = (times[j] - g.lower) / (g.upper - g.lower)
             path_rows[k] = which[j]
-    chosen = integrated if measure == "integrated" else defect
-    worst_state = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
-    index = {float(p): i for i, p in enumerate(traj.time)}
-    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k, index)
-                      for k, w in enumerate(worst_state)])
-
-    def stack(d):
-        return np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)
-
-    return ErrorEstimate(
-        set_name=ds.name, mesh=g_old.mesh, measure=measure,
-        integrated=stack(integrated), defect=stack(defect), path=path, per_state=chosen,
-        worst_state=worst_state, curvature_ratio=ratio,
-        points=[g.support[k][1:] for k in range(K)], scale=scale, path_where=path_where,
-        path_rows=path_rows, method="template")
+    return _assemble(ds.name, g_old, g, traj, measure, integrated, defect, path, scale,
+                     path_where=path_where, path_rows=path_rows, method="template")
 
 
 def estimate_errors(model, build=None, measure: str = "integrated", bounds: str = "states",
