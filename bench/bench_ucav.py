@@ -140,7 +140,7 @@ def child_fixed(kind, size):
             "build": t1 - t0, "transform": t2 - t1, "initialize": t3 - t2,
             "nlp_setup": res.timings.get("nlp_setup"), "ipopt": res.timings.get("ipopt"),
             "evaluations": res.timings.get("evaluations"), "post": res.timings.get("post"),
-            "solve_call": t4 - t3, "error": t5 - t4,
+            "solve_call": t4 - t3, "error_estimate": t5 - t4,
             "max_error": max((e.max_error for e in est.values()), default=float("nan")),
             "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
@@ -281,7 +281,7 @@ def run_scaling_study(args):
                          "aircraft" if r["kind"] == "formation" else "points/phase", r["size"],
                          r["points"], r["nlp"][0] or 0, r["nlp"][1] or 0, r["status"],
                          r["ipopt_iterations"], r["build"], r["transform"], r["nlp_setup"] or 0,
-                         r["ipopt"] or 0, r["evaluations"] or 0, r["post"] or 0, r["error"],
+                         r["ipopt"] or 0, r["evaluations"] or 0, r["post"] or 0, r["error_estimate"],
                          r["maxrss_mb"]))
     lines += ["", machine()]
     if args.plot:
@@ -304,7 +304,7 @@ def plot_scaling(rows, path):
                  ("NL writing + PyNumero set-up", lambda r: r["nlp_setup"] or 0),
                  ("IPOPT (linear algebra)", lambda r: (r["ipopt"] or 0) - (r["evaluations"] or 0)),
                  ("IPOPT's function/derivative calls", lambda r: r["evaluations"] or 0),
-                 ("post-processing + error estimate", lambda r: (r["post"] or 0) + r["error"])]
+                 ("post-processing + error estimate", lambda r: (r["post"] or 0) + r["error_estimate"])]
         bottom = [0.0] * len(rs)
         for label, f in parts:
             vals = [f(r) for r in rs]

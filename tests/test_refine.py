@@ -223,7 +223,7 @@ def test_path_violation_splits_at_its_location(strategy):
     cfg = RefineConfig(tol=1e-4, degree_range=(6, 12), strategy=strategy)
     new = refine(mesh, errors, cfg)
     assert new.breakpoints[-3:] == (0.5, 0.62, 1.0)
-    assert new.degrees[-2:] == (6, 6)  # both pieces keep the interval's degree
+    assert new.degrees[-2:] == (6, 6)  # both pieces get N_min = 6 points
     first = [d for b, d in zip(new.breakpoints, new.degrees) if b < 0.5]
     assert sum(first) > 6  # raised or split by the dynamics rule
     off = refine(mesh, errors, RefineConfig(tol=1e-4, degree_range=(6, 12), strategy=strategy,
@@ -234,10 +234,25 @@ def test_path_violation_splits_at_its_location(strategy):
 def test_path_split_is_kept_off_the_interval_ends():
     mesh = Mesh.uniform(1, 5)
     cfg = RefineConfig(tol=1e-4, degree_range=(3, 10), path_edge=0.05)
-    new = refine(mesh, _PathErrors([1e-2], [0.999]), cfg)
-    assert new.breakpoints == (0.0, 0.95, 1.0)
-    new = refine(mesh, _PathErrors([1e-2], [0.0]), cfg)
-    assert new.breakpoints == (0.0, 0.05, 1.0)
+    # e = 1e-3: L = 1, two pieces, the breakpoint clipped to 0.95 (or 0.05)
+    assert refine(mesh, _PathErrors([1e-3], [0.999]), cfg).breakpoints == (0.0, 0.95, 1.0)
+    assert refine(mesh, _PathErrors([1e-3], [0.0]), cfg).breakpoints == (0.0, 0.05, 1.0)
+
+
+@pytest.mark.parametrize("e, pieces", [(2e-4, 2), (1e-3, 2), (1e-2, 3), (1e-1, 4), (1e3, 8)])
+def test_path_split_makes_the_curvature_rules_piece_count(e, pieces):
+    """P = max(2, ceil(1.2 L)) pieces at N_min (capped at path_max_pieces), one at s*."""
+    mesh = Mesh([0.0, 0.2, 1.0], [3, 7])
+    cfg = RefineConfig(tol=1e-4, degree_range=(3, 10))
+    new = refine(mesh, _PathErrors([0.0, e], [np.nan, 0.4]), cfg)
+    inner = [b for b in new.breakpoints if 0.2 <= b <= 1.0]
+    assert len(inner) - 1 == pieces and 0.4 in inner
+    assert new.degrees[1:] == (3,) * pieces
+    # equal spacing on each side of s*
+    left, right = [b for b in inner if b <= 0.4], [b for b in inner if b >= 0.4]
+    for side in (left, right):
+        if len(side) > 2:
+            np.testing.assert_allclose(np.diff(side), np.diff(side)[0])
 
 
 def test_converged_intervals_ignore_their_path_location():
@@ -253,6 +268,8 @@ def test_path_split_respects_min_width():
     assert dec[0].action == "raise" and dec[0].degree == 8  # cannot split below min_width
 
 
-def test_path_edge_is_validated():
+def test_path_settings_are_validated():
     with pytest.raises(ValueError, match="path_edge"):
         RefineConfig(path_edge=0.6)
+    with pytest.raises(ValueError, match="path_max_pieces"):
+        RefineConfig(path_max_pieces=1)
