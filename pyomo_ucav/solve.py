@@ -18,8 +18,10 @@ import importlib
 import io
 import logging
 import re
+import signal
+import threading
 import time
-from contextlib import redirect_stdout
+from contextlib import contextmanager, redirect_stdout
 
 import numpy as np
 from pyomo.core import Constraint, Objective, Suffix, Var, value
@@ -160,6 +162,26 @@ def _timed_problem(base, clock):
     return type("TimedCyIpoptNLP", (base,), {n: timed(n) for n in names})
 
 
+#: set by the SIGINT handler installed around IPOPT's solve (see `_sigint_to_flag`)
+_INTERRUPTED = threading.Event()
+
+
+@contextmanager
+def _sigint_to_flag():
+    """While IPOPT runs, Ctrl-C sets a flag the iteration callback turns into a stop
+    (a KeyboardInterrupt raised inside IPOPT's callbacks would be swallowed there)."""
+    _INTERRUPTED.clear()
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda *_: _INTERRUPTED.set())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None):
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
@@ -179,6 +201,9 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     def intermediate(_nlp, _iface, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu,
                      d_norm, regularization_size, alpha_du, alpha_pr, ls_trials):
         counter["iter"] = iter_count
+        if _INTERRUPTED.is_set():
+            counter["signal"] = True
+            return False
         if progress is not None:
             progress(iter_count, obj_value, inf_pr)
         return deadline is None or time.perf_counter() < deadline
@@ -207,11 +232,12 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     buf = io.StringIO()
     t1 = time.perf_counter()
     try:
-        if tee:
-            x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
-        else:
-            with redirect_stdout(buf):
+        with _sigint_to_flag():
+            if tee:
                 x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
+            else:
+                with redirect_stdout(buf):
+                    x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
     except Exception as err:  # evaluation errors, bad options
         return "error", "cyipopt raised %s: %s" % (type(err).__name__, err), \
             counter["iter"], nlp.n_primals(), nlp.n_constraints(), None
@@ -222,6 +248,9 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
         status = "max_time"
+    elif status == "interrupted" and counter.get("signal"):
+        # Ctrl-C during IPOPT's own work: IPOPT stops as a user request; pass it on
+        raise KeyboardInterrupt("interrupted during IPOPT")
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
     return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(),

@@ -109,10 +109,12 @@ def test_interrupted_plan_leaves_no_result_and_says_so(tmp_path, sig):
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "pyomo_ucav.cli", "plan",
-         str(root / "models" / "scenarios" / "offline_case1.toml"), "--out", str(out), "--quiet"],
+         str(root / "models" / "scenarios" / "offline_case1.toml"), "--out", str(out)],
         cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env=dict(os.environ, PYTHONPATH=str(root)))
-    time.sleep(6.0)  # imports done, inside the hp loop
+    header = proc.stdout.readline()  # the mesh report's header: inside the hp loop
+    assert header.startswith("iter"), header
+    time.sleep(1.0)
     proc.send_signal(getattr(signal, sig))
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
