@@ -1,7 +1,7 @@
 # Every target first runs the idempotent set-up (seconds when already done).
 PY := .venv/bin/python
 
-.PHONY: setup main test study bench node-range
+.PHONY: setup main test study bench bench-ucav node-range
 setup:
 	@bash scripts/setup.sh
 
@@ -20,6 +20,12 @@ study: setup
 bench: setup
 	$(PY) bench/bench_engine.py
 	$(PY) bench/bench_hp.py
+
+# UCAV planning: offline cases end to end (split by stage), growth with size, IPOPT settings (long)
+bench-ucav: setup
+	$(PY) bench/bench_ucav.py plan --reps 3
+	$(PY) bench/bench_ucav.py scaling
+	$(PY) bench/bench_ipopt.py --reps 2
 
 # paper Tables 5 and 6, Figs 15 and 16 (long: runs/node_range/)
 node-range: setup

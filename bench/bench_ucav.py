@@ -256,15 +256,22 @@ def run_plan_study(args):
 
 def run_scaling_study(args):
     rows = []
-    jobs = [("formation", n) for n in FORMATIONS] + [("points", p) for p in POINTS_PER_PHASE]
+    jobs = [("formation", n) for n in args.formations] + [("points", p) for p in args.points]
+    partial = ROOT / "bench" / "results_ucav_scaling.partial.json"
     for kind, size in jobs:
         r = spawn(["fixed", kind, str(size)])
         rows.append(r)
+        partial.write_text(json.dumps(rows, indent=1, default=str))  # kept if the study is cut
         print("%-9s %4d %s" % (kind, size, r.get("error", "").splitlines()[-1][:80]
                                if "error" in r else "%s, %d it, %.1f s, %.0f MB" % (
                                    r["status"], r["ipopt_iterations"] or 0,
                                    r["solve_call"] + r["build"] + r["transform"], r["maxrss_mb"])),
               flush=True)
+    return scaling_table(rows, args.plot), rows
+
+
+def scaling_table(rows, plot=None):
+    """The Markdown lines of the scaling study (and its figure when ``plot`` is a path)."""
     lines = ["# How the cost grows (`bench/bench_ucav.py scaling`)", "",
              "One fixed-mesh solve per row, each in a fresh process; formations at the "
              "scenario's initial mesh (8 x 6 per phase), points per phase as K x 6 for case 1.", "",
@@ -284,10 +291,10 @@ def run_scaling_study(args):
                          r["ipopt"] or 0, r["evaluations"] or 0, r["post"] or 0, r["error_estimate"],
                          r["maxrss_mb"]))
     lines += ["", machine()]
-    if args.plot:
-        plot_scaling(rows, args.plot)
-        lines += ["", "Figure: `%s`" % args.plot]
-    return lines, rows
+    if plot:
+        plot_scaling(rows, plot)
+        lines += ["", "Figure: `%s`" % Path(plot).relative_to(ROOT)]
+    return lines
 
 
 def plot_scaling(rows, path):
@@ -339,8 +346,18 @@ def main(argv=None):
     p.add_argument("--before-reps", type=int, default=1)
     p.add_argument("--out", default=None, help="Markdown file (default bench/results_ucav[_scaling].md)")
     p.add_argument("--plot", default=str(ROOT / "bench" / "scaling_ucav.png"))
+    p.add_argument("--formations", nargs="+", type=int, default=list(FORMATIONS),
+                   help="scaling: formation sizes (aircraft)")
+    p.add_argument("--points", nargs="+", type=int, default=list(POINTS_PER_PHASE),
+                   help="scaling: collocation points per phase (multiples of 6)")
+    p.add_argument("--from-json", default=None,
+                   help="scaling: only tabulate and plot the rows of a (partial) JSON file")
     args = p.parse_args(argv)
-    lines, raw = run_plan_study(args) if args.study == "plan" else run_scaling_study(args)
+    if args.study == "scaling" and args.from_json:
+        raw = json.loads(Path(args.from_json).read_text())
+        lines = scaling_table(raw, args.plot)
+    else:
+        lines, raw = run_plan_study(args) if args.study == "plan" else run_scaling_study(args)
     text = "\n".join(lines) + "\n"
     print(text)
     out = Path(args.out or ROOT / "bench" / ("results_ucav.md" if args.study == "plan"

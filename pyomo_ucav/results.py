@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pyomo.core import Var, value
+from pyomo.core import Var
 from pyomo.dae import ContinuousSet
 
 from .mesh import Grid

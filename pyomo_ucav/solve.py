@@ -24,7 +24,7 @@ import time
 from contextlib import contextmanager, redirect_stdout
 
 import numpy as np
-from pyomo.core import Constraint, Objective, Suffix, Var, value
+from pyomo.core import Objective, Suffix, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
 from .results import SolveResult, SolverUnavailable, extract_trajectories, scalar_values

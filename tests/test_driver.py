@@ -261,7 +261,8 @@ def discretised_init(bench, mesh):
 
 
 # 'primal' is not in the list: on Bryson-Denham's path-split mesh sequence it
-# took 55 iterations against cold's 54 (values alone do not help IPOPT there)
+# takes 44 iterations after the first mesh against cold's 43 (values alone do
+# not help IPOPT there; with multipliers: 38)
 @pytest.mark.parametrize("warm", ["full", "auto"])
 def test_warm_started_hp_run_needs_fewer_iterations(warm):
     kw = dict(tol=1e-6, verbose=False, initialize=BD.initialize)
