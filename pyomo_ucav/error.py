@@ -55,7 +55,7 @@ from pyomo.core.expr.visitor import identify_variables
 from pyomo.common.collections import ComponentMap, ComponentSet
 
 from .mesh import Mesh
-from .residuals import ConstraintTemplates, NotCompilable, variable_bounds
+from .residuals import ConstraintTemplates, NotCompilable, relative_violation, variable_bounds
 from .quadrature import interpolation_derivative_matrix
 from .results import _key, extract_trajectories
 from .transformation import derivative_vars, get_grid, lgr_sets
@@ -488,11 +488,7 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
             kind = "state" if key in traj.states else "control"
             if kind not in ops:
                 ops[kind] = interpolation_operator(traj.grid, times, kind)
-            x = ops[kind] @ np.nan_to_num(traj.values[key])
-            with np.errstate(invalid="ignore"):
-                v = np.fmax(np.nan_to_num((lb - x) / (1.0 + np.abs(lb)), nan=0.0),
-                            np.nan_to_num((x - ub) / (1.0 + np.abs(ub)), nan=0.0))
-            v = np.maximum(v, 0.0)
+            v = relative_violation(lb, ops[kind] @ np.nan_to_num(traj.values[key]), ub)
             better = v > worst
             worst, which = np.where(better, v, worst), np.where(better, key, which)
     path = np.zeros(K)

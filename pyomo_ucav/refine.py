@@ -19,9 +19,10 @@ degree is lowered where the error is far below the tolerance.
 Path constraints (``path_split=True``, the default): where the violation of a
 path constraint or bound between the nodes drives ``e_k`` (it is at least the
 dynamics error) and its location ``s*`` is known, the interval is split
-through ``s*`` instead of following either rule: into
-``P = min(8, max(2, ceil(2 e_k / eps)))`` pieces with ``N_min`` points each,
-one breakpoint at ``s*`` and the others equally spaced on either side of it.
+through ``s*`` instead of following either rule: into as many pieces as the
+curvature rule's split makes, ``P = max(2, ceil(1.2 L))`` (at most
+``path_max_pieces``), with ``N_min`` points each, one breakpoint at ``s*`` and
+the others equally spaced on either side of it.
 The violation comes from an arc where a constraint becomes active or
 inactive -- a corner of the control, a kink of the state -- that a
 polynomial cannot follow inside one interval: raising the degree buys about
@@ -29,9 +30,10 @@ one decimal per mesh there (measured on the UCAV cases, issue 7). A single
 breakpoint at ``s*`` was tried first: on an arc where a constraint stays
 active up to the phase end (the follower's dynamic-pressure limit at t_f of
 offline case 1) it shrank the interval by a third per mesh and the violation
-by about 1.5 (a violation at a corner shrinks about linearly with the
-width), so the rule makes as many pieces as that rate needs to reach
-``eps / 2``, capped at ``path_max_pieces``. This is the idea of the path-aware rules
+by about 1.5, and case 1's node range [2-3] stopped at 20 meshes short of the
+tolerance; with ``P`` pieces it converges in 7. (``P = ceil(2 e_k / eps)``,
+from a linear rate, was tried too: same mesh count on [2-3], 1.7x the points
+on [6-12].) This is the idea of the path-aware rules
 of the hp literature (breakpoints where the constraints switch, e.g. Liu,
 Hager & Rao's discontinuity detection, 2018, and Zhao & Shang's
 switching-point detection); the exact rule here is ours. ``s*`` is clipped
@@ -154,11 +156,11 @@ def _ph_decision(n, e, cfg) -> Decision:
 def _path_decision(where, e, cfg) -> Decision:
     """Split a path-driven interval through the place of its violation (module doc).
 
-    ``P = min(path_max_pieces, max(2, ceil(2 e / eps)))`` pieces: a violation at a
-    corner shrinks about linearly with the interval's width (measured, module
-    doc), so ``P`` pieces bring ``e`` to about ``eps / 2``. One breakpoint at
-    ``s*``, the others equally spaced on each side in proportion to its
-    length; every piece gets ``N_min`` points, as both rules' splits do.
+    ``P = min(path_max_pieces, max(2, ceil(split_multiplier * L)))`` pieces,
+    ``L = ceil(log10(e / eps))``: the piece count of the curvature rule's split.
+    One breakpoint at ``s*``, the others equally spaced on each side in
+    proportion to its length; every piece gets ``N_min`` points, as both
+    rules' splits do.
     """
     s = min(max(where, cfg.path_edge), 1.0 - cfg.path_edge)
     pieces = min(cfg.path_max_pieces,

@@ -41,14 +41,15 @@ from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
 from .results import _key
-from .transformation import _subsets, derivative_vars, get_grid, lgr_sets, time_position
+from .transformation import (_subsets, derivative_vars, get_grid, lgr_sets, state_keys,
+                             time_position)
 from .vectorize import NotCompilable, compile_expressions
-from .warmstart import _split, interpolation_operator
+from .warmstart import _rows, _split, interpolation_operator
 
 logger = logging.getLogger("pyomo_ucav")
 
 __all__ = ["ConstraintTemplates", "SetTemplate", "Row", "RowValues", "NotCompilable",
-           "CHECK_RTOL"]
+           "relative_violation", "variable_bounds", "CHECK_RTOL"]
 
 #: relative agreement required between a compiled row and Pyomo's value of it
 CHECK_RTOL = 1e-9
@@ -113,13 +114,24 @@ class RowValues:
 
     def violation(self, i) -> np.ndarray:
         """Violation beyond the bounds relative to ``1 + |bound|`` (inf where not evaluable)."""
-        row, body = self.rows[i], self.body[i]
-        v = np.zeros_like(body)
-        if row.lower is not None:
-            v = np.maximum(v, (row.lower - body) / (1.0 + abs(row.lower)))
-        if row.upper is not None:
-            v = np.maximum(v, (body - row.upper) / (1.0 + abs(row.upper)))
-        return np.where(np.isfinite(body), v, np.inf)
+        row = self.rows[i]
+        return relative_violation(row.lower, self.body[i], row.upper)
+
+
+def relative_violation(lower, body, upper) -> np.ndarray:
+    """``max(lower - body, body - upper, 0) / (1 + |bound|)`` elementwise (eq 35).
+
+    ``lower``/``upper``: None, a number or an array (NaN = no bound there);
+    inf where ``body`` is not finite (not evaluable there: an unknown violation).
+    """
+    body = np.asarray(body, dtype=float)
+    v = np.zeros_like(body)
+    with np.errstate(invalid="ignore"):
+        for bound, excess in ((lower, lambda b: b - body), (upper, lambda b: body - b)):
+            if bound is not None:
+                b = np.asarray(bound, dtype=float)
+                v = np.fmax(v, np.where(np.isnan(b), 0.0, excess(b) / (1.0 + np.abs(b))))
+    return np.where(np.isfinite(body), v, np.inf)
 
 
 @dataclass
@@ -245,12 +257,7 @@ def _build_set(model, ds) -> SetTemplate:
     grid = get_grid(ds)
     derivs = derivative_vars(model, ds)
     disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq") for d in derivs)
-    state_keys = set()
-    for d in derivs:
-        sv = d.get_state_var()
-        loc = time_position(sv, ds)
-        for idx in sv.keys():
-            state_keys.add(_key(sv.name, _split(idx, loc)[0]))
+    states = state_keys(model, ds)
     slots, slot_of = [], {}
     locs = {}
     breaks = set(float(b) for b in grid.breaks)
@@ -275,7 +282,7 @@ def _build_set(model, ds) -> SetTemplate:
             sv = parent.get_state_var()
             slot = _Slot(key, parent.name, rest, "derivative", _key(sv.name, rest))
             return _slot(slots, slot_of, slot), (t, key)
-        kind = "state" if key in state_keys else "control"
+        kind = "state" if key in states else "control"
         return _slot(slots, slot_of, _Slot(key, parent.name, rest, kind)), (t, None)
 
     reps = []  # (component, rest, t, ConstraintData)
@@ -283,13 +290,8 @@ def _build_set(model, ds) -> SetTemplate:
         loc = time_position(con, ds)
         if loc is None or con in disc:
             continue
-        rows = {}
-        for idx, cd in con.items():
-            if cd.active:
-                rest, t = _split(idx, loc)
-                rows.setdefault(rest, []).append((t, cd))
-        for rest, items in rows.items():
-            rep = _representative(items, grid, breaks)
+        for rest, items in _rows(con, ds, loc).items():
+            rep = _representative([(t, cd) for t, cd in items if cd.active], grid, breaks)
             if rep is not None:
                 reps.append((con, rest, rep[0], rep[1]))
     bodies = compile_expressions([cd.body for _, _, _, cd in reps], leaf_key)
@@ -388,11 +390,8 @@ def _existence(model, ds, rows, times) -> list:
     for name, rws in by_component.items():
         con = model.find_component(name)
         loc = time_position(con, ds)
-        active = {}
-        for idx, cd in con.items():
-            if cd.active:
-                rest, t = _split(idx, loc)
-                active.setdefault(rest, []).append(column[t])
+        active = {rest: [column[t] for t, cd in items if cd.active]
+                  for rest, items in _rows(con, ds, loc).items()}
         for row in rws:
             on = np.zeros(pts.size, bool)
             on[active.get(row.rest, [])] = True
@@ -414,6 +413,7 @@ def variable_bounds(model, ds, keys, times):
     left = np.clip(nearest - 1, 0, pts.size - 1)
     nearest = np.where(np.abs(pts[left] - times) < np.abs(pts[nearest] - times), left, nearest)
     column = {float(p): i for i, p in enumerate(pts)}
+    exact = np.isin(times, pts)
     out = {}
     for var in model.component_objects(Var, descend_into=True):
         loc = time_position(var, ds)
@@ -434,7 +434,6 @@ def variable_bounds(model, ds, keys, times):
             fx[j] = vd.fixed
         for key, (lb, ub, fx) in series.items():
             lo, hi = lb[nearest], ub[nearest]
-            exact = np.isin(times, pts)
             skip = exact & fx[nearest]
             out[key] = (np.where(skip, np.nan, lo), np.where(skip, np.nan, hi))
     return out

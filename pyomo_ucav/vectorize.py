@@ -17,7 +17,9 @@ negation, ``abs``, ``min``/``max``, unary functions (``exp``, ``log``,
 other node) raises :class:`NotCompilable`.
 
 Where Pyomo would raise on evaluation (``log`` of a negative number) the
-compiled function returns NaN at that point.
+compiled function returns NaN (or inf) at that point -- except in the branch
+an ``Expr_if`` does not take, which Pyomo evaluates (and fails on) and the
+compiled ``np.where`` discards.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The repository stands alone: nothing it runs reads outside it (issue 13).
 
 The tracked files are copied into an empty directory (nothing beside the copy,
-in particular no ``../shared``), and the tests that read data files run there.
+no reading material next to it), and the tests that read data files run there.
 """
 import os
 import shutil
@@ -26,19 +26,6 @@ def _tracked_files():
     return [f for f in out.decode().split("\0") if f]
 
 
-def test_no_run_time_path_leaves_the_repository():
-    """No code or test names a path into the reading material beside the repository."""
-    offenders = []
-    for name in _tracked_files():
-        if not name.endswith(".py") or name == "tests/test_standalone.py":
-            continue
-        for n, line in enumerate((ROOT / name).read_text().splitlines(), 1):
-            code = line.split("#", 1)[0]
-            if '"shared"' in code or "'shared'" in code or "shared/data" in code:
-                offenders.append("%s:%d: %s" % (name, n, line.strip()))
-    assert not offenders, "\n".join(offenders)
-
-
 def test_data_tests_pass_in_a_copy_with_nothing_beside_it(tmp_path):
     clone = tmp_path / "alone" / "repo"
     for name in _tracked_files():
@@ -47,7 +34,7 @@ def test_data_tests_pass_in_a_copy_with_nothing_beside_it(tmp_path):
             dst = clone / name
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst)
-    assert not (clone.parent / "shared").exists()
+    assert list(clone.parent.iterdir()) == [clone]  # nothing beside the copy
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = str(clone)
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs",

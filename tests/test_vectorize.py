@@ -90,8 +90,14 @@ def test_random_expressions_match_pyomo(tree):
     finite = np.isfinite(ref)
     # where Pyomo evaluates, the same number; where it cannot, NaN (or inf)
     np.testing.assert_allclose(got[finite], ref[finite], rtol=1e-12, atol=1e-12)
-    assert not np.any(np.isfinite(got[~finite]) & (np.abs(got[~finite]) < 1e300)) or \
-        np.all(np.isnan(ref[~finite]))
+    # where Pyomo cannot, neither can the compiled function -- except under an Expr_if,
+    # whose untaken branch Pyomo evaluates (and fails on) and np.where discards
+    if not _has_if(tree):
+        assert not np.any(np.isfinite(got[~finite])), (got, ref)
+
+
+def _has_if(tree):
+    return isinstance(tree, tuple) and (tree[0] == "if" or any(_has_if(t) for t in tree[1:]))
 
 
 def test_named_expressions_are_evaluated_once():

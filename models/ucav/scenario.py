@@ -72,11 +72,9 @@ def _numeric(annotation) -> bool:
 def _has_quoted_number(value, annotation) -> bool:
     """A string (or a string inside a list) where the field's type allows no string."""
     allows_str = annotation is str or str in typing.get_args(annotation)
-    if isinstance(value, str):
-        return not allows_str and _numeric(annotation)
-    if isinstance(value, list):
-        return any(isinstance(v, str) for v in value) and _numeric(annotation) and not allows_str
-    return False
+    quoted = isinstance(value, str) or (isinstance(value, list) and
+                                        any(isinstance(v, str) for v in value))
+    return quoted and not allows_str and _numeric(annotation)
 
 
 # ----------------------------------------------------------------------------- vehicles
@@ -448,12 +446,10 @@ def _describe(err):
     """(dotted field, message) for one pydantic error."""
     loc = tuple(k for k in err["loc"] if not (isinstance(k, str) and _UNION_TAG.match(k)))
     kind = err["type"]
-    if kind == "unknown_key":
+    if kind in ("unknown_key", "number_type"):  # raised by _Section for one of its keys
         return _dotted(loc + (err["ctx"]["key"],)), err["msg"]
     if kind == "missing":
         return _dotted(loc), "required field is missing"
-    if kind == "number_type":
-        return _dotted(loc + (err["ctx"]["key"],)), err["msg"]
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         allowed = _allowed_range(loc)
         return _dotted(loc), f"value {err['input']!r} is out of range; allowed: {allowed or err['msg']}"

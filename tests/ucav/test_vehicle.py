@@ -1,16 +1,16 @@
 """Vehicle closed forms (eqs 3-5): fits against the F-4 data, atmosphere, one code for numpy and Pyomo."""
 import csv
 import math
-from pathlib import Path
 
 import numpy as np
 import pyomo.environ as pyo
 import pytest
 
+from models.benchmarks.min_time_climb import DATA_DIR
 from models.ucav import aero, atmosphere, propulsion, vehicle
 from models.ucav.mathops import NUMPY, PYOMO, ops_for
 
-DATA = Path(__file__).resolve().parents[2] / "models" / "data" / "f4"
+DATA = DATA_DIR  # the F-4 tables in the repository
 
 
 def _rows(name):
