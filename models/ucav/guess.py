@@ -247,7 +247,7 @@ def set_derivatives_from_rates(model):
     """Set every d<state>/dtau variable to T * f(state, control), so the ODE rows hold."""
     for p in model.P:
         b = model.phase[p]
-        for s in STATES:
+        for s in model.STATE:
             d = getattr(b, "d" + s)
             for i in model.V:
                 for t in b.t:

@@ -45,6 +45,8 @@ from .vehicle import VehicleParams
 
 FORCES = ("CL", "lift", "drag", "side", "thrust")
 RATE_CONTROLS = ("alpha_dot", "beta_dot", "mu_dot")
+# held at zero in coordinated flight (airframe.sideslip, see parameters.SIDESLIP_MODEL)
+SIDESLIP_STATE, SIDESLIP_RATE = "beta", "beta_dot"
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,22 @@ class ModelData:
     limits: EnvelopeLimits
     bounds: dict
     pairs: dict  # label "a/b" -> (a, b), every unordered pair of members
+    coordinated: bool = True  # airframe.sideslip == "coordinated": beta = beta_dot = 0, not variables
+
+    @property
+    def states(self):
+        """The states with an ODE: all of `STATES`, less beta in coordinated flight."""
+        return tuple(s for s in STATES if not (self.coordinated and s == SIDESLIP_STATE))
+
+    @property
+    def rate_controls(self):
+        """The rate controls that are variables: less beta_dot in coordinated flight."""
+        return tuple(c for c in RATE_CONTROLS if not (self.coordinated and c == SIDESLIP_RATE))
+
+    @property
+    def envelope_terms(self):
+        """The eq (6) rows: the lateral load factor is identically 0 in coordinated flight."""
+        return tuple(e for e in ENVELOPE_TERMS if not (self.coordinated and e == "lateral_load_factor"))
 
     def releasing_vehicle(self, phase):
         """Name of the vehicle whose release ends ``phase`` (1-based), or None."""
@@ -74,16 +92,17 @@ def build_model(scenario):
         scenario=scenario, events=tuple(scenario.release_events()),
         sites=tuple(scenario.threat_sites()), params=scenario.vehicle_params(),
         limits=scenario.envelope_limits(), bounds=bounds(scenario),
-        pairs={f"{a}/{b}": (a, b) for a, b in member_pairs(scenario.vehicle_names)})
+        pairs={f"{a}/{b}": (a, b) for a, b in member_pairs(scenario.vehicle_names)},
+        coordinated=scenario.airframe.sideslip == "coordinated")
     m = pyo.ConcreteModel(name=scenario.title)
     m.ucav = data
     m.V = pyo.Set(initialize=scenario.vehicle_names, ordered=True, doc="formation members")
     # 1-D labels rather than a dimen-2 set: pyomo_ucav's error estimate locates t by subset position
     m.PAIR = pyo.Set(initialize=list(data.pairs), ordered=True, doc="member pairs 'a/b'")
     m.THREAT = pyo.Set(initialize=[s.name for s in data.sites], ordered=True)
-    m.STATE = pyo.Set(initialize=STATES, ordered=True)
+    m.STATE = pyo.Set(initialize=data.states, ordered=True, doc="states with an ODE")
     m.FORCE = pyo.Set(initialize=FORCES, ordered=True)
-    m.ENVELOPE = pyo.Set(initialize=ENVELOPE_TERMS, ordered=True)
+    m.ENVELOPE = pyo.Set(initialize=data.envelope_terms, ordered=True)
     m.E = pyo.RangeSet(len(data.events), doc="release events; event e ends phase e")
     m.P = pyo.RangeSet(len(data.events) + 1, doc="phases")
     m.phase = pyo.Block(m.P, rule=_phase_block)
@@ -97,7 +116,13 @@ def build_model(scenario):
 
 # ----------------------------------------------------------------------------- one phase
 def _var(b, name, i, t):
-    """A state/control variable in SI units (scaled model Var times its unit)."""
+    """A state/control variable in SI units (scaled model Var times its unit).
+
+    In coordinated flight beta and beta_dot are the number 0, not the (zero) Var,
+    so that no constraint holds a variable without freedom.
+    """
+    if b.model().ucav.coordinated and name in (SIDESLIP_STATE, SIDESLIP_RATE):
+        return 0.0
     scale = si_scale(name)
     v = getattr(b, name)[i, t]
     return v if scale == 1.0 else scale * v
@@ -133,7 +158,7 @@ def _phase_block(b, p):
     # states, controls (paper §5.1) and d/dtau of the states
     for name in STATES + CONTROLS:
         b.add_component(name, pyo.Var(m.V, b.t, bounds=data.bounds[name], initialize=_inside(data.bounds[name])))
-    for name in STATES:
+    for name in data.states:
         b.add_component("d" + name, DerivativeVar(getattr(b, name), wrt=b.t))
 
     # eqs (3)-(5): Mach, dynamic pressure [Pa] and forces [N] as shared Expressions.
@@ -198,9 +223,9 @@ def _phase_block(b, p):
     b.J_threat = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(b.threat_rate[i, t] for i in m.V))
     b.J_collision = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * b.collision_rate[t])
     # control smoothing (not in the paper, see objective.py): rate controls over their limits, squared
-    rate_max = {c: data.bounds[c][1] for c in RATE_CONTROLS}
+    rate_max = {c: data.bounds[c][1] for c in data.rate_controls}
     b.J_smoothing = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(
-        (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in RATE_CONTROLS for i in m.V))
+        (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in data.rate_controls for i in m.V))
 
 
 def _per_point(terms):

@@ -1082,12 +1082,13 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
     m.REJOIN = pyo.Set(initialize=REJOIN_STATES, ordered=True)
     m.window_reference = pyo.Expression(m.V, m.REJOIN, rule=lambda m, i, s: _horner(
         ref["coef"][i, s], m.shift[i] / ref["scale"]))
-    equal = tuple(w.rejoin_states) if hard else ()
+    # states without an ODE (beta in coordinated flight) are held at 0: nothing to rejoin
+    equal = tuple(s for s in w.rejoin_states if s in m.STATE) if hard else ()
     if equal:
         m.REJOIN_EQUAL = pyo.Set(initialize=equal, ordered=True)
         m.window_rejoin = pyo.Constraint(m.V, m.REJOIN_EQUAL, rule=lambda m, i, s: (
             getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s] == 0.0)
-    soft = [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal]
+    soft = [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal and s in m.STATE]
     m.window_terminal = pyo.Expression(expr=weight * sum(
         ((getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s]) ** 2
         for i in m.V for s in soft))
@@ -1101,7 +1102,7 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
             a, e = spans[p - 1]
             b.J_track = Integral(b.t, wrt=b.t, rule=lambda b, t, a=a, e=e: b.T * sum(
                 ((getattr(b, s)[i, t] - track(a + (e - a) * t)[f"{i}.{s}"]) / TRACKING_SCALE[s]) ** 2
-                for i in m.V for s in TRACKING_SCALE))
+                for i in m.V for s in TRACKING_SCALE if s in m.STATE))
             total = total + b.J_track
         total = w.tracking_weight * total / wts.time_scale_s
     m.window_tracking = pyo.Expression(expr=total)

@@ -24,6 +24,13 @@ FUEL_COEFF_PAPER_KG_PER_N_S = 6.377e-6  # paper Table 2 as printed (option)
 WEAPON_MASS_KG = 300.0  # paper Table 2
 WEAPON_SPEED_M_S = 360.0  # paper Table 2
 THRUST_SCALE = 1.0  # k_T, Bryson thrust as is; 1.45 ~ real F-4E (ref §3.5-3.6), chosen by us
+# Sideslip: "coordinated" (default) holds beta = beta_dot = 0, the turn is flown by bank alone, as
+# a fixed-wing aircraft's turn coordinator (rudder, yaw damper) flies it; "free" keeps the paper's
+# beta state and beta_dot control with the side force below.  Chosen by us on physical grounds: with
+# beta free the optimiser turns by skidding (up to 5 deg of sideslip, 0.83 g sideways in offline
+# case 1), which a pilot or an autopilot avoids; the side force and sideslip drag that would price
+# it are not in Bryson's F-4 data (C_Y_beta below is a stability derivative, no drag due to sideslip).
+SIDESLIP_MODEL = "coordinated"
 SIDE_FORCE_SLOPE_PER_RAD = -0.688  # C_Y_beta, F-4 after Heffley & Jewell 1972 (ref §3.3)
 # Sideslip drag C_D_beta = eta_Y |C_Y_beta| beta^2: the side force pays induced drag the way the
 # lift does (C_Di = eta C_L_alpha alpha^2) with Bryson's subsonic eta = 0.54.  Chosen by us: ref

@@ -37,5 +37,7 @@ def report(hp_result, scenario, out_dir):
     figures = plot_all(sol, scenario, Path(out_dir))
     return {"solution": sol, "recheck": {"worst": check.worst(), "violations": check.violations(),
                                          "state_error": check.state_error,
-                                         "releases": check.releases, "objective": check.objective},
+                                         "releases": check.releases, "objective": check.objective,
+                                         "control_overshoot": check.control_overshoot,
+                                         "model_terms": check.model_terms},
             "figures": [str(f) for f in figures]}

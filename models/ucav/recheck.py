@@ -1,21 +1,26 @@
 """Independent re-check of a solved formation trajectory.
 
-Shares no transcription with the NLP: it only reads the node values of the
-solution (`solution.extract`), interpolates the controls with the
+Shares no transcription and no physics with the NLP: it only reads the node
+values of the solution (`solution.extract`), interpolates the controls with the
 polynomials through the collocated points of every mesh interval (the
-representation of paper eq 27; PCHIP is available too), re-integrates eqs
-(1)-(2) with `scipy.integrate.solve_ivp` (DOP853, rtol 1e-9) from the solved
-state at the start of every mesh interval (and, for the open-loop drift, of
-every phase), and on a fine time grid of the re-integrated trajectory
-recomputes:
+representation of paper eq 27; PCHIP is available too) and flies them as an
+actuator would, saturated at their bounds (Table 2); it re-integrates eqs (1)-(2)
+**as the reference note specifies them** (`specified`, its own implementation of
+eqs 1-6, sharing no function with the model) with `scipy.integrate.solve_ivp`
+(DOP853, rtol 1e-9) from the solved state at the start of every mesh interval
+(and, for the open-loop drift, of every phase), and on a fine time grid of the
+re-integrated trajectory recomputes:
 
 * the state deviation from the solution (at the solution's points);
 * the clearance to every threat hemisphere and every pairwise separation;
-* every bound (Table 2) and eq (6) limit;
+* every bound (Table 2) and eq (6) limit (`specified.envelope`);
+* the overshoot of the control interpolants beyond their bounds (what saturation cut);
 * boundary conditions (Table 3), the weapon release (range, cone, mass drop);
 * the objective integrals (eqs 8, 11) by fine quadrature;
 * eq (7): integrated next to eqs (1)-(2) for each follower, compared with the
-  leader's position rotated into the follower's wind frame.
+  leader's position rotated into the follower's wind frame;
+* the size of every term the model adds beyond the specification
+  (`specified.model_additions`) along the plan.
 
 `recheck(solution, scenario)` returns a `RecheckReport`; ``report.worst()``
 summarises it and ``report.violations(tol)`` lists what exceeds a tolerance.
@@ -28,9 +33,8 @@ import numpy as np
 from scipy.integrate import solve_ivp, trapezoid
 from scipy.interpolate import PchipInterpolator
 
-from . import dynamics, formation, threats, vehicle, weapon
+from . import formation, specified, threats, weapon
 from . import objective as obj_terms
-from .envelope import envelope_terms
 from .mathops import NUMPY
 from .model import initial_state
 from .variables import CONTROLS, STATES, bounds, si_scale
@@ -39,6 +43,7 @@ FINE_POINTS_PER_PHASE = 400
 RTOL, ATOL = 1e-9, 1e-9
 POSITION_TOL_M = 25.0  # a quarter of the model's 100 m zone margin (parameters.ZONE_MARGIN_M)
 NODE_TOL = 1e-5  # above IPOPT's tol = 1e-6 on O(1)-scaled constraints
+CONTROL_OVERSHOOT_TOL = 0.05  # of a control's range: more than this cut by saturation is reported
 STATE_BOUND_FRACTION = 0.01  # between nodes, a state may pass a bound by 1 % of its range ...
 ALTITUDE_TOL_KM = 0.02  # ... except altitude: 20 m below H_safe = 200 m leaves >= 180 m to the ground
 
@@ -63,6 +68,11 @@ class RecheckReport:
     relative_motion_error_m: eq (7) integrated vs rotated position difference
     failures: re-integrations that did not reach their interval end
     state_tolerance: default between-node tolerance of each state bound (model units)
+    control_overshoot: control -> max amount its interpolant passes a bound between nodes,
+        as a fraction of the control's range (the flown control is saturated there)
+    model_terms: what the model adds beyond the specification (`specified.model_additions`)
+        and its size along the plan: sideslip drag as a fraction of the drag, |n_y| [g],
+        the control-smoothing share of the objective
     """
 
     state_error: dict = field(default_factory=dict)
@@ -79,6 +89,8 @@ class RecheckReport:
     safe_distance_km: float = 0.0
     failures: list = field(default_factory=list)
     state_tolerance: dict = field(default_factory=dict)
+    control_overshoot: dict = field(default_factory=dict)
+    model_terms: dict = field(default_factory=dict)
 
     def worst(self):
         """Flat summary of the worst numbers."""
@@ -95,6 +107,7 @@ class RecheckReport:
             "start_error": self.boundary.get("start_error", 0.0),
             "withdrawal_error_m": self.boundary.get("withdrawal_error_m", 0.0),
             "relative_motion_error_m": self.relative_motion_error_m,
+            "max_control_overshoot": max(self.control_overshoot.values(), default=0.0),
         }
 
     def violations(self, position_m=POSITION_TOL_M, node_tol=NODE_TOL, state_tol=None, path_tol=None):
@@ -127,6 +140,10 @@ class RecheckReport:
                 out.append(f"release of {r['vehicle']} violates its condition: {r}")
         if w["start_error"] > node_tol or w["withdrawal_error_m"] > 1e3 * node_tol:
             out.append(f"boundary conditions off: {self.boundary}")
+        for name, value in self.control_overshoot.items():
+            if value > CONTROL_OVERSHOOT_TOL:
+                out.append(f"between nodes, the {name} interpolant passes its bound by {value:.1%} of its "
+                           f"range > {CONTROL_OVERSHOOT_TOL:.0%} (saturated in flight)")
         if w["relative_motion_error_m"] > 1e-2:
             out.append(f"eq (7) disagrees with the rotated position by {w['relative_motion_error_m']:.2e} m")
         return out
@@ -178,38 +195,45 @@ class _Pchip:
         return self.f(t)
 
 
-def _control_interpolants(ph, method="polynomial"):
-    """One callable t -> array of the controls (SI, order `CONTROLS`) for one phase (real time).
+class Saturated:
+    """A control interpolant flown through actuators: its value clipped to the bounds (SI)."""
+
+    def __init__(self, raw, lower, upper):
+        self.raw, self.lower, self.upper = raw, np.asarray(lower, float), np.asarray(upper, float)
+
+    def __call__(self, t):
+        return np.clip(self.raw(t), self.lower, self.upper)
+
+
+def _control_interpolants(ph, scenario, method="polynomial"):
+    """One callable t -> array of the flown controls (SI, order `CONTROLS`) for one phase (real time).
 
     ``method``: "polynomial" (`PiecewisePolynomial`, default) or "pchip" (monotone
-    piecewise cubic through all collocated points of the phase).
+    piecewise cubic through all collocated points of the phase); either is
+    saturated at the control bounds of Table 2 (`Saturated`).
     """
     mask = ph["collocated"]
     t = ph["t"][mask]
     values = np.column_stack([ph[c][mask] * si_scale(c) for c in CONTROLS])
-    if method == "pchip":
-        return _Pchip(t, values)
-    return PiecewisePolynomial(ph["breaks"], t, values, left_collocated=bool(mask[0]))
+    raw = _Pchip(t, values) if method == "pchip" else PiecewisePolynomial(
+        ph["breaks"], t, values, left_collocated=bool(mask[0]))
+    lim = bounds(scenario)
+    return Saturated(raw, [lim[c][0] * si_scale(c) for c in CONTROLS], [lim[c][1] * si_scale(c) for c in CONTROLS])
 
 
 def _rhs_factory(scenario, controls_by_vehicle, names):
-    """f(t, y) of eqs (1)-(2) for the vehicles in ``names`` (stacked SI states)."""
-    params = scenario.vehicle_params()
+    """f(t, y) of the specified eqs (1)-(2) (`specified.rates`) for the vehicles in ``names`` (stacked SI)."""
+    a = scenario.airframe
     wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
     n = len(STATES)
 
     def control_at(name, t):
-        # not clipped to the bounds: the interpolant is what the transcription represents,
-        # and its excursions between nodes show up as bound violations in the report
         return dict(zip(CONTROLS, controls_by_vehicle[name](t)))
 
     def rhs(t, y):
         out = []
         for k, name in enumerate(names):
-            s = dict(zip(STATES, y[k * n:(k + 1) * n]))
-            u = control_at(name, t)
-            f = vehicle.forces(s, u["delta"], params, NUMPY)
-            r = vehicle.state_rates(s, u, f, params, wind, wind_rate, NUMPY)
+            r, _ = specified.rates(dict(zip(STATES, y[k * n:(k + 1) * n])), control_at(name, t), a, wind, wind_rate)
             out.extend(r[x] for x in STATES)
         return np.array(out)
     return rhs, control_at
@@ -245,7 +269,7 @@ def _simulate_phase(scenario, phases_of, p, names, restart="interval", failures=
     once at the phase start (open-loop drift).  Returns (trajectory, control_at).
     """
     failures = [] if failures is None else failures
-    ctrl = {name: _control_interpolants(phases_of[name][p]) for name in names}
+    ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
     rhs, control_at = _rhs_factory(scenario, ctrl, names)
     ph0 = phases_of[names[0]][p]
     breaks = ph0["breaks"] if restart == "interval" else ph0["t"][[0, -1]]
@@ -256,7 +280,7 @@ def _simulate_phase(scenario, phases_of, p, names, restart="interval", failures=
         if not sol.success:  # kept (extrapolated past the failure) and reported
             failures.append(f"phase {p + 1}, [{a:.2f}, {b:.2f}] s: {sol.message}")
         pieces.append(sol)
-    return _Piecewise(breaks, pieces), control_at
+    return _Piecewise(breaks, pieces), control_at, ctrl
 
 
 def _states_on(traj, t, k):
@@ -281,8 +305,8 @@ def recheck(solution, scenario):
     rep.state_error = {s: 0.0 for s in STATES}
     thr_int = col_int = 0.0
     for p in range(len(solution["phases"])):
-        traj, control_at = _simulate_phase(scenario, phases_of, p, names, "interval", rep.failures)
-        drift, _ = _simulate_phase(scenario, phases_of, p, names, "phase", [])
+        traj, control_at, ctrl = _simulate_phase(scenario, phases_of, p, names, "interval", rep.failures)
+        drift, _, _ = _simulate_phase(scenario, phases_of, p, names, "phase", [])
         ph0 = phases_of[names[0]][p]
         t_fine = np.linspace(ph0["t"][0], ph0["t"][-1], FINE_POINTS_PER_PHASE)
         fine = {}
@@ -299,6 +323,12 @@ def recheck(solution, scenario):
             u = {c: np.array([control_at(name, t)[c] for t in t_fine]) for c in CONTROLS}
             _check_bounds(rep.bound_violation, st, u, lim)
             _check_envelope(rep.bound_violation, st, u, scenario)
+            raw = np.array([ctrl[name].raw(t) for t in t_fine])
+            for j, c in enumerate(CONTROLS):
+                lo, hi = (b * si_scale(c) for b in lim[c])
+                over = _excess(raw[:, j], lo, hi) / max(hi - lo, 1e-12) if hi > lo else 0.0
+                _worse(rep.control_overshoot, c, over)
+            _size_model_terms(rep.model_terms, st, u, scenario)
             for site in sites:
                 d = np.sqrt(threats.distance_sq(site, st["x"], st["y"], st["z"]))
                 key = (name, site.name)
@@ -316,6 +346,10 @@ def recheck(solution, scenario):
     _check_boundaries(rep, solution, scenario)
     _check_releases(rep, solution, scenario)
     terms = solution["objective"]["terms"]
+    obj = solution["objective"]
+    if obj.get("J"):
+        rep.model_terms["control_smoothing_share"] = obj["smoothing_weighted"] / obj["J"]
+    rep.model_terms["added"] = specified.model_additions(scenario.airframe)
     rep.objective = {"threat_model": terms["threat"], "threat_recomputed": thr_int,
                      "collision_model": terms["collision"], "collision_recomputed": col_int,
                      "time_model": terms["time"],
@@ -340,12 +374,24 @@ def _node_checks(rep, ph, scenario):
 
 
 def _check_envelope(store, st, u, scenario):
-    """Eq (6) coupled limits (numpy evaluation of `envelope.envelope_terms`)."""
-    params = scenario.vehicle_params()
-    f = vehicle.forces(st, u["delta"], params, NUMPY)
-    rates = vehicle.state_rates(st, u, f, params, scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2, NUMPY)
-    for term, (val, lo, hi) in envelope_terms(st, u, f, rates, scenario.envelope_limits(), params.g, NUMPY).items():
+    """Eq (6) coupled limits as specified (`specified.envelope`)."""
+    terms = specified.envelope(st, u, scenario.airframe, scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2)
+    for term, (val, lo, hi) in terms.items():
         _worse(store, term, _excess(val, lo, hi))
+
+
+def _size_model_terms(store, st, u, scenario):
+    """Largest size along the plan of the dynamic terms the model adds (free sideslip only)."""
+    a = scenario.airframe
+    if a.sideslip == "coordinated":
+        _worse(store, "max_abs_beta_deg", float(np.degrees(np.max(np.abs(st["beta"])))))
+        return
+    _, f = specified.rates(st, u, a)
+    added = f["qbar"] * a.wing_area_m2 * a.sideslip_drag_factor * abs(a.side_force_slope_per_rad) * st["beta"] ** 2
+    _worse(store, "sideslip_drag_fraction_of_drag", float(np.max(added / (f["drag"] + added))))
+    n_y = (f["side"] - f["thrust"] * np.cos(st["alpha"]) * np.sin(st["beta"])) / (st["m"] * specified.STANDARD_GRAVITY)
+    _worse(store, "lateral_load_factor_g", float(np.max(np.abs(n_y))))
+    _worse(store, "max_abs_beta_deg", float(np.degrees(np.max(np.abs(st["beta"])))))
 
 
 def _excess(val, lo, hi):
@@ -407,18 +453,17 @@ def relative_motion_check(scenario, phases_of, p, leader, follower):
     rotated difference at the phase start.
     """
     names = [leader, follower]
-    ctrl = {name: _control_interpolants(phases_of[name][p]) for name in names}
+    ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
     rhs_xy, control_at = _rhs_factory(scenario, ctrl, names)
-    params = scenario.vehicle_params()
     n = len(STATES)
 
     def rhs(t, y):
         base = rhs_xy(t, y[:2 * n])
         sl, sw = dict(zip(STATES, y[:n])), dict(zip(STATES, y[n:2 * n]))
         uw = control_at(follower, t)
-        r = vehicle.state_rates(sw, uw, vehicle.forces(sw, uw["delta"], params, NUMPY), params,
-                                scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2, NUMPY)
-        p_w, q_w, r_w = dynamics.wind_axes_rates(sw["gamma"], sw["mu"], r["gamma"], r["psi"], uw["mu_dot"], NUMPY)
+        r, _ = specified.rates(sw, uw, scenario.airframe, scenario.wind.velocity_m_s,
+                               scenario.wind.acceleration_m_s2)
+        p_w, q_w, r_w = specified.frame_rates(sw, uw, r)
         rd_dot = formation.relative_motion_rates(y[2 * n:], sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"],
                                                  sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY)
         return np.concatenate([base, rd_dot])

@@ -165,6 +165,7 @@ class Airframe(_Section):
     mass_min_kg: float = Field(P.MASS_MIN_KG, gt=0.0)
     fuel_coeff_kg_per_n_s: float = Field(P.FUEL_COEFF_KG_PER_N_S, ge=0.0, le=1e-3)
     thrust_scale: float = Field(P.THRUST_SCALE, gt=0.0, le=3.0)
+    sideslip: Literal["coordinated", "free"] = P.SIDESLIP_MODEL  # see parameters
     side_force_slope_per_rad: float = Field(P.SIDE_FORCE_SLOPE_PER_RAD, ge=-5.0, le=0.0)
     sideslip_drag_factor: float = Field(P.SIDESLIP_DRAG_FACTOR, ge=0.0, le=5.0)
     speed_min_m_s: float = Field(P.SPEED_MIN_M_S, gt=0.0)
@@ -540,6 +541,9 @@ def _check_envelope(s, source):
             ("alpha_deg", a.alpha_min_deg <= st.alpha_deg <= a.alpha_max_deg,
              f"alpha outside [{a.alpha_min_deg}, {a.alpha_max_deg}] deg"),
             ("beta_deg", abs(st.beta_deg) <= a.beta_max_deg, f"|beta| > {a.beta_max_deg} deg"),
+            ("beta_deg", a.sideslip == "free" or st.beta_deg == 0.0,
+             "coordinated flight (airframe.sideslip = \"coordinated\") holds beta = 0 deg; "
+             "set airframe.sideslip = \"free\" for a sideslipping start"),
             ("mu_deg", abs(st.mu_deg) <= a.mu_max_deg, f"|mu| > {a.mu_max_deg} deg"),
         ]
         mach = float(atmosphere.mach(speed, h))

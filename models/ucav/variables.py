@@ -32,7 +32,8 @@ def bounds(scenario):
 
     x and y get a box AREA_MARGIN_KM around every start, withdrawal, target and
     threat point (not in the paper: it keeps IPOPT out of far-away regions);
-    the mass is capped at the largest initial mass (fuel only burns).
+    the mass is capped at the largest initial mass (fuel only burns); in
+    coordinated flight (``airframe.sideslip``) beta and beta_dot are held at 0.
     """
     a, r = scenario.airframe, math.radians
     pts = ([(v.start.x_km, v.start.y_km) for v in scenario.vehicles]
@@ -40,6 +41,8 @@ def bounds(scenario):
            + [tuple(t.position_km[:2]) for t in scenario.targets]
            + [tuple(t.position_km) for t in scenario.threats])
     xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    beta_max = 0.0 if a.sideslip == "coordinated" else r(a.beta_max_deg)
+    beta_rate_max = 0.0 if a.sideslip == "coordinated" else r(a.beta_rate_max_deg_s)
     return {
         "x": (min(xs) - AREA_MARGIN_KM, max(xs) + AREA_MARGIN_KM),
         "y": (min(ys) - AREA_MARGIN_KM, max(ys) + AREA_MARGIN_KM),
@@ -49,10 +52,10 @@ def bounds(scenario):
         "psi": (-r(a.psi_max_deg), r(a.psi_max_deg)),
         "m": (a.mass_min_kg / 1e3, max(v.start.m_kg for v in scenario.vehicles) / 1e3),  # m >= m_min
         "alpha": (r(a.alpha_min_deg), r(a.alpha_max_deg)),
-        "beta": (-r(a.beta_max_deg), r(a.beta_max_deg)),
+        "beta": (-beta_max, beta_max),
         "mu": (-r(a.mu_max_deg), r(a.mu_max_deg)),
         "alpha_dot": (-r(a.alpha_rate_max_deg_s), r(a.alpha_rate_max_deg_s)),
-        "beta_dot": (-r(a.beta_rate_max_deg_s), r(a.beta_rate_max_deg_s)),
+        "beta_dot": (-beta_rate_max, beta_rate_max),
         "mu_dot": (-r(a.mu_rate_max_deg_s), r(a.mu_rate_max_deg_s)),
         "delta": (0.0, 1.0),
     }

@@ -42,8 +42,8 @@ def test_templates_give_the_fine_copy_estimate(solved_case1, bounds):
             np.testing.assert_allclose(getattr(tpl[name], field), getattr(copy[name], field),
                                        rtol=1e-7, atol=1e-12, err_msg="%s %s" % (name, field))
         assert tpl[name].worst_state == copy[name].worst_state
-    # every state of every aircraft has its ODE row: 10 states x 2 aircraft per phase
-    assert all(len(e.per_state) == 20 for e in tpl.values())
+    # every state with an ODE has its row: 9 (beta is 0 in coordinated flight) x 2 aircraft per phase
+    assert all(len(e.per_state) == 18 for e in tpl.values())
 
 
 def test_path_rows_are_named_where_they_are_violated(solved_case1):

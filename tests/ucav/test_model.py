@@ -1,4 +1,6 @@
 """Structure of the undiscretised multi-phase model, and what discretisation does to it."""
+import math
+
 import pyomo.environ as pyo
 import pytest
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
@@ -13,6 +15,24 @@ def case1(scenario_dir):
     return load_scenario(scenario_dir / "offline_case1.toml")
 
 
+def test_coordinated_flight_has_no_sideslip_variables(case1):
+    """Coordinated (default): beta and beta_dot are 0 in every row; "free" gives them an ODE and bounds."""
+    from pyomo.core.expr import identify_variables
+    m = build_model(case1)
+    names = {v.parent_component().local_name
+             for c in m.component_data_objects((pyo.Constraint, pyo.Objective), active=True)
+             for v in identify_variables(c.expr)}
+    assert {"x", "v", "mu", "alpha_dot", "mu_dot", "delta"} <= names
+    assert not names & {"beta", "beta_dot", "dbeta"}
+    assert "lateral_load_factor" not in m.ENVELOPE
+    free = build_model(case1.model_copy(update={"airframe": case1.airframe.model_copy(
+        update={"sideslip": "free"})}))
+    assert list(free.STATE) == list(STATES) and "lateral_load_factor" in free.ENVELOPE
+    assert isinstance(free.phase[1].dbeta, DerivativeVar)
+    assert free.phase[1].beta_dot["leader", 0.0].ub == pytest.approx(math.radians(10.0))  # Table 2
+    assert m.phase[1].beta_dot["leader", 0.0].ub == 0.0
+
+
 def test_undiscretised_multiphase_structure(case1):
     m = build_model(case1)
     assert list(m.P) == [1, 2] and list(m.E) == [1]  # one release -> two phases
@@ -20,7 +40,8 @@ def test_undiscretised_multiphase_structure(case1):
         b = m.phase[p]
         assert isinstance(b.t, ContinuousSet) and list(b.t) == [0.0, 1.0]  # normalised time, not discretised
         assert b.T.lb > 0
-        for s in STATES:
+        assert list(m.STATE) == [s for s in STATES if s != "beta"]  # coordinated flight: beta = 0
+        for s in m.STATE:
             assert isinstance(getattr(b, "d" + s), DerivativeVar)
         for c in CONTROLS:
             assert getattr(b, c)["leader", 0.0].lb is not None
