@@ -114,8 +114,8 @@ from . import objective as obj_terms
 from .guess import set_derivatives_from_rates
 from .mathops import NUMPY
 from .model import build_model
-from .scenario import (Name, Scenario, ScenarioError, _Section, load_scenario, read_toml,
-                       scenario_from_dict)
+from .scenario import (Name, Scenario, ScenarioError, _Section, describe_error, load_scenario,
+                       out_of_range, read_toml, scenario_from_dict)
 from .plots import _hemisphere, _save
 from .solution import extract
 from .variables import CONTROLS, STATES, bounds, si_scale
@@ -229,25 +229,6 @@ class OnlineScenario(_Section):
         return self.region.compute_time_s if self.region.compute_time_s is not None else self.budget_s
 
 
-def _dotted(loc):
-    out = ""
-    for key in loc:
-        out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else str(key))
-    return out
-
-
-def _describe(err):
-    loc = tuple(k for k in err["loc"] if not (isinstance(k, str) and (
-        k in ("float", "int", "str", "none") or k.startswith("constrained-"))))
-    if err["type"] == "unknown_key":
-        return _dotted(loc + (err["ctx"]["key"],)), err["msg"]
-    if err["type"] == "missing":
-        return _dotted(loc), "required field is missing"
-    if err["type"] in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        return _dotted(loc), f"value {err['input']!r} is out of range: {err['msg'].lower()}"
-    return _dotted(loc), f"{err['msg']} (got {err.get('input')!r})"
-
-
 def load_online(path):
     """Read an online scenario file; returns ``(OnlineScenario, offline Scenario)``.
 
@@ -259,12 +240,12 @@ def load_online(path):
     try:
         spec = OnlineScenario.model_validate(data)
     except ValidationError as exc:
-        field_, message = _describe(exc.errors()[0])
+        field_, message = describe_error(exc.errors()[0], OnlineScenario)
         if len(exc.errors()) > 1:
             message += f" (and {len(exc.errors()) - 1} more error(s))"
         raise ScenarioError(path, field_, message) from None
     offline_path = (path.parent / spec.offline)
-    if not offline_path.exists():
+    if not offline_path.is_file():
         raise ScenarioError(path, "offline", f"offline scenario {spec.offline!r} not found "
                             f"(looked for {offline_path})")
     base = load_scenario(offline_path)
@@ -279,12 +260,12 @@ def check_online(spec, base, source="<online>"):
 
     h = spec.horizon
     if h.execution_s > h.horizon_s:
-        fail("horizon.execution_s", f"value {h.execution_s} must not exceed horizon.horizon_s = {h.horizon_s}")
+        fail("horizon.execution_s", out_of_range(h.execution_s, f"<= horizon.horizon_s = {h.horizon_s}"))
     w = spec.window
     if w.node_range[0] > w.node_range[1]:
-        fail("window.node_range", f"lower bound {w.node_range[0]} above upper bound {w.node_range[1]}")
+        fail("window.node_range", out_of_range(list(w.node_range), "lower bound <= upper bound"))
     if not w.node_range[0] <= w.degree <= w.node_range[1]:
-        fail("window.degree", f"value {w.degree} outside window.node_range {list(w.node_range)}")
+        fail("window.degree", out_of_range(w.degree, f"inside window.node_range {list(w.node_range)}"))
     names = {t.name for t in base.threats}
     targets = {t.name for t in base.targets}
     vehicles = set(base.vehicle_names)

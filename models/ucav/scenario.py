@@ -383,7 +383,7 @@ def scenario_from_dict(data, source="<dict>"):
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        field, message = _describe(err)
+        field, message = describe_error(err, Scenario)
         if len(exc.errors()) > 1:
             message += f" (and {len(exc.errors()) - 1} more error(s))"
         raise ScenarioError(source, field, message) from None
@@ -394,6 +394,7 @@ def scenario_from_dict(data, source="<dict>"):
 def _dotted(loc):
     out = ""
     for key in loc:
+        key = key if isinstance(key, int) or key else '""'  # an empty TOML key, quoted
         out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else str(key))
     return out
 
@@ -402,9 +403,9 @@ _BOUND_TEXT = ((annotated_types.Ge, ">=", "ge"), (annotated_types.Gt, ">", "gt")
                (annotated_types.Le, "<=", "le"), (annotated_types.Lt, "<", "lt"))
 
 
-def _field_info(loc):
-    """FieldInfo of the field at ``loc`` (walking the schema), or None."""
-    ann, info = Scenario, None
+def _field_info(loc, root):
+    """FieldInfo of the field at ``loc`` (walking the schema from the model class ``root``), or None."""
+    ann, info = root, None
     for key in loc:
         while typing.get_origin(ann) in (typing.Union, types.UnionType):
             ann = next(a for a in typing.get_args(ann) if a is not type(None))
@@ -427,8 +428,8 @@ def _field_info(loc):
     return info
 
 
-def _allowed_range(loc):
-    info = _field_info(loc)
+def _allowed_range(loc, root):
+    info = _field_info(loc, root)
     metadata = getattr(info, "metadata", []) if info is not None else []
     parts = []
     for item in metadata:
@@ -443,8 +444,12 @@ def _allowed_range(loc):
 _UNION_TAG = re.compile(r"^(int|float|str|bool|none|constrained-\w+|(list|dict|tuple)\[.*\])$")
 
 
-def _describe(err):
-    """(dotted field, message) for one pydantic error."""
+def describe_error(err, root):
+    """(dotted field, message) for one pydantic error of the schema ``root`` (a model class).
+
+    One wording for every file the package reads: unknown keys list the allowed
+    ones, a range error says ``value V is out of range; allowed: RULE``.
+    """
     loc = tuple(k for k in err["loc"] if not (isinstance(k, str) and _UNION_TAG.match(k)))
     kind = err["type"]
     if kind in ("unknown_key", "number_type"):  # raised by _Section for one of its keys
@@ -452,9 +457,14 @@ def _describe(err):
     if kind == "missing":
         return _dotted(loc), "required field is missing"
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        allowed = _allowed_range(loc)
-        return _dotted(loc), f"value {err['input']!r} is out of range; allowed: {allowed or err['msg']}"
+        allowed = _allowed_range(loc, root)
+        return _dotted(loc), out_of_range(err["input"], allowed or err["msg"])
     return _dotted(loc), f"{err['msg']} (got {err.get('input')!r})"
+
+
+def out_of_range(value, allowed):
+    """The one wording of a range error: ``value V is out of range; allowed: RULE``."""
+    return f"value {value!r} is out of range; allowed: {allowed}"
 
 
 # ----------------------------------------------------------------------------- checks
@@ -499,7 +509,7 @@ def _check_names(s, source):
 def _check_pair(source, field, pair, strictly=True):
     lo, hi = pair
     if not (lo < hi if strictly else lo <= hi):
-        _fail(source, field, f"lower bound {lo} must be below upper bound {hi}")
+        _fail(source, field, out_of_range([lo, hi], "lower bound " + ("<" if strictly else "<=") + " upper bound"))
 
 
 def _check_ranges(s, source):
@@ -507,13 +517,13 @@ def _check_ranges(s, source):
     _check_pair(source, "mission.final_time_s", m.final_time_s)
     _check_pair(source, "mission.release_window_s", m.release_window_s)
     if not m.final_time_s[0] <= m.final_time_guess_s <= m.final_time_s[1]:
-        _fail(source, "mission.final_time_guess_s",
-              f"value {m.final_time_guess_s} outside mission.final_time_s {list(m.final_time_s)}")
+        _fail(source, "mission.final_time_guess_s", out_of_range(
+            m.final_time_guess_s, f"inside mission.final_time_s {list(m.final_time_s)}"))
     _check_pair(source, "weapon.range_km", s.weapon.range_km)
     _check_pair(source, "mesh.node_range", s.mesh.node_range, strictly=False)
     lo, hi = s.mesh.node_range
     if not lo <= s.mesh.degree <= hi:
-        _fail(source, "mesh.degree", f"value {s.mesh.degree} outside mesh.node_range [{lo}, {hi}]")
+        _fail(source, "mesh.degree", out_of_range(s.mesh.degree, f"inside mesh.node_range [{lo}, {hi}]"))
     n_phases = len(s.release_events()) + 1
     if len(s.mesh.intervals) not in (1, n_phases):
         _fail(source, "mesh.intervals", f"needs one entry per phase ({n_phases} phases), "
