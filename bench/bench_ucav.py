@@ -21,6 +21,7 @@ are the run's own), printed and written as Markdown (``--out``):
   resident memory; a plot (``--plot``).
 
     python bench/bench_ucav.py plan [--reps 3] [--before /tmp/before] [--cases case1 case2]
+        [--variant LABEL='{"warm_options": {"mu_init": 1e-6}}']  (solver settings, interleaved)
     python bench/bench_ucav.py scaling [--plot bench/scaling_ucav.png]
 """
 from __future__ import annotations
@@ -47,8 +48,11 @@ POINTS_PER_PHASE = (48, 96, 192, 288, 480)
 
 
 # -- children: one run each, JSON on the last stdout line ---------------------------------------
-def child_plan(case, checkout):
-    """One ``pyomo-ucav plan`` of a case, timed; runs inside ``checkout``."""
+def child_plan(case, checkout, solver_update=None):
+    """One ``pyomo-ucav plan`` of a case, timed; runs inside ``checkout``.
+
+    ``solver_update``: fields of the scenario's ``[solver]`` table replaced (a variant).
+    """
     t0 = time.perf_counter()
     sys.path.insert(0, str(checkout))
     os.chdir(checkout)
@@ -60,6 +64,8 @@ def child_plan(case, checkout):
     path = Path(checkout) / "models" / "scenarios" / SCENARIOS[case]
     module = load_model_module(path)
     scenario = module.load_scenario(path)
+    if solver_update:
+        scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(update=solver_update)})
     t_import = time.perf_counter() - t0
     t1 = time.perf_counter()
     hp = run_plan(module.plan_spec(scenario), verbose=False)
@@ -228,15 +234,18 @@ def plan_tables(results, reps):
 
 
 def run_plan_study(args):
-    checkouts = [("this", ROOT)] + ([("before", Path(args.before))] if args.before else [])
-    results = {(c, label): [] for c in args.cases for label, _ in checkouts}
+    checkouts = [("this", ROOT, None)] + ([("before", Path(args.before), None)] if args.before else [])
+    for v in args.variant or []:
+        label, _, update = v.partition("=")
+        checkouts.append((label, ROOT, update))
+    results = {(c, label): [] for c in args.cases for label, _, _ in checkouts}
     for rep in range(args.reps):
         for case in args.cases:
-            for label, checkout in checkouts:
+            for label, checkout, update in checkouts:
                 if label == "before" and rep >= args.before_reps:
                     continue
                 t0 = time.perf_counter()
-                r = spawn(["plan", case, str(checkout)], checkout)
+                r = spawn(["plan", case, str(checkout)] + ([update] if update else []), checkout)
                 results[(case, label)].append(r)
                 print("[%d/%d] %-10s %-6s %s" % (
                     rep + 1, args.reps, case, label,
@@ -248,7 +257,9 @@ def run_plan_study(args):
              "Each run a fresh process: imports, hp loop, extraction, re-check and figures "
              "(`pyomo-ucav plan` minus writing result.json); %d runs per case, interleaved. "
              % args.reps + ("`before`: %s, %d run(s) per case. " % (args.before, args.before_reps)
-                            if args.before else ""), ""]
+                            if args.before else "")
+             + "".join("`%s`: this code with `[solver]` %s. " % (label, update)
+                       for label, _, update in checkouts if update), ""]
     lines += plan_tables(results, args.reps)
     lines += ["", machine()]
     return lines, results
@@ -335,7 +346,8 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--child":
         what = argv[1]
-        out = child_plan(argv[2], Path(argv[3])) if what == "plan" else child_fixed(argv[2], int(argv[3]))
+        out = (child_plan(argv[2], Path(argv[3]), json.loads(argv[4]) if len(argv) > 4 else None)
+               if what == "plan" else child_fixed(argv[2], int(argv[3])))
         print(json.dumps(out))
         return 0
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -344,6 +356,8 @@ def main(argv=None):
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--before", default=None, help="another checkout to race (before/after)")
     p.add_argument("--before-reps", type=int, default=1)
+    p.add_argument("--variant", action="append", metavar="LABEL=JSON",
+                   help='plan: also run with [solver] fields replaced, e.g. warm=\'{"warm_options": {"mu_init": 1e-6}}\'')
     p.add_argument("--out", default=None, help="Markdown file (default bench/results_ucav[_scaling].md)")
     p.add_argument("--plot", default=str(ROOT / "bench" / "scaling_ucav.png"))
     p.add_argument("--formations", nargs="+", type=int, default=list(FORMATIONS),

@@ -307,7 +307,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
              options: dict | None = None, scheme: str = "LGR", initialize=None, scaling=None,
              verbose: bool = True, warm_start: str = "auto", path_tol: float | None = None,
              error_measure: str = "integrated", bounds: str = "states",
-             refine_options: dict | None = None, callback=None) -> HPResult:
+             refine_options: dict | None = None, callback=None,
+             warm_options: dict | None = None) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
     Parameters
@@ -336,6 +337,10 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         (``curvature_ratio``, ``split_multiplier``, ``overflow``, ``reduce``, ``min_width``).
     callback : ``callable(MeshIteration) -> bool`` after each successful mesh
         that did not converge; returning True stops the loop (reason ``'callback'``).
+    warm_options : solver options that replace ``options``' on the warm-started
+        meshes (every mesh after the first, unless ``warm_start='cold'``), e.g.
+        ``{'mu_init': 1e-6}``: a start near the previous optimum needs no large
+        barrier parameter (measured in ``bench/bench_ipopt.py``).
 
     Returns
     -------
@@ -365,7 +370,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         warm = _initialise(model, prev, warm_start, initialize)
         clock["initialize"] = time.perf_counter() - t_init
         t1 = time.perf_counter()
-        res = _solve(model, solver, options, scaling, warm == "full" and solver == "cyipopt")
+        opts = options if warm == "cold" or not warm_options else {**(options or {}), **warm_options}
+        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt")
         _add(clock, res.timings)
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
@@ -373,7 +379,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
             model, _ = _discretise(build, meshes, mesh, scheme, clock)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
-            res = _solve(model, solver, options, scaling, False)
+            res = _solve(model, solver, opts, scaling, False)
             _add(clock, res.timings)
         t2 = time.perf_counter()
         errors, templates = _estimate(model, build, res, templates, error_measure, bounds)

@@ -25,6 +25,7 @@ class PlanSpec:
     strategy : 'curvature' (Darby-Hager-Rao, the paper's) or 'ph'.
     max_iterations : mesh iterations at most.
     solver, options : NLP solver name and pass-through options.
+    warm_options : options replacing ``options``' on warm-started meshes.
     scheme : 'LGR' or 'LGR-flipped'.
     scaling : None, 'auto' or characteristic values by variable name.
     """
@@ -40,6 +41,7 @@ class PlanSpec:
     options: dict = field(default_factory=dict)
     scheme: str = "LGR"
     scaling: Any = None
+    warm_options: dict = field(default_factory=dict)
 
 
 def run_plan(spec: PlanSpec, verbose: bool = True):
@@ -49,4 +51,5 @@ def run_plan(spec: PlanSpec, verbose: bool = True):
     return solve_hp(spec.build, mesh=spec.mesh, tol=spec.tol, degree_range=spec.degree_range,
                     strategy=spec.strategy, max_iterations=spec.max_iterations,
                     solver=spec.solver, options=spec.options, scheme=spec.scheme,
-                    initialize=spec.initialize, scaling=spec.scaling, verbose=verbose)
+                    initialize=spec.initialize, scaling=spec.scaling, verbose=verbose,
+                    warm_options=spec.warm_options)

@@ -181,6 +181,17 @@ def test_solve_failure_keeps_last_good_solution():
     assert hp.model.component("z") is None
 
 
+def test_warm_options_apply_to_warm_meshes_only():
+    """max_iter = 0 for warm meshes: the cold first mesh solves, the second stops at once."""
+    hp = solve_hp(HS.build, tol=1e-9, max_iterations=3, initialize=HS.initialize, verbose=False,
+                  warm_options={"max_iter": 0})
+    assert hp.history[0].status == "optimal" and hp.history[0].ipopt_iterations > 0
+    assert hp.reason == "solve_failed" and hp.history[1].ipopt_iterations == 0
+    cold = solve_hp(HS.build, tol=1e-9, max_iterations=2, initialize=HS.initialize, verbose=False,
+                    warm_start="cold", warm_options={"max_iter": 0})
+    assert all(h.status == "optimal" for h in cold.history)  # no warm mesh: the options never apply
+
+
 def test_callback_stops():
     hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False,
                   callback=lambda row: True)

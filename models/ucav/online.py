@@ -168,10 +168,10 @@ class OnlineEventSpec(_Section):
 class HorizonSettings(_Section):
     """Rolling horizon (paper §4.1.1): T, l, the wall-clock budget per window, trigger spacing."""
 
-    horizon_s: float = Field(15.0, gt=0.0, le=600.0)  # T
-    execution_s: float = Field(10.0, gt=0.0, le=600.0)  # l
-    budget_s: float | None = Field(None, gt=0.0, le=3600.0)  # default: execution_s
-    check_every_s: float = Field(1.0, gt=0.0, le=60.0)
+    horizon_s: float = Field(15.0, ge=0.5, le=600.0)  # T
+    execution_s: float = Field(10.0, ge=0.1, le=600.0)  # l
+    budget_s: float | None = Field(None, ge=0.01, le=3600.0)  # default: execution_s
+    check_every_s: float = Field(1.0, ge=0.01, le=60.0)
     hold_s: float = Field(30.0, ge=0.0, le=600.0)  # plan continued past the offline end (HeldTrajectory)
 
 
@@ -180,12 +180,12 @@ class RegionSettings(_Section):
 
     standoff_km: float = Field(3.0, ge=0.0, le=50.0)  # dR_d
     compute_time_s: float | None = Field(None, ge=0.0, le=600.0)  # tau_0; default: the budget
-    target_radius_km: float | None = Field(None, gt=0.0, le=50.0)  # r_d of a target; default weapon range max
+    target_radius_km: float | None = Field(None, ge=0.01, le=50.0)  # r_d of a target; default weapon range max
     edge_margin_s: float = Field(1.0, ge=0.0, le=60.0)  # lead before the first violation
     rejoin_room_s: float = Field(15.0, ge=0.0, le=600.0)  # room after the last violation
-    min_length_s: float = Field(6.0, gt=0.0, le=600.0)
+    min_length_s: float = Field(6.0, ge=0.1, le=600.0)
     max_attempts: int = Field(2, ge=1, le=10)
-    check_step_s: float = Field(0.25, gt=0.0, le=10.0)
+    check_step_s: float = Field(0.25, ge=0.01, le=10.0)
 
 
 class WindowSettings(_Section):
@@ -193,7 +193,7 @@ class WindowSettings(_Section):
 
     node_range: tuple[Annotated[int, Field(ge=1, le=30)], Annotated[int, Field(ge=1, le=30)]] = (3, 5)
     degree: int = Field(3, ge=1, le=30)
-    interval_s: float = Field(3.0, gt=0.0, le=100.0)
+    interval_s: float = Field(3.0, ge=0.1, le=100.0)
     tol: float = Field(1e-3, gt=0.0, lt=1.0)
     max_refinements: int = Field(2, ge=0, le=20)
     rejoin: Literal["hard", "soft"] = "hard"
@@ -201,7 +201,7 @@ class WindowSettings(_Section):
     rejoin_states: list[Literal["x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu"]] = ["x", "y", "z"]
     terminal_weight: float = Field(0.01, ge=0.0, le=1e3)
     rejoin_weight: float = Field(10.0, ge=0.0, le=1e6)
-    min_phase_s: float = Field(1.0, gt=0.0, le=30.0)
+    min_phase_s: float = Field(1.0, ge=0.01, le=30.0)
     max_shift_s: float = Field(8.0, ge=0.0, le=60.0)  # |delay| of the rejoin along the plan's path
     tracking_weight: float = Field(0.1, ge=0.0, le=1e3)  # pull of the whole window towards the plan
     refine_fraction: float = Field(0.6, gt=0.0, le=1.0)  # refine only while the budget allows

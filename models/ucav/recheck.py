@@ -110,7 +110,8 @@ class RecheckReport:
             "max_control_overshoot": max(self.control_overshoot.values(), default=0.0),
         }
 
-    def violations(self, position_m=POSITION_TOL_M, node_tol=NODE_TOL, state_tol=None, path_tol=None):
+    def violations(self, position_m=POSITION_TOL_M, node_tol=NODE_TOL, state_tol=None, path_tol=None,
+                   control_tol=CONTROL_OVERSHOOT_TOL):
         """Human-readable list of the checks that fail the tolerances (empty: passed).
 
         position_m: local re-integration error; default a quarter of the 100 m zone
@@ -120,6 +121,8 @@ class RecheckReport:
             ``state_tolerance`` (STATE_BOUND_FRACTION of each range, ALTITUDE_TOL_KM for z).
         path_tol: control bounds and eq (6) terms between nodes (scaled); None = not
             checked (they are the discretisation error the hp refinement reduces).
+        control_tol: how far a control polynomial may pass its bound between nodes, as a
+            fraction of the control's range (the flown control is saturated there).
         """
         w, out = self.worst(), [f"re-integration failed: {f}" for f in self.failures]
         if w["position_error_m"] > position_m:
@@ -141,9 +144,9 @@ class RecheckReport:
         if w["start_error"] > node_tol or w["withdrawal_error_m"] > 1e3 * node_tol:
             out.append(f"boundary conditions off: {self.boundary}")
         for name, value in self.control_overshoot.items():
-            if value > CONTROL_OVERSHOOT_TOL:
+            if value > control_tol:
                 out.append(f"between nodes, the {name} interpolant passes its bound by {value:.1%} of its "
-                           f"range > {CONTROL_OVERSHOOT_TOL:.0%} (saturated in flight)")
+                           f"range > {control_tol:.1%} (saturated in flight)")
         if w["relative_motion_error_m"] > 1e-2:
             out.append(f"eq (7) disagrees with the rotated position by {w['relative_motion_error_m']:.2e} m")
         return out

@@ -87,7 +87,7 @@ class InitialState(_Section):
     v_m_s: float = Field(ge=P.SPEED_MIN_M_S, le=P.SPEED_MAX_M_S)
     gamma_deg: float = Field(ge=-89.0, le=89.0)
     psi_deg: float = Field(ge=-180.0, le=180.0)
-    m_kg: float = Field(gt=0.0, le=50000.0)
+    m_kg: float = Field(ge=100.0, le=50000.0)
     alpha_deg: float = Field(0.0, ge=-10.0, le=30.0)
     beta_deg: float = Field(0.0, ge=-20.0, le=20.0)
     mu_deg: float = Field(0.0, ge=-60.0, le=60.0)
@@ -131,12 +131,12 @@ class ThreatType(_Section):
     """Parameters of one threat type (ref §2.2-2.5; defaults in `parameters.THREAT_TYPES`)."""
 
     kind: Literal["radar", "sam"]
-    zone_radius_km: float = Field(gt=0.0, le=50.0)
-    r50_km: float | None = Field(None, gt=0.0, le=50.0)  # radar only
+    zone_radius_km: float = Field(ge=0.1, le=50.0)
+    r50_km: float | None = Field(None, ge=0.1, le=50.0)  # radar only
     exponent_c1: float = Field(P.RADAR_EXPONENT_C1, ge=0.5, le=10.0)
     p_max: float = Field(P.SAM_P_MAX, ge=0.0, le=1.0)
-    width_km: float = Field(P.SAM_WIDTH_M / 1e3, gt=0.0, le=10.0)
-    speed_scale_m_s: float = Field(P.SAM_SPEED_M_S, gt=0.0, le=5000.0)
+    width_km: float = Field(P.SAM_WIDTH_M / 1e3, ge=0.01, le=10.0)
+    speed_scale_m_s: float = Field(P.SAM_SPEED_M_S, ge=1.0, le=5000.0)
 
 
 DEFAULT_THREAT_TYPES = {
@@ -151,7 +151,7 @@ class Mission(_Section):
 
     start_time_s: float = Field(0.0, ge=0.0)
     final_time_s: tuple[float, float] = (60.0, 200.0)  # free t_f bounds, ref §3.6
-    final_time_guess_s: float = Field(100.0, gt=0.0)  # paper Table 3 (100 s)
+    final_time_guess_s: float = Field(100.0, ge=1.0)  # paper Table 3 (100 s)
     release_window_s: tuple[float, float] = (20.0, 150.0)  # ref §4
     min_event_gap_s: float = Field(0.05, gt=0.0, le=60.0)  # ref §4 (no zero-length phase)
     cruise_speed_guess_m_s: float = Field(300.0, ge=P.SPEED_MIN_M_S, le=P.SPEED_MAX_M_S)
@@ -161,14 +161,14 @@ class Mission(_Section):
 class Airframe(_Section):
     """Paper Table 2 and the eq (6) limits (values and sources in `parameters`)."""
 
-    wing_area_m2: float = Field(P.WING_AREA_M2, gt=0.0)
-    mass_min_kg: float = Field(P.MASS_MIN_KG, gt=0.0)
+    wing_area_m2: float = Field(P.WING_AREA_M2, ge=1.0)
+    mass_min_kg: float = Field(P.MASS_MIN_KG, ge=100.0)
     fuel_coeff_kg_per_n_s: float = Field(P.FUEL_COEFF_KG_PER_N_S, ge=0.0, le=1e-3)
-    thrust_scale: float = Field(P.THRUST_SCALE, gt=0.0, le=3.0)
+    thrust_scale: float = Field(P.THRUST_SCALE, ge=0.01, le=3.0)
     sideslip: Literal["coordinated", "free"] = P.SIDESLIP_MODEL  # see parameters
     side_force_slope_per_rad: float = Field(P.SIDE_FORCE_SLOPE_PER_RAD, ge=-5.0, le=0.0)
     sideslip_drag_factor: float = Field(P.SIDESLIP_DRAG_FACTOR, ge=0.0, le=5.0)
-    speed_min_m_s: float = Field(P.SPEED_MIN_M_S, gt=0.0)
+    speed_min_m_s: float = Field(P.SPEED_MIN_M_S, ge=10.0)
     speed_max_m_s: float = Field(P.SPEED_MAX_M_S, gt=0.0, le=700.0)
     altitude_max_km: float = Field(P.ALTITUDE_MAX_M / 1e3, gt=0.0, le=12.2)  # fits valid to 12.2 km
     safe_altitude_km: float = Field(P.SAFE_ALTITUDE_M / 1e3, ge=0.0, le=5.0)
@@ -178,23 +178,23 @@ class Airframe(_Section):
     alpha_max_deg: float = Field(30.0, gt=0.0, le=40.0)
     beta_max_deg: float = Field(20.0, ge=0.0, le=30.0)
     mu_max_deg: float = Field(60.0, gt=0.0, le=90.0)
-    alpha_rate_max_deg_s: float = Field(30.0, gt=0.0)
-    beta_rate_max_deg_s: float = Field(10.0, gt=0.0)
-    mu_rate_max_deg_s: float = Field(30.0, gt=0.0)
+    alpha_rate_max_deg_s: float = Field(30.0, ge=0.1)
+    beta_rate_max_deg_s: float = Field(10.0, ge=0.1)
+    mu_rate_max_deg_s: float = Field(30.0, ge=0.1)
     load_factor_min: float = Field(P.LOAD_FACTOR_MIN, ge=-10.0, le=0.0)
     load_factor_max: float = Field(P.LOAD_FACTOR_MAX, ge=1.0, le=15.0)
-    lateral_load_factor_max: float = Field(P.LATERAL_LOAD_FACTOR_MAX, gt=0.0, le=15.0)
-    pitch_rate_max_deg_s: float = Field(20.0, gt=0.0)
-    roll_rate_max_deg_s: float = Field(30.0, gt=0.0)
-    dynamic_pressure_max_kpa: float = Field(P.DYNAMIC_PRESSURE_MAX_PA / 1e3, gt=0.0)
-    mach_max: float = Field(P.MACH_MAX, gt=0.0, le=1.8)  # fits valid to Ma 1.8
+    lateral_load_factor_max: float = Field(P.LATERAL_LOAD_FACTOR_MAX, ge=0.01, le=15.0)
+    pitch_rate_max_deg_s: float = Field(20.0, ge=0.1)
+    roll_rate_max_deg_s: float = Field(30.0, ge=0.1)
+    dynamic_pressure_max_kpa: float = Field(P.DYNAMIC_PRESSURE_MAX_PA / 1e3, ge=1.0)
+    mach_max: float = Field(P.MACH_MAX, ge=0.1, le=1.8)  # fits valid to Ma 1.8
 
 
 class Weapon(_Section):
     """Weapon (paper Table 2) and its launch basket (ref §4, chosen by us)."""
 
     mass_kg: float = Field(P.WEAPON_MASS_KG, ge=0.0, le=5000.0)  # paper Table 2
-    speed_m_s: float = Field(P.WEAPON_SPEED_M_S, gt=0.0)  # paper Table 2 (not used by the model)
+    speed_m_s: float = Field(P.WEAPON_SPEED_M_S, ge=1.0)  # paper Table 2 (not used by the model)
     range_km: tuple[float, float] = (P.RELEASE_RANGE_MIN_M / 1e3, P.RELEASE_RANGE_MAX_M / 1e3)
     cone_deg: float = Field(math.degrees(P.RELEASE_CONE_RAD), gt=0.0, le=90.0)
 
@@ -202,9 +202,9 @@ class Weapon(_Section):
 class Formation(_Section):
     """R_safe (paper Table 3), an optional extra separation margin and the eq (8) smoothing width."""
 
-    safe_distance_km: float = Field(P.SAFE_DISTANCE_M / 1e3, gt=0.0, le=10.0)  # R_safe, Table 3
+    safe_distance_km: float = Field(P.SAFE_DISTANCE_M / 1e3, ge=0.01, le=10.0)  # R_safe, Table 3
     separation_margin_km: float = Field(0.0, ge=0.0, le=1.0)
-    collision_width_km: float = Field(P.COLLISION_WIDTH_M / 1e3, gt=0.0, le=1.0)
+    collision_width_km: float = Field(P.COLLISION_WIDTH_M / 1e3, ge=0.001, le=1.0)
 
 
 class ThreatModel(_Section):
@@ -228,7 +228,7 @@ class Weights(_Section):
     threat: float = Field(P.WEIGHT, ge=0.0, le=1.0)
     collision: float = Field(P.WEIGHT, ge=0.0, le=1.0)
     cooperative_time: float = Field(P.WEIGHT, ge=0.0, le=1.0)
-    time_scale_s: float = Field(P.OBJECTIVE_TIME_SCALE_S, gt=0.0)
+    time_scale_s: float = Field(P.OBJECTIVE_TIME_SCALE_S, ge=1.0)
     control_smoothing: float = Field(P.CONTROL_SMOOTHING, ge=0.0, le=1.0)  # not in the paper
 
 
@@ -255,6 +255,8 @@ class Solver(_Section):
 
     name: Literal["cyipopt", "ipopt"] = "cyipopt"
     options: dict[str, float | int | str] = {}
+    # replace ``options``' entries on the warm-started meshes of an hp run (solve_hp warm_options)
+    warm_options: dict[str, float | int | str] = {}
 
 
 class ModelSection(_Section):

@@ -12,6 +12,7 @@ the model build either.
 import copy
 import json
 import math
+import os
 import tempfile
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from .conftest import SCENARIOS
 OFFLINE = ("offline_case1", "offline_case2", "formation3")
 ONLINE = ("online_case1", "online_case2")
 BASE = {name: read_toml(SCENARIOS / f"{name}.toml") for name in OFFLINE + ONLINE}
-FUZZ = settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", 1500)), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 # ----------------------------------------------------------------------------- a TOML writer

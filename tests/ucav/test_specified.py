@@ -109,3 +109,24 @@ def test_coordinated_turns(case1_coarse):
     mu = np.concatenate([ph["mu"] for ph in sol["vehicles"]["leader"]])
     assert np.degrees(np.abs(mu)).max() > 20.0  # it turns (threat wall at the start), and by banking
     assert 0.0 < check.model_terms["control_smoothing_share"] < 0.1
+
+
+def test_saturated_controls_stay_in_their_bounds():
+    from models.ucav.recheck import PiecewisePolynomial, Saturated
+    t = np.array([0.0, 0.4, 0.8])  # a parabola through (0, 0), (0.4, 1), (0.8, 0): 1.0 at the nodes' max
+    raw = PiecewisePolynomial([0.0, 1.0], t, np.array([[0.0], [1.0], [0.0]]))
+    assert raw(0.3)[0] > 0.9 and raw(1.0)[0] < -1.0  # the polynomial leaves [0, 1] after 0.8
+    flown = Saturated(raw, [0.0], [1.0])
+    values = np.array([flown(x)[0] for x in np.linspace(0.0, 1.0, 101)])
+    assert values.min() == 0.0 and values.max() <= 1.0
+
+
+@requires_cyipopt
+@pytest.mark.solver
+def test_control_overshoot_is_reported(case1_coarse):
+    check = case1_coarse.check
+    assert set(check.control_overshoot) == {"alpha_dot", "beta_dot", "mu_dot", "delta"}
+    worst = max(check.control_overshoot.values())
+    assert worst == check.worst()["max_control_overshoot"]
+    if worst > 0.0:  # the coarse mesh's throttle polynomial passes 1 between nodes: said so
+        assert any("saturated in flight" in v for v in check.violations(control_tol=0.5 * worst))
