@@ -308,7 +308,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
              verbose: bool = True, warm_start: str = "auto", path_tol: float | None = None,
              error_measure: str = "integrated", bounds: str = "states",
              refine_options: dict | None = None, callback=None,
-             warm_options: dict | None = None) -> HPResult:
+             warm_options: dict | None = None, path_points: int = 0) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
     Parameters
@@ -341,6 +341,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         meshes (every mesh after the first, unless ``warm_start='cold'``), e.g.
         ``{'mu_init': 1e-6}``: a start near the previous optimum needs no large
         barrier parameter (measured in ``bench/bench_ipopt.py``).
+    path_points : path constraints and bounds also checked at this many points
+        inside every interval (:func:`~pyomo_ucav.error.estimate_errors`).
 
     Returns
     -------
@@ -382,7 +384,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
             res = _solve(model, solver, opts, scaling, False)
             _add(clock, res.timings)
         t2 = time.perf_counter()
-        errors, templates = _estimate(model, build, res, templates, error_measure, bounds)
+        errors, templates = _estimate(model, build, res, templates, error_measure, bounds, path_points)
         clock["error"] = time.perf_counter() - t2
         row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),
                       warm)
@@ -421,7 +423,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
     return out
 
 
-def _estimate(model, build, res, templates, measure, bounds):
+def _estimate(model, build, res, templates, measure, bounds, path_points=0):
     """``(errors, templates)``: the estimate of a solved mesh from the templates of
     the first one (built here once); ``False`` templates: the model cannot be
     templated, so every mesh uses the fine copy."""
@@ -437,7 +439,7 @@ def _estimate(model, build, res, templates, measure, bounds):
     method = "template" if templates else "copy"
     errors = estimate_errors(model, build, measure=measure, bounds=bounds,
                              trajectories=res.trajectories, method=method,
-                             templates=templates or None)
+                             templates=templates or None, path_points=path_points)
     return errors, templates
 
 

@@ -449,7 +449,7 @@ def fine_grid(grid):
         grid.lower, grid.upper, grid.scheme, snap=[float(b) for b in grid.breaks[1:-1]])
 
 
-def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
+def _estimate_set_template(ds, templates, model, trajectories, measure, bounds, path_points=0):
     """The :class:`ErrorEstimate` of one set from :class:`~pyomo_ucav.residuals.ConstraintTemplates`."""
     g_old = get_grid(ds)
     g = fine_grid(g_old)
@@ -470,7 +470,32 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
                        "its error is not estimated", key, ds.name)
     scale = {key: 1.0 + float(np.nanmax(np.abs(traj.values[key]))) for key in states}
     integrated, defect = _dynamics_errors(g, colloc, states, scale)
-    # eq 35: path rows and variable bounds at the same points
+    # eq 35: path rows and variable bounds at the same points (and, with path_points, between them)
+    worst, which = _path_worst(vals, model, ds, traj, bounds, times, ops)
+    if path_points:
+        b = np.asarray(g.breaks, dtype=float)
+        frac = np.arange(1, path_points + 1) / (path_points + 1.0)
+        extra = (b[:-1, None] + np.diff(b)[:, None] * frac[None, :]).ravel()
+        w2, h2 = _path_worst(templates.evaluate(model, trajectories, ds.name, extra, {}), model, ds, traj,
+                             bounds, extra, {})
+        times, worst, which = (np.concatenate(a) for a in ((times, extra), (worst, w2), (which, h2)))
+        k_of = np.concatenate([k_of, np.repeat(np.arange(K), path_points)])
+    path = np.zeros(K)
+    path_where = np.full(K, np.nan)
+    path_rows = [None] * K
+    for k in range(K):
+        sel = np.flatnonzero(k_of == k)
+        j = sel[int(np.argmax(worst[sel]))]
+        path[k] = worst[j]
+        if worst[j] > 0:
+            path_where[k] = (times[j] - g.lower) / (g.upper - g.lower)
+            path_rows[k] = which[j]
+    return _assemble(ds.name, g_old, g, traj, measure, integrated, defect, path, scale,
+                     path_where=path_where, path_rows=path_rows, method="template")
+
+
+def _path_worst(vals, model, ds, traj, bounds, times, ops):
+    """Per time, the largest relative violation of a path row or variable bound, and its name."""
     worst = np.zeros(times.size)
     which = np.full(times.size, "", dtype=object)
     for i, row in enumerate(vals.rows):
@@ -491,22 +516,12 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds):
             v = relative_violation(lb, ops[kind] @ np.nan_to_num(traj.values[key]), ub)
             better = v > worst
             worst, which = np.where(better, v, worst), np.where(better, key, which)
-    path = np.zeros(K)
-    path_where = np.full(K, np.nan)
-    path_rows = [None] * K
-    for k in range(K):
-        sel = np.flatnonzero(k_of == k)
-        j = sel[int(np.argmax(worst[sel]))]
-        path[k] = worst[j]
-        if worst[j] > 0:
-            path_where[k] = (times[j] - g.lower) / (g.upper - g.lower)
-            path_rows[k] = which[j]
-    return _assemble(ds.name, g_old, g, traj, measure, integrated, defect, path, scale,
-                     path_where=path_where, path_rows=path_rows, method="template")
+    return worst, which
 
 
 def estimate_errors(model, build=None, measure: str = "integrated", bounds: str = "states",
-                    trajectories=None, method: str = "auto", templates=None) -> dict:
+                    trajectories=None, method: str = "auto", templates=None,
+                    path_points: int = 0) -> dict:
     """Per-interval error estimate of a solved model, ``{set name: ErrorEstimate}``.
 
     Parameters
@@ -531,6 +546,11 @@ def estimate_errors(model, build=None, measure: str = "integrated", bounds: str 
     templates : :class:`~pyomo_ucav.residuals.ConstraintTemplates` built
         earlier from a model of the same builder (the hp driver passes the
         ones of its first mesh); built from ``model`` when omitted.
+    path_points : the path constraints and bounds are also checked at this many
+        equally spaced points inside every interval (templates only; 0, the
+        default, checks the ``N_k + 1`` points of eq 35 alone). Between the nodes
+        a polynomial can pass a limit that the ``N_k + 1`` points miss; a
+        planner that must fly its plan (online windows) checks more points.
     """
     if measure not in MEASURES:
         raise ValueError("measure must be one of %s, got %r" % (MEASURES, measure))
@@ -538,6 +558,8 @@ def estimate_errors(model, build=None, measure: str = "integrated", bounds: str 
         raise ValueError("bounds must be 'states', 'all' or 'none', got %r" % (bounds,))
     if method not in METHODS:
         raise ValueError("method must be one of %s, got %r" % (METHODS, method))
+    if int(path_points) != path_points or path_points < 0:
+        raise ValueError("path_points must be a non-negative integer, got %r" % (path_points,))
     t0 = time.perf_counter()
     trajectories = trajectories or extract_trajectories(model)
     if method != "copy":
@@ -551,10 +573,13 @@ def estimate_errors(model, build=None, measure: str = "integrated", bounds: str 
     if method == "copy":
         if build is None:
             raise ValueError("estimate_errors(method='copy') needs the model's builder")
+        if path_points:
+            logger.warning("estimate_errors: path_points needs the templates; the fine copy "
+                           "checks the N_k + 1 points only")
         out = _estimate_copy(model, build, measure, bounds, trajectories)
     else:
         out = {ds.name: _estimate_set_template(ds, templates, model, trajectories, measure,
-                                               bounds) for ds in lgr_sets(model)}
+                                               bounds, int(path_points)) for ds in lgr_sets(model)}
     elapsed = time.perf_counter() - t0
     for est in out.values():
         est.elapsed = elapsed

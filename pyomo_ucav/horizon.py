@@ -45,6 +45,8 @@ class WindowPlan:
     objective: float = float("nan")
     iterations: int | None = None
     info: dict = field(default_factory=dict)
+    reason: str = ""  # why a plan that is not ``ok`` is not (default: the solver status)
+    meshes: int | None = None  # mesh iterations it took (hp)
 
 
 class Plan:
@@ -103,6 +105,7 @@ class ReplanRecord:
     iterations: int | None
     objective: float
     reason: str = ""
+    meshes: int | None = None
 
 
 @dataclass
@@ -148,8 +151,9 @@ class RollingHorizon:
         records, events = [], []
         t = self.plan.start
         if self.verbose:
-            print("%8s %8s %8s %-12s %6s %8s %8s %s" % (
-                "t0 [s]", "t1 [s]", "exec to", "status", "iter", "wall s", "budget", "used"))
+            print("%8s %8s %8s %-22s %-12s %6s %6s %8s %8s %s" % (
+                "t0 [s]", "t1 [s]", "exec to", "trigger", "status", "meshes", "iter", "wall s",
+                "budget", "used"))
         while t < t_end:
             event = self.trigger(t, self.plan)
             if event is None:
@@ -174,7 +178,7 @@ class RollingHorizon:
         start = time.perf_counter()
         try:
             out = self.replan(event, t0, t1, state0, self.plan, self.budget, rejoin)
-            reason = "" if out.ok else "solver status %s" % out.status
+            reason = "" if out.ok else (out.reason or "solver status %s" % out.status)
         except Exception as err:  # a failed replan must not stop the formation
             logger.exception("replan of [%.2f, %.2f] raised", t0, t1)
             out, reason = WindowPlan(False, None, status="error"), "%s: %s" % (type(err).__name__, err)
@@ -190,9 +194,16 @@ class RollingHorizon:
             logger.warning("replan [%.2f, %.2f] not used (%s): previous plan continues",
                            t0, t1, reason)
         rec = ReplanRecord(event, t0, t1, executed_until, out.status, accepted, wall,
-                           self.budget, out.iterations, out.objective, reason)
+                           self.budget, out.iterations, out.objective, reason, out.meshes)
         if self.verbose:
-            print("%8.2f %8.2f %8.2f %-12s %6s %8.3f %8.2f %s" % (
-                t0, t1, executed_until, out.status, out.iterations, wall, self.budget,
+            print("%8.2f %8.2f %8.2f %-22s %-12s %6s %6s %8.3f %8.2f %s" % (
+                t0, t1, executed_until, _short(event), out.status,
+                "-" if out.meshes is None else out.meshes, out.iterations, wall, self.budget,
                 "yes" if accepted else "NO: " + reason), flush=True)
         return rec
+
+
+def _short(event, width=22) -> str:
+    """The trigger of a window, as one short column."""
+    text = str(event)
+    return text if len(text) <= width else text[:width - 1] + "~"

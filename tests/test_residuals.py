@@ -87,6 +87,24 @@ def test_path_violation_is_located_where_it_is_largest():
     assert np.isfinite(loc[1]) == (est.path[1] >= est.dynamics[1])
 
 
+def test_path_points_find_the_violation_between_the_nodes():
+    """With path_points the path error is the max of the polynomial's violation on a dense grid."""
+    m, res = solved(BD.build, {"t": pu.Mesh.uniform(4, 4)}, initialize=BD.initialize)
+    base = estimate_errors(m, method="template", trajectories=res.trajectories)["t"]
+    dense = estimate_errors(m, method="template", trajectories=res.trajectories, path_points=200)["t"]
+    g = pu.get_grid(m.t)
+    for k in range(4):
+        a, b = g.breaks[k], g.breaks[k + 1]
+        tt = np.linspace(a, b, 2001)[1:-1]
+        true = max(0.0, (res.trajectory.evaluate("x", tt).max() - 1 / 9) / (1 + 1 / 9))
+        assert dense.path[k] >= base.path[k] - 1e-15  # a superset of the points
+        assert dense.path[k] == pytest.approx(true, rel=1e-3, abs=1e-12)
+    assert dense.path[1] > base.path[1]  # the N + 1 points miss the peak
+    np.testing.assert_array_equal(dense.dynamics, base.dynamics)  # eq 34 is unchanged
+    with pytest.raises(ValueError, match="path_points"):
+        estimate_errors(m, method="template", trajectories=res.trajectories, path_points=-1)
+
+
 def test_templates_are_reused_on_another_mesh():
     m1, r1 = solved(BD.build, {"t": pu.Mesh.uniform(4, 4)}, initialize=BD.initialize)
     templates = ConstraintTemplates(m1)

@@ -77,10 +77,18 @@ window is dropped with the plan it belonged to.  The commanded time ``t_ic``
 (eq 9) stays for the offline scenario's assignments; new ones have none.
 
 The window NLP is small (``window.interval_s`` per interval, degree 3 to
-start); hp refinements (at most ``window.max_refinements``) only while the
-next one is predicted to fit in ``window.refine_fraction`` of the budget;
-IPOPT's ``max_wall_time`` is the budget.  The engine rejects a window that
-fails or is later than its budget, and the previous plan continues.
+start); hp refinements (at most ``window.max_refinements``) while the error
+estimate, which also checks the path constraints and every bound at
+``window.path_points`` points inside each interval, exceeds ``window.tol``:
+the meshes depend on the problem alone, never on the wall clock, so the same
+scenario flies the same trajectory on every run.  The wall clock is the
+deadline only: IPOPT's ``max_wall_time`` and the engine's budget check.  A
+window is used only if it flies: its error estimate at most ``window.accept_tol``
+(ten times the refinement's ``tol`` by default) and `flycheck.fly_check` passed
+(its controls, saturated at their bounds, flown through the specified eqs 1-2
+stay within 25 m of its path; bounds, the specified eq (6) envelope, zones and
+separation hold on a 0.05 s grid); one that fails, is late or does not fly is
+not used and the previous plan continues, logged.
 
 **After the region** (`OnlinePlanner.settle`): behind an accepted last window
 the formation flies the plan it rejoined, each member shifted by its delay,
@@ -112,6 +120,7 @@ from pydantic import Field, ValidationError
 from . import formation, threats as thr
 from . import objective as obj_terms
 from .guess import set_derivatives_from_rates
+from .flycheck import ENVELOPE_TOL, fly_check
 from .mathops import NUMPY
 from .model import build_model
 from .scenario import (Name, Scenario, ScenarioError, _Section, describe_error, load_scenario,
@@ -204,7 +213,13 @@ class WindowSettings(_Section):
     min_phase_s: float = Field(1.0, ge=0.01, le=30.0)
     max_shift_s: float = Field(8.0, ge=0.0, le=60.0)  # |delay| of the rejoin along the plan's path
     tracking_weight: float = Field(0.1, ge=0.0, le=1e3)  # pull of the whole window towards the plan
-    refine_fraction: float = Field(0.6, gt=0.0, le=1.0)  # refine only while the budget allows
+    # the hp estimate also checks the path constraints and bounds at this many points inside
+    # every interval, so that the refinement sees what the fly check will see
+    path_points: int = Field(8, ge=0, le=100)
+    fly_tolerance: float = Field(ENVELOPE_TOL, ge=0.0, le=1.0)  # envelope excess a flown plan may have
+    # a window is used only if its error estimate is at most this (refinement aims at tol) and it
+    # flies (flycheck): its controls through the specified dynamics stay within 25 m of its path
+    accept_tol: float = Field(1e-2, gt=0.0, lt=1.0)
     solver_options: dict[str, float | int | str] = {}
 
 
@@ -344,10 +359,17 @@ class PiecewiseTrajectory:
     values, controls through their ``N_k`` collocation values (paper eqs
     26-27); a time on a phase boundary (a release) belongs to the later phase.
     ``releases``: ``[{"time", "vehicle", "target", "target_km"}]``.
+    ``control_bounds`` ({control: (lower, upper)}, model units): the controls are
+    flown saturated at them (the polynomial may pass a bound between its nodes).
+    After the last collocated node of a phase (LGR leaves the phase's end point
+    without a control) the control is held there, not extrapolated.
     """
 
-    def __init__(self, solution, target_positions, label=""):
+    def __init__(self, solution, target_positions, label="", control_bounds=None):
         self.label = label
+        cb = control_bounds or {}
+        self._u_lo = np.array([cb.get(c, (-np.inf, np.inf))[0] for c in CONTROLS], float)
+        self._u_hi = np.array([cb.get(c, (-np.inf, np.inf))[1] for c in CONTROLS], float)
         self.vehicles = list(solution["vehicles"])
         phases = solution["phases"]
         self.phase_t0 = np.array([ph["t0"] for ph in phases], float)
@@ -360,7 +382,7 @@ class PiecewiseTrajectory:
                 xs = np.column_stack([np.asarray(ph[s], float) for s in STATES])
                 us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
                 self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True),
-                                     _Lagrange(ph["breaks"], t, us, mask, False))
+                                     _Lagrange(ph["breaks"], t, us, mask, False), float(t[mask].max()))
         self.releases = [{"time": float(r["time"]), "vehicle": r["vehicle"], "target": r["target"],
                           "target_km": tuple(float(c) for c in target_positions[r["target"]])}
                          for r in solution["releases"]]
@@ -378,8 +400,8 @@ class PiecewiseTrajectory:
         for p in np.unique(p_of):
             sel = p_of == p
             for v in self.vehicles:
-                xs, us = self.pieces[v, p]
-                xv, uv = xs(t[sel]), us(t[sel])
+                xs, us, last = self.pieces[v, p]
+                xv, uv = xs(t[sel]), np.clip(us(np.minimum(t[sel], last)), self._u_lo, self._u_hi)
                 for j, s in enumerate(STATES):
                     out[f"{v}.{s}"][sel] = xv[:, j]
                 for j, c in enumerate(CONTROLS):
@@ -460,7 +482,8 @@ class ShiftedTrajectory:
 
 def offline_trajectory(solution, scenario):
     """The offline plan's trajectory (from `solution.extract` or the ``model.solution`` of a result file)."""
-    return PiecewiseTrajectory(solution, {t.name: t.position_km for t in scenario.targets}, "offline")
+    return PiecewiseTrajectory(solution, {t.name: t.position_km for t in scenario.targets}, "offline",
+                               control_bounds=bounds(scenario))
 
 
 def _owner(plan, t):
@@ -632,6 +655,9 @@ class Event:
     def __repr__(self):
         return "Event(t=%.1f, %s)" % (self.time, ", ".join(
             f"{c.kind} {c.name} for {c.vehicle}" for c in self.causes))
+
+    def __str__(self):
+        return "%.1f s %s" % (self.time, ",".join(sorted({c.name for c in self.causes})))
 
 
 class OnlinePlanner:
@@ -829,24 +855,17 @@ class OnlinePlanner:
                   for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
         options = {**self.base.solver.options, **w.solver_options,
                    "max_wall_time": float(max(budget - (time.perf_counter() - start), 0.5))}
-        history = []
-
-        def stop_if_late(row):
-            history.append(row)
-            spent = time.perf_counter() - start
-            last = row.build_time + row.solve_time + row.error_time
-            # a refined mesh has had 2.4-3.4 times the points (and the cost) of the one before
-            return spent + 3.0 * last > w.refine_fraction * budget
-
+        # meshes decided by the error and the refinement budget alone (deterministic); the wall
+        # clock only enforces the deadline (IPOPT's max_wall_time, and the engine's budget check)
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, tol=w.tol, degree_range=tuple(w.node_range),
                                  strategy="curvature", max_iterations=w.max_refinements + 1,
                                  solver=self.base.solver.name, options=options, initialize=guess,
-                                 verbose=False, callback=stop_if_late)
+                                 verbose=False, path_points=w.path_points)
         res = hp.result
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
                 "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
                               "commanded_time_s": a.commanded_time_s, "guess_s": tg} for v, a, tg in releases],
-                "standoff_skipped": skipped, "hp_reason": hp.reason,
+                "standoff_skipped": skipped, "hp_reason": hp.reason, "meshes": len(hp.history),
                 "mesh_history": [{"iteration": h.iteration, "points": h.n_collocation,
                                   "variables": h.n_variables, "constraints": h.n_constraints,
                                   "status": h.status, "max_error": h.max_error, "max_dynamics": h.max_dynamics,
@@ -856,19 +875,36 @@ class OnlinePlanner:
                 "state0": x0, "reference": ref_traj, "reference_label": getattr(ref_traj, "label", ""),
                 "reference_fit_error": ref["fit_error"], "shift_range_s": ref["range"]})
         iterations = sum(h.ipopt_iterations or 0 for h in hp.history)
+        meshes_used = len(hp.history)
         if res is None or not res.ok:
             info["wall_s"] = time.perf_counter() - start
             return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
-                                         iterations=iterations, info=info)
+                                         iterations=iterations, info=info, meshes=meshes_used)
         sol = extract(hp.model, wscn)
-        traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0)
+        traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
+        # used only if it flies: mesh error within tolerance, bounds and eq (6) between the nodes
+        fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance)
+        info["fly_check"] = {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
+                             "position_departure_m": fly.position_departure_m,
+                             "min_zone_clearance_km": fly.min_zone_clearance_km,
+                             "min_separation_km": fly.min_separation_km}
+        why = []
+        err = hp.history[-1].max_error
+        if not err <= w.accept_tol:
+            why.append("mesh error %.2e > window.accept_tol %g after %d meshes" % (err, w.accept_tol,
+                                                                                 meshes_used))
+        why += fly.failures
+        if why:
+            info["wall_s"] = time.perf_counter() - start
+            return pyomo_ucav.WindowPlan(False, None, status=res.status, iterations=iterations, info=info,
+                                         reason="does not fly: " + "; ".join(why), meshes=meshes_used)
         info.update(objective=sol["objective"], nlp_objective=res.objective,
                     terminal_cost=pyo.value(hp.model.window_terminal),
                     shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
                     solution=sol, release_result=sol["releases"], trajectory=traj)
         info["wall_s"] = time.perf_counter() - start
         return pyomo_ucav.WindowPlan(True, traj, status=res.status, objective=res.objective,
-                                     iterations=iterations, info=info)
+                                     iterations=iterations, info=info, meshes=meshes_used)
 
     # ------------------------------------------------------------------ the loop
     def run(self, verbose=True):
@@ -1296,6 +1332,11 @@ def executed_checks(planner, res, dt=0.05):
     out["assignments_met"] = {v: (a is None or any(_matches(r, a) for r in flown))
                               for v, a in sit.assignments.items()}
     out["objective"] = executed_objective(planner, t, vals, flown, sit)
+    # bounds and the specified eq (6) envelope on the same grid (the windows were checked as flown)
+    fly = fly_check(plan, base, plan.start, mission_end, threats=sit.threats, dt=dt, integrate=False)
+    out["envelope_excess"] = fly.excess
+    out["envelope_where"] = fly.where
+    out["envelope_failures"] = [f for f in fly.failures if "zone" not in f and "separation" not in f]
     return out
 
 

@@ -19,8 +19,10 @@ from scipy.optimize import fsolve
 
 from models.ucav import ScenarioError, load_scenario, scenario_from_dict, vehicle
 from models.ucav.mathops import NUMPY
+from models.ucav.flycheck import fly_check
 from models.ucav.online import (OnlinePlanner, OnlineScenario, PiecewiseTrajectory, check_online,
-                                load_online, plan_releases, replanning_region, run_online)
+                                load_online, mission_end_time, plan_releases, replanning_region,
+                                run_online)
 from models.ucav.variables import STATES, si_scale
 
 from .conftest import SCENARIOS, requires_cyipopt
@@ -211,6 +213,10 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
     sep = np.sqrt(sum((vals[f"leader.{k}"] - vals[f"follower.{k}"]) ** 2 for k in "xyz"))
     assert sep.min() >= base.formation.safe_distance_km
     assert_windows_continuous(pl.plan, res.records)
+    for w in pl.windows:  # every used window flew: its controls through eqs 1-2 stay on its path
+        assert w["fly_check"]["ok"] and max(w["fly_check"]["position_departure_m"].values()) < 25.0
+    fly = fly_check(pl.plan, base, pl.plan.start, mission_end_time(pl.plan), integrate=False)
+    assert fly.failures == [], fly.failures  # bounds and the specified envelope between the nodes
     # at the region's end: back on the plan's path (positions equal, the other states close)
     t_e = res.records[-1].t1
     a, b = pl.plan(np.array([t_e - 1e-7])), pl.plan(np.array([t_e]))
@@ -219,6 +225,21 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
         assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 1.0
         assert abs(np.degrees(a[f"{v}.psi"][0] - b[f"{v}.psi"][0])) < 1.0
     print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records])
+
+
+@requires_cyipopt
+@pytest.mark.solver
+def test_same_scenario_flies_the_same_trajectory(synthetic):
+    """Meshes per window depend on the error alone, not the wall clock: two runs, one trajectory."""
+    base, sol = synthetic
+    runs = [planner_for(base, sol, synthetic_spec(base)) for _ in range(2)]
+    for pl in runs:
+        pl.run(verbose=False)
+    assert [len(w["mesh_history"]) for w in runs[0].windows] == [len(w["mesh_history"]) for w in runs[1].windows]
+    t = np.linspace(runs[0].plan.start, mission_end_time(runs[0].plan), 2001)
+    a, b = runs[0].plan(t), runs[1].plan(t)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
 # ----------------------------------------------------------------------------- the paper's online cases
@@ -247,6 +268,7 @@ def _check_case(out, new_threat, n_releases):
         for v in scn.vehicle_names:
             assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 5.0
     assert all(out.checks["assignments_met"].values())
+    assert out.checks["envelope_failures"] == [], out.checks["envelope_excess"]
     assert max(out.checks["withdrawal_error_m"].values()) < 1.0
     assert len(plan_releases(plan)) == n_releases
     doc = json.loads((out.out_dir / "result.json").read_text())

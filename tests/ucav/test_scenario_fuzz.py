@@ -106,8 +106,9 @@ def mutated(draw, names):
         elif op == "empty" and isinstance(parent[key], (list, dict)):
             parent[key] = type(parent[key])()
         elif op == "onto":  # a threat or target moved onto a start point or another threat
-            points = [tuple(t["position_km"][:2]) for t in doc.get("threats", []) if isinstance(t, dict)
-                      and isinstance(t.get("position_km"), list)]
+            threats = doc.get("threats", [])
+            points = [tuple(t["position_km"][:2]) for t in (threats if isinstance(threats, list) else [])
+                      if isinstance(t, dict) and isinstance(t.get("position_km"), list)]
             for where in POSITIONS:
                 try:
                     p = _get(doc, where)

@@ -1,0 +1,165 @@
+"""Does a plan fly?  Bounds and the eq (6) envelope on a fine time grid, with the specified physics.
+
+A plan (any ``t -> {"vehicle.var": model-unit values}``, `online.PiecewiseTrajectory`
+and the spliced `pyomo_ucav.horizon.Plan` among them) is sampled every ``dt``
+seconds on [t0, t1), between the nodes as well as at them.  Its controls are what the
+actuators fly: saturated at their Table 2 bounds (`PiecewiseTrajectory` clips
+them).  On that grid:
+
+* every state bound of Table 2 (model units; altitude to ``ALTITUDE_TOL_KM``,
+  the others to ``STATE_TOL_FRACTION`` of their range);
+* every eq (6) limit as the reference note specifies it (`specified.envelope`,
+  not the model's code), to ``ENVELOPE_TOL`` in the scaled units both use (rates
+  over their limit, load factor in g, q over q_max, C_L - C_L,max, Mach);
+* the hemisphere of every known threat (slant range > R_zone) and the pairwise
+  separation (>= R_safe);
+* the flight itself: eqs (1)-(2) as specified, integrated with `scipy.integrate.solve_ivp`
+  (DOP853) from the plan's state at ``t0`` with its saturated controls, may depart from
+  the plan's positions by at most ``position_tol_m`` over the window
+  (``integrate=True``).
+
+`fly_check` returns a `FlyReport`; an online window is used only if its report
+is ``ok`` (`online.OnlinePlanner`), and the executed trajectory of an online run
+is reported the same way (`online.executed_checks`).
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from . import specified
+from .variables import CONTROLS, STATES, bounds, si_scale
+
+POSITION_TOL_M = 25.0  # a quarter of the 100 m zone margin (as recheck.POSITION_TOL_M)
+ENVELOPE_TOL = 0.01  # scaled eq (6) units: 1 % of a rate limit, 0.01 g, 1 % of q_max, 0.01 in C_L or Mach
+STATE_TOL_FRACTION = 0.01  # of a state's range (as recheck.STATE_BOUND_FRACTION)
+ALTITUDE_TOL_KM = 0.02  # 20 m below H_safe = 200 m (as recheck.ALTITUDE_TOL_KM)
+GRID_STEP_S = 0.05
+CONTROL_SAMPLE_S = 0.001
+
+
+@dataclass
+class FlyReport:
+    """Worst excess beyond each limit on the grid (0: within), and what failed its tolerance."""
+
+    t0: float
+    t1: float
+    dt: float
+    excess: dict = field(default_factory=dict)
+    where: dict = field(default_factory=dict)  # limit -> (time s, vehicle) of its worst excess
+    min_zone_clearance_km: float = math.inf
+    min_separation_km: float = math.inf
+    position_departure_m: dict = field(default_factory=dict)  # vehicle -> max |integrated - plan|
+    failures: list = field(default_factory=list)
+
+    @property
+    def ok(self):
+        return not self.failures
+
+    def summary(self):
+        """One line: the failures, or the largest excess."""
+        if self.failures:
+            return "; ".join(self.failures)
+        name = max(self.excess, key=self.excess.get, default=None)
+        return "flies (largest excess %s %.2e)" % (name, self.excess[name]) if name else "flies"
+
+
+def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=ENVELOPE_TOL,
+              integrate=True, position_tol_m=POSITION_TOL_M):
+    """`FlyReport` of ``plan`` over [t0, t1) for the formation of ``scenario`` (see module doc).
+
+    ``threats``: objects with ``position_km`` (x, y) and ``zone_radius_km``
+    (the known threats; default the scenario's own).  ``integrate``: also fly
+    the controls through the specified dynamics (a plan's own segments only:
+    a spliced plan jumps where its owner changes).
+    """
+    # [t0, t1): the plan owns its window up to, not including, t1 (the next segment flies t1)
+    t = np.append(np.arange(t0, t1, dt), t1 - 1e-6 * max(dt, t1 - t0)) if t1 > t0 else np.array([t0])
+    vals = plan(t)
+    rep = FlyReport(t0, t1, dt)
+    lim = bounds(scenario)
+    a = scenario.airframe
+    wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
+    sites = list(threats) or [_Site(th.position_km, scenario.threat_types[th.type].zone_radius_km)
+                              for th in scenario.threats]
+    tol = {s: STATE_TOL_FRACTION * (hi - lo) for s, (lo, hi) in lim.items() if s in STATES}
+    tol["z"] = ALTITUDE_TOL_KM
+    names = scenario.vehicle_names
+    for v in names:
+        s = {k: vals[f"{v}.{k}"] * si_scale(k) for k in STATES}
+        u = {c: vals[f"{v}.{c}"] * si_scale(c) for c in CONTROLS}
+        for k in STATES + CONTROLS:
+            lo, hi = lim[k]
+            x = vals[f"{v}.{k}"]
+            _worse(rep, k, np.maximum(lo - x, x - hi), t, v)
+        for term, (value, lo, hi) in specified.envelope(s, u, a, wind, wind_rate).items():
+            over = np.zeros_like(t)
+            if lo is not None:
+                over = np.maximum(over, lo - value)
+            if hi is not None:
+                over = np.maximum(over, value - hi)
+            _worse(rep, term, over, t, v)
+        for site in sites:
+            d = np.sqrt((s["x"] / 1e3 - site.position_km[0]) ** 2 + (s["y"] / 1e3 - site.position_km[1]) ** 2
+                        + (s["z"] / 1e3) ** 2)
+            rep.min_zone_clearance_km = min(rep.min_zone_clearance_km, float((d - site.zone_radius_km).min()))
+    for i, v in enumerate(names):
+        for w in names[i + 1:]:
+            d = np.sqrt(sum((vals[f"{v}.{k}"] - vals[f"{w}.{k}"]) ** 2 for k in "xyz"))
+            rep.min_separation_km = min(rep.min_separation_km, float(d.min()))
+    if integrate and t1 > t0:
+        for v in names:
+            rep.position_departure_m[v] = _departure_m(plan, scenario, v, t, vals)
+            if rep.position_departure_m[v] > position_tol_m:
+                rep.failures.append("flown with its controls, %s departs from the plan by %.1f m > %g m"
+                                    % (v, rep.position_departure_m[v], position_tol_m))
+    for name in sorted(rep.excess):
+        limit = tol.get(name, 1e-9) if name in STATES + CONTROLS else envelope_tol
+        if rep.excess[name] > limit:
+            when, who = rep.where[name]
+            rep.failures.append("%s exceeded by %.3g at t = %.2f s (%s; tolerance %g)"
+                                % (name, rep.excess[name], when, who, limit))
+    if rep.min_zone_clearance_km <= 0.0:
+        rep.failures.append("inside a threat zone by %.3f km" % -rep.min_zone_clearance_km)
+    if rep.min_separation_km < scenario.formation.safe_distance_km:
+        rep.failures.append("separation %.3f km < R_safe %g km"
+                            % (rep.min_separation_km, scenario.formation.safe_distance_km))
+    return rep
+
+
+def _departure_m(plan, scenario, vehicle, t, vals):
+    """Max distance [m] between ``plan``'s positions and its controls flown through `specified.rates`."""
+    a = scenario.airframe
+    wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
+    y0 = [vals[f"{vehicle}.{k}"][0] * si_scale(k) for k in STATES]
+    # the controls sampled once every CONTROL_SAMPLE_S and interpolated linearly (at 10 ms the
+    # departure of a window read 15 m where exact evaluation gives 1.3 m, at 1 ms 1.5 m; calling
+    # the plan at every step instead costs 10x the flight)
+    tc = np.append(np.arange(t[0], t[-1], CONTROL_SAMPLE_S), t[-1])
+    uc = plan(tc)
+    table = [(c, uc[f"{vehicle}.{c}"] * si_scale(c)) for c in CONTROLS]
+
+    def rhs(tq, y):
+        r, _ = specified.rates(dict(zip(STATES, y)), {c: float(np.interp(tq, tc, col)) for c, col in table},
+                               a, wind, wind_rate)
+        return [r[k] for k in STATES]
+    sol = solve_ivp(rhs, (t[0], t[-1]), y0, method="DOP853", rtol=1e-8, atol=1e-8, t_eval=t)
+    if not sol.success:
+        return math.inf
+    planned = np.array([vals[f"{vehicle}.{k}"] * 1e3 for k in "xyz"])
+    return float(np.max(np.linalg.norm(sol.y[:3] - planned[:, :sol.y.shape[1]], axis=0)))
+
+
+@dataclass(frozen=True)
+class _Site:
+    position_km: tuple
+    zone_radius_km: float
+
+
+def _worse(rep, name, over, t, vehicle):
+    j = int(np.argmax(over))
+    value = max(float(over[j]), 0.0)
+    if value > rep.excess.get(name, -1.0):
+        rep.excess[name] = value
+        rep.where[name] = (float(t[j]), vehicle)
