@@ -17,6 +17,19 @@ protocol*):
 ``report(hp_result, scenario, out_dir) -> dict``
     write the figures into ``out_dir`` and return the model's part of the
     result document (trajectories with units, objective terms, re-checks).
+
+``pyomo-ucav online ONLINE.toml --out DIR`` runs online replanning: the model
+module is the one the online file names in ``[model] module``, or else the one
+of the offline scenario its ``offline`` key names.  The module provides (the
+*online protocol*):
+
+``load_online(path)``
+    parse and validate the online file (and the offline one it names); raise
+    an exception whose message names the file, the field and the allowed range.
+``run_online(path, out_dir=..., verbose=...) -> result``
+    plan offline if needed, fly the rolling horizon (one progress line per
+    window), write ``DIR/result.json`` and the figures; ``result.ok`` says
+    whether the flown mission broke no check, ``result.failures`` what it broke.
 """
 from __future__ import annotations
 
@@ -39,16 +52,41 @@ class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
-def load_model_module(scenario_path: Path):
-    """Import the module named by ``[model] module`` of a scenario file."""
+PLAN_PROTOCOL = ("plan", ("load_scenario", "plan_spec", "report"))
+ONLINE_PROTOCOL = ("online", ("load_online", "run_online"))
+
+
+def _read(path: Path) -> dict:
     try:
-        with open(scenario_path, "rb") as fh:
-            doc = tomllib.load(fh)
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
     except FileNotFoundError:
-        raise CLIError("%s: no such scenario file" % scenario_path) from None
+        raise CLIError("%s: no such scenario file" % path) from None
+    except IsADirectoryError:
+        raise CLIError("%s: is a directory, not a scenario file" % path) from None
     except tomllib.TOMLDecodeError as err:
-        raise CLIError("%s: not valid TOML: %s" % (scenario_path, err)) from None
-    name = doc.get("model", {}).get("module")
+        raise CLIError("%s: not valid TOML: %s" % (path, err)) from None
+
+
+def load_model_module(scenario_path: Path, protocol=PLAN_PROTOCOL, follow: str | None = None):
+    """Import the module named by ``[model] module`` of a scenario file.
+
+    ``follow``: a key of the file naming another scenario file (relative to it)
+    whose ``[model] module`` is used when this one has none (an online file and
+    its ``offline`` scenario). ``protocol``: (name, the functions the module must have).
+    """
+    doc = _read(scenario_path)
+    model = doc.get("model", {})
+    name = model.get("module") if isinstance(model, dict) else None
+    if not name and follow and isinstance(doc.get(follow), str):
+        other = scenario_path.parent / doc[follow]
+        if not other.is_file():
+            raise CLIError("%s: %s: scenario file %r not found (looked for %s)"
+                           % (scenario_path, follow, doc[follow], other))
+        model = _read(other).get("model", {})
+        name = model.get("module") if isinstance(model, dict) else None
+        if isinstance(name, str) and name.endswith(".py"):
+            name = str((other.parent / name).resolve())
     if not isinstance(name, str) or not name:
         raise CLIError("%s: field 'model.module' is missing (a module such as "
                        "'models.ucav' or a path to a .py file)" % scenario_path)
@@ -66,10 +104,10 @@ def load_model_module(scenario_path: Path):
         module = importlib.import_module(name)
     except ImportError as err:
         raise CLIError("%s: cannot import model.module %r: %s" % (scenario_path, name, err)) from None
-    missing = [f for f in ("load_scenario", "plan_spec", "report") if not hasattr(module, f)]
+    kind, functions = protocol
+    missing = [f for f in functions if not hasattr(module, f)]
     if missing:
-        raise CLIError("model module %r lacks the plan protocol functions %s"
-                       % (name, ", ".join(missing)))
+        raise CLIError("model module %r lacks the %s protocol functions %s" % (name, kind, ", ".join(missing)))
     return module
 
 
@@ -125,15 +163,36 @@ def cmd_plan(args) -> int:
     return 0
 
 
+def cmd_online(args) -> int:
+    path = Path(args.scenario)
+    module = load_model_module(path, ONLINE_PROTOCOL, follow="offline")
+    try:
+        module.load_online(path)
+    except Exception as err:  # the model's validation error, shown as is
+        raise CLIError(str(err)) from None
+    out = module.run_online(path, out_dir=Path(args.out), verbose=not args.quiet)
+    if out.ok:
+        return 0
+    print("pyomo-ucav: the flown mission breaks %d check(s): %s (written to %s)"
+          % (len(out.failures), "; ".join(out.failures), Path(args.out) / "result.json"), file=sys.stderr)
+    return 1
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="pyomo-ucav", description="Plan trajectories for a scenario file with the hp-adaptive LGR planner.")
+        prog="pyomo-ucav", description="Plan trajectories for a scenario file with the hp-adaptive LGR "
+        "planner, offline (plan) or online (online).")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("plan", help="plan trajectories for a scenario file")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--out", default="runs/plan", help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress table")
     p.set_defaults(func=cmd_plan)
+    o = sub.add_parser("online", help="online replanning (rolling horizon) for an online scenario file")
+    o.add_argument("scenario", help="online scenario TOML file (names its offline scenario)")
+    o.add_argument("--out", default="runs/online", help="output directory")
+    o.add_argument("--quiet", action="store_true", help="no progress lines")
+    o.set_defaults(func=cmd_online)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     previous = signal.signal(signal.SIGTERM, _terminated)

@@ -165,8 +165,12 @@ class RollingHorizon:
             logger.info("event %r at t=%.2f: replanning region [%.2f, %.2f]", event, t, t_s, t_e)
             w0 = t_s
             while w0 < t_e - 1e-9:
-                # the last window ends on the region's end and rejoins the plan there
+                # the last window ends on the region's end and rejoins the plan there; a
+                # remainder shorter than T - l is folded into the window before it (a last
+                # window of a few seconds cannot get back onto the plan)
                 w1 = min(w0 + self.horizon, t_e)
+                if 0.0 < t_e - w1 < self.horizon - self.execution:
+                    w1 = t_e
                 ex = w1 if w1 >= t_e else w0 + self.execution
                 records.append(self._window(event, w0, w1, ex, rejoin=w1 >= t_e))
                 w0 = ex

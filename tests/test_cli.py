@@ -49,6 +49,29 @@ def test_bad_scenarios_get_one_clear_line(tmp_path, monkeypatch, capsys, body, m
     assert not (tmp_path / "run" / "result.json").exists()
 
 
+@pytest.mark.parametrize("edit, message", [
+    (("horizon_s = 15.0", "horizon_s = -1.0"), "horizon.horizon_s: value -1.0 is out of range"),
+    (("time_s = 10.0 ", "time_s = 500.0 "), "events[0].time_s: value 500.0 is out of range; allowed: inside the mission"),
+    (("[window]", "[window]\nnodes = 4"), "window.nodes: unknown key 'nodes'"),
+    (('offline = "offline_case1.toml"', 'offline = "nowhere.toml"'), "offline: scenario file 'nowhere.toml' not found"),
+])
+def test_bad_online_scenarios_get_one_clear_line(tmp_path, capsys, edit, message):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "models" / "scenarios"
+    text = (root / "online_case1.toml").read_text().replace(
+        'offline = "offline_case1.toml"', 'offline = "%s"' % (root / "offline_case1.toml"))
+    if edit[0].startswith("offline"):
+        text = (root / "online_case1.toml").read_text()
+    assert edit[0] in text
+    path = tmp_path / "online.toml"
+    path.write_text(text.replace(edit[0], edit[1]))
+    assert cli.main(["online", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(path) in err and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
 def test_missing_file(tmp_path, capsys):
     assert cli.main(["plan", str(tmp_path / "nope.toml")]) == 2
     assert "no such scenario file" in capsys.readouterr().err

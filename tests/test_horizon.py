@@ -55,6 +55,21 @@ def test_windows_cover_region_and_last_one_rejoins():
     assert plan(45.0)["y"][0] == pytest.approx(plan(44.999999)["y"][0], abs=1e-6)
 
 
+def test_a_short_remainder_is_folded_into_the_last_window():
+    seen = []
+
+    def rec(event, t0, t1, state0, plan, budget, rejoin):
+        seen.append((t0, t1, rejoin))
+        return detour(event, t0, t1, state0, plan, budget, rejoin)
+
+    plan = Plan(0.0, 60.0, offline)
+    rh = RollingHorizon(plan, lambda t, p: "threat" if 10 <= t < 11 else None, lambda ev, t, p: (25.0, 41.5),
+                        rec, horizon=15.0, execution=10.0, verbose=False)
+    rh.run()
+    # 25 + 15 = 40 leaves 1.5 s < T - l = 5 s: the first window runs to the region's end and rejoins
+    assert seen == [(25.0, 41.5, True)]
+
+
 def test_failed_or_late_or_raising_replans_keep_previous_plan(caplog):
     calls = []
 

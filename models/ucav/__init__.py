@@ -13,11 +13,13 @@ Typical use::
     plot_all(sol, scn, "figures")  # the paper's Figs 7-14
 
 or ``python -m models.ucav SCENARIO.toml --out DIR`` (fixed mesh) and
-``pyomo-ucav plan SCENARIO.toml --out DIR`` (hp-adaptive, via `plan_spec`/`report`).
+``pyomo-ucav plan SCENARIO.toml --out DIR`` (hp-adaptive, via `plan_spec`/`report`) and
+``pyomo-ucav online ONLINE.toml --out DIR`` (rolling horizon, via `load_online`/`run_online`).
 """
 from .guess import initialize
 from .model import build_model
 from .plots import plot_all
+from .online import load_online, run_online
 from .protocol import plan_spec, report
 from .recheck import RecheckReport, recheck
 from .run import run_scenario
@@ -27,4 +29,5 @@ from .transcribe import SolveSummary, discretize, solve
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "scenario_from_dict", "build_model",
            "discretize", "initialize", "solve", "SolveSummary", "extract", "relative_motion",
-           "recheck", "RecheckReport", "plot_all", "run_scenario", "plan_spec", "report"]
+           "recheck", "RecheckReport", "plot_all", "run_scenario", "plan_spec", "report",
+           "load_online", "run_online"]

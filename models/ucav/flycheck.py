@@ -9,14 +9,13 @@ them).  On that grid:
 * every state bound of Table 2 (model units; altitude to ``ALTITUDE_TOL_KM``,
   the others to ``STATE_TOL_FRACTION`` of their range);
 * every eq (6) limit as the reference note specifies it (`specified.envelope`,
-  not the model's code), to ``ENVELOPE_TOL`` in the scaled units both use (rates
-  over their limit, load factor in g, q over q_max, C_L - C_L,max, Mach);
+  not the model's code), to ``ENVELOPE_TOL`` in scaled units (rates over their
+  limit, load factor over n_max, q over q_max; C_L - C_L,max and Mach as they are);
 * the hemisphere of every known threat (slant range > R_zone) and the pairwise
   separation (>= R_safe);
 * the flight itself: eqs (1)-(2) as specified, integrated with `scipy.integrate.solve_ivp`
-  (DOP853) from the plan's state at ``t0`` with its saturated controls, may depart from
-  the plan's positions by at most ``position_tol_m`` over the window
-  (``integrate=True``).
+  (DOP853) with the plan's saturated controls from its state every ``RESTART_S`` seconds,
+  may depart from the plan's positions by at most ``position_tol_m`` (``integrate=True``).
 
 `fly_check` returns a `FlyReport`; an online window is used only if its report
 is ``ok`` (`online.OnlinePlanner`), and the executed trajectory of an online run
@@ -32,11 +31,12 @@ from . import specified
 from .variables import CONTROLS, STATES, bounds, si_scale
 
 POSITION_TOL_M = 25.0  # a quarter of the 100 m zone margin (as recheck.POSITION_TOL_M)
-ENVELOPE_TOL = 0.01  # scaled eq (6) units: 1 % of a rate limit, 0.01 g, 1 % of q_max, 0.01 in C_L or Mach
+ENVELOPE_TOL = 0.01  # scaled eq (6) units: 1 % of a rate limit, of n_max, of q_max; 0.01 in C_L or Mach
 STATE_TOL_FRACTION = 0.01  # of a state's range (as recheck.STATE_BOUND_FRACTION)
 ALTITUDE_TOL_KM = 0.02  # 20 m below H_safe = 200 m (as recheck.ALTITUDE_TOL_KM)
 GRID_STEP_S = 0.05
 CONTROL_SAMPLE_S = 0.001
+RESTART_S = 2.0  # the flight is restarted from the plan's state this often (about a window interval)
 
 
 @dataclass
@@ -75,7 +75,9 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
     a spliced plan jumps where its owner changes).
     """
     # [t0, t1): the plan owns its window up to, not including, t1 (the next segment flies t1)
-    t = np.append(np.arange(t0, t1, dt), t1 - 1e-6 * max(dt, t1 - t0)) if t1 > t0 else np.array([t0])
+    end = t1 - 1e-6 * max(dt, t1 - t0)
+    t = np.arange(t0, t1, dt) if t1 > t0 else np.array([t0])
+    t = np.append(t[t < end], end) if t1 > t0 else t
     vals = plan(t)
     rep = FlyReport(t0, t1, dt)
     lim = bounds(scenario)
@@ -99,6 +101,8 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
                 over = np.maximum(over, lo - value)
             if hi is not None:
                 over = np.maximum(over, value - hi)
+            if term == "load_factor":  # in g: as a fraction of the limit, like the other terms
+                over = over / max(abs(a.load_factor_max), abs(a.load_factor_min))
             _worse(rep, term, over, t, v)
         for site in sites:
             d = np.sqrt((s["x"] / 1e3 - site.position_km[0]) ** 2 + (s["y"] / 1e3 - site.position_km[1]) ** 2
@@ -109,11 +113,11 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
             d = np.sqrt(sum((vals[f"{v}.{k}"] - vals[f"{w}.{k}"]) ** 2 for k in "xyz"))
             rep.min_separation_km = min(rep.min_separation_km, float(d.min()))
     if integrate and t1 > t0:
-        for v in names:
-            rep.position_departure_m[v] = _departure_m(plan, scenario, v, t, vals)
-            if rep.position_departure_m[v] > position_tol_m:
+        rep.position_departure_m = _departure_m(plan, scenario, names, t, vals)
+        for v, dev in rep.position_departure_m.items():
+            if dev > position_tol_m:
                 rep.failures.append("flown with its controls, %s departs from the plan by %.1f m > %g m"
-                                    % (v, rep.position_departure_m[v], position_tol_m))
+                                    % (v, dev, position_tol_m))
     for name in sorted(rep.excess):
         limit = tol.get(name, 1e-9) if name in STATES + CONTROLS else envelope_tol
         if rep.excess[name] > limit:
@@ -128,27 +132,44 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
     return rep
 
 
-def _departure_m(plan, scenario, vehicle, t, vals):
-    """Max distance [m] between ``plan``'s positions and its controls flown through `specified.rates`."""
+def _departure_m(plan, scenario, names, t, vals):
+    """{vehicle: max distance [m]} between ``plan``'s positions and its controls flown through
+    `specified.rates`, from the plan's state every ``RESTART_S`` seconds (the point-mass dynamics
+    amplify any error open loop; an autopilot tracks the plan, so the local departure is what a
+    plan must keep small, as `recheck` measures it per mesh interval)."""
     a = scenario.airframe
     wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
-    y0 = [vals[f"{vehicle}.{k}"][0] * si_scale(k) for k in STATES]
+    n = len(STATES)
     # the controls sampled once every CONTROL_SAMPLE_S and interpolated linearly (at 10 ms the
     # departure of a window read 15 m where exact evaluation gives 1.3 m, at 1 ms 1.5 m; calling
     # the plan at every step instead costs 10x the flight)
     tc = np.append(np.arange(t[0], t[-1], CONTROL_SAMPLE_S), t[-1])
     uc = plan(tc)
-    table = [(c, uc[f"{vehicle}.{c}"] * si_scale(c)) for c in CONTROLS]
+    table = np.array([uc[f"{v}.{c}"] * si_scale(c) for v in names for c in CONTROLS])
 
-    def rhs(tq, y):
-        r, _ = specified.rates(dict(zip(STATES, y)), {c: float(np.interp(tq, tc, col)) for c, col in table},
-                               a, wind, wind_rate)
-        return [r[k] for k in STATES]
-    sol = solve_ivp(rhs, (t[0], t[-1]), y0, method="DOP853", rtol=1e-8, atol=1e-8, t_eval=t)
-    if not sol.success:
-        return math.inf
-    planned = np.array([vals[f"{vehicle}.{k}"] * 1e3 for k in "xyz"])
-    return float(np.max(np.linalg.norm(sol.y[:3] - planned[:, :sol.y.shape[1]], axis=0)))
+    nv, nc = len(names), len(CONTROLS)
+
+    def rhs(tq, y):  # every member at once (specified.rates takes arrays)
+        j = min(max(int(np.searchsorted(tc, tq)) - 1, 0), tc.size - 2)
+        w = (tq - tc[j]) / (tc[j + 1] - tc[j])
+        u = ((1.0 - w) * table[:, j] + w * table[:, j + 1]).reshape(nv, nc)
+        r, _ = specified.rates(dict(zip(STATES, y.reshape(nv, n).T)), dict(zip(CONTROLS, u.T)), a, wind, wind_rate)
+        return np.array([r[k] for k in STATES]).T.ravel()
+    out = {v: 0.0 for v in names}
+    starts = np.arange(t[0], t[-1], RESTART_S)
+    for a_, b_ in zip(starts, np.append(starts[1:], t[-1])):
+        k = np.flatnonzero((t >= a_) & (t <= b_))
+        if k.size < 2:
+            continue
+        y0 = [vals[f"{v}.{s}"][k[0]] * si_scale(s) for v in names for s in STATES]
+        sol = solve_ivp(rhs, (t[k[0]], t[k[-1]]), y0, method="DOP853", rtol=1e-8, atol=1e-8, t_eval=t[k])
+        for i, v in enumerate(names):
+            if not sol.success:
+                out[v] = math.inf
+                continue
+            planned = np.array([vals[f"{v}.{s}"][k] * 1e3 for s in "xyz"])
+            out[v] = max(out[v], float(np.max(np.linalg.norm(sol.y[i * n:i * n + 3] - planned, axis=0))))
+    return out
 
 
 @dataclass(frozen=True)

@@ -144,6 +144,7 @@ PAPER = {"online_case1": {"runtime_s": 14.74, "objective": 56.34, "region_s": (2
 TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 0.2}
 # tracking-cost scales (model units): the terminal ones, and 0.1 rad for the aerodynamic angles
 TRACKING_SCALE = {**TERMINAL_SCALE, "alpha": 0.1, "beta": 0.1, "mu": 0.1}
+STANDOFF_TOL_KM = 2e-3  # a flown path may cut a sudden threat's standoff by 2 m (the windows' node tolerance)
 MATCH_KM = 1e-3  # a release matches an assignment when aimed within 1 m of the target's position
 
 
@@ -290,6 +291,10 @@ def check_online(spec, base, source="<online>"):
         f = f"events[{k}]"
         if ev.time_s < last:
             fail(f"{f}.time_s", f"events must be in time order ({ev.time_s} < {last})")
+        t_lo, t_hi = base.mission.start_time_s, base.mission.final_time_s[1]
+        if not t_lo <= ev.time_s < t_hi:
+            fail(f"{f}.time_s", out_of_range(ev.time_s, f"inside the mission [{t_lo:g}, {t_hi:g}) s "
+                                             "(the offline scenario's start_time_s, final_time_s)"))
         last = ev.time_s
         for j, t in enumerate(ev.threats):
             if t.type not in base.threat_types:
@@ -1208,6 +1213,24 @@ class OnlineResult:
     def records(self):
         return self.horizon.records
 
+    @property
+    def failures(self):
+        """What the executed (flown) trajectory breaks: zones, standoffs, separation, envelope, assignments."""
+        c, out = self.checks, []
+        out += [f"inside the zone of {k} by {-v:.3f} km" for k, v in c["zone_clearance_km"].items() if v <= 0.0]
+        out += [f"standoff of {k} short by {-v:.3f} km" for k, v in c["standoff_margin_km"].items()
+                if v < -STANDOFF_TOL_KM]
+        if c["min_separation_km"] < c["safe_distance_km"]:
+            out.append(f"separation {c['min_separation_km']:.3f} km < R_safe {c['safe_distance_km']} km")
+        out += c["envelope_failures"]
+        out += [f"{v}'s assignment not met" for v, ok in c["assignments_met"].items() if not ok]
+        return out
+
+    @property
+    def ok(self):
+        """The mission was flown without breaking any check (windows may have been refused)."""
+        return not self.failures
+
 
 def _repo_root():
     return Path(__file__).resolve().parents[2]
@@ -1415,7 +1438,8 @@ def _record_dict(r, window):
             "status": r.status, "accepted": r.accepted, "wall_time_s": r.wall_time, "budget_s": r.budget,
             "faster_than_budget": r.wall_time <= r.budget, "ipopt_iterations": r.iterations,
             "nlp_objective": r.objective, "reason": r.reason,
-            "window": {k: v for k, v in (window or {}).items() if k not in ("solution", "reference", "trajectory")}}
+            "window": {k: v for k, v in (window or {}).items()
+                       if k not in ("reference", "trajectory") and (k != "solution" or r.accepted)}}
 
 
 def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=True):
@@ -1473,6 +1497,7 @@ def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=
            "settings": spec.model_dump(mode="json"), "summary": summary,
            "events": [{"time": t, "event": repr(e), "causes": [asdict(c) for c in e.causes]} for t, e in res.events],
            "regions": planner.regions, "replans": recs, "checks": checks,
+           "flown_segments": _flown_segments(planner), "offline_solution": solution,
            "executed": _executed_samples(planner)}
     out = OnlineResult(spec, base, planner, res, checks, doc, [], Path(out_dir) if out_dir else None)
     if verbose:
@@ -1489,9 +1514,33 @@ def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=
     return out
 
 
-def _executed_samples(planner, dt=0.5):
+def _flown_segments(planner):
+    """The pieces of the executed trajectory in time order: [{t0, t1, label, window}].
+
+    ``window`` is the index of the accepted window (into ``replans``) whose
+    polynomials (``replans[i].window.solution``) fly that piece, None for the
+    offline plan (``offline_solution``) or its shifted tail.
+    """
     plan = planner.plan
-    t = np.append(np.arange(plan.start, plan.end, dt), plan.end)
+    end = mission_end_time(plan)
+    cuts = sorted({plan.start, end} | {x for a, b, _, _ in plan.segments for x in (a, b) if plan.start < x < end})
+    index = {id(w.get("trajectory")): k for k, w in enumerate(planner.windows) if w.get("trajectory") is not None}
+    out = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        seg = plan.segments[_owner(plan, 0.5 * (a + b))]
+        k = index.get(id(seg[2]))
+        if out and out[-1]["label"] == seg[3] and out[-1]["window"] == k:
+            out[-1]["t1"] = b
+        else:
+            out.append({"t0": a, "t1": b, "label": seg[3], "window": k})
+    return out
+
+
+def _executed_samples(planner, dt=0.5):
+    """The executed trajectory every ``dt`` s, to the mission's end (the last member's withdrawal)."""
+    plan = planner.plan
+    end = mission_end_time(plan)
+    t = np.append(np.arange(plan.start, end, dt), end)
     vals = plan(t)
     labels = [plan.label_at(x) for x in t]
     return {"t": t, "segment": labels, "units": {s: u for s, u in (("x", "km"), ("y", "km"), ("z", "km"),
