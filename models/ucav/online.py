@@ -222,6 +222,7 @@ class WindowSettings(_Section):
     # flies (flycheck): its controls through the specified dynamics stay within 25 m of its path
     accept_tol: float = Field(1e-2, gt=0.0, lt=1.0)
     solver_options: dict[str, float | int | str] = {}
+    warm_options: dict[str, float | int | str] = {}  # on the window's warm meshes, over the offline file's
 
 
 class OnlineScenario(_Section):
@@ -865,7 +866,8 @@ class OnlinePlanner:
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, tol=w.tol, degree_range=tuple(w.node_range),
                                  strategy="curvature", max_iterations=w.max_refinements + 1,
                                  solver=self.base.solver.name, options=options, initialize=guess,
-                                 verbose=False, path_points=w.path_points)
+                                 verbose=False, path_points=w.path_points,
+                                 warm_options={**self.base.solver.warm_options, **w.warm_options})
         res = hp.result
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
                 "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,

@@ -233,12 +233,11 @@ def _rhs_factory(scenario, controls_by_vehicle, names):
     def control_at(name, t):
         return dict(zip(CONTROLS, controls_by_vehicle[name](t)))
 
-    def rhs(t, y):
-        out = []
-        for k, name in enumerate(names):
-            r, _ = specified.rates(dict(zip(STATES, y[k * n:(k + 1) * n])), control_at(name, t), a, wind, wind_rate)
-            out.extend(r[x] for x in STATES)
-        return np.array(out)
+    def rhs(t, y):  # every vehicle in one call: specified.rates takes arrays
+        u = np.array([controls_by_vehicle[name](t) for name in names])
+        r, _ = specified.rates(dict(zip(STATES, y.reshape(len(names), n).T)), dict(zip(CONTROLS, u.T)),
+                               a, wind, wind_rate)
+        return np.array([r[x] for x in STATES]).T.ravel()
     return rhs, control_at
 
 

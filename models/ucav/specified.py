@@ -61,10 +61,15 @@ def coefficients(mach):
     return cla, cd0, eta, cl_max
 
 
+_B_ROWS = tuple(tuple(float(c) for c in row) for row in _B)
+
+
 def max_thrust(mach, h, k_t):
-    """T_max(Ma, h) [N] = k_T exp(sum B_ij Ma^i h_km^j), ref §3.5."""
+    """T_max(Ma, h) [N] = k_T exp(sum B_ij Ma^i h_km^j), ref §3.5 (Horner in h_km, then in Ma)."""
     h_km = np.asarray(h) / 1000.0
-    expo = sum(_B[i, j] * mach**i * h_km**j for i in range(4) for j in range(4))
+    expo = 0.0
+    for row in reversed(_B_ROWS):
+        expo = expo * mach + (((row[3] * h_km + row[2]) * h_km + row[1]) * h_km + row[0])
     return k_t * np.exp(expo)
 
 
