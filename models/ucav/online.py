@@ -869,6 +869,7 @@ class OnlinePlanner:
                                  verbose=False, path_points=w.path_points,
                                  warm_options={**self.base.solver.warm_options, **w.warm_options})
         res = hp.result
+        info["hp_s"] = hp.total_time
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
                 "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
                               "commanded_time_s": a.commanded_time_s, "guess_s": tg} for v, a, tg in releases],
@@ -890,7 +891,9 @@ class OnlinePlanner:
         sol = extract(hp.model, wscn)
         traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
         # used only if it flies: mesh error within tolerance, bounds and eq (6) between the nodes
+        t_fly = time.perf_counter()
         fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance)
+        info["fly_s"] = time.perf_counter() - t_fly
         info["fly_check"] = {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
                              "position_departure_m": fly.position_departure_m,
                              "min_zone_clearance_km": fly.min_zone_clearance_km,

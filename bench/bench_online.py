@@ -1,0 +1,152 @@
+"""Online replanning benchmark: how long a window takes, and where the time goes.
+
+Each run is a fresh process running ``models.ucav.online.run_online`` on an
+online case (no figures), from one offline plan fixed for the whole study (the
+case's ``offline_result`` if it is current, else planned once here with
+``pyomo-ucav plan`` into ``runs/``).  ``--reps`` runs per case, interleaved.
+Printed and written as Markdown (``--out``, default ``bench/results_online.md``):
+per case the windows, how many were used and why not, the median and worst
+window wall time over all runs (the issue's targets: median <= 0.5 s, worst <=
+1.5 s), and the split of a window by stage (hp loop: build + transformation +
+initialisation, IPOPT and its NLP set-up, error estimate; the fly check; the
+rest: window set-up, extraction), medians over windows and runs; and whether
+the runs flew the same trajectory (they must: the meshes depend on the error
+alone).
+
+    python bench/bench_online.py [--cases case1 case2] [--reps 3]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = {"case1": "online_case1.toml", "case2": "online_case2.toml"}
+
+
+def child(case):
+    """One online run; JSON with per-window records and a digest of the flown trajectory."""
+    sys.path.insert(0, str(ROOT))
+    import hashlib
+    import logging
+
+    import numpy as np
+
+    from models.ucav.online import ensure_offline, mission_end_time, run_online
+    logging.getLogger("pyomo.core").setLevel(logging.ERROR)
+    logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
+    path = ROOT / "models" / "scenarios" / CASES[case]
+    offline = ensure_offline(path, verbose=False)
+    t0 = time.perf_counter()
+    out = run_online(path, offline=offline, verbose=False, figures=False)
+    total = time.perf_counter() - t0
+    windows = []
+    for r, w in zip(out.records, out.planner.windows):
+        hist = w.get("mesh_history", [])
+        windows.append({"t0": r.t0, "accepted": r.accepted, "reason": r.reason, "wall_s": r.wall_time,
+                        "meshes": len(hist), "ipopt_iterations": r.iterations,
+                        "build_s": sum(h["build_s"] for h in hist), "solve_s": sum(h["solve_s"] for h in hist),
+                        "error_s": sum(h["error_s"] for h in hist), "hp_s": w.get("hp_s"),
+                        "fly_s": w.get("fly_s")})
+    t = np.linspace(out.plan.start, mission_end_time(out.plan), 4001)
+    vals = out.plan(t)
+    digest = hashlib.sha256(b"".join(np.ascontiguousarray(vals[k]).tobytes() for k in sorted(vals))).hexdigest()
+    return {"case": case, "windows": windows, "total_s": total, "ok": out.ok, "failures": out.failures,
+            "digest": digest[:16]}
+
+
+def spawn(case, timeout=3600):
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", case],
+                          capture_output=True, text=True, timeout=timeout,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        return {"case": case, "error": (proc.stderr or proc.stdout)[-800:]}
+    return json.loads(lines[-1])
+
+
+def _med(xs):
+    xs = [x for x in xs if x is not None]
+    return statistics.median(xs) if xs else float("nan")
+
+
+def tables(results, reps):
+    lines = ["| case | runs | windows per run | used | median window s | worst window s | "
+             "median meshes | same trajectory every run | flown mission ok | not used, why (first run) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for case, runs in results.items():
+        ok = [r for r in runs if "error" not in r]
+        if not ok:
+            lines.append("| %s | 0/%d | failed: %s | | | | | | | |" % (case, len(runs), runs[0]["error"].splitlines()[-1][:60]))
+            continue
+        walls = [w["wall_s"] for r in ok for w in r["windows"]]
+        why = "; ".join(sorted({w["reason"][:70] for w in ok[0]["windows"] if not w["accepted"]})) or "-"
+        lines.append("| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s | %s | %s |" % (
+            case, len(ok), len(ok[0]["windows"]), sum(w["accepted"] for w in ok[0]["windows"]),
+            len(ok[0]["windows"]), _med(walls), max(walls), _med([w["meshes"] for r in ok for w in r["windows"]]),
+            "yes" if len({r["digest"] for r in ok}) == 1 else "NO (%d digests)" % len({r["digest"] for r in ok}),
+            "yes" if all(r["ok"] for r in ok) else "no", why))
+    lines += ["", "Split of a window, seconds (medians over windows and runs): the hp loop is build + "
+              "transformation + initialisation (`build`), NLP set-up and IPOPT (`solve`), error estimate "
+              "(`error`); `rest` = wall - hp loop - fly check (window set-up, extraction).", "",
+              "| case | wall | hp loop | build | solve | error | fly check | rest |", "|---|---|---|---|---|---|---|---|"]
+    for case, runs in results.items():
+        ws = [w for r in runs if "error" not in r for w in r["windows"]]
+        if not ws:
+            continue
+        rest = [w["wall_s"] - (w["hp_s"] or 0.0) - (w["fly_s"] or 0.0) for w in ws]
+        lines.append("| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |" % (
+            case, _med([w["wall_s"] for w in ws]), _med([w["hp_s"] for w in ws]), _med([w["build_s"] for w in ws]),
+            _med([w["solve_s"] for w in ws]), _med([w["error_s"] for w in ws]), _med([w["fly_s"] for w in ws]),
+            _med(rest)))
+    lines += ["", "Windows of the first run of each case:", "",
+              "| case | t0 s | used | wall s | meshes | IPOPT it | reason |", "|---|---|---|---|---|---|---|"]
+    for case, runs in results.items():
+        ok = [r for r in runs if "error" not in r]
+        for w in (ok[0]["windows"] if ok else []):
+            lines.append("| %s | %.2f | %s | %.2f | %d | %s | %s |" % (
+                case, w["t0"], "yes" if w["accepted"] else "no", w["wall_s"], w["meshes"], w["ipopt_iterations"],
+                w["reason"] or "-"))
+    load = os.getloadavg()
+    lines += ["", "%s, %d cores, Python %s, %s; load average at the end %.2f %.2f %.2f; %d runs per case, "
+              "interleaved" % (platform.machine(), os.cpu_count(), platform.python_version(), platform.platform(),
+                               *load, reps)]
+    return lines
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--child":
+        print(json.dumps(child(argv[1]), default=float))
+        return 0
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--out", default=str(ROOT / "bench" / "results_online.md"))
+    args = p.parse_args(argv)
+    results = {c: [] for c in args.cases}
+    for rep in range(args.reps):
+        for case in args.cases:
+            t0 = time.perf_counter()
+            r = spawn(case)
+            results[case].append(r)
+            print("[%d/%d] %s: %s (%.0f s wall)" % (
+                rep + 1, args.reps, case, r["error"].splitlines()[-1][:80] if "error" in r else
+                "%d windows, %d used, %.1f s" % (len(r["windows"]), sum(w["accepted"] for w in r["windows"]),
+                                                 r["total_s"]), time.perf_counter() - t0), flush=True)
+    text = "\n".join(["# Online replanning (`bench/bench_online.py`)", ""] + tables(results, args.reps)) + "\n"
+    print(text)
+    Path(args.out).write_text(text)
+    Path(args.out).with_suffix(".json").write_text(json.dumps(results, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
