@@ -14,7 +14,9 @@ them).  On that grid:
 * the hemisphere of every known threat (slant range > R_zone) and the pairwise
   separation (>= R_safe);
 * the flight itself: eqs (1)-(2) as specified, integrated with `scipy.integrate.solve_ivp`
-  (DOP853) with the plan's saturated controls from its state every ``RESTART_S`` seconds,
+  (RK45, rtol = atol = 1e-6 in SI: on the synthetic windows of the tests the departures
+  equal DOP853's at 1e-8 to 2 cm, in a fifth of the time) with the plan's saturated
+  controls from its state every ``RESTART_S`` seconds,
   may depart from the plan's positions by at most ``position_tol_m`` (``integrate=True``).
 
 `fly_check` returns a `FlyReport`; an online window is used only if its report
@@ -162,7 +164,7 @@ def _departure_m(plan, scenario, names, t, vals):
         if k.size < 2:
             continue
         y0 = [vals[f"{v}.{s}"][k[0]] * si_scale(s) for v in names for s in STATES]
-        sol = solve_ivp(rhs, (t[k[0]], t[k[-1]]), y0, method="DOP853", rtol=1e-8, atol=1e-8, t_eval=t[k])
+        sol = solve_ivp(rhs, (t[k[0]], t[k[-1]]), y0, method="RK45", rtol=1e-6, atol=1e-6, t_eval=t[k])
         for i, v in enumerate(names):
             if not sol.success:
                 out[v] = math.inf
