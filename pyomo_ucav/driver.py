@@ -308,7 +308,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
              verbose: bool = True, warm_start: str = "auto", path_tol: float | None = None,
              error_measure: str = "integrated", bounds: str = "states",
              refine_options: dict | None = None, callback=None,
-             warm_options: dict | None = None, path_points: int = 0) -> HPResult:
+             warm_options: dict | None = None, path_points: int = 0,
+             deadline: float | None = None) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
     Parameters
@@ -343,6 +344,9 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         barrier parameter (measured in ``bench/bench_ipopt.py``).
     path_points : path constraints and bounds also checked at this many points
         inside every interval (:func:`~pyomo_ucav.error.estimate_errors`).
+    deadline : a :func:`time.perf_counter` time: no mesh is started after it
+        (reason ``'deadline'``) and IPOPT's ``max_wall_time`` is cut to what is
+        left of it. The meshes depend on the clock only once it has passed.
 
     Returns
     -------
@@ -365,6 +369,9 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         print(_HEADER)
         print(_RULE)
     for it in range(max_iterations):
+        if deadline is not None and it > 0 and time.perf_counter() >= deadline:
+            reason = "deadline"
+            break
         clock = {}
         t0 = time.perf_counter()
         model, meshes = _discretise(build, meshes, mesh, scheme, clock)
@@ -373,6 +380,9 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         clock["initialize"] = time.perf_counter() - t_init
         t1 = time.perf_counter()
         opts = options if warm == "cold" or not warm_options else {**(options or {}), **warm_options}
+        if deadline is not None and solver == "cyipopt":
+            left = max(deadline - time.perf_counter(), 0.01)
+            opts = {**(opts or {}), "max_wall_time": min(float((opts or {}).get("max_wall_time", left)), left)}
         res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt")
         _add(clock, res.timings)
         if not res.ok and warm == "full":

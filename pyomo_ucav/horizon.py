@@ -47,6 +47,9 @@ class WindowPlan:
     info: dict = field(default_factory=dict)
     reason: str = ""  # why a plan that is not ``ok`` is not (default: the solver status)
     meshes: int | None = None  # mesh iterations it took (hp)
+    # the plan may continue past the window's end (e.g. holding course): it is spliced on
+    # [t0, valid_until), so a later window that is not used leaves no gap in the plan
+    valid_until: float | None = None
 
 
 class Plan:
@@ -130,6 +133,8 @@ class RollingHorizon:
     execution : executed length l of each window (paper: 10 s).
     budget : wall-clock seconds a window may take; default ``execution``
         (the next window must be ready before the current one is executed).
+        The first window of a region may take until the formation reaches its
+        start, ``max(budget, t_start - t_event)``.
     check_every : spacing of the trigger checks along the plan.
     verbose : print one line per replan.
     """
@@ -172,37 +177,43 @@ class RollingHorizon:
                 if 0.0 < t_e - w1 < self.horizon - self.execution:
                     w1 = t_e
                 ex = w1 if w1 >= t_e else w0 + self.execution
-                records.append(self._window(event, w0, w1, ex, rejoin=w1 >= t_e))
+                # the first window is computed while the formation flies from the event to
+                # the region's start (eq 14 puts that start tau_0 ahead); the others while
+                # the window before them is flown: l
+                budget = max(self.budget, w0 - t) if w0 == t_s else self.budget
+                records.append(self._window(event, w0, w1, ex, rejoin=w1 >= t_e, budget=budget))
                 w0 = ex
             t = max(t_e, t + self.check_every)
         return HorizonResult(self.plan, records, events)
 
-    def _window(self, event, t0, t1, executed_until, rejoin) -> ReplanRecord:
+    def _window(self, event, t0, t1, executed_until, rejoin, budget=None) -> ReplanRecord:
+        budget = self.budget if budget is None else budget
         state0 = self.plan(t0)
         start = time.perf_counter()
         try:
-            out = self.replan(event, t0, t1, state0, self.plan, self.budget, rejoin)
+            out = self.replan(event, t0, t1, state0, self.plan, budget, rejoin)
             reason = "" if out.ok else (out.reason or "solver status %s" % out.status)
         except Exception as err:  # a failed replan must not stop the formation
             logger.exception("replan of [%.2f, %.2f] raised", t0, t1)
             out, reason = WindowPlan(False, None, status="error"), "%s: %s" % (type(err).__name__, err)
         wall = time.perf_counter() - start
-        late = wall > self.budget
+        late = wall > budget
         accepted = out.ok and not late
         if late and out.ok:
-            reason = "late: %.2f s > budget %.2f s" % (wall, self.budget)
+            reason = "late: %.2f s > budget %.2f s" % (wall, budget)
         if accepted:
             # the whole window is the plan until the next window replaces its tail
-            self.plan.splice(t0, t1, out.evaluate, "replan@%.1f" % t0)
+            end = t1 if out.valid_until is None else min(max(t1, out.valid_until), self.plan.end)
+            self.plan.splice(t0, end, out.evaluate, "replan@%.1f" % t0)
         else:
             logger.warning("replan [%.2f, %.2f] not used (%s): previous plan continues",
                            t0, t1, reason)
         rec = ReplanRecord(event, t0, t1, executed_until, out.status, accepted, wall,
-                           self.budget, out.iterations, out.objective, reason, out.meshes)
+                           budget, out.iterations, out.objective, reason, out.meshes)
         if self.verbose:
             print("%8.2f %8.2f %8.2f %-22s %-12s %6s %6s %8.3f %8.2f %s" % (
                 t0, t1, executed_until, _short(event), out.status,
-                "-" if out.meshes is None else out.meshes, out.iterations, wall, self.budget,
+                "-" if out.meshes is None else out.meshes, out.iterations, wall, budget,
                 "yes" if accepted else "NO: " + reason), flush=True)
         return rec
 

@@ -192,6 +192,15 @@ def test_warm_options_apply_to_warm_meshes_only():
     assert all(h.status == "optimal" for h in cold.history)  # no warm mesh: the options never apply
 
 
+def test_no_mesh_starts_after_the_deadline():
+    import time
+
+    deadline = time.perf_counter() + 3.0  # the first mesh takes well under a second
+    hp = solve_hp(HS.build, tol=1e-12, max_iterations=4, initialize=HS.initialize, verbose=False,
+                  deadline=deadline, callback=lambda row: time.sleep(max(deadline - time.perf_counter(), 0) + 0.01))
+    assert hp.reason == "deadline" and len(hp.history) == 1 and hp.history[0].status == "optimal"
+
+
 def test_callback_stops():
     hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False,
                   callback=lambda row: True)

@@ -93,9 +93,12 @@ def test_failed_or_late_or_raising_replans_keep_previous_plan(caplog):
 
     rh, plan = make(slow, budget=0.01)
     res = rh.run()
-    assert not any(r.accepted for r in res.records)
-    assert res.records[0].reason.startswith("late")
-    assert plan.label_at(30.0) == "offline"
+    # the first window had until the formation reached its start (25 s - 10 s): used; the
+    # second had the budget while the first was flown: late
+    assert [r.accepted for r in res.records] == [True, False]
+    assert res.records[0].budget == pytest.approx(15.0) and res.records[1].budget == 0.01
+    assert res.records[1].reason.startswith("late")
+    assert plan.label_at(38.0) == "replan@25.0"
 
 
 def test_plan_refuses_times_outside():

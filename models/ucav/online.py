@@ -82,7 +82,8 @@ estimate, which also checks the path constraints and every bound at
 ``window.path_points`` points inside each interval, exceeds ``window.tol``:
 the meshes depend on the problem alone, never on the wall clock, so the same
 scenario flies the same trajectory on every run.  The wall clock is the
-deadline only: IPOPT's ``max_wall_time`` and the engine's budget check.  A
+deadline only (`solve_hp`'s ``deadline``: no mesh started after it, IPOPT's
+``max_wall_time`` cut to what is left; and the engine's budget check).  A
 window is used only if it flies: its error estimate at most ``window.accept_tol``
 (ten times the refinement's ``tol`` by default) and `flycheck.fly_check` passed
 (its controls, saturated at their bounds, flown through the specified eqs 1-2
@@ -453,6 +454,53 @@ class HeldTrajectory:
         return out
 
 
+class ContingencyHold(HeldTrajectory):
+    """A window's plan continued by holding course to ``t_end``: what the formation flies if no
+    later window is used, so that a refused window never leaves a gap in the plan.
+
+    It is a contingency, never a reference: a later window rejoins, tracks and starts from
+    the plan underneath it (`_without_holds`), and the formation has not arrived while on it.
+    """
+
+    contingency = True
+
+    def __init__(self, base, t_end):
+        super().__init__(base, max(float(t_end) - base.t1, 0.0))
+        self.arrival = {v: self.t1 for v in base.vehicles}
+        self.label = base.label + " (held course after %.1f s)" % base.t1
+
+    def __call__(self, t):
+        """Level flight on the last heading at the last altitude and speed (wings level, gamma 0)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        out = super().__call__(t)
+        late = t > self.t_end
+        if late.any():
+            dt = t[late] - self.t_end
+            for v in self.vehicles:
+                p, spd = (self._last[f"{v}.{k}"][0] for k in ("psi", "v"))
+                out[f"{v}.x"][late] = self._last[f"{v}.x"][0] + spd * math.cos(p) * dt
+                out[f"{v}.y"][late] = self._last[f"{v}.y"][0] + spd * math.sin(p) * dt
+                out[f"{v}.z"][late] = self._last[f"{v}.z"][0]
+                out[f"{v}.gamma"][late] = 0.0
+                out[f"{v}.mu"][late] = 0.0
+        return out
+
+
+def _without_holds(plan):
+    """``plan`` with every `ContingencyHold` cut back to its window: the plan a window rejoins,
+    tracks and starts its guess from (the formation flies the holds only if no window is used)."""
+    from pyomo_ucav.horizon import Plan
+
+    a0, b0, ev0, lab0 = plan.segments[0]
+    out = Plan(a0, b0, ev0, lab0)
+    for a, b, ev, lab in plan.segments[1:]:
+        if getattr(ev, "contingency", False):
+            b = min(b, ev.t_end)
+        if b > a:
+            out.splice(a, b, ev, lab)
+    return out
+
+
 class ShiftedTrajectory:
     """``base`` delayed by ``shift[vehicle]`` seconds, masses offset per vehicle: the plan's tail after a rejoin."""
 
@@ -821,6 +869,8 @@ class OnlinePlanner:
 
         sit, w = event.situation, self.spec.window
         x0 = {v: {s: float(state0[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
+        executing = plan
+        plan = _without_holds(plan)  # rejoin, track and guess the plan, not a held course
         # the window ends on the path of the plan that follows it (owner of t1), shift seconds late
         ref_traj = plan.segments[_owner(plan, t1)][2]
         ref = reference_polynomials(ref_traj, t1, w.max_shift_s, self.vehicles, t1 - t0 - w.min_phase_s)
@@ -859,15 +909,15 @@ class OnlinePlanner:
         guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0)  # noqa: E731
         meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
                   for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
-        options = {**self.base.solver.options, **w.solver_options,
-                   "max_wall_time": float(max(budget - (time.perf_counter() - start), 0.5))}
+        options = {**self.base.solver.options, **w.solver_options}
         # meshes decided by the error and the refinement budget alone (deterministic); the wall
         # clock only enforces the deadline (IPOPT's max_wall_time, and the engine's budget check)
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, tol=w.tol, degree_range=tuple(w.node_range),
                                  strategy="curvature", max_iterations=w.max_refinements + 1,
                                  solver=self.base.solver.name, options=options, initialize=guess,
                                  verbose=False, path_points=w.path_points,
-                                 warm_options={**self.base.solver.warm_options, **w.warm_options})
+                                 warm_options={**self.base.solver.warm_options, **w.warm_options},
+                                 deadline=start + budget)
         res = hp.result
         info["hp_s"] = hp.total_time
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
@@ -899,7 +949,8 @@ class OnlinePlanner:
                              "min_zone_clearance_km": fly.min_zone_clearance_km,
                              "min_separation_km": fly.min_separation_km}
         why = []
-        err = hp.history[-1].max_error
+        # the estimate of the mesh whose solution is returned (a later mesh may have failed)
+        err = max((e.max_error for e in (hp.errors or {}).values()), default=math.nan)
         if not err <= w.accept_tol:
             why.append("mesh error %.2e > window.accept_tol %g after %d meshes" % (err, w.accept_tol,
                                                                                  meshes_used))
@@ -912,9 +963,14 @@ class OnlinePlanner:
                     terminal_cost=pyo.value(hp.model.window_terminal),
                     shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
                     solution=sol, release_result=sol["releases"], trajectory=traj)
+        # past t1 the window holds course until a later window (or, for the last, the rejoined
+        # plan's tail, `settle`) takes over: a refused window then leaves no gap
+        held = ContingencyHold(traj, executing.end)
+        info["trajectory"] = held
         info["wall_s"] = time.perf_counter() - start
-        return pyomo_ucav.WindowPlan(True, traj, status=res.status, objective=res.objective,
-                                     iterations=iterations, info=info, meshes=meshes_used)
+        return pyomo_ucav.WindowPlan(True, held, status=res.status, objective=res.objective,
+                                     iterations=iterations, info=info, meshes=meshes_used,
+                                     valid_until=executing.end)
 
     # ------------------------------------------------------------------ the loop
     def run(self, verbose=True):

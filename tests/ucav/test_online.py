@@ -296,9 +296,10 @@ def test_online_case1_sudden_threat(case1_coarse, tmp_path):
 @requires_cyipopt
 @pytest.mark.solver
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 8: the first window (new targets + SAM-B at 50 s) keeps a load-factor "
-                   "violation of 1.1e-2 between nodes after 3 meshes and takes ~10 s of its 10 s budget, so it "
-                   "is not used; the windows after it start off the needed path and are infeasible", strict=False)
+@pytest.mark.xfail(reason="issue 8: the first window is used (4 meshes, in the 11.8 s it has until the "
+                   "region starts), the second keeps a pitch-rate violation between nodes and is refused, and "
+                   "the windows after it are infeasible or refused: the held course cuts the new threat's "
+                   "standoff", strict=False)
 def test_online_case2_mission_change(case1_coarse, tmp_path):
     out = run_online(SCENARIOS / "online_case2.toml", out_dir=tmp_path, offline=case1_coarse.solution)
     ev = out.horizon.events[0]
