@@ -308,7 +308,7 @@ def recheck(solution, scenario):
     thr_int = col_int = 0.0
     for p in range(len(solution["phases"])):
         traj, control_at, ctrl = _simulate_phase(scenario, phases_of, p, names, "interval", rep.failures)
-        drift, _, _ = _simulate_phase(scenario, phases_of, p, names, "phase", [])
+        drift, rel_errors = open_loop_phase(scenario, phases_of, p, names, leader)
         ph0 = phases_of[names[0]][p]
         t_fine = np.linspace(ph0["t"][0], ph0["t"][-1], FINE_POINTS_PER_PHASE)
         fine = {}
@@ -341,10 +341,7 @@ def recheck(solution, scenario):
             d_sq = formation.separation_sq(*((fine[n]["x"], fine[n]["y"], fine[n]["z"]) for n in (a, b)))
             rep.separation_km[(a, b)] = min(rep.separation_km.get((a, b), math.inf), float(np.sqrt(d_sq.min())) / 1e3)
             col_int += trapezoid(obj_terms.collision_indicator(d_sq, r_safe, width, NUMPY), t_fine)
-        for name in names:
-            if name != leader:
-                rep.relative_motion_error_m = max(rep.relative_motion_error_m,
-                                                  relative_motion_check(scenario, phases_of, p, leader, name))
+        rep.relative_motion_error_m = max([rep.relative_motion_error_m, *rel_errors.values()])
     _check_boundaries(rep, solution, scenario)
     _check_releases(rep, solution, scenario)
     terms = solution["objective"]["terms"]
@@ -454,30 +451,61 @@ def relative_motion_check(scenario, phases_of, p, leader, follower):
     uses the follower's exact frame rates (ref §1.4).  Its initial value is the
     rotated difference at the phase start.
     """
-    names = [leader, follower]
+    _, errors = open_loop_phase(scenario, phases_of, p, [leader, follower], leader)
+    return errors[follower]
+
+
+def open_loop_phase(scenario, phases_of, p, names, leader):
+    """One open-loop integration of phase p from its first node: every member's eqs (1)-(2) and,
+    for every follower, eq (7) relative to the leader (exact frame rates, ref §1.4).
+
+    Returns (trajectory of the members, {follower: max |eq 7 - rotated difference| [m]}).
+    """
     ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
     rhs_xy, control_at = _rhs_factory(scenario, ctrl, names)
-    n = len(STATES)
+    n, nv = len(STATES), len(names)
+    ig, ip = STATES.index("gamma"), STATES.index("psi")
+    i_lead = names.index(leader)
+    followers = [k for k, name in enumerate(names) if name != leader]
 
     def rhs(t, y):
-        base = rhs_xy(t, y[:2 * n])
-        sl, sw = dict(zip(STATES, y[:n])), dict(zip(STATES, y[n:2 * n]))
-        uw = control_at(follower, t)
-        r, _ = specified.rates(sw, uw, scenario.airframe, scenario.wind.velocity_m_s,
-                               scenario.wind.acceleration_m_s2)
-        p_w, q_w, r_w = specified.frame_rates(sw, uw, r)
-        rd_dot = formation.relative_motion_rates(y[2 * n:], sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"],
-                                                 sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY)
-        return np.concatenate([base, rd_dot])
+        base = rhs_xy(t, y[:nv * n])  # each follower's own rates, reused for its frame rates
+        sl = dict(zip(STATES, y[i_lead * n:(i_lead + 1) * n]))
+        out = [base]
+        for j, k in enumerate(followers):
+            sw = dict(zip(STATES, y[k * n:(k + 1) * n]))
+            uw = control_at(names[k], t)
+            p_w, q_w, r_w = specified.frame_rates(sw, uw, {"gamma": base[k * n + ig], "psi": base[k * n + ip]})
+            out.append(formation.relative_motion_rates(
+                y[nv * n + 3 * j:nv * n + 3 * j + 3], sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"],
+                sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY))
+        return np.concatenate(out)
 
     y0 = np.concatenate([[phases_of[name][p][s][0] * si_scale(s) for s in STATES] for name in names])
-    sl0, sw0 = dict(zip(STATES, y0[:n])), dict(zip(STATES, y0[n:]))
-    rd0 = formation.relative_position((sl0["x"], sl0["y"], sl0["z"]), (sw0["x"], sw0["y"], sw0["z"]),
-                                      sw0["gamma"], sw0["psi"], sw0["mu"], NUMPY)
+    s0 = [dict(zip(STATES, y0[k * n:(k + 1) * n])) for k in range(nv)]
+    rd0 = [formation.relative_position((s0[i_lead]["x"], s0[i_lead]["y"], s0[i_lead]["z"]),
+                                       (s0[k]["x"], s0[k]["y"], s0[k]["z"]), s0[k]["gamma"], s0[k]["psi"],
+                                       s0[k]["mu"], NUMPY) for k in followers]
     t = phases_of[leader][p]["t"]
-    sol = solve_ivp(rhs, (t[0], t[-1]), np.concatenate([y0, rd0]), method="DOP853", rtol=RTOL, atol=ATOL,
-                    t_eval=np.linspace(t[0], t[-1], 200))
-    y = sol.y
-    direct = np.array(formation.relative_position(
-        (y[0], y[1], y[2]), (y[n], y[n + 1], y[n + 2]), y[n + 4], y[n + 5], y[n + 9], NUMPY))
-    return float(np.max(np.abs(direct - y[2 * n:])))
+    sol = solve_ivp(rhs, (t[0], t[-1]), np.concatenate([y0] + [np.asarray(r) for r in rd0]), method="DOP853",
+                    rtol=RTOL, atol=ATOL, dense_output=True)
+    tt = np.linspace(t[0], t[-1], 200)
+    y = sol.sol(tt)
+    lead = y[i_lead * n:(i_lead + 1) * n]
+    errors = {}
+    for j, k in enumerate(followers):
+        w = y[k * n:(k + 1) * n]
+        direct = np.array(formation.relative_position((lead[0], lead[1], lead[2]), (w[0], w[1], w[2]),
+                                                      w[ig], w[ip], w[STATES.index("mu")], NUMPY))
+        errors[names[k]] = float(np.max(np.abs(direct - y[nv * n + 3 * j:nv * n + 3 * j + 3])))
+    return _Piecewise([t[0], t[-1]], [_Truncated(sol, nv * n)]), errors
+
+
+class _Truncated:
+    """A solve_ivp solution with only its first ``m`` components (the members' states)."""
+
+    def __init__(self, sol, m):
+        self._sol, self._m = sol, m
+
+    def sol(self, t):
+        return self._sol.sol(t)[:self._m]
