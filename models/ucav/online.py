@@ -91,6 +91,11 @@ stay within 25 m of its path; bounds, the specified eq (6) envelope, zones and
 separation hold on a 0.05 s grid); one that fails, is late or does not fly is
 not used and the previous plan continues, logged.
 
+**Contingency**: a used window's plan continues past its end by holding
+course (level, wings level; `ContingencyHold`) until a later window takes over,
+so a refused window never leaves a gap in the executed plan; the windows
+rejoin, track and start from the plan underneath the holds (`_without_holds`).
+
 **After the region** (`OnlinePlanner.settle`): behind an accepted last window
 the formation flies the plan it rejoined, each member shifted by its delay,
 masses offset by the window's (fuel, weapons): a `ShiftedTrajectory`.  The
