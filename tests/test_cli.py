@@ -144,3 +144,30 @@ def test_interrupted_plan_leaves_no_result_and_says_so(tmp_path, sig):
     assert "no result file written" in err
     assert not (out / "result.json").exists()
     assert not any(p.name.endswith(".tmp") for p in out.glob(".*")) if out.exists() else True
+
+
+@requires_cyipopt
+@pytest.mark.slow
+def test_online_command_end_to_end(tmp_path):
+    """`pyomo-ucav online` on online case 1: offline plan, windows, one result file, figures."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "models" / "scenarios"
+    text = (root / "online_case1.toml").read_text()
+    text = text.replace('offline = "offline_case1.toml"', 'offline = "%s"' % (root / "offline_case1.toml"))
+    text = text.replace('offline_result = "runs/offline_case1/result.json"', 'offline_result = "none.json"')
+    path = tmp_path / "online.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert cli.main(["online", str(path), "--out", str(out), "--quiet"]) == 0
+    doc = read_json(out / "result.json")
+    segs = doc["flown_segments"]
+    assert segs[0]["t0"] == 0.0 and all(a["t1"] == b["t0"] for a, b in zip(segs, segs[1:]))
+    assert segs[-1]["t1"] == pytest.approx(doc["checks"]["mission_end_s"])
+    used = [k for k, r in enumerate(doc["replans"]) if r["accepted"]]
+    assert used and {s["window"] for s in segs if s["window"] is not None} <= set(used)
+    for k in used:  # every used window's polynomials are in the file
+        sol = doc["replans"][k]["window"]["solution"]
+        assert sol["phases"][0]["t0"] == pytest.approx(doc["replans"][k]["t0"])
+    assert doc["checks"]["envelope_failures"] == [] and doc["executed"]["t"][-1] == pytest.approx(segs[-1]["t1"])
+    assert len(doc["figures"]) == 4 and all(Path(f).stat().st_size > 20_000 for f in doc["figures"])
