@@ -1,6 +1,5 @@
 """The README's Python blocks run as written (in one namespace, in order)."""
 import re
-import sys
 from pathlib import Path
 
 from .conftest import requires_cyipopt
