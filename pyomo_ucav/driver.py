@@ -225,16 +225,14 @@ def _initialise(model, prev, warm_start, initialize) -> str:
 
 
 def _plot_history(hp, path, xlim=None):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
     from pathlib import Path
 
     names = list(hp.history[0].meshes) if hp.history else []
-    fig, axes = plt.subplots(2, max(len(names), 1), figsize=(7 * max(len(names), 1), 7),
-                             squeeze=False, sharex="col")
-    cmap = plt.get_cmap("viridis")
+    fig = Figure(figsize=(7 * max(len(names), 1), 7))
+    axes = fig.subplots(2, max(len(names), 1), squeeze=False, sharex="col")
+    cmap = colormaps["viridis"]
     n = max(len(hp.history), 1)
     for col, name in enumerate(names):
         top, bottom = axes[0, col], axes[1, col]
@@ -260,7 +258,6 @@ def _plot_history(hp, path, xlim=None):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 

@@ -1517,9 +1517,18 @@ def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=
     Prints one line per window; with ``out_dir`` writes the figures and
     ``result.json`` there.
     """
+    core = logging.getLogger("pyomo.core")
+    level = core.level
+    core.setLevel(logging.ERROR)  # W1002 on values a hair outside bounds; restored on return
+    try:
+        return _run_online(scenario_path, out_dir, offline, verbose, figures)
+    finally:
+        core.setLevel(level)
+
+
+def _run_online(scenario_path, out_dir, offline, verbose, figures):
     from pyomo_ucav.io import write_json
 
-    logging.getLogger("pyomo.core").setLevel(logging.ERROR)  # W1002 on values a hair outside bounds
     scenario_path = Path(scenario_path)
     spec, base = load_online(scenario_path)
     offline_toml = scenario_path.parent / spec.offline
@@ -1650,10 +1659,8 @@ def _replanned_mask(plan, t):
 
 def plot_online(out, out_dir):
     """Figures like the paper's Figs 17-20 (case 1) / 21-24 (case 2); returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
 
     planner, base = out.planner, out.base
     plan = planner.plan
@@ -1670,7 +1677,7 @@ def plot_online(out, out_dir):
     paths = []
 
     # -- Fig 17 / 21: trajectories (2-D, zoom with every window's plan, 3-D)
-    fig = plt.figure(figsize=(19, 6.4))
+    fig = Figure(figsize=(19, 6.4))
     ax2, axz = fig.add_subplot(1, 3, 1), fig.add_subplot(1, 3, 2)
     ax3 = fig.add_subplot(1, 3, 3, projection="3d")
     for th in sit.threats:
@@ -1678,11 +1685,11 @@ def plot_online(out, out_dir):
         col = "tab:red" if tt.kind == "radar" else "tab:olive"
         new = th.detected_s is not None
         for ax in (ax2, axz):
-            ax.add_patch(plt.Circle(th.position_km, th.zone_radius_km, fill=True, alpha=0.10, color=col))
-            ax.add_patch(plt.Circle(th.position_km, th.zone_radius_km, fill=False, color=col,
+            ax.add_patch(Circle(th.position_km, th.zone_radius_km, fill=True, alpha=0.10, color=col))
+            ax.add_patch(Circle(th.position_km, th.zone_radius_km, fill=False, color=col,
                                     ls=":" if new else ("--" if tt.kind == "radar" else "-"), lw=1.6 if new else 1.0))
             if new:
-                ax.add_patch(plt.Circle(th.position_km, th.clearance_km, fill=False, color="k", ls=":", lw=0.8))
+                ax.add_patch(Circle(th.position_km, th.clearance_km, fill=False, color="k", ls=":", lw=0.8))
             ax.annotate(th.name + (f" (new, {th.detected_s:g} s)" if new else ""), th.position_km,
                         ha="center", va="center", fontsize=7, color=col)
         _hemisphere(ax3, th.position_km, th.zone_radius_km, col, ":" if new else "-")
@@ -1749,7 +1756,8 @@ def plot_online(out, out_dir):
                 ("mu", "(g) mu [deg]", np.degrees), ("z", "(h) z [km]", lambda a: a)]
     for name, panels, shape, fname in (("controls", panels_u, (2, 2), "online_controls.png"),
                                        ("states", panels_x, (2, 4), "online_states.png")):
-        fig, axes = plt.subplots(*shape, figsize=(max(14, 5 * shape[1]), 3.8 * shape[0]), sharex=True)
+        fig = Figure(figsize=(max(14, 5 * shape[1]), 3.8 * shape[0]))
+        axes = fig.subplots(*shape, sharex=True)
         for ax, (key, ttl, conv) in zip(np.atleast_1d(axes).flat, panels):
             for v in planner.vehicles:
                 ax.plot(t, conv(off[f"{v}.{key}"]), color=c_off[v], lw=1.2, label=f"{v} offline")
@@ -1765,7 +1773,8 @@ def plot_online(out, out_dir):
         paths.append(_save(fig, out_dir / fname))
 
     # -- Fig 20 / 24: relative distance with R_safe
-    fig, ax = plt.subplots(figsize=(9, 4.6))
+    fig = Figure(figsize=(9, 4.6))
+    ax = fig.subplots()
     for a, b in formation.member_pairs(planner.vehicles):
         d_off = np.sqrt(sum((off[f"{a}.{k}"] - off[f"{b}.{k}"]) ** 2 for k in "xyz"))
         d_ex = np.sqrt(sum((ex[f"{a}.{k}"] - ex[f"{b}.{k}"]) ** 2 for k in "xyz"))

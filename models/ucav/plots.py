@@ -1,4 +1,4 @@
-"""The paper's figures from an extracted solution (matplotlib, Agg backend, PNG files).
+"""The paper's figures from an extracted solution (matplotlib's object API, PNG files).
 
 * `plot_trajectories`: 2-D and 3-D trajectories with threat hemispheres and
   targets (paper Figs 7 and 11);
@@ -10,18 +10,17 @@
 One colour per aircraft throughout (leader blue, followers cyan, then others);
 radars are drawn dashed, SAMs solid; release events are stars / dotted lines.
 Controls are drawn at their collocated points only (elsewhere they belong to no
-interpolating polynomial).
+interpolating polynomial).  Figures are `matplotlib.figure.Figure` objects, not
+pyplot's: importing this module selects no backend and keeps no global state.
 """
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .formation import member_pairs  # noqa: E402
-from .variables import bounds  # noqa: E402
+from .formation import member_pairs
+from .variables import bounds
 
 AIRCRAFT_COLOURS = ("tab:blue", "tab:cyan", "tab:orange", "tab:green", "tab:purple", "tab:brown")
 THREAT_COLOURS = {"radar": "tab:red", "sam": "tab:olive"}
@@ -62,7 +61,7 @@ def _hemisphere(ax, centre, radius, colour, linestyle="-"):
 def plot_trajectories(solution, scenario, path):
     """Figs 7/11: (a) top view with threat circles, (b) 3-D view with threat hemispheres."""
     colours = aircraft_colours(scenario)
-    fig = plt.figure(figsize=(14, 6.2))
+    fig = Figure(figsize=(14, 6.2))
     ax2 = fig.add_subplot(1, 2, 1)
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     seen = set()
@@ -71,8 +70,8 @@ def plot_trajectories(solution, scenario, path):
         c, dashed = THREAT_COLOURS[tt.kind], tt.kind == "radar"
         label = t.type if t.type not in seen else None
         seen.add(t.type)
-        ax2.add_patch(plt.Circle(t.position_km, tt.zone_radius_km, fill=True, alpha=0.12, color=c))
-        ax2.add_patch(plt.Circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
+        ax2.add_patch(Circle(t.position_km, tt.zone_radius_km, fill=True, alpha=0.12, color=c))
+        ax2.add_patch(Circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
                                  ls="--" if dashed else "-", lw=1.2, label=label))
         ax2.annotate(t.name, t.position_km, ha="center", va="center", fontsize=7, color=c)
         _hemisphere(ax3, t.position_km, tt.zone_radius_km, c, "--" if dashed else "-")
@@ -118,7 +117,8 @@ def plot_controls(solution, scenario, path):
               ("beta_dot", "(b) sideslip rate [deg/s]", np.degrees),
               ("mu_dot", "(c) bank rate [deg/s]", np.degrees),
               ("delta", "(d) throttle delta [-]", lambda a: a)]
-    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
+    fig = Figure(figsize=(12, 7.5))
+    axes = fig.subplots(2, 2, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
         for name in scenario.vehicle_names:
             t, u = _series(solution, name, key, collocated_only=True)
@@ -147,7 +147,8 @@ def plot_states(solution, scenario, path):
               ("beta", "(f) sideslip beta [deg]", np.degrees),
               ("mu", "(g) bank mu [deg]", np.degrees),
               ("z", "(h) altitude z [km]", lambda a: a)]
-    fig, axes = plt.subplots(2, 4, figsize=(17, 7.5), sharex=True)
+    fig = Figure(figsize=(17, 7.5))
+    axes = fig.subplots(2, 4, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
         for name in scenario.vehicle_names:
             t, x = _series(solution, name, key)
@@ -165,7 +166,8 @@ def plot_states(solution, scenario, path):
 def plot_separation(solution, scenario, path):
     """Figs 10/14: distance between every pair of members, with R_safe."""
     colours = aircraft_colours(scenario)  # release lines
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.subplots()
     styles = ["-", "--", "-.", ":"]
     for k, (a, b) in enumerate(member_pairs(scenario.vehicle_names)):
         t, _ = _series(solution, a, "x")
@@ -196,5 +198,4 @@ def _save(fig, path):
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
