@@ -259,6 +259,17 @@ class Solver(_Section):
     warm_options: dict[str, float | int | str] = {}
 
 
+class AllocationSection(_Section):
+    """Who attacks which target (paper section 2): fixed in the file, or by the general control agent.
+
+    ``mode = "auto"``: `allocation.allocate` assigns ``targets`` to the members (straight-line
+    flight time plus weighted threat exposure, Hungarian method); the vehicles then name no
+    target of their own.  The model flies one release per aircraft, so ``capacity`` is 1.
+    """
+
+    mode: Literal["fixed", "auto"] = "fixed"
+
+
 class ModelSection(_Section):
     """Which model package reads the file (the pyomo-ucav plan protocol, pyomo_ucav/cli.py)."""
 
@@ -292,6 +303,7 @@ class Scenario(_Section):
     weights: Weights = Weights()
     mesh: Mesh = Mesh()
     solver: Solver = Solver()
+    allocation: AllocationSection = AllocationSection()
 
     @model_validator(mode="before")
     @classmethod
@@ -389,8 +401,28 @@ def scenario_from_dict(data, source="<dict>"):
         if len(exc.errors()) > 1:
             message += f" (and {len(exc.errors()) - 1} more error(s))"
         raise ScenarioError(source, field, message) from None
+    if scenario.allocation.mode == "auto":
+        scenario = _allocated(scenario, source)
     check_scenario(scenario, source)
     return scenario
+
+
+def _allocated(s, source):
+    """``s`` with the targets assigned by the general control agent (`allocation.allocate`)."""
+    from .allocation import allocate
+
+    for k, v in enumerate(s.vehicles):
+        for key in ("target", "release_time_s"):
+            if getattr(v, key) is not None:
+                _fail(source, f"vehicles[{k}].{key}", 'allocation.mode = "auto" assigns the targets: '
+                      "remove it, or set allocation.mode = \"fixed\"")
+    if len(s.targets) > len(s.vehicles):
+        _fail(source, "targets", out_of_range(len(s.targets), f"at most one target per aircraft "
+                                              f"({len(s.vehicles)}) with allocation.mode = \"auto\""))
+    _check_names(s, source)  # the allocation reads targets and threats by name
+    a = allocate(s)
+    vehicles = [v.model_copy(update={"target": (a.targets[v.name] or (None,))[0]}) for v in s.vehicles]
+    return s.model_copy(update={"vehicles": vehicles})
 
 
 def _dotted(loc):

@@ -63,3 +63,21 @@ def test_offline_cases():
     # the threat term: the estimate exceeds the pure flight time, by more where legs pass near zones
     pure = cost_matrix(case2, b.target_names, threat_weight=0.0)
     assert np.all(b.costs >= pure) and (b.costs - pure).max() > 0.1
+
+
+def test_scenario_with_automatic_allocation(tmp_path):
+    from models.ucav import ScenarioError, build_model, scenario_from_dict
+    from models.ucav.scenario import read_toml
+
+    doc = read_toml(SCENARIOS / "offline_case1.toml")
+    for v in doc["vehicles"]:
+        v.pop("target", None)
+        v.pop("release_time_s", None)
+    doc["allocation"] = {"mode": "auto"}
+    scn = scenario_from_dict(doc, "auto.toml")
+    assert [(v.name, v.target) for v in scn.vehicles] == [("leader", "target-1"), ("follower", None)]
+    m = build_model(scn)
+    assert list(m.E) == [1] and m.ucav.events[0].vehicle == "leader"  # one release: two phases
+    doc["vehicles"][1]["target"] = "target-1"
+    with pytest.raises(ScenarioError, match=r'auto\.toml: vehicles\[1\]\.target: allocation\.mode = "auto"'):
+        scenario_from_dict(doc, "auto.toml")
