@@ -10,7 +10,7 @@ exposes the public API:
 from .mesh import Grid, Mesh
 from .results import SolveResult, SolverUnavailable, Trajectory
 from .transformation import LGRTransformation, get_grid, lgr_sets
-from . import solve as solve_module
+from . import solve as solve_module  # noqa: F401 (the module; `pyomo_ucav.solve` is the function)
 from .solve import solve, solver_available
 from .costate import estimate_costates
 from .plan import PlanSpec, run_plan

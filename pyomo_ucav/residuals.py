@@ -40,9 +40,8 @@ from pyomo.common.collections import ComponentSet
 from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
-from .results import _key
-from .transformation import (_subsets, derivative_vars, get_grid, lgr_sets, state_keys,
-                             time_position)
+from .results import _key, state_keys
+from .transformation import _subsets, derivative_vars, get_grid, lgr_sets, time_position
 from .vectorize import NotCompilable, compile_expressions
 from .warmstart import _rows, _split, interpolation_operator
 

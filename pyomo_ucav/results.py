@@ -14,8 +14,15 @@ import numpy as np
 from pyomo.core import Var
 from pyomo.dae import ContinuousSet
 
+from pyomo.common.collections import ComponentSet
+from pyomo.core import Constraint
+from pyomo.core.expr.visitor import identify_variables
+from pyomo.dae import DerivativeVar
+
 from .mesh import Grid
-from .quadrature import interpolation_matrix
+from .quadrature import interpolation_derivative_matrix, interpolation_matrix
+from .transformation import (GRID_KEY, _index_tuple, derivative_vars, get_grid, lgr_sets,
+                             time_position)
 
 __all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories",
            "scalar_values"]
@@ -152,8 +159,6 @@ def scalar_values(model) -> dict:
 
 def extract_trajectories(model) -> dict:
     """``{set name: Trajectory}`` for every set discretised by ``pyomo_ucav.lgr``."""
-    from .transformation import GRID_KEY, state_keys  # noqa: avoid cycle at import
-
     out = {}
     for ds in model.component_objects(ContinuousSet, descend_into=True):
         info = ds.get_discretization_info()
@@ -186,8 +191,6 @@ def _extrapolate_noncollocated(traj: Trajectory) -> None:
 
 def _series(var, ds, times) -> dict:
     """``{key: array over times}`` for a Var indexed by ``ds`` (and possibly more)."""
-    from .transformation import time_position
-
     loc = time_position(var, ds)
     if loc is None:
         return {}
@@ -201,3 +204,88 @@ def _series(var, ds, times) -> dict:
         out[_key(var.name, rest)] = np.array(
             [np.nan if d.get(float(t)) is None else d[float(t)] for t in times], dtype=float)
     return out
+
+
+# -- reading a solved model back (post-solve; was in transformation) ---------------------
+def state_keys(model, ds) -> set:
+    """Trajectory keys (see :mod:`pyomo_ucav.results`) of the states differentiated wrt ``ds``."""
+    keys = set()
+    for d in derivative_vars(model, ds):
+        keys.update(_series(d.get_state_var(), ds, []).keys())
+    return keys
+
+
+def fill_noncollocated(model, trajectories, used=None) -> int:
+    """Give the variables left out of the NLP at non-collocated times their polynomial value.
+
+    After a solve, a control (or derivative) at ``t_f`` (``'LGR'``) that no
+    active constraint uses keeps a stale value; it is set to its interval's
+    polynomial extrapolated there (a derivative: the derivative of its state
+    polynomial), so that reading ``m.u[t_f].value`` gives the reported value.
+    Variables the NLP did use keep the solver's value.
+
+    ``used``: the variables of the NLP (``PyomoNLP.get_pyomo_variables()``, as
+    :func:`pyomo_ucav.solve` passes them); without it they are found by
+    walking the active constraints that are not indexed by an LGR set or sit
+    at a non-collocated time. Returns how many were set.
+    """
+    sets = [ds for ds in lgr_sets(model) if get_grid(ds).non_collocated]
+    if not sets:
+        return 0
+    if used is None:
+        used = _used_at_loose_times(model, sets)
+    elif not isinstance(used, ComponentSet):
+        used = ComponentSet(used)
+    count = 0
+    for ds in sets:
+        grid, traj = get_grid(ds), trajectories.get(ds.name)
+        loose = set(grid.non_collocated)
+        if traj is None:
+            continue
+        column = {float(p): i for i, p in enumerate(traj.time)}
+        for var in model.component_objects(Var, descend_into=True):
+            loc = time_position(var, ds)
+            if loc is None:
+                continue
+            state_of = var.get_state_var() if isinstance(var, DerivativeVar) else None
+            for idx, vd in var.items():
+                it = _index_tuple(idx)
+                t = it[loc]
+                if t not in loose or vd.fixed or vd in used:
+                    continue
+                rest = it[:loc] + it[loc + 1:]
+                if state_of is not None:
+                    key = _key(state_of.name, rest)
+                    k = int(grid.mesh.interval_of((t - grid.lower) / (grid.upper - grid.lower)))
+                    ys = traj.values[key][[column[float(p)] for p in grid.support[k]]]
+                    s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
+                    val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys
+                                / grid.half_widths[k])
+                else:
+                    key = _key(var.name, rest)
+                    if key in traj.states:
+                        continue
+                    val = float(traj.evaluate(key, [t])[0])
+                if np.isfinite(val):
+                    vd.set_value(val, skip_validation=True)
+                    count += 1
+    return count
+
+
+def _used_at_loose_times(model, sets) -> ComponentSet:
+    """Variables of the active constraints that could hold a variable at a
+    non-collocated time: those not indexed by an LGR set, and those at such a time."""
+    loose = {id(ds): set(get_grid(ds).non_collocated) for ds in lgr_sets(model)}
+    lgr = lgr_sets(model)
+    used = ComponentSet()
+    for con in model.component_objects(Constraint, active=True, descend_into=True):
+        hits = [(ds, time_position(con, ds)) for ds in lgr]
+        hits = [(ds, loc) for ds, loc in hits if loc is not None]
+        for idx, cd in con.items():
+            if not cd.active:
+                continue
+            it = _index_tuple(idx)
+            if hits and not any(it[loc] in loose[id(ds)] for ds, loc in hits):
+                continue
+            used.update(identify_variables(cd.body, include_fixed=False))
+    return used

@@ -27,10 +27,9 @@ import numpy as np
 from pyomo.core import Objective, Suffix, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
-from .results import SolveResult, SolverUnavailable, extract_trajectories, scalar_values
+from .results import SolveResult, SolverUnavailable, extract_trajectories, fill_noncollocated, scalar_values
 from .costate import estimate_costates
 from .scaling import apply_scaling
-from .transformation import fill_noncollocated
 
 logger = logging.getLogger("pyomo_ucav")
 

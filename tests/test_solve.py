@@ -123,7 +123,7 @@ def test_warm_start_from_own_solution_converges_immediately():
 def test_noncollocated_controls_get_their_polynomial_value():
     """A control at t_f that no constraint uses is set to its interval's polynomial there,
     whether the NLP's variable list is given (cyipopt) or found by walking constraints."""
-    from pyomo_ucav.transformation import fill_noncollocated
+    from pyomo_ucav.results import fill_noncollocated
 
     from .hp_problems import two_sets
 
