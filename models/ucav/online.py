@@ -1376,14 +1376,18 @@ def executed_checks(planner, res, dt=0.05):
     vals = plan(t)
     sit = planner.situation_at(math.inf)
     out = {"grid_step_s": dt, "mission_end_s": mission_end, "offline_end_s": planner.offline.t1,
-           "zone_clearance_km": {}, "standoff_margin_km": {}}
+           "zone_clearance_km": {}, "standoff_margin_km": {},
+           "events_after_mission": [k for k, ev in enumerate(planner.spec.events) if ev.time_s >= mission_end]}
+    for k in out["events_after_mission"]:
+        logger.warning("event %d at %.1f s comes after the mission's end (%.1f s): nothing to replan",
+                       k, planner.spec.events[k].time_s, mission_end)
     for v in planner.vehicles:
         x, y, z = (vals[f"{v}.{k}"] for k in "xyz")
         for th in sit.threats:
             d = np.sqrt((x - th.position_km[0]) ** 2 + (y - th.position_km[1]) ** 2 + z**2)
             after = t >= (th.detected_s or 0.0)
             out["zone_clearance_km"][f"{v}/{th.name}"] = float((d - th.zone_radius_km).min())
-            if th.standoff_km:
+            if th.standoff_km and after.any():  # a threat known only after the mission has no standoff
                 out["standoff_margin_km"][f"{v}/{th.name}"] = float((d[after] - th.clearance_km).min())
     sep = []
     for a, b in formation.member_pairs(planner.vehicles):

@@ -227,6 +227,19 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
     print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records])
 
 
+def test_an_event_after_the_mission_is_reported_not_crashed_on(synthetic):
+    from models.ucav.online import executed_checks
+
+    base, sol = synthetic
+    spec = synthetic_spec(base)
+    spec = spec.model_copy(update={"events": [spec.events[0].model_copy(update={"time_s": 150.0})]})
+    pl = planner_for(base, sol, spec)
+    res = pl.run(verbose=False)
+    assert res.records == [] and res.events == []
+    checks = executed_checks(pl, res)
+    assert checks["events_after_mission"] == [0] and checks["standoff_margin_km"] == {}
+
+
 @requires_cyipopt
 @pytest.mark.solver
 def test_same_scenario_flies_the_same_trajectory(synthetic):
