@@ -53,6 +53,7 @@ def test_bad_scenarios_get_one_clear_line(tmp_path, monkeypatch, capsys, body, m
     (("horizon_s = 15.0", "horizon_s = -1.0"), "horizon.horizon_s: value -1.0 is out of range"),
     (("time_s = 10.0 ", "time_s = 500.0 "), "events[0].time_s: value 500.0 is out of range; allowed: inside the mission"),
     (("[window]", "[window]\nnodes = 4"), "window.nodes: unknown key 'nodes'"),
+    (("min_phase_s = 1.0 ", "min_phase_s = 8.0 "), "window.min_phase_s: value 8.0 is out of range"),
     (('offline = "offline_case1.toml"', 'offline = "nowhere.toml"'), "offline: scenario file 'nowhere.toml' not found"),
 ])
 def test_bad_online_scenarios_get_one_clear_line(tmp_path, capsys, edit, message):

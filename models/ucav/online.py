@@ -285,6 +285,9 @@ def check_online(spec, base, source="<online>"):
     if h.execution_s > h.horizon_s:
         fail("horizon.execution_s", out_of_range(h.execution_s, f"<= horizon.horizon_s = {h.horizon_s}"))
     w = spec.window
+    if 2.0 * w.min_phase_s >= h.horizon_s:
+        fail("window.min_phase_s", out_of_range(w.min_phase_s, f"< horizon.horizon_s / 2 = {h.horizon_s / 2:g} "
+                                                "(a window must hold a release min_phase_s from both ends)"))
     if w.node_range[0] > w.node_range[1]:
         fail("window.node_range", out_of_range(list(w.node_range), "lower bound <= upper bound"))
     if not w.node_range[0] <= w.degree <= w.node_range[1]:
