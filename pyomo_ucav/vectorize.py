@@ -16,10 +16,11 @@ negation, ``abs``, ``min``/``max``, unary functions (``exp``, ``log``,
 ``Expr_if`` with its relational conditions. An ``ExternalFunction`` (or any
 other node) raises :class:`NotCompilable`.
 
-Where Pyomo would raise on evaluation (``log`` of a negative number) the
-compiled function returns NaN (or inf) at that point -- except in the branch
-an ``Expr_if`` does not take, which Pyomo evaluates (and fails on) and the
-compiled ``np.where`` discards.
+Where Pyomo would raise on evaluation (``log`` of a number <= 0, a division by
+zero) the compiled function gives NaN at that point, and the NaN propagates
+(numpy's -inf or inf could turn finite downstream: exp(log 0) = 0, 1/(1/0) = 0)
+-- except in the branch an ``Expr_if`` does not take, which Pyomo evaluates
+(and fails on) and the compiled ``np.where`` discards.
 """
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ class NotCompilable(ValueError):
 
 #: Pyomo's unary function names -> numpy
 _UNARY = {
-    "exp": "np.exp", "log": "np.log", "log10": "np.log10", "sqrt": "np.sqrt",
+    "exp": "np.exp", "log": "_log", "log10": "_log10", "sqrt": "np.sqrt",
     "sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "asin": "np.arcsin",
     "acos": "np.arccos", "atan": "np.arctan", "sinh": "np.sinh", "cosh": "np.cosh",
     "tanh": "np.tanh", "asinh": "np.arcsinh", "acosh": "np.arccosh",
@@ -138,9 +139,23 @@ def compile_expressions(exprs, leaf_key) -> CompiledExpressions:
     head = "    (%s,) = _in" % ", ".join(input_name[k] for k in inputs) if inputs else ""
     source = "def _compiled(_in):\n%s\n%s\n    return [%s]\n" % (
         head, "\n".join(lines), ", ".join(results))
-    namespace = {"np": np}
+    namespace = {"np": np, "_div": _div, "_log": _log, "_log10": _log10}
     exec(compile(source, "<pyomo_ucav.vectorize>", "exec"), namespace)
     return CompiledExpressions(inputs, leaf_times, source, len(lines), namespace["_compiled"])
+
+
+def _div(a, b):
+    """a / b, NaN where b == 0 (Pyomo raises ZeroDivisionError there)."""
+    return a / np.where(b == 0, np.nan, b)
+
+
+def _log(x):
+    """log x, NaN where x <= 0 (math.log raises there; numpy's -inf at 0 could turn finite)."""
+    return np.log(np.where(x > 0, x, np.nan))
+
+
+def _log10(x):
+    return np.log10(np.where(x > 0, x, np.nan))
 
 
 def _memo_hit(node, names) -> bool:
@@ -167,7 +182,10 @@ def _code(node, a) -> str:
     if isinstance(node, (ne.ProductExpression, ne.MonomialTermExpression)):
         return "%s * %s" % (a[0], a[1])
     if isinstance(node, ne.DivisionExpression):
-        return "%s / %s" % (a[0], a[1])
+        den = node.args[1]
+        if isinstance(den, (int, float)) and den != 0:
+            return "%s / %s" % (a[0], a[1])
+        return "_div(%s, %s)" % (a[0], a[1])  # Pyomo raises on a zero divisor: NaN there
     if isinstance(node, ne.PowExpression):
         return "np.power(%s, %s)" % (a[0], a[1])
     if isinstance(node, ne.NegationExpression):

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pyomo.environ as pyo
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, example, given, settings, strategies as st
 
 from pyomo_ucav.vectorize import NotCompilable, compile_expressions
 
@@ -73,8 +73,9 @@ def _to_pyomo(m, tree):
             "**": lambda: a ** b}[op]()
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)  # the same examples in every CI run
 @given(_expr_strategy())
+@example(("if", "x", "x", ("**", -1.5, 0.5)))  # found in CI: a complex constant under an Expr_if
 def test_random_expressions_match_pyomo(tree):
     m = model()
     try:
@@ -85,7 +86,11 @@ def test_random_expressions_match_pyomo(tree):
     if isinstance(expr, (int, float)):
         expr = expr + 0 * m.x
     ref = pyomo_values(m, expr)
-    (got,), _ = compiled_values(m, [expr])
+    try:
+        (got,), _ = compiled_values(m, [expr])
+    except NotCompilable as err:  # a complex constant Python folded inside the tree: refused, said so
+        assert "complex" in str(err), err
+        return
     got = np.broadcast_to(got, ref.shape)  # an expression of p alone is a scalar
     finite = np.isfinite(ref)
     # where Pyomo evaluates, the same number; where it cannot, NaN (or inf)

@@ -22,7 +22,7 @@ def brute_force(costs, capacity):
     return best
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(st.integers(1, 4), st.integers(1, 4), st.integers(1, 2), st.integers(0, 2**32 - 1))
 def test_assignment_is_optimal(n_rows, n_cols, capacity, seed):
     costs = np.random.default_rng(seed).uniform(0.0, 100.0, (n_rows, n_cols))

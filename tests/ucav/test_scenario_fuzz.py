@@ -28,7 +28,11 @@ from .conftest import SCENARIOS
 OFFLINE = ("offline_case1", "offline_case2", "formation3")
 ONLINE = ("online_case1", "online_case2")
 BASE = {name: read_toml(SCENARIOS / f"{name}.toml") for name in OFFLINE + ONLINE}
-FUZZ = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", 1500)), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomized: the same files in every CI run; FUZZ_EXAMPLES=20000 (and a new seed per run with
+# HYPOTHESIS_RANDOM=1) for a deeper local search
+FUZZ = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", 1500)), deadline=None,
+                derandomize=not os.environ.get("HYPOTHESIS_RANDOM"),
+                suppress_health_check=[HealthCheck.too_slow])
 
 
 # ----------------------------------------------------------------------------- a TOML writer
