@@ -1,13 +1,17 @@
 # Every target first runs the idempotent set-up (seconds when already done).
 PY := .venv/bin/python
 
-.PHONY: setup main test study bench bench-ucav node-range
+.PHONY: setup main online test study bench bench-ucav bench-online node-range
 setup:
 	@bash scripts/setup.sh
 
 # the main job: offline case 1 with hp refinement, result file and figures
 main: setup
 	$(PY) -m pyomo_ucav.cli plan models/scenarios/offline_case1.toml --out runs/offline_case1
+
+# online case 1 (rolling horizon; plans offline case 1 first when runs/offline_case1 is missing or stale)
+online: setup
+	$(PY) -m pyomo_ucav.cli online models/scenarios/online_case1.toml --out runs/online_case1
 
 # the default (fast) test run; CI runs exactly this
 test: setup
@@ -26,6 +30,10 @@ bench-ucav: setup
 	$(PY) bench/bench_ucav.py plan --reps 3
 	$(PY) bench/bench_ucav.py scaling
 	$(PY) bench/bench_ipopt.py --reps 2
+
+# online windows: wall time per window, split by stage, determinism (3 runs per case)
+bench-online: setup
+	$(PY) bench/bench_online.py --reps 3
 
 # paper Tables 5 and 6, Figs 15 and 16 (long: runs/node_range/)
 node-range: setup
