@@ -7,7 +7,7 @@ actuators fly: saturated at their Table 2 bounds (`PiecewiseTrajectory` clips
 them).  On that grid:
 
 * every state bound of Table 2 (model units; altitude to ``ALTITUDE_TOL_KM``,
-  the others to ``STATE_TOL_FRACTION`` of their range);
+  the others to ``STATE_BOUND_FRACTION`` of their range, the tolerances of `recheck`);
 * every eq (6) limit as the reference note specifies it (`specified.envelope`,
   not the model's code), to ``ENVELOPE_TOL`` in scaled units (rates over their
   limit, load factor over n_max, q over q_max; C_L - C_L,max and Mach as they are);
@@ -30,12 +30,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import specified
+from .recheck import ALTITUDE_TOL_KM, POSITION_TOL_M, STATE_BOUND_FRACTION
 from .variables import CONTROLS, STATES, bounds, si_scale
 
-POSITION_TOL_M = 25.0  # a quarter of the 100 m zone margin (as recheck.POSITION_TOL_M)
 ENVELOPE_TOL = 0.01  # scaled eq (6) units: 1 % of a rate limit, of n_max, of q_max; 0.01 in C_L or Mach
-STATE_TOL_FRACTION = 0.01  # of a state's range (as recheck.STATE_BOUND_FRACTION)
-ALTITUDE_TOL_KM = 0.02  # 20 m below H_safe = 200 m (as recheck.ALTITUDE_TOL_KM)
 GRID_STEP_S = 0.05
 CONTROL_SAMPLE_S = 0.001
 RESTART_S = 2.0  # the flight is restarted from the plan's state this often (about a window interval)
@@ -53,18 +51,16 @@ class FlyReport:
     min_zone_clearance_km: float = math.inf
     min_separation_km: float = math.inf
     position_departure_m: dict = field(default_factory=dict)  # vehicle -> max |integrated - plan|
-    failures: list = field(default_factory=list)
+    limit_failures: list = field(default_factory=list)  # bounds and eq (6) beyond their tolerance
+    other_failures: list = field(default_factory=list)  # the flight itself, zones, separation
+
+    @property
+    def failures(self):
+        return self.other_failures + self.limit_failures
 
     @property
     def ok(self):
         return not self.failures
-
-    def summary(self):
-        """One line: the failures, or the largest excess."""
-        if self.failures:
-            return "; ".join(self.failures)
-        name = max(self.excess, key=self.excess.get, default=None)
-        return "flies (largest excess %s %.2e)" % (name, self.excess[name]) if name else "flies"
 
 
 def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=ENVELOPE_TOL,
@@ -87,7 +83,7 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
     wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
     sites = list(threats) or [_Site(th.position_km, scenario.threat_types[th.type].zone_radius_km)
                               for th in scenario.threats]
-    tol = {s: STATE_TOL_FRACTION * (hi - lo) for s, (lo, hi) in lim.items() if s in STATES}
+    tol = {s: STATE_BOUND_FRACTION * (hi - lo) for s, (lo, hi) in lim.items() if s in STATES}
     tol["z"] = ALTITUDE_TOL_KM
     names = scenario.vehicle_names
     for v in names:
@@ -118,18 +114,18 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
         rep.position_departure_m = _departure_m(plan, scenario, names, t, vals)
         for v, dev in rep.position_departure_m.items():
             if dev > position_tol_m:
-                rep.failures.append("flown with its controls, %s departs from the plan by %.1f m > %g m"
+                rep.other_failures.append("flown with its controls, %s departs from the plan by %.1f m > %g m"
                                     % (v, dev, position_tol_m))
     for name in sorted(rep.excess):
         limit = tol.get(name, 1e-9) if name in STATES + CONTROLS else envelope_tol
         if rep.excess[name] > limit:
             when, who = rep.where[name]
-            rep.failures.append("%s exceeded by %.3g at t = %.2f s (%s; tolerance %g)"
+            rep.limit_failures.append("%s exceeded by %.3g at t = %.2f s (%s; tolerance %g)"
                                 % (name, rep.excess[name], when, who, limit))
     if rep.min_zone_clearance_km <= 0.0:
-        rep.failures.append("inside a threat zone by %.3f km" % -rep.min_zone_clearance_km)
+        rep.other_failures.append("inside a threat zone by %.3f km" % -rep.min_zone_clearance_km)
     if rep.min_separation_km < scenario.formation.safe_distance_km:
-        rep.failures.append("separation %.3f km < R_safe %g km"
+        rep.other_failures.append("separation %.3f km < R_safe %g km"
                             % (rep.min_separation_km, scenario.formation.safe_distance_km))
     return rep
 

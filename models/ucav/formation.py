@@ -4,7 +4,7 @@ Eq (7) describes r_d = (x_d, y_d, z_d), the leader relative to the follower
 ("W" = wingman) in the follower's *wind* frame (x along its air velocity,
 y right, z DOWN), ref §1.4.  Relative position is an algebraic output of the
 solved states (`relative_position`); `relative_motion_rates` is the eq (7)
-right-hand side, and `recheck.relative_motion_check` integrates it to show it
+right-hand side, and `recheck.open_loop_phase` integrates it to show it
 agrees with the rotated position difference.  The paper's frame rates omit the
 thrust and wind terms (ref §1.4 item 3); `paper_frame_rates` gives them for
 comparison, `dynamics.wind_axes_rates` gives the exact ones.

@@ -431,6 +431,9 @@ class HeldTrajectory:
     a delay (`ShiftedTrajectory`) can still reach the withdrawal point.
     """
 
+    #: fly the hold level and wings level (gamma = mu = 0) instead of on the last flight path
+    level = False
+
     def __init__(self, base, hold_s):
         self.base, self.hold_s = base, float(hold_s)
         self.t0, self.t_end, self.t1 = base.t0, base.t1, base.t1 + float(hold_s)
@@ -454,6 +457,10 @@ class HeldTrajectory:
             dt = t[late] - self.t_end
             for v in self.vehicles:
                 g, p, spd = (self._last[f"{v}.{k}"][0] for k in ("gamma", "psi", "v"))
+                if self.level:
+                    g = 0.0
+                    out[f"{v}.gamma"][late] = 0.0
+                    out[f"{v}.mu"][late] = 0.0
                 for k, rate in (("x", spd * math.cos(g) * math.cos(p)), ("y", spd * math.cos(g) * math.sin(p)),
                                 ("z", spd * math.sin(g))):
                     out[f"{v}.{k}"][late] = self._last[f"{v}.{k}"][0] + rate * dt
@@ -471,27 +478,12 @@ class ContingencyHold(HeldTrajectory):
     """
 
     contingency = True
+    level = True  # level flight on the last heading at the last altitude and speed, wings level
 
     def __init__(self, base, t_end):
         super().__init__(base, max(float(t_end) - base.t1, 0.0))
         self.arrival = {v: self.t1 for v in base.vehicles}
         self.label = base.label + " (held course after %.1f s)" % base.t1
-
-    def __call__(self, t):
-        """Level flight on the last heading at the last altitude and speed (wings level, gamma 0)."""
-        t = np.atleast_1d(np.asarray(t, float))
-        out = super().__call__(t)
-        late = t > self.t_end
-        if late.any():
-            dt = t[late] - self.t_end
-            for v in self.vehicles:
-                p, spd = (self._last[f"{v}.{k}"][0] for k in ("psi", "v"))
-                out[f"{v}.x"][late] = self._last[f"{v}.x"][0] + spd * math.cos(p) * dt
-                out[f"{v}.y"][late] = self._last[f"{v}.y"][0] + spd * math.sin(p) * dt
-                out[f"{v}.z"][late] = self._last[f"{v}.z"][0]
-                out[f"{v}.gamma"][late] = 0.0
-                out[f"{v}.mu"][late] = 0.0
-        return out
 
 
 def _without_holds(plan):
@@ -970,7 +962,7 @@ class OnlinePlanner:
         info.update(objective=sol["objective"], nlp_objective=res.objective,
                     terminal_cost=pyo.value(hp.model.window_terminal),
                     shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
-                    solution=sol, release_result=sol["releases"], trajectory=traj)
+                    solution=sol, release_result=sol["releases"])
         # past t1 the window holds course until a later window (or, for the last, the rejoined
         # plan's tail, `settle`) takes over: a refused window then leaves no gap
         held = ContingencyHold(traj, executing.end)
@@ -1432,7 +1424,7 @@ def executed_checks(planner, res, dt=0.05):
     fly = fly_check(plan, base, plan.start, mission_end, threats=sit.threats, dt=dt, integrate=False)
     out["envelope_excess"] = fly.excess
     out["envelope_where"] = fly.where
-    out["envelope_failures"] = [f for f in fly.failures if "zone" not in f and "separation" not in f]
+    out["envelope_failures"] = fly.limit_failures  # zones and separation are checked above
     return out
 
 

@@ -20,7 +20,9 @@ re-integrated trajectory recomputes:
 * eq (7): integrated next to eqs (1)-(2) for each follower, compared with the
   leader's position rotated into the follower's wind frame;
 * the size of every term the model adds beyond the specification
-  (`specified.model_additions`) along the plan.
+  (`specified.model_additions`) along the plan (those terms are the model's, so
+  they are sized with its own `aero` and `dynamics` functions; nothing integrated
+  or checked above uses them).
 
 `recheck(solution, scenario)` returns a `RecheckReport`; ``report.worst()``
 summarises it and ``report.violations(tol)`` lists what exceeds a tolerance.
@@ -33,7 +35,7 @@ import numpy as np
 from scipy.integrate import solve_ivp, trapezoid
 from scipy.interpolate import PchipInterpolator
 
-from . import formation, specified, threats, weapon
+from . import aero, dynamics, formation, specified, threats, weapon
 from . import objective as obj_terms
 from .mathops import NUMPY
 from .model import initial_state
@@ -263,18 +265,13 @@ def _node_states(phases_of, name, p, t):
     return [ph[s][j] * si_scale(s) for s in STATES]
 
 
-def _simulate_phase(scenario, phases_of, p, names, restart="interval", failures=None):
-    """Re-integrate all ``names`` over phase p with their interpolated controls.
-
-    ``restart="interval"`` starts again from the solved state at every mesh
-    interval (local error, what a collocation method controls); "phase" starts
-    once at the phase start (open-loop drift).  Returns (trajectory, control_at).
+def _simulate_phase(scenario, phases_of, p, names, ctrl, failures):
+    """Re-integrate all ``names`` over phase p with their flown controls ``ctrl``, starting
+    again from the solved state at every mesh interval (the local error a collocation method
+    controls; `open_loop_phase` gives the open-loop drift).  Returns (trajectory, control_at).
     """
-    failures = [] if failures is None else failures
-    ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
     rhs, control_at = _rhs_factory(scenario, ctrl, names)
-    ph0 = phases_of[names[0]][p]
-    breaks = ph0["breaks"] if restart == "interval" else ph0["t"][[0, -1]]
+    breaks = phases_of[names[0]][p]["breaks"]
     pieces = []
     for a, b in zip(breaks[:-1], breaks[1:]):
         y0 = np.concatenate([_node_states(phases_of, name, p, a) for name in names])
@@ -282,7 +279,7 @@ def _simulate_phase(scenario, phases_of, p, names, restart="interval", failures=
         if not sol.success:  # kept (extrapolated past the failure) and reported
             failures.append(f"phase {p + 1}, [{a:.2f}, {b:.2f}] s: {sol.message}")
         pieces.append(sol)
-    return _Piecewise(breaks, pieces), control_at, ctrl
+    return _Piecewise(breaks, pieces), control_at
 
 
 def _states_on(traj, t, k):
@@ -307,8 +304,9 @@ def recheck(solution, scenario):
     rep.state_error = {s: 0.0 for s in STATES}
     thr_int = col_int = 0.0
     for p in range(len(solution["phases"])):
-        traj, control_at, ctrl = _simulate_phase(scenario, phases_of, p, names, "interval", rep.failures)
-        drift, rel_errors = open_loop_phase(scenario, phases_of, p, names, leader)
+        ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
+        traj, control_at = _simulate_phase(scenario, phases_of, p, names, ctrl, rep.failures)
+        drift, rel_errors = open_loop_phase(scenario, phases_of, p, names, leader, ctrl)
         ph0 = phases_of[names[0]][p]
         t_fine = np.linspace(ph0["t"][0], ph0["t"][-1], FINE_POINTS_PER_PHASE)
         fine = {}
@@ -385,10 +383,13 @@ def _size_model_terms(store, st, u, scenario):
     if a.sideslip == "coordinated":
         _worse(store, "max_abs_beta_deg", float(np.degrees(np.max(np.abs(st["beta"])))))
         return
-    _, f = specified.rates(st, u, a)
-    added = f["qbar"] * a.wing_area_m2 * a.sideslip_drag_factor * abs(a.side_force_slope_per_rad) * st["beta"] ** 2
+    # the added terms are the model's: sized with its own functions, on the specified forces
+    f = specified.forces(st["z"], st["v"], st["alpha"], st["beta"], u["delta"], a)
+    added = f["qbar"] * a.wing_area_m2 * aero.sideslip_drag_coefficient(
+        st["beta"], a.side_force_slope_per_rad, a.sideslip_drag_factor)
     _worse(store, "sideslip_drag_fraction_of_drag", float(np.max(added / (f["drag"] + added))))
-    n_y = (f["side"] - f["thrust"] * np.cos(st["alpha"]) * np.sin(st["beta"])) / (st["m"] * specified.STANDARD_GRAVITY)
+    n_y = dynamics.lateral_load_factor(f["side"], f["thrust"], st["alpha"], st["beta"], st["m"],
+                                       specified.STANDARD_GRAVITY, NUMPY)
     _worse(store, "lateral_load_factor_g", float(np.max(np.abs(n_y))))
     _worse(store, "max_abs_beta_deg", float(np.degrees(np.max(np.abs(st["beta"])))))
 
@@ -444,24 +445,16 @@ def _check_releases(rep, solution, scenario):
                              "mass_drop_kg": drop, "mass_drop_error_kg": abs(drop - scenario.weapon.mass_kg)})
 
 
-def relative_motion_check(scenario, phases_of, p, leader, follower):
-    """Integrate eq (7) next to eqs (1)-(2) over phase p; max deviation [m] from the rotated difference.
-
-    The leader and follower are re-integrated with their solved controls; eq (7)
-    uses the follower's exact frame rates (ref §1.4).  Its initial value is the
-    rotated difference at the phase start.
-    """
-    _, errors = open_loop_phase(scenario, phases_of, p, [leader, follower], leader)
-    return errors[follower]
-
-
-def open_loop_phase(scenario, phases_of, p, names, leader):
+def open_loop_phase(scenario, phases_of, p, names, leader, ctrl=None):
     """One open-loop integration of phase p from its first node: every member's eqs (1)-(2) and,
-    for every follower, eq (7) relative to the leader (exact frame rates, ref §1.4).
+    for every follower, eq (7) relative to the leader (exact frame rates, ref §1.4); eq (7)
+    starts from the leader's position rotated into the follower's wind frame.
 
+    ``ctrl``: the members' flown controls (`_control_interpolants`), built here if omitted.
     Returns (trajectory of the members, {follower: max |eq 7 - rotated difference| [m]}).
     """
-    ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
+    if ctrl is None:
+        ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
     rhs_xy, control_at = _rhs_factory(scenario, ctrl, names)
     n, nv = len(STATES), len(names)
     ig, ip = STATES.index("gamma"), STATES.index("psi")

@@ -128,5 +128,7 @@ def test_control_overshoot_is_reported(case1_coarse):
     assert set(check.control_overshoot) == {"alpha_dot", "beta_dot", "mu_dot", "delta"}
     worst = max(check.control_overshoot.values())
     assert worst == check.worst()["max_control_overshoot"]
-    if worst > 0.0:  # the coarse mesh's throttle polynomial passes 1 between nodes: said so
-        assert any("saturated in flight" in v for v in check.violations(control_tol=0.5 * worst))
+    # the coarse mesh's throttle polynomial passes 1 between nodes (2e-4 of its range): said so
+    assert worst > 0.0 and check.control_overshoot["delta"] == worst
+    assert any("saturated in flight" in v for v in check.violations(control_tol=0.5 * worst))
+    assert not any("saturated in flight" in v for v in check.violations(control_tol=2.0 * worst))
