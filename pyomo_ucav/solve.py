@@ -89,7 +89,7 @@ def _require(name: str):
 
 def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool = False,
           scaling=None, warm_start: bool = False, time_limit: float | None = None,
-          progress=None) -> SolveResult:
+          progress=None, eliminate: bool = True) -> SolveResult:
     """Solve ``model`` and return a :class:`SolveResult`.
 
     Parameters
@@ -107,6 +107,10 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
         (status ``'max_time'``), cyipopt only.
     progress : callable(iteration, objective, infeasibility) called each IPOPT
         iteration, cyipopt only.
+    eliminate : cyipopt only: IPOPT solves the NLP without the derivative
+        variables and collocation rows of ``pyomo_ucav.lgr`` (the same problem,
+        a smaller KKT matrix; :mod:`pyomo_ucav.elimination`). Their values and
+        multipliers are still loaded into the model.
     """
     _require(solver)
     options = dict(options or {})
@@ -119,7 +123,8 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     t0 = time.perf_counter()
     timings = {}
     if solver == "cyipopt":
-        out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings)
+        out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings,
+                             eliminate)
     else:
         out = _solve_factory(model, solver, options, tee)
     wall = time.perf_counter() - t0
@@ -181,7 +186,8 @@ def _sigint_to_flag():
         signal.signal(signal.SIGINT, previous)
 
 
-def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None):
+def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None,
+                   eliminate=True):
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
@@ -189,7 +195,8 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     timings["evaluations"] = 0.0
     t0 = time.perf_counter()
     try:
-        nlp = PyomoNLP(model)
+        full = PyomoNLP(model)
+        nlp = _eliminated(full, model) if eliminate else full
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
         return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
                 None, None, None)
@@ -227,7 +234,9 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         opts.setdefault("mu_init", 1e-6)
     for k, v in opts.items():
         problem.add_option(k, v)
-    lagrange, zl, zu = (_initial_multipliers(model, nlp) if warm_start else ([], [], []))
+    lagrange, zl, zu = (_initial_multipliers(model, full) if warm_start else ([], [], []))
+    if warm_start and nlp is not full:
+        lagrange, zl, zu = nlp.restrict_duals(lagrange), nlp.restrict(zl), nlp.restrict(zu)
     buf = io.StringIO()
     t1 = time.perf_counter()
     try:
@@ -243,7 +252,11 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     finally:
         problem.close()
         timings["ipopt"] = time.perf_counter() - t1
-    _load(model, nlp, x, info)
+    if nlp is not full:
+        zl, zu = nlp.full_bound_multipliers(info["mult_x_L"], info["mult_x_U"])
+        info = dict(info, mult_g=nlp.full_duals(x, info["mult_g"]), mult_x_L=zl, mult_x_U=zu)
+        x = nlp.full_primals(x)
+    _load(model, full, x, info)
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
         status = "max_time"
@@ -253,7 +266,22 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
     return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(),
-            nlp.get_pyomo_variables())
+            full.get_pyomo_variables())
+
+
+def _eliminated(nlp, model):
+    """``nlp`` without the collocation rows' derivative variables, or ``nlp`` itself
+    when the model has none (:mod:`pyomo_ucav.elimination`)."""
+    from .elimination import EliminatedNLP
+    from .transformation import collocation_pairs
+
+    pairs = [(c, v) for c, v in collocation_pairs(model) if c.active and not v.fixed]
+    if not pairs:
+        return nlp
+    rows = nlp.get_constraint_indices([c for c, _ in pairs])
+    cols = nlp.get_primal_indices([v for _, v in pairs])
+    reduced = EliminatedNLP(nlp, zip(rows, cols))
+    return reduced if reduced.n_eliminated else nlp
 
 
 def _load(model, nlp, x, info):

@@ -284,6 +284,18 @@ def derivative_vars(model, ds):
             if isinstance(v, DerivativeVar) and any(s is ds for s in v.get_continuousset_list())]
 
 
+def collocation_pairs(model):
+    """``(collocation row, derivative variable)`` data pairs of every LGR set of
+    ``model``: row ``sum_j D_ij X_j - (h_k/2) dX_i = 0`` (eq 29) and its ``dX_i``."""
+    out = []
+    for ds in lgr_sets(model):
+        for d in derivative_vars(model, ds):
+            eq = d.parent_block().component(d.local_name + "_disc_eq")
+            if eq is not None:
+                out.extend((cd, d[idx]) for idx, cd in eq.items())
+    return out
+
+
 def time_position(component, ds):
     """Position of ``ds`` in the flattened index tuple of ``component``, or None.
 

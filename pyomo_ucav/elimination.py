@@ -1,0 +1,248 @@
+"""Linear elimination of defined variables from a PyNumero NLP: :class:`EliminatedNLP`.
+
+The LGR transcription keeps a derivative variable ``dX`` and a collocation
+row per state and collocation point (eq 29, written as in the paper)::
+
+    sum_j D_ij X_j - (h_k/2) dX_i = 0
+
+The row is linear and ``dX_i`` appears in no other collocation row, so
+``dX_i`` is a linear function of the state values. IPOPT need not see either:
+the NLP it solves keeps only the other variables ``z`` and the other rows,
+with the full primal vector an affine map of them,
+
+    x = P z + q,   P = [I; A] (reordered),   A_i = -J[r_i, z] / J[r_i, e_i],
+
+and its derivatives the exact chain rule of that map: constraint Jacobian
+``J_full[kept rows] P``, Lagrangian Hessian ``P^T H_full P``, objective
+gradient ``P^T g``. The optimisation problem is the same; its KKT matrix
+loses two rows and columns per state and point (28 % of UCAV case 1's), the
+eliminated derivative being the defect ``(2/h_k) sum_j D_ij X_j`` that
+GPOPS-II and yapss write directly in place of it. Because the Pyomo model is
+unchanged, everything after the solve (trajectories, eqs 34-35, costates)
+reads the same components.
+
+``P`` is constant, so every entry of the reduced Jacobian and Hessian is a
+fixed linear combination of the full ones: the combination is one sparse
+matrix ``M`` built once, and an evaluation is ``M @ data``. The collocation
+multipliers, which the costate estimate reads, are recovered after the
+solve from stationarity in the eliminated variable (no bounds on it):
+``g_e + sum_r J[r, e] y_r = 0``.
+
+A variable is eliminated only if it is free (no bounds) and its defining row
+is an equality whose Jacobian entry for it is non-zero; the other variables
+of that row must not be eliminated themselves.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["EliminatedNLP"]
+
+
+def _expand(index, P):
+    """For each entry ``t`` with index ``index[t]``, the nonzeros ``(k, w)`` of row
+    ``index[t]`` of CSR ``P``: returns ``(t_rep, k, w)``."""
+    starts = P.indptr[index]
+    counts = P.indptr[index + 1] - starts
+    t_rep = np.repeat(np.arange(index.size), counts)
+    first = np.repeat(np.cumsum(counts) - counts, counts)
+    pos = np.repeat(starts, counts) + (np.arange(t_rep.size) - first)
+    return t_rep, P.indices[pos], P.data[pos]
+
+
+def _product_map(rows, cols, left, right):
+    """Sparse ``M`` and the pattern ``(r, c)`` with ``(left^T X right).data = M @ X.data``
+    for every matrix ``X`` with the fixed pattern ``(rows, cols)``."""
+    t1, c, w1 = _expand(cols, right)
+    t2, r, w2 = _expand(rows[t1], left)
+    t, c, w = t1[t2], c[t2], w1[t2] * w2
+    ncol = right.shape[1]
+    keys, target = np.unique(r.astype(np.int64) * ncol + c, return_inverse=True)
+    M = sp.csr_matrix((w, (target, t)), shape=(keys.size, rows.size))
+    return M, (keys // ncol).astype(np.int64), (keys % ncol).astype(np.int64)
+
+
+class EliminatedNLP:
+    """``nlp`` (a PyNumero ``PyomoNLP``) with variables defined by linear rows eliminated.
+
+    Parameters
+    ----------
+    nlp : the full NLP.
+    pairs : ``[(constraint index, variable index)]`` in ``nlp``'s numbering:
+        row ``r`` defines variable ``e``. Pairs that do not qualify (module
+        doc) are left in the NLP.
+
+    The object implements the part of PyNumero's NLP interface that
+    ``CyIpoptNLP`` calls; :meth:`full_primals` and :meth:`full_duals` give
+    the solution in ``nlp``'s numbering.
+    """
+
+    def __init__(self, nlp, pairs):
+        self._nlp = nlp
+        n, m = nlp.n_primals(), nlp.n_constraints()
+        x0 = nlp.init_primals().copy()
+        nlp.set_primals(x0)
+        J = nlp.evaluate_jacobian().tocsr()
+        lb, ub = nlp.primals_lb(), nlp.primals_ub()
+        glb, gub = nlp.constraints_lb(), nlp.constraints_ub()
+        pairs = [(int(r), int(e)) for r, e in pairs]
+        elim_vars = {e for _, e in pairs}
+        rows, evars = [], []
+        for r, e in pairs:
+            coef = J[r, e]
+            if not (np.isneginf(lb[e]) and np.isposinf(ub[e]) and glb[r] == gub[r] and coef != 0):
+                continue
+            others = J.indices[J.indptr[r]:J.indptr[r + 1]]
+            if any(int(c) in elim_vars and int(c) != e for c in others):
+                continue
+            rows.append(r)
+            evars.append(e)
+        self.n_eliminated = len(evars)
+        R, E = np.array(rows, dtype=np.int64), np.array(evars, dtype=np.int64)
+        keep_x = np.ones(n, bool)
+        keep_x[E] = False
+        keep_g = np.ones(m, bool)
+        keep_g[R] = False
+        self._kx, self._kg = np.flatnonzero(keep_x), np.flatnonzero(keep_g)
+        self._R, self._E = R, E
+        newcol = np.full(n, -1, dtype=np.int64)
+        newcol[self._kx] = np.arange(self._kx.size)
+        # P: kept variables map to themselves; e = (rhs - J[r, z] z) / J[r, e]
+        JR = J[R]
+        diag = np.asarray(JR[np.arange(R.size), E]).ravel()
+        JRc = JR.tocoo()
+        off = JRc.col != E[JRc.row]
+        pr = np.concatenate([self._kx, E[JRc.row[off]]])
+        pc = np.concatenate([np.arange(self._kx.size), newcol[JRc.col[off]]])
+        pw = np.concatenate([np.ones(self._kx.size), -JRc.data[off] / diag[JRc.row[off]]])
+        self._P = sp.csr_matrix((pw, (pr, pc)), shape=(n, self._kx.size))
+        self._PT = self._P.T.tocsr()
+        body = nlp.evaluate_constraints()[R] if R.size else np.zeros(0)
+        const = body - np.asarray(JR @ x0).ravel()  # c_r(x) = J_r x + const_r
+        self._q = np.zeros(n)
+        self._q[E] = (glb[R] - const) / diag
+        # the constant maps of the derivatives
+        jac = nlp.evaluate_jacobian()
+        self._jrow, self._jcol = jac.row.astype(np.int64), jac.col.astype(np.int64)
+        newrow = np.full(m, -1, dtype=np.int64)
+        newrow[self._kg] = np.arange(self._kg.size)
+        sel_g = sp.csr_matrix((np.ones(self._kg.size), (self._kg, np.arange(self._kg.size))),
+                              shape=(m, self._kg.size))
+        self._MJ, jr, jc = _product_map(self._jrow, self._jcol, sel_g, self._P)
+        self._jac = sp.coo_matrix((np.zeros(jr.size), (jr, jc)),
+                                  shape=(self._kg.size, self._kx.size))
+        hess = nlp.evaluate_hessian_lag()
+        self._MH, hr, hc = _product_map(hess.row.astype(np.int64), hess.col.astype(np.int64),
+                                        self._P, self._P)
+        self._hess = sp.coo_matrix((np.zeros(hr.size), (hr, hc)),
+                                   shape=(self._kx.size, self._kx.size))
+        self._jac_full, self._hess_full = jac, hess
+        self._y = np.zeros(m)
+        self._z = x0[self._kx].copy()
+
+    # -- sizes, bounds, start ------------------------------------------------------
+    def n_primals(self):
+        return self._kx.size
+
+    def n_constraints(self):
+        return self._kg.size
+
+    def init_primals(self):
+        return self._nlp.init_primals()[self._kx]
+
+    def init_duals(self):
+        return self._nlp.init_duals()[self._kg]
+
+    def primals_lb(self):
+        return self._nlp.primals_lb()[self._kx]
+
+    def primals_ub(self):
+        return self._nlp.primals_ub()[self._kx]
+
+    def constraints_lb(self):
+        return self._nlp.constraints_lb()[self._kg]
+
+    def constraints_ub(self):
+        return self._nlp.constraints_ub()[self._kg]
+
+    def get_obj_scaling(self):
+        return self._nlp.get_obj_scaling()
+
+    def get_primals_scaling(self):
+        s = self._nlp.get_primals_scaling()
+        return None if s is None else s[self._kx]
+
+    def get_constraints_scaling(self):
+        s = self._nlp.get_constraints_scaling()
+        return None if s is None else s[self._kg]
+
+    # -- the point -------------------------------------------------------------------
+    def full_primals(self, z=None):
+        """``x = P z + q`` in the full NLP's numbering."""
+        z = self._z if z is None else np.asarray(z, dtype=float)
+        return self._P @ z + self._q
+
+    def set_primals(self, z):
+        self._z = np.asarray(z, dtype=float).copy()
+        self._nlp.set_primals(self.full_primals())
+
+    def set_duals(self, y):
+        self._y[:] = 0.0
+        self._y[self._kg] = y
+        self._nlp.set_duals(self._y)
+
+    def set_obj_factor(self, factor):
+        self._nlp.set_obj_factor(factor)
+
+    # -- evaluations -------------------------------------------------------------------
+    def evaluate_objective(self):
+        return self._nlp.evaluate_objective()
+
+    def evaluate_grad_objective(self):
+        return self._PT @ self._nlp.evaluate_grad_objective()
+
+    def evaluate_constraints(self):
+        return self._nlp.evaluate_constraints()[self._kg]
+
+    def evaluate_jacobian(self, out=None):
+        self._nlp.evaluate_jacobian(out=self._jac_full)
+        target = self._jac if out is None else out
+        target.data = self._MJ @ self._jac_full.data
+        return target
+
+    def evaluate_hessian_lag(self, out=None):
+        self._nlp.evaluate_hessian_lag(out=self._hess_full)
+        target = self._hess if out is None else out
+        target.data = self._MH @ self._hess_full.data
+        return target
+
+    def restrict(self, values):
+        """A vector over the full NLP's variables, on the kept ones."""
+        return np.asarray(values, dtype=float)[self._kx]
+
+    def restrict_duals(self, values):
+        """A vector over the full NLP's constraints, on the kept ones."""
+        return np.asarray(values, dtype=float)[self._kg]
+
+    # -- the solution in the full numbering ----------------------------------------------
+    def full_bound_multipliers(self, zl, zu):
+        """Bound multipliers of the full NLP (0 on the free eliminated variables)."""
+        n = self._nlp.n_primals()
+        out_l, out_u = np.zeros(n), np.zeros(n)
+        out_l[self._kx], out_u[self._kx] = zl, zu
+        return out_l, out_u
+
+    def full_duals(self, z, y):
+        """Constraint multipliers of the full NLP at ``(z, y)``: the eliminated rows'
+        from stationarity in their variable, ``g_e + sum_r J[r, e] y_r = 0``."""
+        self._nlp.set_primals(self.full_primals(z))
+        full = np.zeros(self._nlp.n_constraints())
+        full[self._kg] = y
+        if self._R.size:
+            grad = self._nlp.evaluate_grad_objective()
+            J = self._nlp.evaluate_jacobian().tocsc()
+            partial = J.T @ full
+            coef = np.asarray(J[self._R, self._E]).ravel()
+            full[self._R] = -(grad[self._E] + partial[self._E]) / coef
+        return full
