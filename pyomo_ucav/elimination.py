@@ -86,15 +86,16 @@ class EliminatedNLP:
         J = nlp.evaluate_jacobian().tocsr()
         lb, ub = nlp.primals_lb(), nlp.primals_ub()
         glb, gub = nlp.constraints_lb(), nlp.constraints_ub()
-        pairs = [(int(r), int(e)) for r, e in pairs]
-        elim_vars = {e for _, e in pairs}
+        pairs = np.array([(int(r), int(e)) for r, e in pairs], dtype=np.int64).reshape(-1, 2)
+        r_all, e_all = pairs[:, 0], pairs[:, 1]
+        coefs = np.asarray(J[r_all, e_all]).ravel() if len(pairs) else np.zeros(0)
+        ok = np.isneginf(lb[e_all]) & np.isposinf(ub[e_all]) & (glb[r_all] == gub[r_all]) & (coefs != 0)
+        is_elim = np.zeros(n, bool)
+        is_elim[e_all[ok]] = True
         rows, evars = [], []
-        for r, e in pairs:
-            coef = J[r, e]
-            if not (np.isneginf(lb[e]) and np.isposinf(ub[e]) and glb[r] == gub[r] and coef != 0):
-                continue
+        for r, e in zip(r_all[ok], e_all[ok]):
             others = J.indices[J.indptr[r]:J.indptr[r + 1]]
-            if any(int(c) in elim_vars and int(c) != e for c in others):
+            if np.count_nonzero(is_elim[others]) > 1:  # another eliminated variable in the row
                 continue
             rows.append(r)
             evars.append(e)
