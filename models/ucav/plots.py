@@ -5,7 +5,8 @@
 * `plot_controls`: alpha_dot, beta_dot, mu_dot, delta (Figs 8 and 12);
 * `plot_states`: v, gamma, psi, m, alpha, beta, mu and altitude (Figs 9 and 13);
 * `plot_separation`: every pairwise distance with R_safe (Figs 10 and 14);
-* `plot_all`: all four into a directory.
+* `plot_all`: all four into a directory; `plot_all_in_background` draws them in
+  a forked process while the caller goes on (the re-check), where the OS forks.
 
 One colour per aircraft throughout (leader blue, followers cyan, then others);
 radars are drawn dashed, SAMs solid; release events are stars / dotted lines.
@@ -13,6 +14,8 @@ Controls are drawn at their collocated points only (elsewhere they belong to no
 interpolating polynomial).  Figures are `matplotlib.figure.Figure` objects, not
 pyplot's: importing this module selects no backend and keeps no global state.
 """
+import multiprocessing
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -191,6 +194,25 @@ def plot_all(solution, scenario, out_dir, prefix=""):
             plot_controls(solution, scenario, out / f"{prefix}controls.png"),
             plot_states(solution, scenario, out / f"{prefix}states.png"),
             plot_separation(solution, scenario, out / f"{prefix}separation.png")]
+
+
+def plot_all_in_background(solution, scenario, out_dir, prefix=""):
+    """`plot_all` in a forked child process; returns a Future of the paths.
+
+    Drawing the four figures takes about as long as the re-check of a plan (3-4 s
+    each on offline case 1, this 2-core machine), and neither needs the other: the
+    figures are drawn on the other core. ``.result()`` waits and re-raises an error
+    of the child. Where ``fork`` is not available the figures are drawn here and
+    the Future is already done.
+    """
+    if "fork" not in multiprocessing.get_all_start_methods():
+        done = Future()
+        done.set_result(plot_all(solution, scenario, out_dir, prefix))
+        return done
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    future = pool.submit(plot_all, solution, scenario, out_dir, prefix)
+    pool.shutdown(wait=False)  # the worker exits once the figures are written
+    return future
 
 
 def _save(fig, path):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .guess import initialize
 from .model import build_model
-from .plots import plot_all
+from .plots import plot_all_in_background
 from .recheck import recheck
 from .solution import extract
 
@@ -34,8 +34,9 @@ def plan_spec(scenario):
 def report(hp_result, scenario, out_dir):
     """Figures into ``out_dir`` and the model's part of the result document."""
     sol = extract(hp_result.model, scenario)
+    figures = plot_all_in_background(sol, scenario, Path(out_dir))  # on the other core
     check = recheck(sol, scenario)
-    figures = plot_all(sol, scenario, Path(out_dir))
+    figures = figures.result()
     return {"solution": sol, "recheck": {"worst": check.worst(), "violations": check.violations(),
                                          "state_error": check.state_error,
                                          "releases": check.releases, "objective": check.objective,
