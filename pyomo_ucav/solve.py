@@ -130,12 +130,15 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     wall = time.perf_counter() - t0
     timings.setdefault("solver", wall)
     t1 = time.perf_counter()
-    status, message, iterations, nx, ng, used = out
+    status, message, iterations, nx, ng, used = out[:6]
     trajectories = extract_trajectories(model)
     if status in ("optimal", "acceptable"):
         fill_noncollocated(model, trajectories, used)
-    obj = next(model.component_data_objects(Objective, active=True), None)
-    objective = float(value(obj)) if obj is not None else float("nan")
+    if len(out) > 6:  # the NLP's own value at the solution (walking the Pyomo objective
+        objective = out[6]  # tree again cost 0.1 s per solve on a UCAV window)
+    else:
+        obj = next(model.component_data_objects(Objective, active=True), None)
+        objective = float(value(obj)) if obj is not None else float("nan")
     costates = estimate_costates(model) if status in ("optimal", "acceptable") else {}
     timings["post"] = time.perf_counter() - t1
     result = SolveResult(
@@ -257,6 +260,8 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         info = dict(info, mult_g=nlp.full_duals(x, info["mult_g"]), mult_x_L=zl, mult_x_U=zu)
         x = nlp.full_primals(x)
     _load(model, full, x, info)
+    full.set_primals(x)
+    objective = float(full.evaluate_objective())
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
         status = "max_time"
@@ -266,7 +271,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
     return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(),
-            full.get_pyomo_variables())
+            full.get_pyomo_variables(), objective)
 
 
 def _eliminated(nlp, model):
