@@ -13,14 +13,15 @@ radars are drawn dashed, SAMs solid; release events are stars / dotted lines.
 Controls are drawn at their collocated points only (elsewhere they belong to no
 interpolating polynomial).  Figures are `matplotlib.figure.Figure` objects, not
 pyplot's: importing this module selects no backend and keeps no global state.
+matplotlib itself is imported at the first figure (`_figure`): a plan that is
+drawn in the background (`plot_all_in_background`) imports it there, not on the
+critical path (with Pyomo's import hook, which adds pylab, about 1 s here).
 """
 import multiprocessing
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.patches import Circle
 
 from .formation import member_pairs
 from .variables import bounds
@@ -64,7 +65,7 @@ def _hemisphere(ax, centre, radius, colour, linestyle="-"):
 def plot_trajectories(solution, scenario, path):
     """Figs 7/11: (a) top view with threat circles, (b) 3-D view with threat hemispheres."""
     colours = aircraft_colours(scenario)
-    fig = Figure(figsize=(14, 6.2))
+    fig = _figure(figsize=(14, 6.2))
     ax2 = fig.add_subplot(1, 2, 1)
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     seen = set()
@@ -73,8 +74,8 @@ def plot_trajectories(solution, scenario, path):
         c, dashed = THREAT_COLOURS[tt.kind], tt.kind == "radar"
         label = t.type if t.type not in seen else None
         seen.add(t.type)
-        ax2.add_patch(Circle(t.position_km, tt.zone_radius_km, fill=True, alpha=0.12, color=c))
-        ax2.add_patch(Circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
+        ax2.add_patch(_circle(t.position_km, tt.zone_radius_km, fill=True, alpha=0.12, color=c))
+        ax2.add_patch(_circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
                                  ls="--" if dashed else "-", lw=1.2, label=label))
         ax2.annotate(t.name, t.position_km, ha="center", va="center", fontsize=7, color=c)
         _hemisphere(ax3, t.position_km, tt.zone_radius_km, c, "--" if dashed else "-")
@@ -120,7 +121,7 @@ def plot_controls(solution, scenario, path):
               ("beta_dot", "(b) sideslip rate [deg/s]", np.degrees),
               ("mu_dot", "(c) bank rate [deg/s]", np.degrees),
               ("delta", "(d) throttle delta [-]", lambda a: a)]
-    fig = Figure(figsize=(12, 7.5))
+    fig = _figure(figsize=(12, 7.5))
     axes = fig.subplots(2, 2, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
         for name in scenario.vehicle_names:
@@ -150,7 +151,7 @@ def plot_states(solution, scenario, path):
               ("beta", "(f) sideslip beta [deg]", np.degrees),
               ("mu", "(g) bank mu [deg]", np.degrees),
               ("z", "(h) altitude z [km]", lambda a: a)]
-    fig = Figure(figsize=(17, 7.5))
+    fig = _figure(figsize=(17, 7.5))
     axes = fig.subplots(2, 4, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
         for name in scenario.vehicle_names:
@@ -169,7 +170,7 @@ def plot_states(solution, scenario, path):
 def plot_separation(solution, scenario, path):
     """Figs 10/14: distance between every pair of members, with R_safe."""
     colours = aircraft_colours(scenario)  # release lines
-    fig = Figure(figsize=(8, 4.5))
+    fig = _figure(figsize=(8, 4.5))
     ax = fig.subplots()
     styles = ["-", "--", "-.", ":"]
     for k, (a, b) in enumerate(member_pairs(scenario.vehicle_names)):
@@ -194,6 +195,16 @@ def plot_all(solution, scenario, out_dir, prefix=""):
             plot_controls(solution, scenario, out / f"{prefix}controls.png"),
             plot_states(solution, scenario, out / f"{prefix}states.png"),
             plot_separation(solution, scenario, out / f"{prefix}separation.png")]
+
+
+def _figure(**kw):
+    from matplotlib.figure import Figure
+    return Figure(**kw)
+
+
+def _circle(*args, **kw):
+    from matplotlib.patches import Circle
+    return Circle(*args, **kw)
 
 
 def plot_all_in_background(solution, scenario, out_dir, prefix=""):
