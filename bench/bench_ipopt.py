@@ -58,9 +58,9 @@ def meshes_and_start(spec):
     m0 = spec.build()
     pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m0, mesh=spec.mesh)
     spec.initialize(m0)
-    r0 = pu.solve(m0, options=spec.options)
+    r0 = pu.solve(m0, options=spec.config.options)
     est = estimate_errors(m0, trajectories=r0.trajectories)
-    cfg = RefineConfig(tol=spec.tol, degree_range=spec.degree_range, strategy=spec.strategy)
+    cfg = RefineConfig(tol=spec.config.tol, degree_range=spec.config.degree_range, strategy=spec.config.strategy)
     second = {name: refine(spec.mesh[name], est[name], cfg) for name in spec.mesh}
     return r0, m0, second
 
@@ -78,7 +78,7 @@ def solve_once(spec, which, variant, start):
         r0, m0, second = start
         pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh=second)
         pu.load_trajectories(m, r0, previous=m0, multipliers=bool(VARIANTS[variant].get("_full")))
-    opts = dict(spec.options)
+    opts = dict(spec.config.options)
     opts.update({k: v for k, v in VARIANTS[variant].items() if not k.startswith("_")})
     full = bool(VARIANTS[variant].get("_full")) and which != "cold mesh 0"
     return pu.solve(m, options=opts, warm_start=full)

@@ -136,7 +136,7 @@ def child_fixed(kind, size):
     t2 = time.perf_counter()
     spec.initialize(m)
     t3 = time.perf_counter()
-    res = pu.solve(m, options=spec.options)
+    res = pu.solve(m, options=spec.config.options)
     t4 = time.perf_counter()
     est = pu.estimate_errors(m, trajectories=res.trajectories) if res.ok else {}
     t5 = time.perf_counter()

@@ -133,8 +133,13 @@ def cmd_plan(args) -> int:
     except Exception as err:  # the model's validation error, shown as is
         raise CLIError(str(err)) from None
     out = Path(args.out)
+    spec = module.plan_spec(scenario)
+    try:
+        spec.config = spec.config.with_assignments(args.set)
+    except (TypeError, ValueError) as err:
+        raise CLIError("--set: %s" % err) from None
     t0 = time.perf_counter()
-    hp = run_plan(module.plan_spec(scenario), verbose=not args.quiet)
+    hp = run_plan(spec, verbose=not args.quiet)
     if hp.result is None or not hp.result.ok:
         print("pyomo-ucav: planning FAILED (%s); solver status %r: %s. No result written."
               % (hp.reason, hp.result.status if hp.result else None,
@@ -152,6 +157,8 @@ def cmd_plan(args) -> int:
         "message": hp.result.message,
         "reason": hp.reason,
         "mesh_tolerance": hp.tol,
+        "hp_config": hp.config.as_dict() if hp.config is not None else None,
+        "hp_config_overrides": list(args.set),
         "mesh_tolerance_met": hp.converged,
         "objective": hp.result.objective,
         "wall_time_s": time.perf_counter() - t0,
@@ -187,6 +194,10 @@ def main(argv=None) -> int:
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--out", default="runs/plan", help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress table")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="replace an hp setting of the scenario (pyomo_ucav.HPConfig: "
+                        "tol, degree_range, strategy, max_iterations, solver, options, ...), "
+                        "value in TOML: --set tol=1e-5 --set 'degree_range=[6, 12]'")
     p.set_defaults(func=cmd_plan)
     o = sub.add_parser("online", help="online replanning (rolling horizon) for an online scenario file")
     o.add_argument("scenario", help="online scenario TOML file (names its offline scenario)")

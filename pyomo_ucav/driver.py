@@ -17,8 +17,9 @@ import numpy as np
 from pyomo.core import TransformationFactory
 
 from .error import estimate_errors, fresh_model as _fresh, path_location
+from .hpconfig import WARM_STARTS, HPConfig
 from .mesh import Mesh
-from .refine import RefineConfig, refine
+from .refine import refine
 from .residuals import ConstraintTemplates, NotCompilable
 from .results import SolveResult, SolverUnavailable
 from .solve import solve
@@ -28,15 +29,9 @@ logger = logging.getLogger("pyomo_ucav")
 
 __all__ = ["solve_hp", "HPResult", "MeshIteration", "WARM_STARTS"]
 
-#: ``'cold'``: the builder's initial values (or the callback) every time;
-#: ``'primal'``: interpolated values, IPOPT's default start;
-#: ``'full'``: values and multipliers, IPOPT's warm start (``mu_init`` 1e-6);
-#: ``'auto'``: ``'full'`` when the previous mesh was accurate (max error <=
-#: :data:`FULL_WARM_BELOW`), else ``'primal'`` -- multipliers of a coarse mesh
-#: can cost IPOPT more iterations than they save (bench/results_hp.md).
-WARM_STARTS = ("auto", "cold", "primal", "full")
-
-#: previous max error below which ``'auto'`` transfers the multipliers
+#: previous max error below which ``'auto'`` transfers the multipliers (see
+#: :data:`~pyomo_ucav.hpconfig.WARM_STARTS`): multipliers of a coarse mesh can
+#: cost IPOPT more iterations than they save (bench/results_hp.md)
 FULL_WARM_BELOW = 1e-3
 
 
@@ -107,6 +102,7 @@ class HPResult:
     history : list of :class:`MeshIteration`, one per solve.
     tol : the mesh tolerance.
     total_time : wall-clock seconds of the whole loop.
+    config : the :class:`~pyomo_ucav.hpconfig.HPConfig` the run used.
     """
 
     reason: str
@@ -117,6 +113,7 @@ class HPResult:
     history: list
     tol: float
     total_time: float = 0.0
+    config: HPConfig | None = None
 
     @property
     def converged(self) -> bool:
@@ -299,14 +296,9 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
 
 
 # -- the loop ---------------------------------------------------------------------------------
-def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3, 10),
-             strategy: str = "curvature", max_iterations: int = 15, solver: str = "cyipopt",
-             options: dict | None = None, scheme: str = "LGR", initialize=None, scaling=None,
-             verbose: bool = True, warm_start: str = "auto", path_tol: float | None = None,
-             error_measure: str = "integrated", bounds: str = "states",
-             refine_options: dict | None = None, callback=None,
-             warm_options: dict | None = None, path_points: int = 0,
-             deadline: float | None = None) -> HPResult:
+def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
+             initialize=None, callback=None, deadline: float | None = None,
+             verbose: bool = True, **settings) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
     Parameters
@@ -315,47 +307,35 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
         model (cloned for every mesh).
     mesh : initial :class:`Mesh`, or ``{set name: Mesh}`` for a model with
         several ContinuousSets.
-    tol : mesh tolerance on the relative dynamics error (see :mod:`pyomo_ucav.error`).
-    degree_range : ``(N_min, N_max)`` collocation points per interval (the
-        paper's node ranges: (2, 3), (3, 5), (5, 8), (8, 12)).
-    strategy : ``'curvature'`` (Darby-Hager-Rao 2011, the paper's) or ``'ph'``
-        (Patterson-Hager-Rao 2015).
-    max_iterations : most meshes solved (the initial one included).
-    solver, options, scaling : passed to :func:`pyomo_ucav.solve`.
-    scheme : ``'LGR'`` or ``'LGR-flipped'``.
+    config : :class:`~pyomo_ucav.hpconfig.HPConfig`, the run's settings
+        (tolerance, node range, strategy, limits, warm starts, solver and its
+        options); None for the defaults.
+    **settings : :class:`~pyomo_ucav.hpconfig.HPConfig` fields replacing
+        ``config``'s (``solve_hp(build, tol=1e-8, strategy='ph')``); an unknown
+        name raises TypeError.
     initialize : ``callable(model)`` run on the first discretised model.
-    verbose : print the mesh report line by line.
-    warm_start : ``'auto'`` (default), ``'full'``, ``'primal'`` or ``'cold'``;
-        see :data:`WARM_STARTS`. A failed ``'full'`` solve is retried ``'primal'``.
-    path_tol : tolerance on the relative path violation (default ``tol``).
-    error_measure : ``'integrated'`` or ``'defect'`` (:func:`estimate_errors`).
-    bounds : which variable bounds count as path constraints: ``'states'``,
-        ``'all'`` or ``'none'``.
-    refine_options : further :class:`~pyomo_ucav.refine.RefineConfig` fields
-        (``curvature_ratio``, ``split_multiplier``, ``overflow``, ``reduce``, ``min_width``).
     callback : ``callable(MeshIteration) -> bool`` after each successful mesh
         that did not converge; returning True stops the loop (reason ``'callback'``).
-    warm_options : solver options that replace ``options``' on the warm-started
-        meshes (every mesh after the first, unless ``warm_start='cold'``), e.g.
-        ``{'mu_init': 1e-6}``: a start near the previous optimum needs no large
-        barrier parameter (measured in ``bench/bench_ipopt.py``).
-    path_points : path constraints and bounds also checked at this many points
-        inside every interval (:func:`~pyomo_ucav.error.estimate_errors`).
     deadline : a :func:`time.perf_counter` time: no mesh is started after it
         (reason ``'deadline'``) and IPOPT's ``max_wall_time`` is cut to what is
         left of it. The meshes depend on the clock only once it has passed.
+    verbose : print the mesh report line by line.
+
+    A failed ``'full'`` warm start is retried ``'primal'``; ``warm_options``
+    replace ``options``' on the warm-started meshes (e.g. ``{'mu_init': 1e-6}``:
+    a start near the previous optimum needs no large barrier parameter,
+    measured in ``bench/bench_ipopt.py``).
 
     Returns
     -------
     HPResult
     """
-    if warm_start not in WARM_STARTS:
-        raise ValueError("warm_start must be one of %s, got %r" % (WARM_STARTS, warm_start))
-    cfg = RefineConfig(tol=tol, degree_range=tuple(degree_range), strategy=strategy,
-                       **(refine_options or {}))
-    path_tol = tol if path_tol is None else float(path_tol)
-    if max_iterations < 1:
-        raise ValueError("max_iterations must be >= 1, got %r" % (max_iterations,))
+    hp = (config if config is not None else HPConfig()).replace(**settings)
+    cfg = hp.refine_config()
+    tol, path_tol = hp.tol, (hp.tol if hp.path_tol is None else hp.path_tol)
+    solver, options, warm_options, scaling = hp.solver, hp.options, hp.warm_options, hp.scaling
+    scheme, warm_start, max_iterations = hp.scheme, hp.warm_start, hp.max_iterations
+    error_measure, bounds, path_points = hp.error_measure, hp.bounds, hp.path_points
     t_start = time.perf_counter()
     meshes = None
     history, good = [], None  # good: (result, model, meshes, errors)
@@ -422,7 +402,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), tol: float = 1e-6, degree_range=(3,
     res, model, final_meshes, errors = good
     out = HPResult(reason=reason, result=res, model=model, meshes=dict(final_meshes),
                    errors=errors, history=history, tol=tol,
-                   total_time=time.perf_counter() - t_start)
+                   total_time=time.perf_counter() - t_start, config=hp)
     if verbose:
         print("%s after %d mesh iteration(s): objective %.10g, %d collocation points, "
               "%.2f s" % (reason, len(history), out.objective,

@@ -24,7 +24,7 @@ import time
 from contextlib import contextmanager, redirect_stdout
 
 import numpy as np
-from pyomo.core import Objective, Suffix, value
+from pyomo.core import Objective, Suffix, maximize, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
 from .results import SolveResult, SolverUnavailable, extract_trajectories, fill_noncollocated, scalar_values
@@ -261,7 +261,9 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         x = nlp.full_primals(x)
     _load(model, full, x, info)
     full.set_primals(x)
-    objective = float(full.evaluate_objective())
+    objective = float(full.evaluate_objective())  # PyNumero minimises: -f for a maximised f
+    if full.get_pyomo_objective().sense == maximize:
+        objective = -objective
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
         status = "max_time"

@@ -912,12 +912,12 @@ class OnlinePlanner:
         options = {**self.base.solver.options, **w.solver_options}
         # meshes decided by the error and the refinement budget alone (deterministic); the wall
         # clock only enforces the deadline (IPOPT's max_wall_time, and the engine's budget check)
-        hp = pyomo_ucav.solve_hp(build, mesh=meshes, tol=w.tol, degree_range=tuple(w.node_range),
-                                 strategy="curvature", max_iterations=w.max_refinements + 1,
-                                 solver=self.base.solver.name, options=options, initialize=guess,
-                                 verbose=False, path_points=w.path_points,
-                                 warm_options={**self.base.solver.warm_options, **w.warm_options},
-                                 deadline=start + budget)
+        config = pyomo_ucav.HPConfig(
+            tol=w.tol, degree_range=tuple(w.node_range), strategy="curvature",
+            max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
+            path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options})
+        hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess,
+                                 verbose=False, deadline=start + budget)
         res = hp.result
         info["hp_s"] = hp.total_time
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,

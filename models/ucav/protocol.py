@@ -17,6 +17,7 @@ from .solution import extract
 def plan_spec(scenario):
     """A `pyomo_ucav.PlanSpec` for ``scenario``: builder, one mesh per phase set, hp settings."""
     import pyomo_ucav
+    from pyomo_ucav.hpconfig import HPConfig
     from pyomo_ucav.plan import PlanSpec
 
     degree = scenario.mesh.degree
@@ -24,11 +25,11 @@ def plan_spec(scenario):
               for p, k in enumerate(scenario.intervals_per_phase(), start=1)}
     return PlanSpec(
         build=lambda: build_model(scenario), mesh=meshes,
-        initialize=lambda model: initialize(model, scenario), tol=scenario.mesh.tol,
-        degree_range=tuple(scenario.mesh.node_range), strategy="curvature",
-        max_iterations=scenario.mesh.max_refinements, solver=scenario.solver.name,
-        options=dict(scenario.solver.options), scheme="LGR",
-        warm_options=dict(scenario.solver.warm_options))
+        initialize=lambda model: initialize(model, scenario),
+        config=HPConfig(tol=scenario.mesh.tol, degree_range=tuple(scenario.mesh.node_range),
+                        strategy="curvature", max_iterations=scenario.mesh.max_refinements,
+                        solver=scenario.solver.name, options=dict(scenario.solver.options),
+                        scheme="LGR", warm_options=dict(scenario.solver.warm_options)))
 
 
 def report(hp_result, scenario, out_dir):

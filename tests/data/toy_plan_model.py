@@ -23,8 +23,8 @@ def plan_spec(scenario):
     mesh = scenario.get("mesh", {})
     return pu.PlanSpec(build=lambda: lq.build(T=scenario["problem"]["T"]),
                        mesh=pu.Mesh.uniform(mesh.get("intervals", 2), mesh.get("degree", 4)),
-                       initialize=lq.initialize, tol=1e-8, degree_range=(3, 10),
-                       options={"tol": 1e-11})
+                       initialize=lq.initialize,
+                       config=pu.HPConfig(tol=1e-8, degree_range=(3, 10), options={"tol": 1e-11}))
 
 
 def report(hp, scenario, out_dir):

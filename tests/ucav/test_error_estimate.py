@@ -23,7 +23,7 @@ def solved_case1():
     m = spec.build()
     pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh=mesh)
     spec.initialize(m)
-    res = pu.solve(m, options=spec.options)
+    res = pu.solve(m, options=spec.config.options)
     assert res.ok, res
     return spec, m, res
 
