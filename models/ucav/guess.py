@@ -226,6 +226,18 @@ def initialize(model, scenario=None, clear_zones=None):
                 b.delta[v.name, tau].set_value(st["delta"])
                 for name in ("alpha_dot", "beta_dot", "mu_dot"):
                     getattr(b, name)[v.name, tau].set_value(0.0)
+    if data.escort is not None:  # sequential planning: node times inside the tracks' window
+        t0 = scenario.mission.start_time_s
+        total = sum(pyo.value(model.phase[p].T) for p in model.P)
+        scale = min(1.0, 0.98 * (data.escort.window_s[1] - t0) / total)
+        start = t0
+        for p in model.P:
+            b = model.phase[p]
+            b.T.set_value(_clip(scale * pyo.value(b.T), b.T))
+            for tau in b.t:
+                if not b.escort_time[tau].fixed:
+                    b.escort_time[tau].set_value(_clip(start + pyo.value(b.T) * tau, b.escort_time[tau]))
+            start += pyo.value(b.T)
     for e in model.E_TIMED:  # phase_start[e] is the time of release e
         err = plan.phase_start[e] - data.events[e - 1].commanded_time_s
         model.s_plus[e].set_value(max(err, 0.0))

@@ -14,11 +14,11 @@ import pyomo.environ as pyo
 
 NUMPY = SimpleNamespace(
     name="numpy", exp=np.exp, log=np.log, sqrt=np.sqrt, tanh=np.tanh, cosh=np.cosh,
-    sin=np.sin, cos=np.cos, tan=np.tan,
+    sin=np.sin, cos=np.cos, tan=np.tan, acos=np.arccos,
 )
 PYOMO = SimpleNamespace(
     name="pyomo", exp=pyo.exp, log=pyo.log, sqrt=pyo.sqrt, tanh=pyo.tanh, cosh=pyo.cosh,
-    sin=pyo.sin, cos=pyo.cos, tan=pyo.tan,
+    sin=pyo.sin, cos=pyo.cos, tan=pyo.tan, acos=pyo.acos,
 )
 
 

@@ -35,6 +35,7 @@ from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from . import atmosphere, vehicle, weapon
 from . import objective as obj_terms
 from . import threats as thr
+from .escort import Escort
 from .envelope import CONTROL_TERMS, ENVELOPE_TERMS, EnvelopeLimits, envelope_terms
 from .formation import member_pairs, separation_sq
 from .mathops import PYOMO
@@ -61,6 +62,7 @@ class ModelData:
     bounds: dict
     pairs: dict  # label "a/b" -> (a, b), every unordered pair of members
     coordinated: bool = True  # airframe.sideslip == "coordinated": beta = beta_dot = 0, not variables
+    escort: Escort | None = None  # the planned paths of the agents before this one (sequential)
 
     @property
     def states(self):
@@ -82,13 +84,18 @@ class ModelData:
         return self.events[phase - 1].vehicle if phase <= len(self.events) else None
 
 
-def build_model(scenario):
+def build_model(scenario, escort=None):
     """Build the undiscretised multi-phase formation model of ``scenario`` (see module doc).
+
+    ``escort`` (an `escort.Escort`, sequential planning, paper section 2): the
+    members also keep R_safe to the planned tracks of the aircraft that planned
+    before them (``escort_separation``, and eq (8)'s collision term against
+    them); their node times stay inside the time the tracks cover.
 
     Discretise each ``m.phase[p].t`` afterwards (`transcribe.discretize`), then
     call `initialize`.
     """
-    data = ModelData(
+    data = ModelData(escort=escort,
         scenario=scenario, events=tuple(scenario.release_events()),
         sites=tuple(scenario.threat_sites()), params=scenario.vehicle_params(),
         limits=scenario.envelope_limits(), bounds=bounds(scenario),
@@ -100,6 +107,8 @@ def build_model(scenario):
     # 1-D labels rather than a dimen-2 set: pyomo_ucav's error estimate locates t by subset position
     m.PAIR = pyo.Set(initialize=list(data.pairs), ordered=True, doc="member pairs 'a/b'")
     m.THREAT = pyo.Set(initialize=[s.name for s in data.sites], ordered=True)
+    m.ESCORTED = pyo.Set(initialize=list(escort.names) if escort else [], ordered=True,
+                         doc="aircraft planned before these members (data, not variables)")
     m.STATE = pyo.Set(initialize=data.states, ordered=True, doc="states with an ODE")
     m.FORCE = pyo.Set(initialize=FORCES, ordered=True)
     m.ENVELOPE = pyo.Set(initialize=data.envelope_terms, ordered=True)
@@ -213,13 +222,44 @@ def _phase_block(b, p):
         separation_sq(*(_pos(b, i, t) for i in data.pairs[k])) / r_sep**2 >= 1.0)
         if free_position(b, t) else pyo.Constraint.Skip)
 
+    # sequential planning (paper section 2): R_safe to the tracks of the agents planned before
+    # The absolute time of a node is a bounded state, d/dtau = T, so that IPOPT's iterates never
+    # evaluate a track (a Chebyshev series) outside the time it was fitted on; a state rather
+    # than t_0 + T tau keeps every row free of explicit tau (the error estimate's templates)
+    tracks = {tr.name: tr for tr in data.escort.tracks} if data.escort else {}
+    if tracks:
+        lo_t, hi_t = data.escort.window_s
+        b.escort_time = pyo.Var(b.t, bounds=(lo_t, hi_t), initialize=lo_t,
+                                doc="absolute time of tau [s] (sequential planning)")
+        b.d_escort_time = DerivativeVar(b.escort_time, wrt=b.t)
+        b.escort_clock = pyo.Constraint(b.t, rule=lambda b, t: b.d_escort_time[t] == b.T)
+        if p == 1:
+            b.escort_time[b.t.first()].fix(scn.mission.start_time_s)
+        else:
+            prev = m.phase[p - 1]
+            b.escort_join = pyo.Constraint(expr=b.escort_time[b.t.first()] == prev.escort_time[prev.t.last()])
+
+        # each track's position once per node (named Expressions: written and evaluated once,
+        # used by the separation rows and the collision integrand)
+        track_at = _per_point(lambda k, t: tracks[k].position(b.escort_time[t], PYOMO))
+        b.escort_xyz = pyo.Expression(m.ESCORTED, [0, 1, 2], b.t,
+                                      rule=lambda b, k, c, t: track_at(k, t)[c])
+
+    def escort_pos(k, t):  # km, at the absolute time of tau = t
+        return (b.escort_xyz[k, 0, t], b.escort_xyz[k, 1, t], b.escort_xyz[k, 2, t])
+    b.escort_separation = pyo.Constraint(m.V, m.ESCORTED, b.t, rule=lambda b, i, k, t: (
+        separation_sq(_pos(b, i, t), escort_pos(k, t)) / r_sep**2 >= 1.0)
+        if free_position(b, t) else pyo.Constraint.Skip)
+
     # Lagrange terms: eq (11) threat (sum over members, ref §2.3) and eq (8) collision
     b.threat_rate = pyo.Expression(m.V, b.t, rule=lambda b, i, t: thr.joint_probability(
         data.sites, 1e3 * b.x[i, t], 1e3 * b.y[i, t], 1e3 * b.z[i, t], 1e3 * b.v[i, t], PYOMO))
     r_safe, width = 1e3 * scn.formation.safe_distance_km, 1e3 * scn.formation.collision_width_km
     b.collision_rate = pyo.Expression(b.t, rule=lambda b, t: sum(  # SI: the indicator's eps is 1 m
         obj_terms.collision_indicator(1e6 * separation_sq(*(_pos(b, i, t) for i in data.pairs[k])),
-                                      r_safe, width, PYOMO) for k in m.PAIR))
+                                      r_safe, width, PYOMO) for k in m.PAIR) + sum(
+        obj_terms.collision_indicator(1e6 * separation_sq(_pos(b, i, t), escort_pos(k, t)),
+                                      r_safe, width, PYOMO) for i in m.V for k in m.ESCORTED))
     b.J_threat = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(b.threat_rate[i, t] for i in m.V))
     b.J_collision = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * b.collision_rate[t])
     # control smoothing (not in the paper, see objective.py): rate controls over their limits, squared
@@ -295,6 +335,7 @@ def _add_timing(m):
     m.t_release = pyo.Expression(m.E, rule=lambda m, e: t0 + sum(m.phase[q].T for q in range(1, e + 1)))
     wlo, whi = scn.mission.release_window_s
     m.release_window = pyo.Constraint(m.E, rule=lambda m, e: pyo.inequality(wlo, m.t_release[e], whi))
+
     # eq (9): |t_i - t_ic| = s+ + s- at the optimum (ref §5); only events with a commanded time
     m.E_TIMED = pyo.Set(initialize=[e for e in m.E if data.events[e - 1].commanded_time_s is not None])
     m.s_plus = pyo.Var(m.E_TIMED, bounds=(0.0, hi), initialize=0.0, doc="late release [s]")

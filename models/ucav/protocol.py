@@ -14,8 +14,10 @@ from .recheck import recheck
 from .solution import extract
 
 
-def plan_spec(scenario):
-    """A `pyomo_ucav.PlanSpec` for ``scenario``: builder, one mesh per phase set, hp settings."""
+def plan_spec(scenario, escort=None):
+    """A `pyomo_ucav.PlanSpec` for ``scenario``: builder, one mesh per phase set, hp settings.
+
+    ``escort``: the tracks of the agents planned before (`build_model`, sequential planning)."""
     import pyomo_ucav
     from pyomo_ucav.hpconfig import HPConfig
     from pyomo_ucav.plan import PlanSpec
@@ -24,7 +26,7 @@ def plan_spec(scenario):
     meshes = {f"phase[{p}].t": pyomo_ucav.Mesh.uniform(k, degree)
               for p, k in enumerate(scenario.intervals_per_phase(), start=1)}
     return PlanSpec(
-        build=lambda: build_model(scenario), mesh=meshes,
+        build=lambda: build_model(scenario, escort), mesh=meshes,
         initialize=lambda model: initialize(model, scenario),
         config=HPConfig(tol=scenario.mesh.tol, degree_range=tuple(scenario.mesh.node_range),
                         strategy="curvature", max_iterations=scenario.mesh.max_refinements,

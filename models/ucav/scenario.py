@@ -323,6 +323,16 @@ class Scenario(_Section):
         """Member names in file order."""
         return [v.name for v in self.vehicles]
 
+    def for_members(self, names):
+        """This scenario with only the vehicles ``names`` (one agent's problem, sequential
+        planning): their targets, releases and boundary conditions, every threat."""
+        unknown = [n for n in names if n not in self.vehicle_names]
+        if unknown:
+            raise ValueError(f"for_members: no vehicle(s) {unknown} in {self.vehicle_names}")
+        keep = [v for v in self.vehicles if v.name in names]
+        return self.model_copy(update={"vehicles": keep,
+                                       "title": f"{self.title} [{', '.join(names)}]"})
+
     def vehicle(self, name):
         """The `Vehicle` called ``name``."""
         return next(v for v in self.vehicles if v.name == name)

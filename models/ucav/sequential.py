@@ -1,0 +1,165 @@
+"""Sequential planning, paper section 2 (Figs 1-2): the leader plans first, each follower against it.
+
+``plan_sequential(scenario)`` runs the agents in order -- the leader, then the
+followers in file order. Each solves its own Bolza problem (its dynamics,
+envelope, threats, targets and cooperative-time term: the scenario restricted to
+it, `Scenario.for_members`) with the hp driver; every agent after the first
+also has the planned tracks of all the agents before it as data
+(`escort.Escort`: R_safe to them at its nodes, eq (8)'s collision term against
+them; its own t_f, inside the time their tracks cover). The joint problem (all aircraft in one
+NLP, `pyomo-ucav plan` by default) is the alternative;
+``pyomo-ucav plan --architecture sequential`` runs this one.
+
+`check_separation` compares the agents pairwise on a fine time grid, both as
+planned (the state polynomials) and as flown (each agent's plan re-integrated
+open loop by `recheck.open_loop_phase` through `specified`'s physics, controls
+saturated), so the space coordination is checked by code that does not share
+the model.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .escort import Escort
+from .objective import weighted_objective
+from .solution import extract
+
+__all__ = ["AgentPlan", "SequentialPlan", "plan_sequential", "check_separation", "agent_order"]
+
+#: grid step of the separation check [s]
+CHECK_STEP_S = 0.05
+
+
+@dataclass
+class AgentPlan:
+    """One agent's planning: its scenario, hp run, extracted solution and wall time."""
+
+    name: str
+    scenario: object
+    hp: object
+    solution: dict
+    wall_s: float
+    escort: Escort | None = None
+
+
+@dataclass
+class SequentialPlan:
+    """The agents' plans in planning order, and the formation's objective terms."""
+
+    agents: list = field(default_factory=list)
+
+    @property
+    def ok(self):
+        return bool(self.agents) and all(a.hp.result is not None and a.hp.result.ok
+                                         for a in self.agents)
+
+    def terms(self):
+        """Eq (12)'s terms of the formation [s]: t_f - t_0 of the last to arrive,
+        threat, collision (each follower against those before it), cooperative time and
+        smoothing summed over the agents."""
+        obj = [a.solution["objective"] for a in self.agents]
+        return {"time": max(o["terms"]["time"] for o in obj),
+                "threat": sum(o["terms"]["threat"] for o in obj),
+                "collision": sum(o["terms"]["collision"] for o in obj),
+                "cooperative_time": sum(o["terms"]["cooperative_time"] for o in obj),
+                "smoothing": sum(o["smoothing"] for o in obj)}
+
+    def objective(self, weights):
+        """The formation's J (the joint model's objective formula on `terms`)."""
+        t = self.terms()
+        return (weighted_objective(weights, t["time"], t["threat"], t["collision"],
+                                   t["cooperative_time"], weights.time_scale_s)
+                + weights.control_smoothing * t["smoothing"] / weights.time_scale_s)
+
+
+def agent_order(scenario):
+    """Planning order: the leader, then the followers in file order."""
+    lead = [v.name for v in scenario.vehicles if v.role == "leader"]
+    return lead + [v.name for v in scenario.vehicles if v.role != "leader"]
+
+
+def plan_sequential(scenario, settings=(), verbose=True):
+    """Plan ``scenario`` agent by agent (module doc). ``settings``: ``NAME=VALUE``
+    hp overrides (`pyomo_ucav.HPConfig.with_assignments`) for every agent.
+
+    Stops at the first agent whose plan fails; the returned plan says so (``ok``).
+    """
+    from pyomo_ucav.plan import run_plan
+
+    from .protocol import plan_spec
+
+    plan = SequentialPlan()
+    for name in agent_order(scenario):
+        sub = scenario.for_members([name])
+        escort = Escort.from_plans([(a.name, a.hp, a.solution) for a in plan.agents]) \
+            if plan.agents else None
+        spec = plan_spec(sub, escort)
+        spec.config = spec.config.with_assignments(settings)
+        if verbose:
+            print(f"agent {name}" + (f": against {', '.join(escort.names)} "
+                                     f"(tracks fitted to {max(t.fit_error_km for t in escort.tracks) * 1e3:.2f} m, "
+                                     f"to t = {escort.window_s[1]:.1f} s)" if escort else ": plans first"))
+        t0 = time.perf_counter()
+        hp = run_plan(spec, verbose=verbose)
+        wall = time.perf_counter() - t0
+        ok = hp.result is not None and hp.result.ok
+        solution = extract(hp.model, sub) if ok else {}
+        plan.agents.append(AgentPlan(name, sub, hp, solution, wall, escort))
+        if not ok:
+            break
+    return plan
+
+
+def _planned_positions(agent, t):
+    """(n, 3) km: the agent's state polynomials at absolute times ``t`` (NaN outside its plan)."""
+    out = np.full((t.size, 3), np.nan)
+    for p, ph in enumerate(agent.solution["phases"], start=1):
+        sel = (t >= ph["t0"]) & (t <= ph["tf"])
+        if sel.any():
+            traj = agent.hp.result.trajectories[f"phase[{p}].t"]
+            tau = (t[sel] - ph["t0"]) / ph["duration"]
+            out[sel] = np.column_stack([traj.evaluate(f"phase[{p}].{c}[{agent.name}]", tau)
+                                        for c in ("x", "y", "z")])
+    return out
+
+
+def _flown_positions(agent, t):
+    """(n, 3) km: the agent's plan re-integrated open loop, phase by phase (`recheck.open_loop_phase`)."""
+    recheck = importlib.import_module("models.ucav.recheck")
+    phases_of = agent.solution["vehicles"]
+    out = np.full((t.size, 3), np.nan)
+    for p, ph in enumerate(agent.solution["phases"]):
+        sel = (t >= ph["t0"]) & (t <= ph["tf"])
+        if sel.any():
+            traj, _ = recheck.open_loop_phase(agent.scenario, phases_of, p, [agent.name], agent.name)
+            out[sel] = traj(t[sel])[:3].T / 1e3
+    return out
+
+
+def check_separation(plan, safe_distance_km):
+    """Pairwise distances of the agents on a ``CHECK_STEP_S`` grid, planned and flown.
+
+    Returns ``{"a/b": {"planned_min_km", "flown_min_km", "t_planned_s", "t_flown_s"}}`` and
+    the worst margin over R_safe (km, negative when violated).
+    """
+    agents = plan.agents
+    t_end = min(a.solution["phases"][-1]["tf"] for a in agents)
+    t_start = max(a.solution["phases"][0]["t0"] for a in agents)
+    t = np.arange(t_start, t_end, CHECK_STEP_S)
+    planned = {a.name: _planned_positions(a, t) for a in agents}
+    flown = {a.name: _flown_positions(a, t) for a in agents}
+    pairs, worst = {}, np.inf
+    for i, a in enumerate(agents):
+        for b in agents[i + 1:]:
+            dp = np.linalg.norm(planned[a.name] - planned[b.name], axis=1)
+            df = np.linalg.norm(flown[a.name] - flown[b.name], axis=1)
+            pairs[f"{a.name}/{b.name}"] = {
+                "planned_min_km": float(np.nanmin(dp)), "t_planned_s": float(t[np.nanargmin(dp)]),
+                "flown_min_km": float(np.nanmin(df)), "t_flown_s": float(t[np.nanargmin(df)])}
+            worst = min(worst, float(np.nanmin(dp)) - safe_distance_km,
+                        float(np.nanmin(df)) - safe_distance_km)
+    return pairs, worst
