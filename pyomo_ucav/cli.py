@@ -133,6 +133,8 @@ def cmd_plan(args) -> int:
     except Exception as err:  # the model's validation error, shown as is
         raise CLIError(str(err)) from None
     out = Path(args.out)
+    if args.architecture == "sequential":
+        return _plan_sequential(module, scenario, scenario_path, out, args)
     spec = module.plan_spec(scenario)
     try:
         spec.config = spec.config.with_assignments(args.set)
@@ -159,12 +161,39 @@ def cmd_plan(args) -> int:
         "mesh_tolerance": hp.tol,
         "hp_config": hp.config.as_dict() if hp.config is not None else None,
         "hp_config_overrides": list(args.set),
+        "architecture": "joint",
         "mesh_tolerance_met": hp.converged,
         "objective": hp.result.objective,
         "wall_time_s": time.perf_counter() - t0,
         "mesh_history": hp.history,
         "model": model_part,
     }
+    path = write_json(out / "result.json", doc)
+    print("wrote %s and figures in %s" % (path, out))
+    return 0
+
+
+def _plan_sequential(module, scenario, scenario_path, out, args) -> int:
+    from .hpconfig import HPConfig
+    from .io import write_json
+
+    runner = getattr(module, "run_sequential", None)
+    if runner is None:
+        raise CLIError("%s: model module %s has no sequential planner (run_sequential)"
+                       % (scenario_path, module.__name__))
+    try:
+        HPConfig().with_assignments(args.set)  # refuse a bad --set before any solve
+    except (TypeError, ValueError) as err:
+        raise CLIError("--set: %s" % err) from None
+    t0 = time.perf_counter()
+    ok, model_part, message = runner(scenario, out, settings=list(args.set), verbose=not args.quiet)
+    if not ok:
+        print("pyomo-ucav: planning FAILED: %s. No result written." % message, file=sys.stderr)
+        return 1
+    doc = {"scenario_file": str(scenario_path), "scenario": scenario_path.read_text(),
+           "architecture": "sequential", "status": "optimal",
+           "objective": model_part["objective"], "hp_config_overrides": list(args.set),
+           "wall_time_s": time.perf_counter() - t0, "model": model_part}
     path = write_json(out / "result.json", doc)
     print("wrote %s and figures in %s" % (path, out))
     return 0
@@ -194,6 +223,10 @@ def main(argv=None) -> int:
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--out", default="runs/plan", help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress table")
+    p.add_argument("--architecture", choices=("joint", "sequential"), default="joint",
+                   help="joint: every aircraft in one NLP (default); sequential: the leader "
+                        "plans first, each follower against the plans before it (paper "
+                        "section 2; the model module's run_sequential)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="replace an hp setting of the scenario (pyomo_ucav.HPConfig: "
                         "tol, degree_range, strategy, max_iterations, solver, options, ...), "

@@ -23,6 +23,7 @@ from .online import load_online, run_online
 from .protocol import plan_spec, report
 from .recheck import RecheckReport, recheck
 from .run import run_scenario
+from .sequential import plan_sequential, run_sequential
 from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
 from .solution import extract, relative_motion
 from .transcribe import SolveSummary, discretize, solve
@@ -30,4 +31,4 @@ from .transcribe import SolveSummary, discretize, solve
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "scenario_from_dict", "build_model",
            "discretize", "initialize", "solve", "SolveSummary", "extract", "relative_motion",
            "recheck", "RecheckReport", "plot_all", "run_scenario", "plan_spec", "report",
-           "load_online", "run_online"]
+           "load_online", "run_online", "plan_sequential", "run_sequential"]

@@ -19,8 +19,9 @@ tree that reuses every term twice). The fit's domain reaches ``PAD_S`` past
 the samples at both ends, so that ``|s| < 1`` at every node and ``acos`` stays
 differentiable. The degree is the smallest in ``DEGREES`` whose fit error on
 the samples is below ``FIT_TOL_KM``; a plan that no degree fits is refused.
-The separation to a track is asked with R_safe plus the formation's separation
-margin, as between the members of a joint problem.
+The separation to a track is asked with R_safe (plus the formation's
+separation margin, as between the members of a joint problem) plus the track's
+fit error, so that it holds to the planned path itself.
 
 Choices (ours): one global polynomial rather than a piecewise one, because the
 follower's node times are variables and a piece index cannot be chosen
@@ -42,10 +43,11 @@ from .mathops import ops_for
 
 __all__ = ["Track", "Escort", "FIT_TOL_KM", "DEGREES"]
 
-#: largest fit error accepted for a track [km]: 1 m against R_safe of 0.7-1 km. The planned
-#: paths have corners of the controls, so the fit converges slowly (offline case 1's
-#: leader: 23, 3.4, 1.2, 0.74 m at degrees 16, 32, 48, 56)
-FIT_TOL_KM = 1e-3
+#: largest fit error accepted for a track [km]: 5 m against R_safe of 0.7-1 km (the model
+#: asks R_safe plus the fit error). The planned paths have corners of the controls, so the
+#: fit converges slowly (offline case 1's leader: 23, 3.4, 1.2, 0.74 m at degrees 16, 32,
+#: 48, 56; case 2's: 3.5 m at 96)
+FIT_TOL_KM = 5e-3
 #: degrees tried, in order
 DEGREES = (16, 24, 32, 40, 48, 56, 64, 80, 96)
 #: samples per phase of the planned polynomials for the fit

@@ -248,7 +248,7 @@ def _phase_block(b, p):
     def escort_pos(k, t):  # km, at the absolute time of tau = t
         return (b.escort_xyz[k, 0, t], b.escort_xyz[k, 1, t], b.escort_xyz[k, 2, t])
     b.escort_separation = pyo.Constraint(m.V, m.ESCORTED, b.t, rule=lambda b, i, k, t: (
-        separation_sq(_pos(b, i, t), escort_pos(k, t)) / r_sep**2 >= 1.0)
+        separation_sq(_pos(b, i, t), escort_pos(k, t)) / (r_sep + tracks[k].fit_error_km)**2 >= 1.0)
         if free_position(b, t) else pyo.Constraint.Skip)
 
     # Lagrange terms: eq (11) threat (sum over members, ref §2.3) and eq (8) collision

@@ -189,12 +189,14 @@ def plot_separation(solution, scenario, path):
 
 
 def plot_all(solution, scenario, out_dir, prefix=""):
-    """Write the four figures into ``out_dir``; returns their paths."""
+    """Write the four figures (three for one aircraft) into ``out_dir``; returns their paths."""
     out = Path(out_dir)
-    return [plot_trajectories(solution, scenario, out / f"{prefix}trajectories.png"),
-            plot_controls(solution, scenario, out / f"{prefix}controls.png"),
-            plot_states(solution, scenario, out / f"{prefix}states.png"),
-            plot_separation(solution, scenario, out / f"{prefix}separation.png")]
+    figures = [plot_trajectories(solution, scenario, out / f"{prefix}trajectories.png"),
+               plot_controls(solution, scenario, out / f"{prefix}controls.png"),
+               plot_states(solution, scenario, out / f"{prefix}states.png")]
+    if len(scenario.vehicles) > 1:  # one aircraft (an agent of a sequential plan) has no pair
+        figures.append(plot_separation(solution, scenario, out / f"{prefix}separation.png"))
+    return figures
 
 
 def _figure(**kw):

@@ -300,7 +300,9 @@ def recheck(solution, scenario):
     phases_of = solution["vehicles"]
     sites = scenario.threat_sites()
     r_safe, width = 1e3 * scenario.formation.safe_distance_km, 1e3 * scenario.formation.collision_width_km
-    leader = next(v.name for v in scenario.vehicles if v.role == "leader")
+    # eq (7) is checked relative to the leader; a follower planned on its own (sequential
+    # planning, `Scenario.for_members`) has none, and its first member stands in
+    leader = next((v.name for v in scenario.vehicles if v.role == "leader"), names[0])
     rep.state_error = {s: 0.0 for s in STATES}
     thr_int = col_int = 0.0
     for p in range(len(solution["phases"])):

@@ -330,8 +330,13 @@ class Scenario(_Section):
         if unknown:
             raise ValueError(f"for_members: no vehicle(s) {unknown} in {self.vehicle_names}")
         keep = [v for v in self.vehicles if v.name in names]
-        return self.model_copy(update={"vehicles": keep,
-                                       "title": f"{self.title} [{', '.join(names)}]"})
+        update = {"vehicles": keep, "title": f"{self.title} [{', '.join(names)}]"}
+        if len(self.mesh.intervals) > 1:  # per-phase intervals: a phase of the subset spans
+            joint = self.intervals_per_phase()  # the joint phases between its own releases
+            ends = [e + 1 for e, ev in enumerate(self.release_events()) if ev.vehicle in names]
+            spans = zip([0] + ends, ends + [len(joint)])
+            update["mesh"] = self.mesh.model_copy(update={"intervals": [sum(joint[a:b]) for a, b in spans]})
+        return self.model_copy(update=update)
 
     def vehicle(self, name):
         """The `Vehicle` called ``name``."""

@@ -163,3 +163,77 @@ def check_separation(plan, safe_distance_km):
             worst = min(worst, float(np.nanmin(dp)) - safe_distance_km,
                         float(np.nanmin(df)) - safe_distance_km)
     return pairs, worst
+
+
+def _recheck_summary(check):
+    return {"worst": check.worst(), "violations": check.violations(),
+            "state_error": check.state_error, "releases": check.releases,
+            "objective": check.objective, "control_overshoot": check.control_overshoot,
+            "model_terms": check.model_terms}
+
+
+def plot_separation_over_time(plan, safe_distance_km, path):
+    """Distance between every pair of agents over time, planned and flown, with R_safe."""
+    from .plots import _figure, _save
+
+    agents = plan.agents
+    t_end = min(a.solution["phases"][-1]["tf"] for a in agents)
+    t = np.arange(agents[0].solution["phases"][0]["t0"], t_end, 0.25)
+    fig = _figure(figsize=(8, 4.5))
+    ax = fig.subplots()
+    for i, a in enumerate(agents):
+        for b in agents[i + 1:]:
+            dp = np.linalg.norm(_planned_positions(a, t) - _planned_positions(b, t), axis=1)
+            df = np.linalg.norm(_flown_positions(a, t) - _flown_positions(b, t), axis=1)
+            ax.plot(t, dp, label=f"{a.name}/{b.name} planned")
+            ax.plot(t, df, ls="--", label=f"{a.name}/{b.name} flown (re-integrated)")
+    ax.axhline(safe_distance_km, color="k", ls=":", label="R_safe")
+    ax.set(xlabel="time [s]", ylabel="distance [km]",
+           title="Sequential plan: separation of each agent from those planned before it")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def run_sequential(scenario, out_dir, settings=(), verbose=True):
+    """``pyomo-ucav plan --architecture sequential``: plan, re-check, figures.
+
+    Returns ``(ok, document, message)``: the model's part of ``result.json`` (per
+    agent its hp run, solution, independent re-check and figures; the separation
+    between the agents planned and flown; the formation's objective terms), or the
+    failure message of the agent that did not plan (nothing written then).
+    """
+    from pathlib import Path
+
+    from .plots import plot_all_in_background
+    from .recheck import recheck
+
+    t0 = time.perf_counter()
+    plan = plan_sequential(scenario, settings, verbose)
+    if not plan.ok:
+        bad = plan.agents[-1]
+        res = bad.hp.result
+        return False, None, (f"agent {bad.name}: planning failed ({bad.hp.reason}); solver status "
+                             f"{res.status if res else None!r}: {res.message if res else ''}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    agents = []
+    for a in plan.agents:
+        figures = plot_all_in_background(a.solution, a.scenario, out, prefix=f"{a.name}_")
+        check = recheck(a.solution, a.scenario)
+        agents.append({
+            "name": a.name, "wall_time_s": a.wall_s, "hp_reason": a.hp.reason,
+            "mesh_tolerance_met": a.hp.converged, "objective": a.hp.result.objective,
+            "hp_config": a.hp.config.as_dict(), "mesh_history": a.hp.history,
+            "against": list(a.escort.names) if a.escort else [],
+            "track_fit_error_km": ({tr.name: tr.fit_error_km for tr in a.escort.tracks}
+                                   if a.escort else {}),
+            "solution": a.solution, "recheck": _recheck_summary(check),
+            "figures": [str(f) for f in figures.result()]})
+    r_safe = scenario.formation.safe_distance_km
+    pairs, worst = check_separation(plan, r_safe)
+    fig = plot_separation_over_time(plan, r_safe, out / "sequential_separation.png")
+    doc = {"architecture": "sequential", "order": [a.name for a in plan.agents],
+           "agents": agents, "separation": pairs, "worst_separation_margin_km": worst,
+           "terms": plan.terms(), "objective": plan.objective(scenario.weights),
+           "wall_time_s": time.perf_counter() - t0, "figures": [str(fig)]}
+    return True, doc, ""
