@@ -14,6 +14,8 @@ from . import solve as solve_module  # noqa: F401 (the module; `pyomo_ucav.solve
 from .solve import solve, solver_available
 from .costate import estimate_costates
 from .hpconfig import HPConfig
+from .mission import MissionPhase, MissionTrajectory
+from .messages import Inbox, Message, MessageError
 from .plan import PlanSpec, run_plan
 from .driver import HPResult, MeshIteration, solve_hp
 from .error import ErrorEstimate, estimate_errors
@@ -26,7 +28,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Mesh", "Grid", "LGRTransformation", "get_grid", "lgr_sets", "solve",
     "solver_available", "SolveResult", "SolverUnavailable", "Trajectory",
-    "estimate_costates", "HPConfig", "PlanSpec", "run_plan", "solve_hp", "HPResult", "MeshIteration", "ErrorEstimate",
+    "estimate_costates", "HPConfig", "MissionTrajectory", "MissionPhase", "Message", "MessageError", "Inbox", "PlanSpec", "run_plan", "solve_hp", "HPResult", "MeshIteration", "ErrorEstimate",
     "estimate_errors", "RefineConfig", "refine", "load_trajectories", "Plan",
     "RollingHorizon", "WindowPlan", "__version__",
 ]

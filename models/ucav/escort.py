@@ -116,28 +116,38 @@ class Escort:
         return max(tr.a for tr in self.tracks), min(tr.b for tr in self.tracks)
 
     @classmethod
-    def from_plans(cls, plans):
-        """From ``[(name, hp_result, solution), ...]`` of the agents that planned before
-        (`solution.extract` dicts)."""
-        return cls(tuple(track_of(name, hp, sol) for name, hp, sol in plans))
+    def from_missions(cls, missions):
+        """From ``{name: pyomo_ucav.MissionTrajectory}`` of the agents that planned before
+        (what their plan messages carry)."""
+        return cls(tuple(track_of(name, mission) for name, mission in missions.items()))
 
 
-def track_of(name, hp_result, solution, hold_s=None):
-    """The `Track` of ``name`` from its solved hp run: its state polynomials (eq 26) on
-    every phase, sampled densely in absolute time, then ``hold_s`` seconds of its final
-    course held (straight on at its final speed, flight-path angle and heading)."""
+def mission_of(hp_result, solution, names=None):
+    """The `pyomo_ucav.MissionTrajectory` of a solved plan (``solution``: `solution.extract`),
+    restricted to the members ``names`` (default all)."""
+    from pyomo_ucav.mission import MissionTrajectory
+
+    spans = [(f"phase[{p}].t", ph["t0"], ph["duration"])
+             for p, ph in enumerate(solution["phases"], start=1)]
+    mission = MissionTrajectory.from_trajectories(hp_result.result.trajectories, spans)
+    if names is None:
+        return mission
+    keep = [k for k in mission.keys() if any(k.endswith(f"[{n}]") for n in names)]
+    return MissionTrajectory.from_dict(mission.to_dict(keep))
+
+
+def track_of(name, mission, hold_s=None):
+    """The `Track` of ``name`` from its planned `pyomo_ucav.MissionTrajectory`: the state
+    polynomials (eq 26) sampled densely on every phase in real time, then ``hold_s``
+    seconds of its final course held (straight on at its final speed, flight-path angle
+    and heading)."""
     hold_s = HOLD_S if hold_s is None else hold_s
-    times, xyz = [], []
-    for p, ph in enumerate(solution["phases"], start=1):
-        traj = hp_result.result.trajectories[f"phase[{p}].t"]
-        tau = np.linspace(0.0, 1.0, SAMPLES_PER_PHASE)
-        times.append(ph["t0"] + ph["duration"] * tau)
-        xyz.append(np.column_stack([traj.evaluate(f"phase[{p}].{c}[{name}]", tau) for c in ("x", "y", "z")]))
+    t = np.concatenate([np.linspace(ph.t0, ph.t1, SAMPLES_PER_PHASE) for ph in mission.phases])
+    xyz = np.column_stack([mission.evaluate(f"{c}[{name}]", t) for c in ("x", "y", "z")])
     if hold_s > 0:
-        last = solution["vehicles"][name][-1]
-        v, gam, psi = last["v"][-1], last["gamma"][-1], last["psi"][-1]  # km/s, rad
+        v, gam, psi = (mission.final(f"{c}[{name}]") for c in ("v", "gamma", "psi"))  # km/s, rad
         direction = np.array([np.cos(gam) * np.cos(psi), np.cos(gam) * np.sin(psi), np.sin(gam)])
         dt = np.linspace(0.0, hold_s, SAMPLES_PER_PHASE)[1:]
-        times.append(times[-1][-1] + dt)
-        xyz.append(xyz[-1][-1] + v * dt[:, None] * direction)
-    return Track.fit(name, np.concatenate(times), np.vstack(xyz))
+        t = np.concatenate([t, mission.t1 + dt])
+        xyz = np.vstack([xyz, xyz[-1] + v * dt[:, None] * direction])
+    return Track.fit(name, t, xyz)

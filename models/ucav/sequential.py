@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .escort import Escort
+from .escort import Escort, mission_of
 from .objective import weighted_objective
 from .solution import extract
 
@@ -44,6 +44,7 @@ class AgentPlan:
     solution: dict
     wall_s: float
     escort: Escort | None = None
+    mission: object = None  # its plan as a pyomo_ucav.MissionTrajectory (what a message carries)
 
 
 @dataclass
@@ -95,7 +96,7 @@ def plan_sequential(scenario, settings=(), verbose=True):
     plan = SequentialPlan()
     for name in agent_order(scenario):
         sub = scenario.for_members([name])
-        escort = Escort.from_plans([(a.name, a.hp, a.solution) for a in plan.agents]) \
+        escort = Escort.from_missions({a.name: a.mission for a in plan.agents}) \
             if plan.agents else None
         spec = plan_spec(sub, escort)
         spec.config = spec.config.with_assignments(settings)
@@ -108,7 +109,10 @@ def plan_sequential(scenario, settings=(), verbose=True):
         wall = time.perf_counter() - t0
         ok = hp.result is not None and hp.result.ok
         solution = extract(hp.model, sub) if ok else {}
-        plan.agents.append(AgentPlan(name, sub, hp, solution, wall, escort))
+        agent = AgentPlan(name, sub, hp, solution, wall, escort)
+        if ok:
+            agent.mission = mission_of(hp, solution, [name])
+        plan.agents.append(agent)
         if not ok:
             break
     return plan
@@ -116,14 +120,12 @@ def plan_sequential(scenario, settings=(), verbose=True):
 
 def _planned_positions(agent, t):
     """(n, 3) km: the agent's state polynomials at absolute times ``t`` (NaN outside its plan)."""
+    mission = agent.mission if agent.mission is not None else mission_of(agent.hp, agent.solution)
     out = np.full((t.size, 3), np.nan)
-    for p, ph in enumerate(agent.solution["phases"], start=1):
-        sel = (t >= ph["t0"]) & (t <= ph["tf"])
-        if sel.any():
-            traj = agent.hp.result.trajectories[f"phase[{p}].t"]
-            tau = (t[sel] - ph["t0"]) / ph["duration"]
-            out[sel] = np.column_stack([traj.evaluate(f"phase[{p}].{c}[{agent.name}]", tau)
-                                        for c in ("x", "y", "z")])
+    sel = (t >= mission.t0) & (t <= mission.t1)
+    if sel.any():
+        out[sel] = np.column_stack([mission.evaluate(f"{c}[{agent.name}]", t[sel])
+                                    for c in ("x", "y", "z")])
     return out
 
 

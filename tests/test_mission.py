@@ -1,0 +1,62 @@
+"""MissionTrajectory: phases joined in real time, by component, serialisable."""
+import numpy as np
+import pyomo.dae as dae
+import pyomo.environ as pe
+import pytest
+
+import pyomo_ucav as pu
+from pyomo_ucav.mission import MissionTrajectory
+
+from .conftest import requires_cyipopt
+
+
+def two_phase(durations=(0.7, 1.3)):
+    """min ∫ u² + x(end)², x' = T_p (x + u) on two phase blocks of durations T_p, x continuous."""
+    m = pe.ConcreteModel()
+
+    def phase(b, p):
+        b.t = dae.ContinuousSet(bounds=(0, 1))
+        b.x = pe.Var(b.t, initialize=1.0)
+        b.u = pe.Var(b.t, initialize=0.0)
+        b.dx = dae.DerivativeVar(b.x, wrt=b.t)
+        T = durations[p - 1]
+        b.ode = pe.Constraint(b.t, rule=lambda b, t: b.dx[t] == T * (b.x[t] + b.u[t]))
+        b.L = dae.Integral(b.t, wrt=b.t, rule=lambda b, t: T * b.u[t] ** 2)
+    m.phase = pe.Block([1, 2], rule=phase)
+    m.link = pe.Constraint(expr=m.phase[2].x[0] == m.phase[1].x[1])
+    m.phase[1].x[0].fix(1.0)
+    m.obj = pe.Objective(expr=m.phase[1].L + m.phase[2].L + 10 * m.phase[2].x[1] ** 2)
+    tf = pe.TransformationFactory("pyomo_ucav.lgr")
+    tf.apply_to(m, mesh={"phase[1].t": pu.Mesh.uniform(2, 5), "phase[2].t": pu.Mesh([0, 0.3, 1], [4, 6])})
+    return m
+
+
+@requires_cyipopt
+def test_joined_phases_evaluate_round_trip_and_refuse_malformed_data():
+    durations = (0.7, 1.3)
+    m = two_phase(durations)
+    res = pu.solve(m, options={"tol": 1e-10})
+    assert res.ok
+    spans = [("phase[1].t", 0.0, durations[0]), ("phase[2].t", durations[0], durations[1])]
+    mission = MissionTrajectory.from_trajectories(res.trajectories, spans)
+    assert {"x", "u"} <= set(mission.keys()) and mission.t1 == pytest.approx(2.0)
+    t = np.linspace(0.0, 2.0, 37)
+    x = mission.evaluate("x", t)
+    # the same as each phase's own trajectory at its own time
+    own = np.where(t <= 0.7, res.trajectories["phase[1].t"].evaluate("phase[1].x", t / 0.7),
+                   res.trajectories["phase[2].t"].evaluate("phase[2].x", (t - 0.7) / 1.3))
+    np.testing.assert_allclose(x, own, atol=1e-12)
+    # continuous across the phase boundary (the link), and the final value
+    assert mission.evaluate("x", [0.7 - 1e-9])[0] == pytest.approx(mission.evaluate("x", [0.7 + 1e-9])[0], abs=1e-7)
+    assert mission.final("x") == pytest.approx(pe.value(m.phase[2].x[1]), abs=1e-12)
+    back = MissionTrajectory.from_dict(mission.to_dict())
+    for key in ("x", "u"):
+        np.testing.assert_array_equal(back.evaluate(key, t), mission.evaluate(key, t))
+    only_x = MissionTrajectory.from_dict(mission.to_dict(["x"]))
+    assert only_x.keys() == ["x"]
+    doc = mission.to_dict()
+    doc["phases"][1]["values"]["x"] = doc["phases"][1]["values"]["x"][:-1]
+    with pytest.raises(ValueError, match="values for"):
+        MissionTrajectory.from_dict(doc)
+    with pytest.raises(ValueError, match="malformed"):
+        MissionTrajectory.from_dict({"phases": [{"set": "t"}]})
