@@ -811,8 +811,13 @@ class OnlinePlanner:
         late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat"
                 and p["cause"]["t_first"] < t_s]
         rec = {"event_time": t, "attempt": event.attempt, "t_start": t_s, "t_end": t_e,
-               "tau0_s": self.tau0, "parts": parts, "starts_inside_violation": late}
+               "tau0_s": self.tau0, "parts": parts, "starts_inside_violation": late,
+               "no_room": t_s >= t_e - 1e-9}
         self.regions.append(rec)
+        if rec["no_room"]:  # no window: the horizon's loop runs none for it
+            logger.warning("event at %.1f s (attempt %d): no replanning region, it would start at "
+                           "%.1f s, after the mission's end at %.1f s; the plan continues",
+                           t, event.attempt, t_s, t_e)
         if late:
             logger.warning("region [%.1f, %.1f]: starts after the plan already violates %s",
                            t_s, t_e, late)
@@ -1628,7 +1633,11 @@ def _print_summary(out):
           f"{s['replan_wall_time_total_s']:.2f} s, max {s['replan_wall_time_max_s']:.2f} s "
           f"(budget {s['budget_s']:.1f} s per window)")
     for reg in out.planner.regions:
-        print(f"  region [{reg['t_start']:.2f}, {reg['t_end']:.2f}] s from the event at {reg['event_time']:.1f} s")
+        if reg.get("no_room"):
+            print(f"  no region for the event at {reg['event_time']:.1f} s (attempt {reg['attempt']}): it would "
+                  f"start at {reg['t_start']:.2f} s, after the mission's end at {reg['t_end']:.2f} s")
+        else:
+            print(f"  region [{reg['t_start']:.2f}, {reg['t_end']:.2f}] s from the event at {reg['event_time']:.1f} s")
     print(f"  executed: min separation {c['min_separation_km']:.3f} km (R_safe {c['safe_distance_km']}), "
           f"min standoff margin {min(c['standoff_margin_km'].values(), default=math.nan):.3f} km, "
           f"min zone clearance {min(c['zone_clearance_km'].values()):.3f} km, "

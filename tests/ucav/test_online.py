@@ -139,6 +139,11 @@ def test_trigger_fires_for_a_threat_on_the_path_and_not_for_one_far_away(synthet
     assert t_e == pytest.approx(5.0 + (7.5 + 3.5) / SPEED_KM_S, abs=1e-6)
     part = pl.regions[-1]["parts"][0]
     assert part["eqs_13_15"]["branch"] == "T_d - d_i/2" and part["eqs_13_15"]["d_i"] == pytest.approx(7.0)
+    assert pl.regions[-1]["no_room"] is False
+    # the same event found too late: a region would start after the mission's end; it is said so
+    end = pl.plan.end
+    t_s, t_e = pl.region(ev, end - 1.0, pl.plan)
+    assert t_s >= t_e and pl.regions[-1]["no_room"] is True
 
     far = planner_for(base, sol, synthetic_spec(base, popup_km=(9.0, 40.0)))
     assert all(far.trigger(t, far.plan) is None for t in np.arange(0.0, 70.0, 1.0))
