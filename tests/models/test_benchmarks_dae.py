@@ -20,8 +20,7 @@ from pyomo.environ import SolverFactory, TransformationFactory, check_optimal_te
 from models.benchmarks import (PROBLEMS, brachistochrone, bryson_denham, goddard,
                                hypersensitive, linear_quadratic, load, min_time_climb)
 
-requires_cyipopt = pytest.mark.skipif(
-    not SolverFactory("cyipopt").available(exception_flag=False), reason="cyipopt not available")
+from ..conftest import requires_cyipopt  # noqa: E402 (one definition, tests/conftest.py)
 
 IPOPT_OPTIONS = {"tol": 1e-8, "print_level": 0, "max_iter": 500}
 

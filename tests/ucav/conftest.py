@@ -3,19 +3,9 @@ from pathlib import Path
 
 import pytest
 
+from ..conftest import requires_cyipopt  # noqa: F401 (one definition, tests/conftest.py)
+
 SCENARIOS = Path(__file__).resolve().parents[2] / "models" / "scenarios"
-
-
-def _cyipopt_available():
-    try:
-        import pyomo_ucav
-        return pyomo_ucav.solver_available("cyipopt")
-    except ImportError:
-        import pyomo.environ as pyo
-        return pyo.SolverFactory("cyipopt").available(exception_flag=False)
-
-
-requires_cyipopt = pytest.mark.skipif(not _cyipopt_available(), reason="cyipopt/ASL not available")
 
 
 @pytest.fixture(scope="session")
