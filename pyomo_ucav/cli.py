@@ -199,6 +199,26 @@ def _plan_sequential(module, scenario, scenario_path, out, args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from . import sweep
+
+    try:
+        study = sweep.load_study(args.study)
+    except sweep.StudyError as err:
+        raise CLIError(str(err)) from None
+    out = Path(args.out or Path("runs") / study.name)
+    try:
+        sweep.run_study(study, out, scheduler=args.scheduler, workers=args.workers,
+                        limit=args.limit, progress=not args.quiet)
+    except sweep.StudyError as err:  # dask missing
+        raise CLIError(str(err)) from None
+    summary = sweep.summarise(study, out)
+    c = summary["counts"]
+    print("study %s: %d ok, %d failed, %d error, %d timeout, %d pending; %s"
+          % (study.name, c["ok"], c["failed"], c["error"], c["timeout"], c["pending"], out / "summary.md"))
+    return 1 if (c["pending"] and not args.limit) else 0  # failed runs are results too
+
+
 def cmd_online(args) -> int:
     path = Path(args.scenario)
     module = load_model_module(path, ONLINE_PROTOCOL, follow="offline")
@@ -232,6 +252,16 @@ def main(argv=None) -> int:
                         "tol, degree_range, strategy, max_iterations, solver, options, ...), "
                         "value in TOML: --set tol=1e-5 --set 'degree_range=[6, 12]'")
     p.set_defaults(func=cmd_plan)
+    w = sub.add_parser("sweep", help="a study: many runs of plan or online on Dask (pyomo_ucav.sweep)")
+    w.add_argument("study", help="study TOML file")
+    w.add_argument("--out", default=None, help="output directory (default runs/<study name>)")
+    w.add_argument("--scheduler", default=None, help="address of a running Dask scheduler "
+                                                        "(default: a LocalCluster on this machine)")
+    w.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes "
+                                                              "(default: the machine's cores)")
+    w.add_argument("--limit", type=int, default=None, help="run at most this many pending runs")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=cmd_sweep)
     o = sub.add_parser("online", help="online replanning (rolling horizon) for an online scenario file")
     o.add_argument("scenario", help="online scenario TOML file (names its offline scenario)")
     o.add_argument("--out", default="runs/online", help="output directory")

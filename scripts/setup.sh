@@ -23,9 +23,9 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 stamp="$VENV/.installed-$(cat setup.cfg pyproject.toml | sha1sum | cut -c1-12)"
 if [ ! -f "$stamp" ]; then
-  echo "[setup] pip install -e .[dev,ripopt]"
+  echo "[setup] pip install -e .[dev,ripopt,studies]"
   "$VENV/bin/python" -m pip install -q --upgrade pip
-  "$VENV/bin/python" -m pip install -q -e ".[dev,ripopt]"
+  "$VENV/bin/python" -m pip install -q -e ".[dev,ripopt,studies]"
   rm -f "$VENV"/.installed-*; touch "$stamp"
 fi
 

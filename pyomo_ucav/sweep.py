@@ -1,0 +1,391 @@
+"""Studies on Dask: ``pyomo-ucav sweep STUDY.toml --out DIR``.
+
+A study file names a base scenario (for ``pyomo-ucav plan`` or ``online``) and
+what to vary; :func:`expand` turns it into independent runs, :func:`run_study`
+executes them with ``dask.distributed`` -- a ``LocalCluster`` sized to this
+machine by default, or an existing scheduler -- and :func:`summarise` writes the
+study's table and plots. ::
+
+    [study]
+    name = "popup-threats"
+    base = "../models/scenarios/online_case1.toml"   # relative to the study file
+    command = "online"          # "plan" (default) or "online"
+    seed = 7                    # random draws are reproducible from it
+    draws = 200                 # random draws (per grid point when both are given)
+    time_limit_s = 900          # per run; a run past it is recorded as 'timeout'
+    [[vary]]                    # a grid: every value
+    field = "mesh.node_range"   # a dotted path into the scenario; [i] indexes a list
+    values = [[3, 5], [6, 12]]
+    [[vary]]                    # a random draw: uniform [low, high] or a choice
+    field = "events[0].threats[0].position_km"
+    uniform = [[5.0, 2.0], [15.0, 12.0]]
+
+Each run lives in ``DIR/<run id>/``: its scenario file (the base with the
+run's values written in), the command's own ``result.json``, and
+``status.json`` (status ``ok``, ``failed`` with the command's message,
+``error`` when it raised or crashed, or ``timeout``; wall time; the values),
+written last and atomically. A study run again skips the runs that have a
+``status.json``: an interrupted study resumes, no run is done twice or lost.
+Each run is a fresh process (``python -m pyomo_ucav.cli``), so a crash or a
+time limit never takes a worker down. ``dask[distributed]`` is the optional
+extra ``studies`` (``pip install -e .[studies]``).
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Study", "Run", "load_study", "expand", "run_study", "summarise", "StudyError",
+           "INSTALL_HINT"]
+
+INSTALL_HINT = ("the study runner needs the optional extra 'studies' "
+                "(dask[distributed], tomli-w, tqdm): run `.venv/bin/pip install -e .[studies]` "
+                "(bash scripts/setup.sh installs it)")
+COMMANDS = ("plan", "online")
+STATUS_FILE = "status.json"
+
+
+class StudyError(ValueError):
+    """A study file that cannot be run; the message names the file and field."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run: its id and the values it sets (``{dotted field: value}``)."""
+
+    id: str
+    values: dict
+
+
+@dataclass
+class Study:
+    path: Path
+    name: str
+    base: Path
+    command: str = "plan"
+    seed: int = 0
+    draws: int = 0
+    time_limit_s: float = 3600.0
+    vary: list = field(default_factory=list)
+
+
+def _fail(path, fld, message):
+    raise StudyError(f"{path}: field '{fld}': {message}")
+
+
+def load_study(path) -> Study:
+    """Read and check a study file (module doc); :class:`StudyError` names the field."""
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except OSError as err:
+        raise StudyError(f"{path}: cannot read ({err.strerror})") from None
+    except tomllib.TOMLDecodeError as err:
+        raise StudyError(f"{path}: not valid TOML ({err})") from None
+    st = doc.get("study")
+    if not isinstance(st, dict):
+        _fail(path, "study", "missing table [study]")
+    unknown = sorted(set(st) - {"name", "base", "command", "seed", "draws", "time_limit_s"})
+    if unknown:
+        _fail(path, "study." + unknown[0], "unknown key")
+    base = st.get("base")
+    if not isinstance(base, str):
+        _fail(path, "study.base", "the base scenario file (a path relative to the study file)")
+    base_path = (path.parent / base).resolve()
+    if not base_path.is_file():
+        _fail(path, "study.base", f"scenario file {base!r} not found")
+    command = st.get("command", "plan")
+    if command not in COMMANDS:
+        _fail(path, "study.command", f"must be one of {', '.join(COMMANDS)}, got {command!r}")
+    for key, lo in (("seed", 0), ("draws", 0)):
+        v = st.get(key, 0)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            _fail(path, f"study.{key}", f"an integer >= {lo}, got {v!r}")
+    limit = st.get("time_limit_s", 3600.0)
+    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 < limit <= 86400:
+        _fail(path, "study.time_limit_s", f"seconds in (0, 86400], got {limit!r}")
+    vary = doc.get("vary", [])
+    if not isinstance(vary, list):
+        _fail(path, "vary", "an array of tables [[vary]]")
+    base_doc = tomllib.loads(base_path.read_text())
+    for i, v in enumerate(vary):
+        where = f"vary[{i}]"
+        if not isinstance(v, dict) or not isinstance(v.get("field"), str):
+            _fail(path, where + ".field", "a dotted path into the scenario")
+        kinds = [k for k in ("values", "uniform", "choice") if k in v]
+        if len(kinds) != 1:
+            _fail(path, where, "exactly one of values (a grid), uniform [low, high] or choice [...]")
+        try:
+            _get(base_doc, v["field"])
+        except (KeyError, IndexError, TypeError):
+            _fail(path, where + ".field", f"{v['field']!r} is not a field of {base_path.name}")
+        if kinds[0] == "uniform" and not (isinstance(v["uniform"], list) and len(v["uniform"]) == 2):
+            _fail(path, where + ".uniform", "[low, high]")
+        if kinds[0] in ("values", "choice") and not (isinstance(v[kinds[0]], list) and v[kinds[0]]):
+            _fail(path, where + "." + kinds[0], "a non-empty array")
+    if any("values" not in v for v in vary) and st.get("draws", 0) < 1:
+        _fail(path, "study.draws", "random [[vary]] fields need draws >= 1")
+    return Study(path, str(st.get("name", path.stem)), base_path, command, int(st.get("seed", 0)),
+                 int(st.get("draws", 0)), float(limit), vary)
+
+
+# -- dotted paths --------------------------------------------------------------------------
+def _parts(dotted):
+    out = []
+    for piece in dotted.split("."):
+        name, _, rest = piece.partition("[")
+        if name:
+            out.append(name)
+        while rest:
+            idx, _, rest = rest.partition("]")
+            out.append(int(idx))
+            rest = rest[1:] if rest.startswith("[") else rest
+    return out
+
+
+def _get(doc, dotted):
+    for p in _parts(dotted):
+        doc = doc[p]
+    return doc
+
+
+def _set(doc, dotted, value):
+    parts = _parts(dotted)
+    for p in parts[:-1]:
+        doc = doc[p]
+    doc[parts[-1]] = value
+
+
+# -- expansion -----------------------------------------------------------------------------
+def expand(study: Study) -> list:
+    """The runs of ``study``: the grid's product, times ``draws`` random draws of the random
+    fields (the same draws for the same seed)."""
+    grid = [v for v in study.vary if "values" in v]
+    rand = [v for v in study.vary if "values" not in v]
+    points = list(itertools.product(*[[(v["field"], x) for x in v["values"]] for v in grid])) or [()]
+    rng = np.random.default_rng(study.seed)
+    runs = []
+    for point in points:
+        for _ in range(study.draws if rand else 1):
+            values = dict(point)
+            for v in rand:
+                if "uniform" in v:
+                    lo, hi = (np.asarray(b, dtype=float) for b in v["uniform"])
+                    x = lo + (hi - lo) * rng.random(lo.shape)
+                    values[v["field"]] = x.tolist() if x.ndim else float(x)
+                else:
+                    values[v["field"]] = v["choice"][int(rng.integers(len(v["choice"])))]
+            runs.append(Run("r%04d" % (len(runs) + 1), values))
+    return runs
+
+
+# -- one run (on a worker) ------------------------------------------------------------------
+def _write_atomic(path: Path, text: str):
+    tmp = path.with_name("." + path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def run_one(run_dir, scenario_text, command, time_limit_s, values, pythonpath=None):
+    """Execute one run in a fresh process; writes ``status.json`` last. Returns the status."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    scenario = run_dir / "scenario.toml"
+    scenario.write_text(scenario_text)
+    env = dict(os.environ)
+    if pythonpath:
+        env["PYTHONPATH"] = os.pathsep.join([pythonpath] + [p for p in [env.get("PYTHONPATH")] if p])
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-m", "pyomo_ucav.cli", command, str(scenario), "--out", str(run_dir / "out"),
+           "--quiet"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=time_limit_s, env=env,
+                              cwd=pythonpath or None)
+        rc = proc.returncode
+        tail = (proc.stderr.strip().splitlines() or [""])[-1]
+        status = {0: "ok", 1: "failed", 2: "failed"}.get(rc, "error")
+        message = "" if rc == 0 else tail
+    except subprocess.TimeoutExpired:
+        rc, status, message = None, "timeout", "passed its time limit of %g s" % time_limit_s
+    result = run_dir / "out" / "result.json"
+    doc = {"status": status, "returncode": rc, "message": message, "values": values,
+           "wall_time_s": time.perf_counter() - t0,
+           "result": str(result) if result.exists() else None}
+    if result.exists():
+        try:
+            res = json.loads(result.read_text())
+            doc["objective"] = res.get("objective")
+            summary = res.get("summary", {})
+            if summary:
+                doc["summary"] = summary
+        except ValueError:
+            pass
+    _write_atomic(run_dir / STATUS_FILE, json.dumps(doc, indent=1, default=str))
+    return doc
+
+
+def _absolute_paths(node, folder):
+    """Every string that names an existing file or folder relative to ``folder``, made
+    absolute (a run's scenario file lives in its run folder, not beside the base)."""
+    if isinstance(node, dict):
+        return {k: _absolute_paths(v, folder) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_absolute_paths(v, folder) for v in node]
+    if isinstance(node, str) and node and not os.path.isabs(node) and "\n" not in node:
+        try:
+            candidate = folder / node
+            if candidate.exists():
+                return str(candidate.resolve())
+        except (OSError, ValueError):
+            pass
+    return node
+
+
+def _scenario_text(study, values):
+    """The base scenario with ``values`` written in, as TOML."""
+    import tomli_w
+
+    doc = _absolute_paths(tomllib.loads(study.base.read_text()), study.base.parent)
+    for k, v in values.items():
+        _set(doc, k, v)
+    return tomli_w.dumps(doc)
+
+
+# -- the study -------------------------------------------------------------------------------
+def run_study(study: Study, out_dir, scheduler=None, workers=None, limit=None, progress=True):
+    """Run every run of ``study`` not already done in ``out_dir`` (module doc).
+
+    ``scheduler``: address of an existing Dask scheduler; default a LocalCluster of
+    ``workers`` processes (default: the machine's cores). ``limit``: submit at most that
+    many pending runs (the rest stay pending: what an interrupted study leaves).
+    Returns ``{run id: status document}`` of every run that has one.
+    """
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise StudyError(INSTALL_HINT) from None
+    out = Path(out_dir).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    runs = expand(study)
+    (out / "runs.json").write_text(json.dumps([{"id": r.id, "values": r.values} for r in runs], indent=1))
+    todo = [r for r in runs if not (out / r.id / STATUS_FILE).exists()]
+    pending = todo if limit is None else todo[:limit]
+    root = str(Path(__file__).resolve().parents[1])
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=":0")
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        if progress:
+            print("study %s: %d runs, %d done before (skipped), %d to run; Dask dashboard %s"
+                  % (study.name, len(runs), len(runs) - len(todo), len(pending),
+                     client.dashboard_link), flush=True)
+        # the base scenario's folder on the path of a run: relative paths in it (offline plans)
+        futures = {client.submit(run_one, str(out / r.id), _scenario_text(study, r.values),
+                                 study.command, study.time_limit_s, r.values, root,
+                                 key="run-%s-%s" % (study.name, r.id), pure=False): r
+                   for r in pending}
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=len(futures), unit="run", desc=study.name)
+        failed = 0
+        t0 = time.perf_counter()
+        for fut in as_completed(futures):
+            r = futures[fut]
+            try:
+                doc = fut.result()
+            except Exception as err:  # the worker itself failed: recorded, not lost
+                doc = {"status": "error", "message": "%s: %s" % (type(err).__name__, err),
+                       "values": r.values}
+                (out / r.id).mkdir(parents=True, exist_ok=True)
+                _write_atomic(out / r.id / STATUS_FILE, json.dumps(doc, indent=1, default=str))
+            failed += doc["status"] != "ok"
+            if bar is not None:
+                bar.set_postfix(failed=failed, elapsed="%.0fs" % (time.perf_counter() - t0))
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return collect(out)
+
+
+def collect(out_dir) -> dict:
+    """``{run id: status document}`` of every finished run in ``out_dir``."""
+    out = Path(out_dir)
+    docs = {}
+    for status in sorted(out.glob("r*/" + STATUS_FILE)):
+        docs[status.parent.name] = json.loads(status.read_text())
+    return docs
+
+
+def summarise(study: Study, out_dir) -> dict:
+    """``summary.md``, ``summary.json`` and ``summary.png`` of the finished runs: counts by
+    status, objective and wall time, and the success rate per value of every grid field."""
+    out = Path(out_dir)
+    docs = collect(out)
+    runs = expand(study)
+    counts = {s: sum(1 for d in docs.values() if d["status"] == s) for s in ("ok", "failed", "error", "timeout")}
+    counts["pending"] = len(runs) - len(docs)
+    ok = [d for d in docs.values() if d["status"] == "ok"]
+    obj = np.array([d["objective"] for d in ok if isinstance(d.get("objective"), (int, float))])
+    wall = np.array([d["wall_time_s"] for d in docs.values() if "wall_time_s" in d])
+    lines = [f"# Study {study.name} (`pyomo-ucav sweep {study.path.name}`)", "",
+             f"base {study.base.name}, command {study.command}, seed {study.seed}; {len(runs)} runs", "",
+             "| ok | failed | error | timeout | pending |", "|---|---|---|---|---|",
+             "| " + " | ".join(str(counts[k]) for k in ("ok", "failed", "error", "timeout", "pending")) + " |", ""]
+    if obj.size:
+        lines.append("objective: median %.7g, min %.7g, max %.7g (%d runs)" % (
+            np.median(obj), obj.min(), obj.max(), obj.size))
+    if wall.size:
+        lines.append("wall time per run: median %.1f s, 90th percentile %.1f s, max %.1f s" % (
+            np.median(wall), np.percentile(wall, 90), wall.max()))
+    per_value = {}
+    for v in study.vary:
+        if "values" not in v:
+            continue
+        rows = []
+        for x in v["values"]:
+            sel = [d for d in docs.values() if d["values"].get(v["field"]) == x]
+            n_ok = sum(d["status"] == "ok" for d in sel)
+            rows.append({"value": x, "runs": len(sel), "ok": n_ok})
+        per_value[v["field"]] = rows
+        lines += ["", f"| {v['field']} | runs | ok | success rate |", "|---|---|---|---|"]
+        lines += [f"| {r['value']} | {r['runs']} | {r['ok']} | "
+                  f"{(r['ok'] / r['runs'] if r['runs'] else float('nan')):.0%} |" for r in rows]
+    failures = [(k, d["status"], d.get("message", "")) for k, d in docs.items() if d["status"] != "ok"]
+    if failures:
+        lines += ["", "| run | status | message |", "|---|---|---|"]
+        lines += [f"| {k} | {s} | {m[:120]} |" for k, s, m in failures]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    summary = {"counts": counts, "per_value": per_value,
+               "objective": obj.tolist(), "wall_time_s": wall.tolist()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    if wall.size:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(10, 4))
+        ax1, ax2 = fig.subplots(1, 2)
+        ax1.hist(wall, bins=min(30, max(5, wall.size // 3)))
+        ax1.set(xlabel="wall time per run [s]", ylabel="runs", title=f"{study.name}: run times")
+        if obj.size:
+            ax2.hist(obj, bins=min(30, max(5, obj.size // 3)))
+        ax2.set(xlabel="objective", ylabel="runs", title="objective of the successful runs")
+        fig.tight_layout()
+        fig.savefig(out / "summary.png", dpi=120)
+    return summary
