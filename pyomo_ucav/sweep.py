@@ -16,6 +16,9 @@ study's table and plots. ::
     [[vary]]                    # a grid: every value
     field = "mesh.node_range"   # a dotted path into the scenario; [i] indexes a list
     values = [[3, 5], [6, 12]]
+    [[vary]]                    # several fields set together (one grid axis)
+    fields = ["mesh.intervals", "mesh.degree"]
+    values = [[[8], 6], [[16], 3]]
     [[vary]]                    # a random draw: uniform [low, high] or a choice
     field = "events[0].threats[0].position_km"
     uniform = [[5.0, 2.0], [15.0, 12.0]]
@@ -119,6 +122,17 @@ def load_study(path) -> Study:
     base_doc = tomllib.loads(base_path.read_text())
     for i, v in enumerate(vary):
         where = f"vary[{i}]"
+        if isinstance(v, dict) and isinstance(v.get("fields"), list) and "values" in v:
+            # several fields set together: values are [value of field 1, value of field 2, ...]
+            for j, f in enumerate(v["fields"]):
+                try:
+                    _get(base_doc, f)
+                except (KeyError, IndexError, TypeError):
+                    _fail(path, f"{where}.fields[{j}]", f"{f!r} is not a field of {base_path.name}")
+            if not all(isinstance(x, list) and len(x) == len(v["fields"]) for x in v["values"]):
+                _fail(path, where + ".values", f"an array of [{', '.join(v['fields'])}] values")
+            v["field"] = "+".join(v["fields"])
+            continue
         if not isinstance(v, dict) or not isinstance(v.get("field"), str):
             _fail(path, where + ".field", "a dotted path into the scenario")
         kinds = [k for k in ("values", "uniform", "choice") if k in v]
@@ -171,7 +185,10 @@ def expand(study: Study) -> list:
     fields (the same draws for the same seed)."""
     grid = [v for v in study.vary if "values" in v]
     rand = [v for v in study.vary if "values" not in v]
-    points = list(itertools.product(*[[(v["field"], x) for x in v["values"]] for v in grid])) or [()]
+    def settings(v, x):  # one grid value as (field, value) pairs
+        return tuple(zip(v["fields"], x)) if "fields" in v else ((v["field"], x),)
+    points = [sum(p, ()) for p in itertools.product(*[[settings(v, x) for x in v["values"]]
+                                                       for v in grid])] or [()]
     rng = np.random.default_rng(study.seed)
     runs = []
     for point in points:
@@ -227,6 +244,10 @@ def run_one(run_dir, scenario_text, command, time_limit_s, values, pythonpath=No
             summary = res.get("summary", {})
             if summary:
                 doc["summary"] = summary
+            replans = res.get("replans")  # an online run: every window's wall time and budget
+            if isinstance(replans, list):
+                doc["replan_wall_s"] = [r.get("wall_time_s") for r in replans]
+                doc["replan_budget_s"] = [r.get("budget_s") for r in replans]
         except ValueError:
             pass
     _write_atomic(run_dir / STATUS_FILE, json.dumps(doc, indent=1, default=str))
@@ -355,13 +376,25 @@ def summarise(study: Study, out_dir) -> dict:
     if wall.size:
         lines.append("wall time per run: median %.1f s, 90th percentile %.1f s, max %.1f s" % (
             np.median(wall), np.percentile(wall, 90), wall.max()))
+    replan = np.array([w for d in docs.values() for w in d.get("replan_wall_s", []) or []
+                       if isinstance(w, (int, float))])
+    if replan.size:
+        budget = np.array([b for d in docs.values() for b in d.get("replan_budget_s", []) or []
+                           if isinstance(b, (int, float))])
+        lines.append("replanning windows: %d; wall time per window: median %.2f s, 90th %.2f s, "
+                     "99th %.2f s, max %.2f s%s" % (
+                         replan.size, np.median(replan), np.percentile(replan, 90),
+                         np.percentile(replan, 99), replan.max(),
+                         "; within the window's budget: %.1f %%" % (100 * np.mean(replan <= budget))
+                         if budget.size == replan.size else ""))
     per_value = {}
     for v in study.vary:
         if "values" not in v:
             continue
         rows = []
         for x in v["values"]:
-            sel = [d for d in docs.values() if d["values"].get(v["field"]) == x]
+            want = dict(zip(v["fields"], x)) if "fields" in v else {v["field"]: x}
+            sel = [d for d in docs.values() if all(d["values"].get(k) == w for k, w in want.items())]
             n_ok = sum(d["status"] == "ok" for d in sel)
             rows.append({"value": x, "runs": len(sel), "ok": n_ok})
         per_value[v["field"]] = rows
@@ -373,8 +406,8 @@ def summarise(study: Study, out_dir) -> dict:
         lines += ["", "| run | status | message |", "|---|---|---|"]
         lines += [f"| {k} | {s} | {m[:120]} |" for k, s, m in failures]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
-    summary = {"counts": counts, "per_value": per_value,
-               "objective": obj.tolist(), "wall_time_s": wall.tolist()}
+    summary = {"counts": counts, "per_value": per_value, "objective": obj.tolist(),
+               "wall_time_s": wall.tolist(), "replan_wall_s": replan.tolist()}
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     if wall.size:
         from matplotlib.figure import Figure

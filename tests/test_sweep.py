@@ -83,3 +83,14 @@ def test_a_run_past_its_time_limit_is_recorded_as_timeout(tmp_path):
     docs = sweep.run_study(study, tmp_path / "runs", workers=1, limit=1, progress=False)
     assert list(docs) == ["r0001"] and docs["r0001"]["status"] == "timeout"
     assert "time limit of 0.05 s" in docs["r0001"]["message"]
+
+
+def test_the_example_studies_load_and_expand():
+    root = DATA.parents[1] / "examples" / "studies"
+    popup = sweep.load_study(root / "popup_threats.toml")
+    runs = sweep.expand(popup)
+    assert len(runs) == 200 and popup.command == "online"
+    assert all(2.0 <= r.values["events[0].threats[0].position_km"][0] <= 27.0 for r in runs)
+    node = sweep.expand(sweep.load_study(root / "node_ranges_case1.toml"))
+    assert [(r.values["mesh.node_range"], r.values["mesh.degree"]) for r in node] == [
+        ([2, 3], 2), ([3, 5], 3), ([5, 8], 5), ([8, 12], 8)]
