@@ -378,6 +378,7 @@ def summarise(study: Study, out_dir) -> dict:
             np.median(wall), np.percentile(wall, 90), wall.max()))
     replan = np.array([w for d in docs.values() for w in d.get("replan_wall_s", []) or []
                        if isinstance(w, (int, float))])
+    budget = np.zeros(0)
     if replan.size:
         budget = np.array([b for d in docs.values() for b in d.get("replan_budget_s", []) or []
                            if isinstance(b, (int, float))])
@@ -416,9 +417,17 @@ def summarise(study: Study, out_dir) -> dict:
         ax1, ax2 = fig.subplots(1, 2)
         ax1.hist(wall, bins=min(30, max(5, wall.size // 3)))
         ax1.set(xlabel="wall time per run [s]", ylabel="runs", title=f"{study.name}: run times")
-        if obj.size:
-            ax2.hist(obj, bins=min(30, max(5, obj.size // 3)))
-        ax2.set(xlabel="objective", ylabel="runs", title="objective of the successful runs")
+        if replan.size:  # an online study: the replanning windows against their budget
+            ax2.hist(replan, bins=min(40, max(5, replan.size // 5)))
+            if budget.size:
+                ax2.axvline(float(np.median(budget)), color="k", ls="--", label="budget (median)")
+                ax2.legend()
+            ax2.set(xlabel="wall time per replanning window [s]", ylabel="windows",
+                    title=f"{replan.size} windows: median {np.median(replan):.2f} s")
+        else:
+            if obj.size:
+                ax2.hist(obj, bins=min(30, max(5, obj.size // 3)))
+            ax2.set(xlabel="objective", ylabel="runs", title="objective of the successful runs")
         fig.tight_layout()
         fig.savefig(out / "summary.png", dpi=120)
     return summary
