@@ -244,6 +244,7 @@ def run_one(run_dir, scenario_text, command, time_limit_s, values, pythonpath=No
             summary = res.get("summary", {})
             if summary:
                 doc["summary"] = summary
+            doc.update(_worst_margins(res))
             replans = res.get("replans")  # an online run: every window's wall time and budget
             if isinstance(replans, list):
                 doc["replan_wall_s"] = [r.get("wall_time_s") for r in replans]
@@ -269,6 +270,27 @@ def _absolute_paths(node, folder):
         except (OSError, ValueError):
             pass
     return node
+
+
+def _worst_margins(res):
+    """Worst threat-zone clearance and separation [km] a result file reports: the
+    re-check of a plan (``model.recheck.worst``), the checks of a flown online mission
+    (``checks``); {} when it reports neither."""
+    out = {}
+    worst = (res.get("model") or {}).get("recheck", {}).get("worst", {}) \
+        if isinstance(res.get("model"), dict) else {}
+    if "min_zone_clearance_km" in worst:
+        out["min_zone_clearance_km"] = worst["min_zone_clearance_km"]
+    if "min_separation_km" in worst:
+        out["min_separation_km"] = worst["min_separation_km"]
+    checks = res.get("checks")
+    if isinstance(checks, dict):
+        zones = checks.get("zone_clearance_km") or {}
+        if zones:
+            out["min_zone_clearance_km"] = min(zones.values())
+        if "min_separation_km" in checks:
+            out["min_separation_km"] = checks["min_separation_km"]
+    return out
 
 
 def _scenario_text(study, values):
@@ -351,7 +373,14 @@ def collect(out_dir) -> dict:
     out = Path(out_dir)
     docs = {}
     for status in sorted(out.glob("r*/" + STATUS_FILE)):
-        docs[status.parent.name] = json.loads(status.read_text())
+        doc = json.loads(status.read_text())
+        result = doc.get("result")
+        if result and "min_separation_km" not in doc and Path(result).exists():
+            try:  # a status written before the margins were recorded: read them now
+                doc.update(_worst_margins(json.loads(Path(result).read_text())))
+            except ValueError:
+                pass
+        docs[status.parent.name] = doc
     return docs
 
 
@@ -397,11 +426,35 @@ def summarise(study: Study, out_dir) -> dict:
             want = dict(zip(v["fields"], x)) if "fields" in v else {v["field"]: x}
             sel = [d for d in docs.values() if all(d["values"].get(k) == w for k, w in want.items())]
             n_ok = sum(d["status"] == "ok" for d in sel)
-            rows.append({"value": x, "runs": len(sel), "ok": n_ok})
+            def worst(key, sel=sel):
+                vals = [d[key] for d in sel if isinstance(d.get(key), (int, float))]
+                return min(vals) if vals else None
+            objs = [d["objective"] for d in sel if d["status"] == "ok"
+                    and isinstance(d.get("objective"), (int, float))]
+            walls = [d["wall_time_s"] for d in sel if "wall_time_s" in d]
+            rows.append({"value": x, "runs": len(sel), "ok": n_ok,
+                         "objective_median": float(np.median(objs)) if objs else None,
+                         "wall_median_s": float(np.median(walls)) if walls else None,
+                         "min_zone_clearance_km": worst("min_zone_clearance_km"),
+                         "min_separation_km": worst("min_separation_km")})
         per_value[v["field"]] = rows
-        lines += ["", f"| {v['field']} | runs | ok | success rate |", "|---|---|---|---|"]
+        fmt = lambda x, f: "-" if x is None else format(x, f)  # noqa: E731
+        lines += ["", f"| {v['field']} | runs | ok | success rate | objective (median) | wall s "
+                      "(median) | worst zone clearance km | worst separation km |",
+                  "|---|---|---|---|---|---|---|---|"]
         lines += [f"| {r['value']} | {r['runs']} | {r['ok']} | "
-                  f"{(r['ok'] / r['runs'] if r['runs'] else float('nan')):.0%} |" for r in rows]
+                  f"{(r['ok'] / r['runs'] if r['runs'] else float('nan')):.0%} | "
+                  f"{fmt(r['objective_median'], '.7f')} | {fmt(r['wall_median_s'], '.1f')} | "
+                  f"{fmt(r['min_zone_clearance_km'], '.3f')} | {fmt(r['min_separation_km'], '.3f')} |"
+                  for r in rows]
+    clear = [d["min_zone_clearance_km"] for d in docs.values()
+             if isinstance(d.get("min_zone_clearance_km"), (int, float))]
+    sep = [d["min_separation_km"] for d in docs.values()
+           if isinstance(d.get("min_separation_km"), (int, float))]
+    if clear or sep:
+        lines.append("")
+        lines.append("worst over the runs: zone clearance %s km, separation %s km" % (
+            "%.3f" % min(clear) if clear else "-", "%.3f" % min(sep) if sep else "-"))
     failures = [(k, d["status"], d.get("message", "")) for k, d in docs.items() if d["status"] != "ok"]
     if failures:
         lines += ["", "| run | status | message |", "|---|---|---|"]
