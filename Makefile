@@ -1,7 +1,7 @@
 # Every target first runs the idempotent set-up (seconds when already done).
 PY := .venv/bin/python
 
-.PHONY: setup main online test study bench bench-ucav bench-online node-range
+.PHONY: setup main online test study studies bench bench-ucav bench-online node-range
 setup:
 	@bash scripts/setup.sh
 
@@ -38,3 +38,10 @@ bench-online: setup
 # paper Tables 5 and 6, Figs 15 and 16 (long: runs/node_range/)
 node-range: setup
 	$(PY) examples/node_range_study.py
+
+# studies on Dask (long; pyomo-ucav sweep): 200 random pop-up threats on online case 1 (after
+# `make main`, whose offline plan every run reuses), and Tables 5 and 6 in parallel
+studies: main
+	$(PY) -m pyomo_ucav.cli sweep examples/studies/popup_threats.toml --out runs/popup_threats
+	$(PY) -m pyomo_ucav.cli sweep examples/studies/node_ranges_case1.toml --out runs/node_ranges_case1
+	$(PY) -m pyomo_ucav.cli sweep examples/studies/node_ranges_case2.toml --out runs/node_ranges_case2
