@@ -52,7 +52,6 @@ def sequential(scn, out):
     if not plan.ok:
         return {"architecture": "sequential", "ok": False, "reason": plan.agents[-1].hp.reason}
     pairs, _ = check_separation(plan, scn.formation.safe_distance_km)
-    # pairs of agents (sequential) and the members of each agent's own problem (none here)
     fig = plot_separation_over_time(plan, scn.formation.safe_distance_km, out / "separation.png")
     return {"architecture": "sequential", "ok": True, "J": plan.objective(scn.weights),
             "meshes": sum(len(a.hp.history) for a in plan.agents), "terms": plan.terms(),

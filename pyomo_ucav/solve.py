@@ -130,13 +130,14 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     wall = time.perf_counter() - t0
     timings.setdefault("solver", wall)
     t1 = time.perf_counter()
-    status, message, iterations, nx, ng, used = out[:6]
+    # every back end returns (status, message, iterations, n_x, n_g, NLP variables, objective);
+    # the objective is the NLP's own value at the solution where the back end has it (walking
+    # the Pyomo objective tree again cost 0.1 s per solve on a UCAV window), else the model's
+    status, message, iterations, nx, ng, used, objective = out
     trajectories = extract_trajectories(model)
     if status in ("optimal", "acceptable"):
         fill_noncollocated(model, trajectories, used)
-    if len(out) > 6:  # the NLP's own value at the solution (walking the Pyomo objective
-        objective = out[6]  # tree again cost 0.1 s per solve on a UCAV window)
-    else:
+    if objective is None:
         obj = next(model.component_data_objects(Objective, active=True), None)
         objective = float(value(obj)) if obj is not None else float("nan")
     costates = estimate_costates(model) if status in ("optimal", "acceptable") else {}
@@ -202,7 +203,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         nlp = _eliminated(full, model) if eliminate else full
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
         return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
-                None, None, None)
+                None, None, None, None)
     timings["nlp_setup"] = time.perf_counter() - t0
     counter = {"iter": 0}
     deadline = None if time_limit is None else time.perf_counter() + time_limit
@@ -221,7 +222,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         problem = _timed_problem(CyIpoptNLP, timings)(nlp, intermediate_callback=intermediate)
     except Exception as err:
         return "error", "evaluation at the initial point failed: %s: %s" % (
-            type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints(), None
+            type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints(), None, None
     obj_s, x_s, g_s = problem.scaling_factors()
     if any(s is not None for s in (obj_s, x_s, g_s)):
         problem.set_problem_scaling(
@@ -251,7 +252,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
                     x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
     except Exception as err:  # evaluation errors, bad options
         return "error", "cyipopt raised %s: %s" % (type(err).__name__, err), \
-            counter["iter"], nlp.n_primals(), nlp.n_constraints(), None
+            counter["iter"], nlp.n_primals(), nlp.n_constraints(), None, None
     finally:
         problem.close()
         timings["ipopt"] = time.perf_counter() - t1
@@ -327,7 +328,7 @@ def _solve_factory(model, solver, options, tee):
             res = opt.solve(model, tee=True, options=options, load_solutions=False)
     except Exception as err:
         return ("error", "%s raised %s: %s" % (solver, type(err).__name__, err), None, None,
-                None, None)
+                None, None, None)
     log = buf.getvalue()
     if tee:
         print(log)
@@ -341,4 +342,4 @@ def _solve_factory(model, solver, options, tee):
     nx = getattr(res.problem, "number_of_variables", None)
     ng = getattr(res.problem, "number_of_constraints", None)
     return (status, str(res.solver.message or tc), (int(iters[-1]) if iters else None), nx, ng,
-            None)
+            None, None)

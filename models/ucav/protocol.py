@@ -40,9 +40,5 @@ def report(hp_result, scenario, out_dir):
     figures = plot_all_in_background(sol, scenario, Path(out_dir))  # on the other core
     check = recheck(sol, scenario)
     figures = figures.result()
-    return {"solution": sol, "recheck": {"worst": check.worst(), "violations": check.violations(),
-                                         "state_error": check.state_error,
-                                         "releases": check.releases, "objective": check.objective,
-                                         "control_overshoot": check.control_overshoot,
-                                         "model_terms": check.model_terms},
+    return {"solution": sol, "recheck": check.as_dict(),
             "figures": [str(f) for f in figures]}

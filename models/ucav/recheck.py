@@ -94,6 +94,13 @@ class RecheckReport:
     control_overshoot: dict = field(default_factory=dict)
     model_terms: dict = field(default_factory=dict)
 
+    def as_dict(self):
+        """The report as result-file data: worst values, violations and the detail tables."""
+        return {"worst": self.worst(), "violations": self.violations(),
+                "state_error": self.state_error, "releases": self.releases,
+                "objective": self.objective, "control_overshoot": self.control_overshoot,
+                "model_terms": self.model_terms}
+
     def worst(self):
         """Flat summary of the worst numbers."""
         def top(d):

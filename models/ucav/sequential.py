@@ -167,13 +167,6 @@ def check_separation(plan, safe_distance_km):
     return pairs, worst
 
 
-def _recheck_summary(check):
-    return {"worst": check.worst(), "violations": check.violations(),
-            "state_error": check.state_error, "releases": check.releases,
-            "objective": check.objective, "control_overshoot": check.control_overshoot,
-            "model_terms": check.model_terms}
-
-
 def plot_separation_over_time(plan, safe_distance_km, path):
     """Distance between every pair of agents over time, planned and flown, with R_safe."""
     from .plots import _figure, _save
@@ -229,7 +222,7 @@ def run_sequential(scenario, out_dir, settings=(), verbose=True):
             "against": list(a.escort.names) if a.escort else [],
             "track_fit_error_km": ({tr.name: tr.fit_error_km for tr in a.escort.tracks}
                                    if a.escort else {}),
-            "solution": a.solution, "recheck": _recheck_summary(check),
+            "solution": a.solution, "recheck": check.as_dict(),
             "figures": [str(f) for f in figures.result()]})
     r_safe = scenario.formation.safe_distance_km
     pairs, worst = check_separation(plan, r_safe)
