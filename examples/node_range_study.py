@@ -54,7 +54,7 @@ def run(case, lo, hi):
     runtime = time.perf_counter() - start
     row = {"case": case, "range": (lo, hi), "runtime": runtime, "reason": hp.reason,
            "status": hp.result.status if hp.result else "none", "meshes": len(hp.history),
-           "points": hp.history[-1].n_collocation if hp.history else 0,
+           "points": hp.history[hp.selected].n_collocation if hp.selected is not None else 0,
            "J": float("nan"), "J_paper": float("nan"), "solution": None}
     if hp.result is not None and hp.result.ok:
         sol = extract(hp.model, scn)

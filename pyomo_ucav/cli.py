@@ -148,8 +148,8 @@ def cmd_plan(args) -> int:
                  hp.result.message if hp.result else ""), file=sys.stderr)
         return 1
     if not hp.converged:
-        print("pyomo-ucav: warning: mesh tolerance %g not met (%s); the result says so"
-              % (hp.tol, hp.reason), file=sys.stderr)
+        print("pyomo-ucav: warning: mesh tolerance %g not met (%s); the result (mesh iteration "
+              "%s, the most accurate) says so" % (hp.tol, hp.reason, hp.selected), file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     model_part = module.report(hp, scenario, out)
     doc = {
@@ -166,6 +166,7 @@ def cmd_plan(args) -> int:
         "objective": hp.result.objective,
         "wall_time_s": time.perf_counter() - t0,
         "mesh_history": hp.history,
+        "selected_mesh": hp.selected,  # index into mesh_history of the mesh the result is on
         "model": model_part,
     }
     path = write_json(out / "result.json", doc)

@@ -10,6 +10,7 @@ tolerance, the iteration limit is reached, or a solve fails.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -94,8 +95,11 @@ class HPResult:
     reason : ``'converged'``, ``'max_iterations'``, ``'solve_failed'``,
         ``'stalled'`` (the refinement could not change the mesh) or
         ``'callback'`` (the callback asked to stop).
-    result : :class:`SolveResult` of the last successful solve (the failed one
-        if no solve succeeded).
+    result : :class:`SolveResult` of the mesh that is returned: the converged
+        one; else the successful mesh with the smallest error estimate (a later
+        mesh can be worse: a path violation moved by a split, measured on online
+        case 2's first window: 1.1e-3 at the 4th mesh, 1.3e-2 at the 5th); the
+        failed solve if no solve succeeded.
     model : the solved Pyomo model belonging to ``result``.
     meshes : ``{set name: Mesh}`` of ``result``.
     errors : ``{set name: ErrorEstimate}`` of ``result``.
@@ -103,6 +107,7 @@ class HPResult:
     tol : the mesh tolerance.
     total_time : wall-clock seconds of the whole loop.
     config : the :class:`~pyomo_ucav.hpconfig.HPConfig` the run used.
+    selected : index into ``history`` of the mesh returned (None if none was solved).
     """
 
     reason: str
@@ -114,6 +119,7 @@ class HPResult:
     tol: float
     total_time: float = 0.0
     config: HPConfig | None = None
+    selected: int | None = None
 
     @property
     def converged(self) -> bool:
@@ -137,7 +143,7 @@ class HPResult:
     def __str__(self) -> str:
         return "HPResult(reason=%s, iterations=%d, objective=%.10g, points=%s)" % (
             self.reason, len(self.history), self.objective,
-            self.history[-1].n_collocation if self.history else None)
+            self.history[self.selected].n_collocation if self.selected is not None else None)
 
     def plot(self, path, xlim=None):
         """Write a figure: mesh density against time and error per interval, per iteration.
@@ -339,6 +345,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     t_start = time.perf_counter()
     meshes = None
     history, good = [], None  # good: (result, model, meshes, errors)
+    best, best_error, selected = None, math.inf, None  # the most accurate successful mesh
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
@@ -385,6 +392,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             good = good or (res, model, meshes, errors)
             break
         good = prev = (res, model, meshes, errors)
+        if not row.max_error >= best_error:  # NaN-safe: an unknown error never wins
+            best, best_error, selected = good, row.max_error, it
         if _met(errors, tol, path_tol):
             reason = "converged"
             break
@@ -399,14 +408,24 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             reason = "stalled"
             break
         meshes = new
+    if reason != "converged" and best is not None:
+        good = best
+    elif best is None:
+        selected = None
+    else:
+        selected = len(history) - 1
     res, model, final_meshes, errors = good
     out = HPResult(reason=reason, result=res, model=model, meshes=dict(final_meshes),
                    errors=errors, history=history, tol=tol,
-                   total_time=time.perf_counter() - t_start, config=hp)
+                   total_time=time.perf_counter() - t_start, config=hp,
+                   selected=selected)
     if verbose:
         print("%s after %d mesh iteration(s): objective %.10g, %d collocation points, "
               "%.2f s" % (reason, len(history), out.objective,
                           sum(m.n_collocation for m in final_meshes.values()), out.total_time))
+        if selected is not None and selected != len(history) - 1:
+            print("returned mesh iteration %d, the most accurate (max error %.3e)"
+                  % (selected, history[selected].max_error))
     return out
 
 

@@ -181,6 +181,38 @@ def test_solve_failure_keeps_last_good_solution():
     assert hp.model.component("z") is None
 
 
+def test_unconverged_run_returns_its_most_accurate_mesh(monkeypatch):
+    """Without convergence the mesh with the smallest estimate is returned, not the last
+    (online case 2's first window: 1.1e-3 at the 4th mesh, 1.3e-2 at the 5th)."""
+    import pyomo_ucav.driver as driver
+
+    real = driver._estimate
+    factors = iter([1.0, 1e-3, 1.0])  # the second mesh made to look the most accurate
+
+    def estimate(*args, **kwargs):
+        errors, templates = real(*args, **kwargs)
+        f = next(factors)
+        for e in errors.values():
+            e.integrated, e.defect, e.path = e.integrated * f, e.defect * f, e.path * f
+        return errors, templates
+
+    monkeypatch.setattr(driver, "_estimate", estimate)
+    hp = solve_hp(HS.build, tol=1e-12, max_iterations=3, initialize=HS.initialize, verbose=False)
+    assert hp.reason == "max_iterations" and len(hp.history) == 3
+    assert hp.history[1].max_error < min(hp.history[0].max_error, hp.history[2].max_error)
+    assert hp.selected == 1
+    assert hp.objective == pytest.approx(hp.history[1].objective, rel=1e-12)
+    assert hp.objective != hp.history[2].objective
+    assert tuple(hp.mesh.degrees) == tuple(hp.history[1].meshes["t"][1])
+    assert sum(hp.mesh.degrees) == hp.history[1].n_collocation
+    assert max(e.max_error for e in hp.errors.values()) == hp.history[1].max_error
+    assert "points=%d" % hp.history[1].n_collocation in str(hp)
+
+
+def test_converged_run_returns_its_last_mesh():
+    hp = solve_hp(HS.build, tol=1e-5, initialize=HS.initialize, verbose=False)
+    assert hp.converged and hp.selected == len(hp.history) - 1
+
 def test_warm_options_apply_to_warm_meshes_only():
     """max_iter = 0 for warm meshes: the cold first mesh solves, the second stops at once."""
     hp = solve_hp(HS.build, tol=1e-9, max_iterations=3, initialize=HS.initialize, verbose=False,
