@@ -7,6 +7,10 @@ exposes the public API:
 * :func:`solve` -- solve a discretised model, returning a :class:`SolveResult`;
 * :func:`solve_hp` -- hp-adaptive mesh refinement driver.
 """
+from .startup import defer_eager_imports
+
+defer_eager_imports()  # before anything imports scipy or matplotlib (pyomo_ucav.startup)
+
 from .mesh import Grid, Mesh
 from .results import SolveResult, SolverUnavailable, Trajectory
 from .transformation import LGRTransformation, get_grid, lgr_sets

@@ -15,7 +15,8 @@ interpolating polynomial).  Figures are `matplotlib.figure.Figure` objects, not
 pyplot's: importing this module selects no backend and keeps no global state.
 matplotlib itself is imported at the first figure (`_figure`): a plan that is
 drawn in the background (`plot_all_in_background`) imports it there, not on the
-critical path (with Pyomo's import hook, which adds pylab, about 1 s here).
+critical path (Pyomo's import hook no longer adds pyplot and pylab to it:
+`pyomo_ucav.startup`).
 """
 import multiprocessing
 from concurrent.futures import Future, ProcessPoolExecutor
