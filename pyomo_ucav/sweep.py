@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import subprocess
 import sys
@@ -385,8 +386,10 @@ def collect(out_dir) -> dict:
 
 
 def summarise(study: Study, out_dir) -> dict:
-    """``summary.md``, ``summary.json`` and ``summary.png`` of the finished runs: counts by
-    status, objective and wall time, and the success rate per value of every grid field."""
+    """``summary.md``, ``summary.json``, ``summary.png`` and ``summary_parameters.png`` of the
+    finished runs: counts by status, objective and wall time, replanning times, and per varied
+    parameter (grid value, choice, or quantile bin of a random draw) the success rate,
+    objective, run time and worst margins, as tables and one figure panel each."""
     out = Path(out_dir)
     docs = collect(out)
     runs = expand(study)
@@ -418,28 +421,11 @@ def summarise(study: Study, out_dir) -> dict:
                          "; within the window's budget: %.1f %%" % (100 * np.mean(replan <= budget))
                          if budget.size == replan.size else ""))
     per_value = {}
-    for v in study.vary:
-        if "values" not in v:
-            continue
-        rows = []
-        for x in v["values"]:
-            want = dict(zip(v["fields"], x)) if "fields" in v else {v["field"]: x}
-            sel = [d for d in docs.values() if all(d["values"].get(k) == w for k, w in want.items())]
-            n_ok = sum(d["status"] == "ok" for d in sel)
-            def worst(key, sel=sel):
-                vals = [d[key] for d in sel if isinstance(d.get(key), (int, float))]
-                return min(vals) if vals else None
-            objs = [d["objective"] for d in sel if d["status"] == "ok"
-                    and isinstance(d.get("objective"), (int, float))]
-            walls = [d["wall_time_s"] for d in sel if "wall_time_s" in d]
-            rows.append({"value": x, "runs": len(sel), "ok": n_ok,
-                         "objective_median": float(np.median(objs)) if objs else None,
-                         "wall_median_s": float(np.median(walls)) if walls else None,
-                         "min_zone_clearance_km": worst("min_zone_clearance_km"),
-                         "min_separation_km": worst("min_separation_km")})
-        per_value[v["field"]] = rows
-        fmt = lambda x, f: "-" if x is None else format(x, f)  # noqa: E731
-        lines += ["", f"| {v['field']} | runs | ok | success rate | objective (median) | wall s "
+    fmt = lambda x, f: "-" if x is None else format(x, f)  # noqa: E731
+    for label, groups in _parameter_groups(study, docs):
+        rows = [{"value": value, **_group_row(sel)} for value, sel in groups]
+        per_value[label] = rows
+        lines += ["", f"| {label} | runs | ok | success rate | objective (median) | wall s "
                       "(median) | worst zone clearance km | worst separation km |",
                   "|---|---|---|---|---|---|---|---|"]
         lines += [f"| {r['value']} | {r['runs']} | {r['ok']} | "
@@ -483,4 +469,121 @@ def summarise(study: Study, out_dir) -> dict:
             ax2.set(xlabel="objective", ylabel="runs", title="objective of the successful runs")
         fig.tight_layout()
         fig.savefig(out / "summary.png", dpi=120)
+    if docs and study.vary:
+        _plot_parameters(study, docs, out / "summary_parameters.png")
     return summary
+
+
+#: quantile bins of a random scalar field in the per-parameter tables
+RANDOM_BINS = 4
+
+
+def _values_of(v, doc):
+    """The value a run gave the varied entry ``v`` (a tuple for joint ``fields``)."""
+    if "fields" in v:
+        return tuple(doc["values"].get(f) for f in v["fields"])
+    return doc["values"].get(v["field"])
+
+
+def _parameter_groups(study, docs):
+    """``[(label, [(value label, [status documents])])]``: the runs grouped by each varied
+    entry -- by grid value or choice, and in quantile bins (:data:`RANDOM_BINS`) of every
+    component of a random uniform field."""
+    out = []
+    for v in study.vary:
+        if "values" in v or "choice" in v:
+            cats = v.get("values", v.get("choice"))
+            groups = []
+            for x in cats:
+                want = tuple(x) if "fields" in v else x
+                groups.append((x, [d for d in docs.values() if _values_of(v, d) == want]))
+            out.append((v["field"], groups))
+            continue
+        draws = [(np.atleast_1d(np.asarray(_values_of(v, d), dtype=float)), d) for d in docs.values()
+                 if _values_of(v, d) is not None]
+        if not draws:
+            continue
+        width = draws[0][0].size
+        for i in range(width):
+            x = np.array([a[i] for a, _ in draws])
+            edges = np.unique(np.quantile(x, np.linspace(0.0, 1.0, RANDOM_BINS + 1)))
+            k = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, max(len(edges) - 2, 0))
+            label = v["field"] if width == 1 else f"{v['field']}[{i}]"
+            groups = [("[%.4g, %.4g%s" % (edges[j], edges[j + 1], "]" if j == len(edges) - 2 else ")"),
+                       [d for (_, d), kj in zip(draws, k) if kj == j]) for j in range(len(edges) - 1)]
+            out.append((label, groups))
+    return out
+
+
+def _group_row(sel) -> dict:
+    """Counts, medians and worst margins of a group of runs (one row of a per-parameter table)."""
+    def worst(key):
+        vals = [d[key] for d in sel if isinstance(d.get(key), (int, float))]
+        return min(vals) if vals else None
+    objs = [d["objective"] for d in sel if d["status"] == "ok" and isinstance(d.get("objective"), (int, float))]
+    walls = [d["wall_time_s"] for d in sel if "wall_time_s" in d]
+    return {"runs": len(sel), "ok": sum(d["status"] == "ok" for d in sel),
+            "objective_median": float(np.median(objs)) if objs else None,
+            "wall_median_s": float(np.median(walls)) if walls else None,
+            "min_zone_clearance_km": worst("min_zone_clearance_km"),
+            "min_separation_km": worst("min_separation_km")}
+
+
+def _plot_parameters(study, docs, path):
+    """One panel per varied entry: outcome against the value (``summary_parameters.png``).
+
+    Categories (grid values, choices): runs per value, ok and not ok stacked. A random
+    scalar: the worst zone clearance of each run (else its objective) against the value,
+    coloured by status. A random pair (e.g. a position): the draws on the plane, coloured
+    by status, with the worst zone clearance as the marker size where known."""
+    from matplotlib.figure import Figure
+
+    n = len(study.vary)
+    cols = min(n, 3)
+    fig = Figure(figsize=(5.2 * cols, 4.4 * math.ceil(n / cols)))
+    axes = fig.subplots(math.ceil(n / cols), cols, squeeze=False).ravel()
+    colour = {"ok": "tab:green", "failed": "tab:red", "error": "tab:purple", "timeout": "tab:orange"}
+    for ax, v in zip(axes, study.vary):
+        runs = list(docs.values())
+        if "values" in v or "choice" in v:
+            cats = v.get("values", v.get("choice"))
+            want = [tuple(x) if "fields" in v else x for x in cats]
+            ok = [sum(1 for d in runs if _values_of(v, d) == w and d["status"] == "ok") for w in want]
+            bad = [sum(1 for d in runs if _values_of(v, d) == w and d["status"] != "ok") for w in want]
+            pos = np.arange(len(cats))
+            ax.bar(pos, ok, color=colour["ok"], label="ok")
+            ax.bar(pos, bad, bottom=ok, color=colour["failed"], label="not ok")
+            ax.set_xticks(pos, [str(c) for c in cats], rotation=30 if len(cats) > 4 else 0)
+            ax.set(ylabel="runs", title=v["field"])
+            ax.legend(fontsize=8)
+            continue
+        pts = [(np.atleast_1d(np.asarray(_values_of(v, d), dtype=float)), d) for d in runs
+               if _values_of(v, d) is not None]
+        if not pts:
+            ax.set_visible(False)
+            continue
+        if pts[0][0].size == 2:
+            for status, c in colour.items():
+                sel = [(a, d) for a, d in pts if d["status"] == status]
+                if sel:
+                    ax.scatter([a[0] for a, _ in sel], [a[1] for a, _ in sel], s=18, color=c,
+                               label=f"{status} ({len(sel)})", alpha=0.8)
+            ax.set(xlabel=f"{v['field']}[0]", ylabel=f"{v['field']}[1]", title=v["field"])
+            ax.set_aspect("equal", adjustable="datalim")
+        else:
+            key = "min_zone_clearance_km" if any(isinstance(d.get("min_zone_clearance_km"), (int, float))
+                                                 for _, d in pts) else "objective"
+            for status, c in colour.items():
+                sel = [(a[0], d[key]) for a, d in pts if d["status"] == status
+                       and isinstance(d.get(key), (int, float))]
+                if sel:
+                    ax.scatter(*zip(*sel), s=18, color=c, label=f"{status} ({len(sel)})", alpha=0.8)
+            if key == "min_zone_clearance_km":
+                ax.axhline(0.0, color="k", lw=0.8, ls=":")
+            ax.set(xlabel=v["field"], ylabel=key.replace("_", " "), title=v["field"])
+        ax.legend(fontsize=8)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.suptitle(f"{study.name}: outcome per varied parameter ({len(docs)} runs)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)

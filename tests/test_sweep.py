@@ -74,7 +74,43 @@ def test_interrupted_study_resumes_without_losing_or_redoing_runs(tmp_path, caps
     assert summary["counts"] == {"ok": 4, "failed": 2, "error": 0, "timeout": 0, "pending": 0}
     rates = {r["value"]: (r["ok"], r["runs"]) for r in summary["per_value"]["problem.T"]}
     assert rates == {0.5: (2, 2), 1.0: (2, 2), 99.0: (0, 2)}
-    assert (out / "summary.md").exists() and (out / "summary.png").exists()
+    by_mesh = {r["value"]: (r["ok"], r["runs"]) for r in summary["per_value"]["mesh.intervals"]}
+    assert {k: v for k, v in by_mesh.items() if v[1]} == {
+        n: (sum(d["status"] == "ok" and d["values"]["mesh.intervals"] == n for d in docs.values()),
+            sum(d["values"]["mesh.intervals"] == n for d in docs.values()))
+        for n in {d["values"]["mesh.intervals"] for d in docs.values()}}
+    assert sum(v[1] for v in by_mesh.values()) == 6
+    for name in ("summary.md", "summary.png", "summary_parameters.png"):
+        assert (out / name).stat().st_size > 0, name
+
+
+def test_random_fields_are_summarised_in_quantile_bins(tmp_path):
+    """Each run in exactly one bin of each component; the bins' counts and worst margins are
+    those of their runs."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    study = sweep.Study(path=tmp_path / "s.toml", name="s", base=tmp_path / "b.toml", command="online",
+                        seed=1, draws=40, vary=[{"field": "a.t", "uniform": [0.0, 10.0]},
+                                                {"field": "a.xy", "uniform": [[0, 0], [5, 5]]}])
+    docs = {}
+    for i in range(40):
+        t, xy = float(rng.uniform(0, 10)), [float(v) for v in rng.uniform(0, 5, 2)]
+        docs["r%04d" % i] = {"status": "ok" if t < 5 else "failed", "values": {"a.t": t, "a.xy": xy},
+                             "wall_time_s": 1.0, "min_zone_clearance_km": 5.0 - t}
+    groups = dict(sweep._parameter_groups(study, docs))
+    assert sorted(groups) == ["a.t", "a.xy[0]", "a.xy[1]"]
+    for label, bins in groups.items():
+        assert len(bins) == sweep.RANDOM_BINS
+        members = [id(d) for _, sel in bins for d in sel]
+        assert sorted(members) == sorted(id(d) for d in docs.values())  # each run once
+    for _, sel in groups["a.t"]:
+        row = sweep._group_row(sel)
+        assert row["runs"] == len(sel) == 10
+        assert row["ok"] == sum(d["values"]["a.t"] < 5 for d in sel)
+        assert row["min_zone_clearance_km"] == pytest.approx(5.0 - max(d["values"]["a.t"] for d in sel))
+    sweep._plot_parameters(study, docs, tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 0
 
 
 def test_a_run_past_its_time_limit_is_recorded_as_timeout(tmp_path):
