@@ -2,7 +2,11 @@
 
 A plan (any ``t -> {"vehicle.var": model-unit values}``, `online.PiecewiseTrajectory`
 and the spliced `pyomo_ucav.horizon.Plan` among them) is sampled every ``dt``
-seconds on [t0, t1), between the nodes as well as at them.  Its controls are what the
+seconds on [t0, t1) and, given its mesh intervals, at 16 points inside each
+and just before each end (`check_grid`: an interval's last stretch, after
+its last LGR node, is where a control polynomial overshoots, and a regular
+grid steps over it in a short interval; found when a flown mission broke a
+pitch-rate limit by 6.7 % that its window's 0.05 s grid had not seen).  Its controls are what the
 actuators fly: saturated at their Table 2 bounds (`PiecewiseTrajectory` clips
 them).  On that grid:
 
@@ -35,6 +39,7 @@ from .variables import CONTROLS, STATES, bounds, si_scale
 
 ENVELOPE_TOL = 0.01  # scaled eq (6) units: 1 % of a rate limit, of n_max, of q_max; 0.01 in C_L or Mach
 GRID_STEP_S = 0.05
+POINTS_PER_INTERVAL = 16  # equispaced check points inside every mesh interval (`check_grid`)
 CONTROL_SAMPLE_S = 0.001
 RESTART_S = 2.0  # the flight is restarted from the plan's state this often (about a window interval)
 
@@ -63,19 +68,36 @@ class FlyReport:
         return not self.failures
 
 
+def check_grid(t0, t1, dt=GRID_STEP_S, interval_times=(), per_interval=POINTS_PER_INTERVAL):
+    """The times a plan is checked at over [t0, t1): every ``dt`` seconds, and inside every
+    mesh interval of ``interval_times`` (its end points) ``per_interval`` equispaced points
+    and its last instant (just before its end, where an LGR control is extrapolated from its
+    last node): a regular grid alone can step over the overshoot of a short interval."""
+    end = t1 - 1e-6 * max(dt, t1 - t0)
+    if not t1 > t0:
+        return np.array([t0])
+    t = [np.arange(t0, t1, dt), [end]]
+    b = np.asarray(interval_times, float)
+    b = np.unique(np.concatenate([[t0], b[(b > t0) & (b < t1)], [t1]])) if b.size else np.zeros(0)
+    for a, c in zip(b[:-1], b[1:]):
+        t.append(a + (c - a) * np.linspace(0.0, 1.0, per_interval + 1)[:-1])
+        t.append([c - 1e-6 * (c - a)])
+    t = np.unique(np.concatenate(t))
+    return t[(t >= t0) & (t <= end)]
+
+
 def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=ENVELOPE_TOL,
-              integrate=True, position_tol_m=POSITION_TOL_M):
+              integrate=True, position_tol_m=POSITION_TOL_M, interval_times=()):
     """`FlyReport` of ``plan`` over [t0, t1) for the formation of ``scenario`` (see module doc).
 
     ``threats``: objects with ``position_km`` (x, y) and ``zone_radius_km``
     (the known threats; default the scenario's own).  ``integrate``: also fly
     the controls through the specified dynamics (a plan's own segments only:
-    a spliced plan jumps where its owner changes).
+    a spliced plan jumps where its owner changes). ``interval_times``: the
+    plan's mesh interval end points, checked densely too (`check_grid`).
     """
     # [t0, t1): the plan owns its window up to, not including, t1 (the next segment flies t1)
-    end = t1 - 1e-6 * max(dt, t1 - t0)
-    t = np.arange(t0, t1, dt) if t1 > t0 else np.array([t0])
-    t = np.append(t[t < end], end) if t1 > t0 else t
+    t = check_grid(t0, t1, dt, interval_times)
     vals = plan(t)
     rep = FlyReport(t0, t1, dt)
     lim = bounds(scenario)

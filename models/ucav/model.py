@@ -63,6 +63,7 @@ class ModelData:
     pairs: dict  # label "a/b" -> (a, b), every unordered pair of members
     coordinated: bool = True  # airframe.sideslip == "coordinated": beta = beta_dot = 0, not variables
     escort: Escort | None = None  # the planned paths of the agents before this one (sequential)
+    envelope_backoff: float = 0.0  # CONTROL_TERMS' limits tightened by this fraction (`build_model`)
 
     @property
     def states(self):
@@ -84,13 +85,29 @@ class ModelData:
         return self.events[phase - 1].vehicle if phase <= len(self.events) else None
 
 
-def build_model(scenario, escort=None):
+def _fraction(x):
+    x = float(x)
+    if not 0.0 <= x < 0.5:
+        raise ValueError("envelope_backoff must be a fraction in [0, 0.5), got %r" % (x,))
+    return x
+
+
+def build_model(scenario, escort=None, envelope_backoff=0.0):
     """Build the undiscretised multi-phase formation model of ``scenario`` (see module doc).
 
     ``escort`` (an `escort.Escort`, sequential planning, paper section 2): the
     members also keep R_safe to the planned tracks of the aircraft that planned
     before them (``escort_separation``, and eq (8)'s collision term against
     them); their node times stay inside the time the tracks cover.
+
+    ``envelope_backoff`` (a fraction in [0, 0.5)): the eq (6) rows that depend on
+    the controls (`envelope.CONTROL_TERMS`: pitch and roll rates, load factors)
+    hold at the nodes with their limits tightened by this fraction, except at
+    the first node of phase 1 (its state is given; its controls keep the full
+    envelope). Constraint tightening ("back-off", as robust MPC does it): the
+    interpolated controls overshoot a limit between the nodes of a coarse mesh,
+    and a plan that is to be flown (an online window, `online`) must stay
+    inside the true envelope everywhere.
 
     Discretise each ``m.phase[p].t`` afterwards (`transcribe.discretize`), then
     call `initialize`.
@@ -100,7 +117,8 @@ def build_model(scenario, escort=None):
         sites=tuple(scenario.threat_sites()), params=scenario.vehicle_params(),
         limits=scenario.envelope_limits(), bounds=bounds(scenario),
         pairs={f"{a}/{b}": (a, b) for a, b in member_pairs(scenario.vehicle_names)},
-        coordinated=scenario.airframe.sideslip == "coordinated")
+        coordinated=scenario.airframe.sideslip == "coordinated",
+        envelope_backoff=_fraction(envelope_backoff))
     m = pyo.ConcreteModel(name=scenario.title)
     m.ucav = data
     m.V = pyo.Set(initialize=scenario.vehicle_names, ordered=True, doc="formation members")
@@ -201,6 +219,9 @@ def _phase_block(b, p):
         if t == b.t.first() and name not in CONTROL_TERMS:
             return pyo.Constraint.Skip  # fixed initial state / equal to the previous phase's end
         value, lo, hi = envelope_at(i, t)[name]
+        if name in CONTROL_TERMS and data.envelope_backoff and not (p == 1 and t == b.t.first()):
+            keep = 1.0 - data.envelope_backoff  # both bounds towards 0 (n_min < 0 < 1 < n_max)
+            lo, hi = (None if lo is None else keep * lo), (None if hi is None else keep * hi)
         return (lo, value, hi)
     b.envelope = pyo.Constraint(m.ENVELOPE, m.V, b.t, rule=envelope_rule)
 

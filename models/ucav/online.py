@@ -51,8 +51,18 @@ executing plan; the known threats, targets and assignments; an hp-adaptive
 LGR mesh in the paper's online node range [3, 5] (`pyomo_ucav.solve_hp`).
 Additions to eq (12) over the window (whose time term is then a constant):
 
-* a sudden threat's standoff ``R_zone + dR_d`` (+ the model's zone margin) is
-  a hard constraint, for a member starting closer: "no closer than at the start";
+* a sudden threat's zone (+ the model's zone margin) is a hard constraint, as
+  every threat's is; its standoff ``R_zone + dR_d`` (+ the margin; for a member
+  starting closer: "no closer than at the start") is, by default
+  (``window.standoff = "soft"``), an exact penalty: one slack ``sigma_ik`` in
+  [0, 1] per member and threat, ``d^2 / r^2 >= 1 - sigma_ik`` at every node,
+  ``window.standoff_weight * sum sigma_ik`` added to the cost -- zero whenever
+  the standoff can be kept, the smallest worst cut when it cannot. A hard
+  standoff (``"hard"``) made the window infeasible whenever it could not be
+  kept: a target within the standoff, a member heading at the threat from
+  just outside it; in the 200-run pop-up study 154 of the windows of the
+  failed missions ended infeasible, and the formation flew on into the
+  threat. The flown mission's checks still report every standoff cut;
 * the window ends on the path of the plan that follows it, each member ``k``
   ``shift_k`` seconds late (``|shift| <= window.max_shift_s``; the plan's states
   as polynomials in the shift, not across a release).  The offline plan is
@@ -83,13 +93,19 @@ estimate, which also checks the path constraints and every bound at
 the meshes depend on the problem alone, never on the wall clock, so the same
 scenario flies the same trajectory on every run.  The wall clock is the
 deadline only (`solve_hp`'s ``deadline``: no mesh started after it, IPOPT's
-``max_wall_time`` cut to what is left; and the engine's budget check).  A
-window is used only if it flies: its error estimate at most ``window.accept_tol``
-(ten times the refinement's ``tol`` by default) and `flycheck.fly_check` passed
-(its controls, saturated at their bounds, flown through the specified eqs 1-2
-stay within 25 m of its path; bounds, the specified eq (6) envelope, zones and
-separation hold on a 0.05 s grid); one that fails, is late or does not fly is
-not used and the previous plan continues, logged.
+``max_wall_time`` cut to what is left; and the engine's budget check); the
+mesh returned is the most accurate one solved.  The window's control-dependent
+envelope rows are tightened by ``window.envelope_backoff`` (5 %) at its nodes
+(`build_model`'s back-off): between the nodes of a coarse window the
+interpolated controls overshoot by a few per cent (pitch and roll rates 2.4
+and 2.8 % in a window of the pop-up study). A window is used only if it flies:
+the dynamics error of its estimate at most ``window.accept_tol`` (ten times the
+refinement's ``tol`` by default) and `flycheck.fly_check` passed (its
+controls, saturated at their bounds, flown through the specified eqs 1-2 stay
+within 25 m of its path; bounds, the true eq (6) envelope to 1 % of each limit,
+zones and separation hold on a 0.05 s grid: the path constraints are judged
+there, not by the estimate of the tightened rows); one that fails, is late or
+does not fly is not used and the previous plan continues, logged.
 
 **Contingency**: a used window's plan continues past its end by holding
 course (level, wings level; `ContingencyHold`) until a later window takes over,
@@ -213,6 +229,12 @@ class WindowSettings(_Section):
     tol: float = Field(1e-3, gt=0.0, lt=1.0)
     max_refinements: int = Field(2, ge=0, le=20)
     rejoin: Literal["hard", "soft"] = "hard"
+    # a sudden threat's standoff R_zone + dR_d: an exact penalty on its worst cut, or a constraint
+    standoff: Literal["soft", "hard"] = "soft"
+    standoff_weight: float = Field(10.0, gt=0.0, le=1e6)  # per unit of 1 - d^2/r^2 (J is O(0.1))
+    # the control-dependent eq (6) limits tightened at the window's nodes (`build_model`): the
+    # interpolated controls of a coarse window overshoot them between the nodes by a few %
+    envelope_backoff: float = Field(0.0, ge=0.0, lt=0.5)
     # with rejoin = "hard": the states equal to the plan at the rejoin; the others get rejoin_weight
     rejoin_states: list[Literal["x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu"]] = ["x", "y", "z"]
     terminal_weight: float = Field(0.01, ge=0.0, le=1e3)
@@ -224,8 +246,9 @@ class WindowSettings(_Section):
     # every interval, so that the refinement sees what the fly check will see
     path_points: int = Field(8, ge=0, le=100)
     fly_tolerance: float = Field(ENVELOPE_TOL, ge=0.0, le=1.0)  # envelope excess a flown plan may have
-    # a window is used only if its error estimate is at most this (refinement aims at tol) and it
-    # flies (flycheck): its controls through the specified dynamics stay within 25 m of its path
+    # a window is used only if its dynamics error is at most this (refinement aims at tol) and it
+    # flies (flycheck): its controls through the specified dynamics stay within 25 m of its path,
+    # and bounds, envelope, zones and separation hold on a fine grid
     accept_tol: float = Field(1e-2, gt=0.0, lt=1.0)
     solver_options: dict[str, float | int | str] = {}
     warm_options: dict[str, float | int | str] = {}  # on the window's warm meshes, over the offline file's
@@ -367,6 +390,33 @@ class _Lagrange:
         return out
 
 
+class _Monotone:
+    """PCHIP (monotone piecewise cubic, Fritsch-Carlson) through the collocated nodes of a
+    phase, all its intervals at once (an LGR interval's first point is a node, so the curve
+    runs across the interval boundary, once differentiable); ``"linear"``: straight lines.
+    Neither passes the values at its two neighbouring nodes: a bound that holds at the nodes
+    holds between them."""
+
+    def __init__(self, t, values, use, kind="pchip"):
+        from scipy.interpolate import PchipInterpolator
+
+        nodes, first = np.unique(t[use], return_index=True)
+        vals = values[use][first]
+        self.kind, self.nodes, self.values = kind, nodes, vals
+        self.f = PchipInterpolator(nodes, vals, axis=0) if kind == "pchip" and nodes.size > 1 else None
+
+    def __call__(self, tq):
+        tq = np.clip(np.asarray(tq, float), self.nodes[0], self.nodes[-1])
+        if self.f is not None:
+            return self.f(tq)
+        return np.column_stack([np.interp(tq, self.nodes, self.values[:, j])
+                                for j in range(self.values.shape[1])])
+
+
+#: how a flown plan's controls run between their collocated nodes (`PiecewiseTrajectory`)
+CONTROL_INTERPOLATIONS = ("pchip", "linear", "polynomial")
+
+
 class PiecewiseTrajectory:
     """``t -> {"vehicle.var": values}`` of an extracted solution (`solution.extract`, or its JSON).
 
@@ -378,9 +428,23 @@ class PiecewiseTrajectory:
     flown saturated at them (the polynomial may pass a bound between its nodes).
     After the last collocated node of a phase (LGR leaves the phase's end point
     without a control) the control is held there, not extrapolated.
+
+    ``controls``: ``"pchip"`` (default) -- monotone piecewise cubic through the
+    collocated nodes of each phase; ``"linear"`` -- straight lines between them;
+    ``"polynomial"`` -- each interval's Lagrange polynomial through its nodes
+    (eq 27), extrapolated over the interval's last stretch after its last LGR
+    node. The NLP defines the controls at the nodes only; between them the
+    polynomial of a degree-3 window overshot the pitch-rate limit by 15 % (a
+    window of the pop-up study), while the monotone interpolants never pass
+    their neighbouring node values (every bound holds between the nodes), and
+    the back-off (`build_model`) absorbs what the states add to the coupled
+    limits. Each is flown through the specified dynamics by the fly check
+    (25 m): straight lines departed by 42 m where PCHIP keeps within it.
     """
 
-    def __init__(self, solution, target_positions, label="", control_bounds=None):
+    def __init__(self, solution, target_positions, label="", control_bounds=None, controls="pchip"):
+        if controls not in CONTROL_INTERPOLATIONS:
+            raise ValueError("controls must be one of %s, got %r" % (CONTROL_INTERPOLATIONS, controls))
         self.label = label
         cb = control_bounds or {}
         self._u_lo = np.array([cb.get(c, (-np.inf, np.inf))[0] for c in CONTROLS], float)
@@ -396,11 +460,20 @@ class PiecewiseTrajectory:
                 mask = np.asarray(ph["collocated"], bool)
                 xs = np.column_stack([np.asarray(ph[s], float) for s in STATES])
                 us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
-                self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True),
-                                     _Lagrange(ph["breaks"], t, us, mask, False), float(t[mask].max()))
+                u = (_Lagrange(ph["breaks"], t, us, mask, False) if controls == "polynomial"
+                     else _Monotone(t, us, mask, controls))
+                self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True), u,
+                                     float(t[mask].max()))
         self.releases = [{"time": float(r["time"]), "vehicle": r["vehicle"], "target": r["target"],
                           "target_km": tuple(float(c) for c in target_positions[r["target"]])}
                          for r in solution["releases"]]
+        self._breaks = np.unique(np.concatenate([np.asarray(ph["breaks"], float)
+                                                 for v in self.vehicles for ph in solution["vehicles"][v]]))
+
+    def interval_times(self):
+        """The mesh intervals' end points of every member and phase (real time, sorted): where
+        the polynomials change, which a check grid must cover (`flycheck.check_grid`)."""
+        return self._breaks
 
     def smooth_interval(self, t):
         """(start, end) of the phase containing t: the states are smooth inside it."""
@@ -442,6 +515,9 @@ class HeldTrajectory:
         self.vehicles = base.vehicles
         self.label = base.label
         self._last = base(np.array([base.t1]))
+
+    def interval_times(self):
+        return interval_times(self.base)
 
     def smooth_interval(self, t):
         if t >= self.t_end:
@@ -515,6 +591,10 @@ class ShiftedTrajectory:
         self.label = "%s shifted %s" % (getattr(base, "label", "plan"), ", ".join(
             f"{v} {x:+.2f} s" for v, x in self.shift.items()))
 
+    def interval_times(self):
+        base = interval_times(self.base)
+        return np.unique(np.concatenate([base + dt for dt in self.shift.values()])) if base.size else base
+
     def smooth_interval(self, t):
         lo, hi = -math.inf, math.inf
         for v, dt in self.shift.items():
@@ -532,6 +612,21 @@ class ShiftedTrajectory:
                     out[k] = x
             out[f"{v}.m"] = out[f"{v}.m"] + self.mass_offset.get(v, 0.0)
         return out
+
+
+def interval_times(traj):
+    """Mesh interval end points of a trajectory (`PiecewiseTrajectory.interval_times`), or of
+    every segment of a spliced `pyomo_ucav.horizon.Plan` within the time it flies; empty
+    when the trajectory has no mesh."""
+    segments = getattr(traj, "segments", None)
+    if segments is not None:
+        parts = []
+        for a, b, ev, _ in segments:
+            x = interval_times(ev)
+            parts.append(np.concatenate([[a, b], x[(x > a) & (x < b)]]))
+        return np.unique(np.concatenate(parts)) if parts else np.zeros(0)
+    method = getattr(traj, "interval_times", None)
+    return np.asarray(method(), float) if method is not None else np.zeros(0)
 
 
 def offline_trajectory(solution, scenario):
@@ -947,18 +1042,21 @@ class OnlinePlanner:
         traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
         # used only if it flies: mesh error within tolerance, bounds and eq (6) between the nodes
         t_fly = time.perf_counter()
-        fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance)
+        fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
+                        interval_times=traj.interval_times())
         info["fly_s"] = time.perf_counter() - t_fly
         info["fly_check"] = {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
                              "position_departure_m": fly.position_departure_m,
                              "min_zone_clearance_km": fly.min_zone_clearance_km,
                              "min_separation_km": fly.min_separation_km}
         why = []
-        # the estimate of the mesh whose solution is returned (a later mesh may have failed)
-        err = max((e.max_error for e in (hp.errors or {}).values()), default=math.nan)
+        # the estimate of the mesh whose solution is returned (a later mesh may have failed): its
+        # dynamics error; the path constraints are judged by the fly check, against the true
+        # limits on its fine grid (the window's own envelope rows are backed off)
+        err = max((float(np.max(e.dynamics)) for e in (hp.errors or {}).values()), default=math.nan)
         if not err <= w.accept_tol:
-            why.append("mesh error %.2e > window.accept_tol %g after %d meshes" % (err, w.accept_tol,
-                                                                                 meshes_used))
+            why.append("dynamics error %.2e > window.accept_tol %g after %d meshes" % (
+                err, w.accept_tol, meshes_used))
         why += fly.failures
         if why:
             info["wall_s"] = time.perf_counter() - start
@@ -966,6 +1064,8 @@ class OnlinePlanner:
                                          reason="does not fly: " + "; ".join(why), meshes=meshes_used)
         info.update(objective=sol["objective"], nlp_objective=res.objective,
                     terminal_cost=pyo.value(hp.model.window_terminal),
+                    standoff_cut={f"{i}/{k}": pyo.value(hp.model.standoff_slack[i, k])
+                                  for i in self.vehicles for k in hp.model.POPUP},
                     shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
                     solution=sol, release_result=sol["releases"])
         # past t1 the window holds course until a later window (or, for the last, the rejoined
@@ -1113,7 +1213,7 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
     at one time) gives the tracking cost over the guessed phase ``spans``.
     ``radius[(member, threat)]``: the standoff kept from each sudden threat.
     """
-    m = build_model(wscn)
+    m = build_model(wscn, envelope_backoff=w.envelope_backoff)
     first, last = m.phase[m.P.first()], m.phase[m.P.last()]
     t_a, t_b = first.t.first(), last.t.last()
     for v in m.V:
@@ -1144,9 +1244,14 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
             sites[k], 1e3 * last.x[i, t_b], 1e3 * last.y[i, t_b], 1e3 * last.z[i, t_b], margin) >= 1.0)
         m.window_end_separation = pyo.Constraint(m.PAIR, rule=lambda m, k: formation.separation_sq(
             *((last.x[i, t_b], last.y[i, t_b], last.z[i, t_b]) for i in m.ucav.pairs[k])) / r_sep**2 >= 1.0)
-    # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), hard
+    # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), an exact penalty on
+    # one slack per member and threat (window.standoff = "soft", module doc) or hard
     m.POPUP = pyo.Set(initialize=[th.name for th in popups], ordered=True)
     where = {th.name: th.position_km for th in popups}
+    m.standoff_slack = pyo.Var(m.V, m.POPUP, bounds=(0.0, 1.0), initialize=0.0,
+                               doc="worst relative cut 1 - d^2/r^2 of each standoff (0: kept)")
+    if w.standoff == "hard":
+        m.standoff_slack.fix(0.0)
 
     def standoff(b, i, k, t):
         p = b.index()
@@ -1154,10 +1259,13 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
                 hard and p == m.P.last() and t == b.t.last()):
             return pyo.Constraint.Skip
         cx, cy = where[k]
-        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / radius[i, k] ** 2 >= 1.0
+        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / radius[i, k] ** 2 \
+            + m.standoff_slack[i, k] >= 1.0
     for p in m.P:
         b = m.phase[p]
         b.standoff = pyo.Constraint(m.V, m.POPUP, b.t, rule=standoff)
+    m.window_standoff = pyo.Expression(expr=w.standoff_weight * pyo.quicksum(
+        m.standoff_slack[i, k] for i in m.V for k in m.POPUP))
     # the end of the window on the following plan's path, shift seconds late
     lo, hi = ref["range"]
     m.shift = pyo.Var(m.V, bounds=(lo, hi), initialize=0.0, doc="delay of each member's rejoin along the plan [s]")
@@ -1196,7 +1304,7 @@ def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commande
     m.window_tracking = pyo.Expression(expr=total)
     m.objective.deactivate()
     m.window_objective = pyo.Objective(expr=m.objective.expr + m.window_terminal + m.window_delay
-                                       + m.window_tracking)
+                                       + m.window_tracking + m.window_standoff)
     return m
 
 
@@ -1426,7 +1534,8 @@ def executed_checks(planner, res, dt=0.05):
                               for v, a in sit.assignments.items()}
     out["objective"] = executed_objective(planner, t, vals, flown, sit)
     # bounds and the specified eq (6) envelope on the same grid (the windows were checked as flown)
-    fly = fly_check(plan, base, plan.start, mission_end, threats=sit.threats, dt=dt, integrate=False)
+    fly = fly_check(plan, base, plan.start, mission_end, threats=sit.threats, dt=dt, integrate=False,
+                    interval_times=interval_times(plan))
     out["envelope_excess"] = fly.excess
     out["envelope_where"] = fly.where
     out["envelope_failures"] = fly.limit_failures  # zones and separation are checked above
