@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .transformation import derivative_vars, get_grid, lgr_sets
+from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 
 __all__ = ["estimate_costates"]
 
@@ -31,7 +31,7 @@ def estimate_costates(model) -> dict:
         grid = get_grid(ds)
         per_state = {}
         for d in derivative_vars(model, ds):
-            eq = d.parent_block().component(d.local_name + "_disc_eq")
+            eq = collocation_rows(d)
             state = d.get_state_var()
             loc = state._contset[ds]
             rows = {}

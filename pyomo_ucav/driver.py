@@ -104,7 +104,7 @@ class HPResult:
     meshes : ``{set name: Mesh}`` of ``result``.
     errors : ``{set name: ErrorEstimate}`` of ``result``.
     history : list of :class:`MeshIteration`, one per solve.
-    tol : the mesh tolerance.
+    tol : the mesh tolerance (``config.tol``).
     total_time : wall-clock seconds of the whole loop.
     config : the :class:`~pyomo_ucav.hpconfig.HPConfig` the run used.
     selected : index into ``history`` of the mesh returned (None if none was solved).
@@ -116,10 +116,13 @@ class HPResult:
     meshes: dict
     errors: dict
     history: list
-    tol: float
     total_time: float = 0.0
-    config: HPConfig | None = None
+    config: HPConfig = field(default_factory=HPConfig)
     selected: int | None = None
+
+    @property
+    def tol(self) -> float:
+        return self.config.tol
 
     @property
     def converged(self) -> bool:
@@ -416,7 +419,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         selected = len(history) - 1
     res, model, final_meshes, errors = good
     out = HPResult(reason=reason, result=res, model=model, meshes=dict(final_meshes),
-                   errors=errors, history=history, tol=tol,
+                   errors=errors, history=history,
                    total_time=time.perf_counter() - t_start, config=hp,
                    selected=selected)
     if verbose:

@@ -58,7 +58,7 @@ from .mesh import Mesh
 from .residuals import ConstraintTemplates, NotCompilable, relative_violation, variable_bounds
 from .quadrature import interpolation_derivative_matrix
 from .results import _key, extract_trajectories
-from .transformation import derivative_vars, get_grid, lgr_sets
+from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 from .warmstart import interpolation_operator, load_trajectories, time_location, _rows, _split
 
 logger = logging.getLogger("pyomo_ucav")
@@ -202,8 +202,7 @@ class _Row:
 
 def _candidates(copy, ds, times):
     """Active ConstraintData indexed by ``ds`` at ``times``, except the ``_disc_eq`` rows."""
-    disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq")
-                        for d in derivative_vars(copy, ds))
+    disc = ComponentSet(collocation_rows(d) for d in derivative_vars(copy, ds))
     times = set(times)
     out = []
     for con in copy.component_objects(Constraint, active=True, descend_into=True):

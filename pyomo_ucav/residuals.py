@@ -41,7 +41,7 @@ from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
 from .results import _key, state_keys
-from .transformation import _subsets, derivative_vars, get_grid, lgr_sets, time_position
+from .transformation import _subsets, collocation_rows, derivative_vars, get_grid, lgr_sets, time_position
 from .vectorize import NotCompilable, compile_expressions
 from .warmstart import _rows, _split, interpolation_operator
 
@@ -255,7 +255,7 @@ def _representative(items, grid, breaks):
 def _build_set(model, ds) -> SetTemplate:
     grid = get_grid(ds)
     derivs = derivative_vars(model, ds)
-    disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq") for d in derivs)
+    disc = ComponentSet(collocation_rows(d) for d in derivs)
     states = state_keys(model, ds)
     slots, slot_of = [], {}
     locs = {}

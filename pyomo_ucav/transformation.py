@@ -197,7 +197,7 @@ class LGRTransformation(Transformation):
                     dvars.add(vd)
         names = []
         for con in model.component_objects(Constraint, active=True, descend_into=True):
-            if not con.is_indexed() or con.local_name.endswith("_disc_eq"):
+            if not con.is_indexed() or con.local_name.endswith(COLLOCATION_SUFFIX):
                 continue
             loc = time_position(con, ds)
             if loc is None:
@@ -231,7 +231,7 @@ class LGRTransformation(Transformation):
                                     linear_vars=xs + [d[idx]]) == 0.0
 
         block = d.parent_block()
-        name = d.local_name + "_disc_eq"
+        name = d.local_name + COLLOCATION_SUFFIX
         if block.component(name) is not None:
             block.del_component(name)
         block.add_component(name, Constraint(d.index_set(), rule=rule))
@@ -284,13 +284,22 @@ def derivative_vars(model, ds):
             if isinstance(v, DerivativeVar) and any(s is ds for s in v.get_continuousset_list())]
 
 
+#: the name of a derivative's collocation rows: ``<d>_disc_eq``, as pyomo.dae names them
+COLLOCATION_SUFFIX = "_disc_eq"
+
+
+def collocation_rows(d):
+    """The collocation Constraint ``<d>_disc_eq`` (eq 29) of DerivativeVar ``d``, or None."""
+    return d.parent_block().component(d.local_name + COLLOCATION_SUFFIX)
+
+
 def collocation_pairs(model):
     """``(collocation row, derivative variable)`` data pairs of every LGR set of
     ``model``: row ``sum_j D_ij X_j - (h_k/2) dX_i = 0`` (eq 29) and its ``dX_i``."""
     out = []
     for ds in lgr_sets(model):
         for d in derivative_vars(model, ds):
-            eq = d.parent_block().component(d.local_name + "_disc_eq")
+            eq = collocation_rows(d)
             if eq is not None:
                 out.extend((cd, d[idx]) for idx, cd in eq.items())
     return out

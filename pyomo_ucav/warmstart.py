@@ -42,7 +42,7 @@ from scipy import sparse
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
 from .results import SolveResult, Trajectory, _key, extract_trajectories
-from .transformation import derivative_vars, get_grid, lgr_sets
+from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -298,8 +298,8 @@ def _load_multipliers(model, previous, maps, report):
     new_sfx = _ensure_suffixes(model)
     new_sets = {ds.name: ds for ds in lgr_sets(model) if ds.name in maps}
     old_sets = {ds.name: ds for ds in lgr_sets(previous)}
-    disc = ComponentSet(d.parent_block().component(d.local_name + "_disc_eq")
-                        for ds in new_sets.values() for d in derivative_vars(model, ds))
+    disc = ComponentSet(collocation_rows(d) for ds in new_sets.values()
+                        for d in derivative_vars(model, ds))
     for con in model.component_objects(Constraint, active=True, descend_into=True):
         old = previous.find_component(con.name)
         if old is None:

@@ -1039,6 +1039,9 @@ class OnlinePlanner:
             return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
                                          iterations=iterations, info=info, meshes=meshes_used)
         sol = extract(hp.model, wscn)
+        # the worst relative cut 1 - d^2/r^2 of each sudden threat's standoff (0: kept)
+        info["standoff_cut"] = {f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k]))
+                                for i in self.vehicles for k in hp.model.POPUP}
         traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
         # used only if it flies: mesh error within tolerance, bounds and eq (6) between the nodes
         t_fly = time.perf_counter()
@@ -1064,8 +1067,6 @@ class OnlinePlanner:
                                          reason="does not fly: " + "; ".join(why), meshes=meshes_used)
         info.update(objective=sol["objective"], nlp_objective=res.objective,
                     terminal_cost=pyo.value(hp.model.window_terminal),
-                    standoff_cut={f"{i}/{k}": pyo.value(hp.model.standoff_slack[i, k])
-                                  for i in self.vehicles for k in hp.model.POPUP},
                     shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
                     solution=sol, release_result=sol["releases"])
         # past t1 the window holds course until a later window (or, for the last, the rejoined

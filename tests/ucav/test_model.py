@@ -94,3 +94,27 @@ def test_initial_guess_respects_bounds_and_boundary_conditions(case1):
     # the phases tile [0, t_f] and the release happens near the commanded time scale
     assert pyo.value(m.t_final) == pytest.approx(sum(pyo.value(m.phase[p].T) for p in m.P))
     assert 20.0 <= pyo.value(m.t_release[1]) <= 150.0
+
+
+def test_envelope_backoff_tightens_the_control_rows_but_not_the_first_node(case1):
+    """build_model(envelope_backoff=b): pitch and roll rates and the load factor hold (1 - b) of
+    their limits at every node but the first of phase 1 (its state is given); the
+    state-only rows (q, Mach, C_L) keep theirs."""
+    from models.ucav.envelope import CONTROL_TERMS
+
+    plain, tight = build_model(case1), build_model(case1, envelope_backoff=0.1)
+    n_max = case1.airframe.load_factor_max
+    for p in plain.P:
+        for key in plain.phase[p].envelope:
+            name, _, t = key
+            a, b = plain.phase[p].envelope[key], tight.phase[p].envelope[key]
+            scale = 0.9 if name in CONTROL_TERMS and not (p == 1 and t == 0.0) else 1.0
+            for bound in ("lower", "upper"):
+                x, y = getattr(a, bound), getattr(b, bound)
+                assert (x is None) == (y is None), key
+                if x is not None:
+                    assert pyo.value(y) == pytest.approx(scale * pyo.value(x)), (key, bound)
+    last = max(plain.phase[1].t)
+    assert pyo.value(tight.phase[1].envelope["load_factor", "leader", last].upper) == pytest.approx(0.9 * n_max)
+    with pytest.raises(ValueError, match="envelope_backoff"):
+        build_model(case1, envelope_backoff=0.6)

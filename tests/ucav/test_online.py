@@ -19,7 +19,7 @@ from scipy.optimize import fsolve
 
 from models.ucav import ScenarioError, load_scenario, scenario_from_dict, vehicle
 from models.ucav.mathops import NUMPY
-from models.ucav.flycheck import fly_check
+from models.ucav.flycheck import POINTS_PER_INTERVAL, check_grid, fly_check
 from models.ucav.online import (OnlinePlanner, OnlineScenario, PiecewiseTrajectory, check_online,
                                 load_online, mission_end_time, plan_releases, replanning_region,
                                 run_online)
@@ -97,6 +97,47 @@ def synthetic():
 
 def planner_for(base, sol, spec):
     return OnlinePlanner(spec, base, PiecewiseTrajectory(sol, {t.name: t.position_km for t in base.targets}))
+
+
+# ----------------------------------------------------------------------------- flying a plan
+def test_check_grid_covers_every_interval_and_its_last_instant():
+    t = check_grid(0.0, 10.0, dt=0.5, interval_times=[0.0, 0.3, 0.35, 4.0, 10.0, 12.0])
+    assert t[0] == 0.0 and t[-1] < 10.0 and np.all(np.diff(t) > 0)
+    assert set(np.round(np.arange(0.0, 10.0, 0.5), 9)) <= set(np.round(t, 9))  # the regular grid
+    short = t[(t >= 0.3) & (t < 0.35)]
+    assert short.size >= POINTS_PER_INTERVAL and short.max() > 0.35 - 1e-6  # a 0.05 s interval, densely
+    for end in (0.3, 0.35, 4.0):
+        assert np.any((t < end) & (t > end - 1e-5)), end  # just before every interval's end
+    assert np.array_equal(check_grid(0.0, 10.0, 0.5), np.append(np.arange(0.0, 10.0, 0.5), 10.0 - 1e-5))
+
+
+def _one_phase(controls_at_nodes):
+    """A one-member, one-interval solution of degree 3 whose alpha_dot takes the given node values."""
+    tau = np.array([-1.0, -0.2898979485566356, 0.6898979485566357])  # LGR, N = 3
+    t = np.append(5.0 * (tau + 1.0), 10.0)
+    ph = {"t": t, "collocated": np.array([True, True, True, False]), "breaks": np.array([0.0, 10.0])}
+    for s in STATES:
+        ph[s] = np.linspace(0.0, 1.0, 4)
+    for c in ("alpha_dot", "beta_dot", "mu_dot", "delta"):
+        ph[c] = np.append(controls_at_nodes, np.nan) if c == "alpha_dot" else np.full(4, 0.5)
+    return {"vehicles": {"leader": [ph]}, "phases": [{"index": 1, "t0": 0.0, "tf": 10.0}], "releases": []}
+
+
+@pytest.mark.parametrize("kind", ["pchip", "linear"])
+def test_flown_controls_never_pass_their_node_values(kind):
+    """The node values 0, 1, 1 of a degree-3 interval: its polynomial rises past 1 between the
+    last two nodes and goes on rising to the interval's end; the monotone interpolants do not."""
+    sol = _one_phase([0.0, 1.0, 1.0])
+    tt = np.linspace(0.0, 10.0, 2001)
+    flown = PiecewiseTrajectory(sol, {}, controls=kind)(tt)["leader.alpha_dot"]
+    poly = PiecewiseTrajectory(sol, {}, controls="polynomial")(tt)["leader.alpha_dot"]
+    assert poly.max() > 1.05  # what the fly check found in a window: the overshoot is real
+    assert flown.min() >= -1e-12 and flown.max() <= 1.0 + 1e-12
+    nodes = sol["vehicles"]["leader"][0]["t"][:3]
+    np.testing.assert_allclose(PiecewiseTrajectory(sol, {}, controls=kind)(nodes)["leader.alpha_dot"],
+                               [0.0, 1.0, 1.0], atol=1e-12)
+    with pytest.raises(ValueError, match="controls must be one of"):
+        PiecewiseTrajectory(sol, {}, controls="spline")
 
 
 # ----------------------------------------------------------------------------- eqs 13-15
@@ -230,6 +271,32 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
         assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 1.0
         assert abs(np.degrees(a[f"{v}.psi"][0] - b[f"{v}.psi"][0])) < 1.0
     print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records])
+
+
+@requires_cyipopt
+@pytest.mark.solver
+@pytest.mark.parametrize("standoff", ["soft", "hard"])
+def test_a_standoff_that_cannot_be_kept_is_cut_not_infeasible(synthetic, standoff):
+    """A 6 km standoff round a SAM-B the follower flies straight over, seen 13 s ahead: no
+    window can keep it. Soft (the default): the window solves, cuts the standoff as little
+    as it can (its slack says by how much) and keeps out of the zone; hard: infeasible."""
+    base, sol = synthetic
+    spec = synthetic_spec(base)
+    spec = spec.model_copy(update={
+        "region": spec.region.model_copy(update={"standoff_km": 6.0}),
+        "window": spec.window.model_copy(update={"standoff": standoff, "max_refinements": 1})})
+    pl = planner_for(base, sol, spec)
+    res = pl.run(verbose=False)
+    first = res.records[0]
+    if standoff == "hard":
+        assert first.status == "infeasible" and not first.accepted
+        return
+    assert first.status in ("optimal", "acceptable"), first.reason
+    assert pl.windows[0]["standoff_cut"]["follower/popup"] > 0.0
+    if first.accepted:  # flown: out of the zone itself, inside the standoff
+        t, vals = _fine(pl.plan, first.t0, first.t1)
+        d = _distance(vals, "follower", (9.0, 0.0))
+        assert 2.0 < d.min() < 2.0 + 6.0
 
 
 def test_an_event_after_the_mission_is_reported_not_crashed_on(synthetic):
