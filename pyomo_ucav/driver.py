@@ -96,10 +96,10 @@ class HPResult:
         ``'stalled'`` (the refinement could not change the mesh) or
         ``'callback'`` (the callback asked to stop).
     result : :class:`SolveResult` of the mesh that is returned: the converged
-        one; else the successful mesh with the smallest error estimate (a later
-        mesh can be worse: a path violation moved by a split, measured on online
-        case 2's first window: 1.1e-3 at the 4th mesh, 1.3e-2 at the 5th); the
-        failed solve if no solve succeeded.
+        one; else the successful mesh with the smallest error estimate
+        (``config.select``: a later mesh can be worse, a path violation moved by
+        a split; measured on online case 2's first window: 1.1e-3 at the 4th
+        mesh, 1.3e-2 at the 5th); the failed solve if no solve succeeded.
     model : the solved Pyomo model belonging to ``result``.
     meshes : ``{set name: Mesh}`` of ``result``.
     errors : ``{set name: ErrorEstimate}`` of ``result``.
@@ -395,8 +395,9 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             good = good or (res, model, meshes, errors)
             break
         good = prev = (res, model, meshes, errors)
-        if not row.max_error >= best_error:  # NaN-safe: an unknown error never wins
-            best, best_error, selected = good, row.max_error, it
+        score = {"error": row.max_error, "dynamics": row.max_dynamics, "last": -it}[hp.select]
+        if not score >= best_error:  # NaN-safe: an unknown error never wins
+            best, best_error, selected = good, score, it
         if _met(errors, tol, path_tol):
             reason = "converged"
             break
@@ -427,8 +428,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
               "%.2f s" % (reason, len(history), out.objective,
                           sum(m.n_collocation for m in final_meshes.values()), out.total_time))
         if selected is not None and selected != len(history) - 1:
-            print("returned mesh iteration %d, the most accurate (max error %.3e)"
-                  % (selected, history[selected].max_error))
+            print("returned mesh iteration %d (select=%r; max error %.3e)"
+                  % (selected, hp.select, history[selected].max_error))
     return out
 
 

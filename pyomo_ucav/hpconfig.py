@@ -16,7 +16,7 @@ from typing import Any, Mapping
 from .mesh import SCHEMES
 from .refine import STRATEGIES, RefineConfig
 
-__all__ = ["HPConfig", "WARM_STARTS", "ERROR_MEASURES", "BOUND_MODES"]
+__all__ = ["HPConfig", "WARM_STARTS", "ERROR_MEASURES", "BOUND_MODES", "SELECTIONS"]
 
 #: ``'cold'``: the builder's initial values (or the callback) every time;
 #: ``'primal'``: interpolated values, IPOPT's default start;
@@ -28,6 +28,9 @@ WARM_STARTS = ("auto", "cold", "primal", "full")
 ERROR_MEASURES = ("integrated", "defect")
 #: which variable bounds count as path constraints
 BOUND_MODES = ("states", "all", "none")
+
+#: what an unconverged hp run returns (:attr:`HPConfig.select`)
+SELECTIONS = ("error", "dynamics", "last")
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,10 @@ class HPConfig:
     path_points : path constraints and bounds also checked at this many points
         inside every interval.
     refine_options : further :class:`~pyomo_ucav.refine.RefineConfig` fields.
+    select : which solved mesh an unconverged run returns (one of :data:`SELECTIONS`):
+        ``'error'`` the smallest ``max(dynamics, path)`` error, ``'dynamics'`` the
+        smallest dynamics error (when the path rows are judged elsewhere, e.g.
+        tightened rows whose true limits a separate check holds), ``'last'``.
     """
 
     tol: float = 1e-6
@@ -72,6 +79,7 @@ class HPConfig:
     bounds: str = "states"
     path_points: int = 0
     refine_options: Mapping[str, Any] = field(default_factory=dict)
+    select: str = "error"
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -89,7 +97,7 @@ class HPConfig:
         set_("degree_range", (lo, hi))
         for name, allowed in (("strategy", STRATEGIES), ("warm_start", WARM_STARTS),
                               ("error_measure", ERROR_MEASURES), ("bounds", BOUND_MODES),
-                              ("scheme", SCHEMES)):
+                              ("scheme", SCHEMES), ("select", SELECTIONS)):
             if getattr(self, name) not in allowed:
                 raise ValueError("hp setting %r must be one of %s, got %r"
                                  % (name, ", ".join(allowed), getattr(self, name)))

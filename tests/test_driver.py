@@ -209,6 +209,30 @@ def test_unconverged_run_returns_its_most_accurate_mesh(monkeypatch):
     assert "points=%d" % hp.history[1].n_collocation in str(hp)
 
 
+@pytest.mark.parametrize("select", ["dynamics", "last"])
+def test_what_an_unconverged_run_returns_is_a_setting(monkeypatch, select):
+    import pyomo_ucav.driver as driver
+
+    real = driver._estimate
+    factors = iter([(1.0, 0.0), (1e-3, 1e3), (1.0, 0.0)])  # mesh 1: best dynamics, worst overall
+
+    def estimate(*args, **kwargs):
+        errors, templates = real(*args, **kwargs)
+        fd, fp = next(factors)
+        for e in errors.values():
+            e.integrated, e.defect = e.integrated * fd, e.defect * fd
+            e.path = e.path * fp + (fp > 1) * 1.0
+        return errors, templates
+
+    monkeypatch.setattr(driver, "_estimate", estimate)
+    hp = solve_hp(HS.build, tol=1e-12, max_iterations=3, initialize=HS.initialize, verbose=False,
+                  select=select)
+    assert hp.selected == {"dynamics": 1, "last": 2}[select]
+    assert hp.objective == pytest.approx(hp.history[hp.selected].objective, rel=1e-12)
+    with pytest.raises(ValueError, match="'select' must be one of error, dynamics, last"):
+        solve_hp(HS.build, select="best", verbose=False)
+
+
 def test_converged_run_returns_its_last_mesh():
     hp = solve_hp(HS.build, tol=1e-5, initialize=HS.initialize, verbose=False)
     assert hp.converged and hp.selected == len(hp.history) - 1

@@ -8,7 +8,8 @@ puts it in a table of outcome against warning:
 * outcome, from the run's status and the flown mission's checks (the worst one
   counts): refused before any solve (the scenario check), flown clean (with no
   replanning, or after it), an assignment not met, the standoff (zone + dR_d)
-  cut, the separation lost, inside the new zone;
+  cut, a bound or the eq (6) envelope exceeded, the separation lost, inside the
+  new zone;
 * warning, from the event's causes (the replanning region's eqs 13-15, recorded
   in ``result.json``) and the offline plan: the plan never comes within the
   standoff (nothing to avoid); it enters the new zone, or the standoff, before
@@ -31,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 OUTCOMES = ("refused", "clean, no replanning", "clean after replanning", "assignment not met",
-            "standoff cut", "separation lost", "inside the zone")
+            "standoff cut", "envelope or bound exceeded", "separation lost", "inside the zone")
 WARNINGS = ("nothing to avoid", "zone entered before a window can fly",
             "standoff entered before a window can fly", "warning >= budget")
 
@@ -45,7 +46,8 @@ def outcome(status: dict) -> str:
     if "scenario.toml" in msg.split("breaks")[0]:
         return "refused"
     for key, name in (("inside the zone", "inside the zone"), ("separation", "separation lost"),
-                      ("standoff", "standoff cut"), ("assignment", "assignment not met")):
+                      ("exceeded", "envelope or bound exceeded"), ("standoff", "standoff cut"),
+                      ("assignment", "assignment not met")):
         if key in msg:
             return name
     return "other: " + msg[:60]

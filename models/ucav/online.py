@@ -234,7 +234,7 @@ class WindowSettings(_Section):
     standoff_weight: float = Field(10.0, gt=0.0, le=1e6)  # per unit of 1 - d^2/r^2 (J is O(0.1))
     # the control-dependent eq (6) limits tightened at the window's nodes (`build_model`): the
     # interpolated controls of a coarse window overshoot them between the nodes by a few %
-    envelope_backoff: float = Field(0.0, ge=0.0, lt=0.5)
+    envelope_backoff: float = Field(0.05, ge=0.0, lt=0.5)
     # with rejoin = "hard": the states equal to the plan at the rejoin; the others get rejoin_weight
     rejoin_states: list[Literal["x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu"]] = ["x", "y", "z"]
     terminal_weight: float = Field(0.01, ge=0.0, le=1e3)
@@ -1015,7 +1015,8 @@ class OnlinePlanner:
         config = pyomo_ucav.HPConfig(
             tol=w.tol, degree_range=tuple(w.node_range), strategy="curvature",
             max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
-            path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options})
+            path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
+            select="dynamics")  # acceptance: the dynamics error; the path rows are the fly check's
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess,
                                  verbose=False, deadline=start + budget)
         res = hp.result
