@@ -348,7 +348,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     t_start = time.perf_counter()
     meshes = None
     history, good = [], None  # good: (result, model, meshes, errors)
-    best, best_error, selected = None, math.inf, None  # the most accurate successful mesh
+    best, best_error, selected = None, None, None  # the successful mesh `select` prefers
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
@@ -395,8 +395,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             good = good or (res, model, meshes, errors)
             break
         good = prev = (res, model, meshes, errors)
-        score = {"error": row.max_error, "dynamics": row.max_dynamics, "last": -it}[hp.select]
-        if not score >= best_error:  # NaN-safe: an unknown error never wins
+        score = _selection_score(hp.select, row)
+        if score is not None and (best is None or score < best_error):
             best, best_error, selected = good, score, it
         if _met(errors, tol, path_tol):
             reason = "converged"
@@ -451,6 +451,19 @@ def _estimate(model, build, res, templates, measure, bounds, path_points=0):
                              trajectories=res.trajectories, method=method,
                              templates=templates or None, path_points=path_points)
     return errors, templates
+
+
+def _selection_score(select, row):
+    """The key :attr:`HPConfig.select` ranks a solved mesh by (smaller is better), or None
+    when it is unknown (a NaN error never wins)."""
+    if callable(select):
+        score = select(row)
+    else:
+        score = {"error": row.max_error, "dynamics": row.max_dynamics, "last": -row.iteration}[select]
+    parts = score if isinstance(score, tuple) else (score,)
+    if any(isinstance(x, float) and math.isnan(x) for x in parts):
+        return None
+    return score
 
 
 def _add(clock, timings):

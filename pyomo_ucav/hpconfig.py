@@ -58,10 +58,12 @@ class HPConfig:
     path_points : path constraints and bounds also checked at this many points
         inside every interval.
     refine_options : further :class:`~pyomo_ucav.refine.RefineConfig` fields.
-    select : which solved mesh an unconverged run returns (one of :data:`SELECTIONS`):
-        ``'error'`` the smallest ``max(dynamics, path)`` error, ``'dynamics'`` the
-        smallest dynamics error (when the path rows are judged elsewhere, e.g.
-        tightened rows whose true limits a separate check holds), ``'last'``.
+    select : which solved mesh an unconverged run returns: ``'error'`` the smallest
+        ``max(dynamics, path)`` error, ``'dynamics'`` the smallest dynamics error,
+        ``'last'`` (:data:`SELECTIONS`), or ``callable(MeshIteration) -> key``, the
+        smallest key (a tuple ranks lexicographically; the online windows rank
+        first by whether the dynamics error passes their acceptance, then by the
+        path error).
     """
 
     tol: float = 1e-6
@@ -98,6 +100,8 @@ class HPConfig:
         for name, allowed in (("strategy", STRATEGIES), ("warm_start", WARM_STARTS),
                               ("error_measure", ERROR_MEASURES), ("bounds", BOUND_MODES),
                               ("scheme", SCHEMES), ("select", SELECTIONS)):
+            if name == "select" and callable(self.select):
+                continue
             if getattr(self, name) not in allowed:
                 raise ValueError("hp setting %r must be one of %s, got %r"
                                  % (name, ", ".join(allowed), getattr(self, name)))
@@ -164,7 +168,8 @@ class HPConfig:
 
     def as_dict(self) -> dict:
         """Plain values, for result files."""
-        return {name: (dict(v) if isinstance(v, Mapping) else v)
+        return {name: (dict(v) if isinstance(v, Mapping) else
+                       getattr(v, "__qualname__", repr(v)) if callable(v) else v)
                 for name, v in ((n, getattr(self, n)) for n in self.names())}
 
 

@@ -82,3 +82,17 @@ def test_plan_command_line_set_overrides_and_records_them(tmp_path, monkeypatch,
     assert cli.main(["plan", str(s), "--out", str(tmp_path / "bad"), "--set", "degree_range=[9, 2]"]) == 2
     assert "--set: hp setting 'degree_range'" in capsys.readouterr().err
     assert not (tmp_path / "bad" / "result.json").exists()
+
+
+def test_select_is_a_name_or_a_ranking_function():
+    from pyomo_ucav.hpconfig import HPConfig, SELECTIONS
+
+    assert HPConfig().select == "error" and set(SELECTIONS) == {"error", "dynamics", "last"}
+
+    def rank(row):
+        return (row.max_dynamics > 1e-2, row.max_path)
+
+    cfg = HPConfig(select=rank)
+    assert cfg.select is rank and cfg.as_dict()["select"].endswith("rank")
+    with pytest.raises(ValueError, match="'select' must be one of error, dynamics, last"):
+        HPConfig(select="best")

@@ -1016,7 +1016,7 @@ class OnlinePlanner:
             tol=w.tol, degree_range=tuple(w.node_range), strategy="curvature",
             max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
             path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
-            select="dynamics")  # acceptance: the dynamics error; the path rows are the fly check's
+            select=_WindowSelection(w.accept_tol))
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess,
                                  verbose=False, deadline=start + budget)
         res = hp.result
@@ -1117,6 +1117,19 @@ class OnlinePlanner:
 
 
 # ============================================================================== window model
+@dataclass(frozen=True)
+class _WindowSelection:
+    """Which mesh an unconverged window returns (`HPConfig.select`): one whose dynamics error
+    passes ``window.accept_tol`` before one that does not, then the smallest path error
+    (of the backed-off rows: the overshoot the fly check will judge), then the smallest
+    dynamics error."""
+
+    accept_tol: float
+
+    def __call__(self, row):
+        return (not row.max_dynamics <= self.accept_tol, row.max_path, row.max_dynamics)
+
+
 def initial_intervals(spans, interval_s):
     """Mesh intervals per phase: one per ``interval_s``; a release phase (free duration) at least 2."""
     if len(spans) == 1:
