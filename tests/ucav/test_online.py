@@ -381,10 +381,10 @@ def test_online_case1_sudden_threat(case1_coarse, tmp_path):
 @requires_cyipopt
 @pytest.mark.solver
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 8: the first window is used (4 meshes, in the 11.8 s it has until the "
-                   "region starts), the second keeps a pitch-rate violation between nodes and is refused, and "
-                   "the windows after it are infeasible or refused: the held course cuts the new threat's "
-                   "standoff", strict=False)
+@pytest.mark.xfail(reason="issue 8: from the coarse offline plan of the tests the first window takes 13 s "
+                   "against its 11.8 s budget and is not used; the windows after it start from the held course "
+                   "and do not fly or are infeasible (from the converged plan, `pyomo-ucav online` used 4 of 5 "
+                   "windows and flew clean, when its second window beat its 10 s budget)", strict=False)
 def test_online_case2_mission_change(case1_coarse, tmp_path):
     out = run_online(SCENARIOS / "online_case2.toml", out_dir=tmp_path, offline=case1_coarse.solution)
     ev = out.horizon.events[0]
