@@ -348,7 +348,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     t_start = time.perf_counter()
     meshes = None
     history, good = [], None  # good: (result, model, meshes, errors)
-    best, best_error, selected = None, None, None  # the successful mesh `select` prefers
+    best, best_score, selected = None, None, None  # the successful mesh `select` prefers
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
@@ -396,8 +396,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             break
         good = prev = (res, model, meshes, errors)
         score = _selection_score(hp.select, row)
-        if score is not None and (best is None or score < best_error):
-            best, best_error, selected = good, score, it
+        if score is not None and (best is None or score < best_score):
+            best, best_score, selected = good, score, it
         if _met(errors, tol, path_tol):
             reason = "converged"
             break

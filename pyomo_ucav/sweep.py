@@ -543,13 +543,13 @@ def _plot_parameters(study, docs, path):
     fig = Figure(figsize=(5.2 * cols, 4.4 * math.ceil(n / cols)))
     axes = fig.subplots(math.ceil(n / cols), cols, squeeze=False).ravel()
     colour = {"ok": "tab:green", "failed": "tab:red", "error": "tab:purple", "timeout": "tab:orange"}
+    groups = dict(_parameter_groups(study, docs))
     for ax, v in zip(axes, study.vary):
         runs = list(docs.values())
         if "values" in v or "choice" in v:
-            cats = v.get("values", v.get("choice"))
-            want = [tuple(x) if "fields" in v else x for x in cats]
-            ok = [sum(1 for d in runs if _values_of(v, d) == w and d["status"] == "ok") for w in want]
-            bad = [sum(1 for d in runs if _values_of(v, d) == w and d["status"] != "ok") for w in want]
+            cats = [value for value, _ in groups[v["field"]]]
+            ok = [sum(d["status"] == "ok" for d in sel) for _, sel in groups[v["field"]]]
+            bad = [len(sel) - n for (_, sel), n in zip(groups[v["field"]], ok)]
             pos = np.arange(len(cats))
             ax.bar(pos, ok, color=colour["ok"], label="ok")
             ax.bar(pos, bad, bottom=ok, color=colour["failed"], label="not ok")

@@ -93,8 +93,8 @@ estimate, which also checks the path constraints and every bound at
 the meshes depend on the problem alone, never on the wall clock, so the same
 scenario flies the same trajectory on every run.  The wall clock is the
 deadline only (`solve_hp`'s ``deadline``: no mesh started after it, IPOPT's
-``max_wall_time`` cut to what is left; and the engine's budget check); the
-mesh returned is the most accurate one solved.  The window's control-dependent
+``max_wall_time`` cut to what is left; and the engine's budget check); an
+unconverged window returns the mesh `_WindowSelection` prefers.  The window's control-dependent
 envelope rows are tightened by ``window.envelope_backoff`` (5 %) at its nodes
 (`build_model`'s back-off): between the nodes of a coarse window the
 interpolated controls overshoot by a few per cent (pitch and roll rates 2.4
@@ -390,31 +390,28 @@ class _Lagrange:
         return out
 
 
-class _Monotone:
+class _Pchip:
     """PCHIP (monotone piecewise cubic, Fritsch-Carlson) through the collocated nodes of a
     phase, all its intervals at once (an LGR interval's first point is a node, so the curve
-    runs across the interval boundary, once differentiable); ``"linear"``: straight lines.
-    Neither passes the values at its two neighbouring nodes: a bound that holds at the nodes
-    holds between them."""
+    runs across the interval boundary, once differentiable), held at its end nodes. It never
+    passes the values at its two neighbouring nodes: a bound that holds at the nodes holds
+    between them."""
 
-    def __init__(self, t, values, use, kind="pchip"):
+    def __init__(self, t, values, use):
         from scipy.interpolate import PchipInterpolator
 
         nodes, first = np.unique(t[use], return_index=True)
-        vals = values[use][first]
-        self.kind, self.nodes, self.values = kind, nodes, vals
-        self.f = PchipInterpolator(nodes, vals, axis=0) if kind == "pchip" and nodes.size > 1 else None
+        self.lo, self.hi = nodes[0], nodes[-1]
+        self.f = PchipInterpolator(nodes, values[use][first], axis=0) if nodes.size > 1 else None
+        self.value = values[use][first][0]
 
     def __call__(self, tq):
-        tq = np.clip(np.asarray(tq, float), self.nodes[0], self.nodes[-1])
-        if self.f is not None:
-            return self.f(tq)
-        return np.column_stack([np.interp(tq, self.nodes, self.values[:, j])
-                                for j in range(self.values.shape[1])])
+        tq = np.clip(np.asarray(tq, float), self.lo, self.hi)
+        return self.f(tq) if self.f is not None else np.tile(self.value, (tq.size, 1))
 
 
 #: how a flown plan's controls run between their collocated nodes (`PiecewiseTrajectory`)
-CONTROL_INTERPOLATIONS = ("pchip", "linear", "polynomial")
+CONTROL_INTERPOLATIONS = ("pchip", "polynomial")
 
 
 class PiecewiseTrajectory:
@@ -430,16 +427,15 @@ class PiecewiseTrajectory:
     without a control) the control is held there, not extrapolated.
 
     ``controls``: ``"pchip"`` (default) -- monotone piecewise cubic through the
-    collocated nodes of each phase; ``"linear"`` -- straight lines between them;
-    ``"polynomial"`` -- each interval's Lagrange polynomial through its nodes
-    (eq 27), extrapolated over the interval's last stretch after its last LGR
-    node. The NLP defines the controls at the nodes only; between them the
-    polynomial of a degree-3 window overshot the pitch-rate limit by 15 % (a
-    window of the pop-up study), while the monotone interpolants never pass
-    their neighbouring node values (every bound holds between the nodes), and
-    the back-off (`build_model`) absorbs what the states add to the coupled
-    limits. Each is flown through the specified dynamics by the fly check
-    (25 m): straight lines departed by 42 m where PCHIP keeps within it.
+    collocated nodes of each phase; ``"polynomial"`` -- each interval's Lagrange
+    polynomial through its nodes (eq 27), extrapolated over the interval's last
+    stretch after its last LGR node. The NLP defines the controls at the nodes
+    only; between them the polynomial of a degree-3 window overshot the
+    pitch-rate limit by 15 % (a window of the pop-up study), while PCHIP never
+    passes its neighbouring node values (every bound holds between the nodes),
+    and the back-off (`build_model`) absorbs what the states add to the coupled
+    limits. Either is flown through the specified dynamics by the fly check
+    (25 m; straight lines, tried too, departed by 42 m where PCHIP kept within it).
     """
 
     def __init__(self, solution, target_positions, label="", control_bounds=None, controls="pchip"):
@@ -461,7 +457,7 @@ class PiecewiseTrajectory:
                 xs = np.column_stack([np.asarray(ph[s], float) for s in STATES])
                 us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
                 u = (_Lagrange(ph["breaks"], t, us, mask, False) if controls == "polynomial"
-                     else _Monotone(t, us, mask, controls))
+                     else _Pchip(t, us, mask))
                 self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True), u,
                                      float(t[mask].max()))
         self.releases = [{"time": float(r["time"]), "vehicle": r["vehicle"], "target": r["target"],
@@ -1044,7 +1040,7 @@ class OnlinePlanner:
         info["standoff_cut"] = {f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k]))
                                 for i in self.vehicles for k in hp.model.POPUP}
         traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
-        # used only if it flies: mesh error within tolerance, bounds and eq (6) between the nodes
+        # used only if it flies: dynamics error within tolerance, bounds and eq (6) between the nodes
         t_fly = time.perf_counter()
         fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
                         interval_times=traj.interval_times())

@@ -123,18 +123,17 @@ def _one_phase(controls_at_nodes):
     return {"vehicles": {"leader": [ph]}, "phases": [{"index": 1, "t0": 0.0, "tf": 10.0}], "releases": []}
 
 
-@pytest.mark.parametrize("kind", ["pchip", "linear"])
-def test_flown_controls_never_pass_their_node_values(kind):
+def test_flown_controls_never_pass_their_node_values():
     """The node values 0, 1, 1 of a degree-3 interval: its polynomial rises past 1 between the
-    last two nodes and goes on rising to the interval's end; the monotone interpolants do not."""
+    last two nodes and goes on rising to the interval's end; PCHIP does not."""
     sol = _one_phase([0.0, 1.0, 1.0])
     tt = np.linspace(0.0, 10.0, 2001)
-    flown = PiecewiseTrajectory(sol, {}, controls=kind)(tt)["leader.alpha_dot"]
+    flown = PiecewiseTrajectory(sol, {})(tt)["leader.alpha_dot"]
     poly = PiecewiseTrajectory(sol, {}, controls="polynomial")(tt)["leader.alpha_dot"]
     assert poly.max() > 1.05  # what the fly check found in a window: the overshoot is real
     assert flown.min() >= -1e-12 and flown.max() <= 1.0 + 1e-12
     nodes = sol["vehicles"]["leader"][0]["t"][:3]
-    np.testing.assert_allclose(PiecewiseTrajectory(sol, {}, controls=kind)(nodes)["leader.alpha_dot"],
+    np.testing.assert_allclose(PiecewiseTrajectory(sol, {})(nodes)["leader.alpha_dot"],
                                [0.0, 1.0, 1.0], atol=1e-12)
     with pytest.raises(ValueError, match="controls must be one of"):
         PiecewiseTrajectory(sol, {}, controls="spline")
