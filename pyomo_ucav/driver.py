@@ -21,6 +21,7 @@ from .error import estimate_errors, fresh_model as _fresh, path_location
 from .hpconfig import WARM_STARTS, HPConfig
 from .mesh import Mesh
 from .refine import refine
+from .reuse import Reuse
 from .residuals import ConstraintTemplates, NotCompilable
 from .results import SolveResult, SolverUnavailable
 from .solve import solve
@@ -201,20 +202,41 @@ def _initial_meshes(model, mesh) -> dict:
     return out
 
 
-def _discretise(build, meshes, mesh, scheme, clock=None):
-    """A fresh model on ``meshes`` (the initial ``mesh`` argument when None): (model, meshes).
+def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=None, keep=True):
+    """A model on ``meshes`` (the initial ``mesh`` argument when None): ``(model, meshes, kept)``.
 
-    ``clock``: a dict that receives the seconds of ``build`` and ``transform``."""
+    Fresh (``build``, then the LGR transformation, then ``reuse.update`` if
+    given), or the kept model of ``(reuse.key, meshes)`` reset to its state
+    after the transformation and given this run's data by ``reuse.update``
+    (``kept``: its cache entry, else None). A kept model that is ``busy`` (the
+    previous mesh's) is not reused; ``keep``: a fresh model goes into the
+    cache. ``clock``: a dict that receives the seconds of ``build``,
+    ``transform`` and ``reuse``."""
+    clock = {} if clock is None else clock
     t0 = time.perf_counter()
+    if reuse is not None and keep:
+        if meshes is None and isinstance(mesh, dict) and all(
+                isinstance(k, str) and isinstance(m, Mesh) for k, m in mesh.items()):
+            meshes = dict(mesh)  # names given: no model needed to resolve them
+        kept = reuse.cache.get(reuse.key, meshes) if meshes is not None else None
+        if kept is not None and kept.model is not busy:
+            kept.reset()
+            reuse.update(kept.model)
+            clock["reuse"] = clock.get("reuse", 0.0) + time.perf_counter() - t0
+            return kept.model, meshes, kept
     model = _fresh(build)
-    if meshes is None:
-        meshes = _initial_meshes(model, mesh)
+    meshes = _initial_meshes(model, mesh if meshes is None else meshes)
     t1 = time.perf_counter()
     TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=dict(meshes), scheme=scheme)
-    if clock is not None:
-        clock["build"] = clock.get("build", 0.0) + t1 - t0
-        clock["transform"] = clock.get("transform", 0.0) + time.perf_counter() - t1
-    return model, meshes
+    t2 = time.perf_counter()
+    clock["build"] = clock.get("build", 0.0) + t1 - t0
+    clock["transform"] = clock.get("transform", 0.0) + t2 - t1
+    kept = None
+    if reuse is not None:
+        kept = reuse.cache.put(reuse.key, meshes, model) if keep else None
+        reuse.update(model)
+        clock["reuse"] = clock.get("reuse", 0.0) + time.perf_counter() - t2
+    return model, meshes, kept
 
 
 def _initialise(model, prev, warm_start, initialize) -> str:
@@ -273,12 +295,13 @@ def _span(hp, name):
     return (traj.grid.lower, traj.grid.upper) if traj is not None else (0.0, 1.0)
 
 
-def _solve(model, solver, options, scaling, warm) -> SolveResult:
+def _solve(model, solver, options, scaling, warm, kept=None) -> SolveResult:
     """:func:`pyomo_ucav.solve`; an exception (e.g. an evaluation error at the
     starting point) becomes a failed result so the loop keeps its last solution."""
     t0 = time.perf_counter()
     try:
-        return solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm)
+        nlp = kept.nlp() if kept is not None else None
+        return solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp)
     except SolverUnavailable:
         raise
     except Exception as err:
@@ -307,7 +330,7 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
 # -- the loop ---------------------------------------------------------------------------------
 def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
              initialize=None, callback=None, deadline: float | None = None,
-             verbose: bool = True, **settings) -> HPResult:
+             verbose: bool = True, reuse: Reuse | None = None, **settings) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
     Parameters
@@ -329,6 +352,13 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         (reason ``'deadline'``) and IPOPT's ``max_wall_time`` is cut to what is
         left of it. The meshes depend on the clock only once it has passed.
     verbose : print the mesh report line by line.
+    reuse : a :class:`~pyomo_ucav.reuse.Reuse` (cache, structure key, data
+        update): ``update(model)`` writes this run's data into every
+        discretised model (after the transformation: data may be indexed by
+        the mesh's points). A mesh whose model an earlier run with the same key
+        built is solved on that model and its NLP (no build, transformation or
+        NL file); the error templates are kept by key. Models are kept for
+        cyipopt only (other solvers build every mesh, ``update`` still runs).
 
     A failed ``'full'`` warm start is retried ``'primal'``; ``warm_options``
     replace ``options``' on the warm-started meshes (e.g. ``{'mu_init': 1e-6}``:
@@ -352,6 +382,10 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
+    # the kept NLPs are PyNumero's: other solvers write their own files (update still runs)
+    keep = solver == "cyipopt"
+    if reuse is not None:
+        templates = reuse.cache.templates.get(reuse.key)
     if verbose:
         print(_HEADER)
         print(_RULE)
@@ -361,7 +395,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             break
         clock = {}
         t0 = time.perf_counter()
-        model, meshes = _discretise(build, meshes, mesh, scheme, clock)
+        model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse,
+                                          prev[1] if prev else None, keep)
         t_init = time.perf_counter()
         warm = _initialise(model, prev, warm_start, initialize)
         clock["initialize"] = time.perf_counter() - t_init
@@ -370,18 +405,20 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         if deadline is not None and solver == "cyipopt":
             left = max(deadline - time.perf_counter(), 0.01)
             opts = {**(opts or {}), "max_wall_time": min(float((opts or {}).get("max_wall_time", left)), left)}
-        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt")
+        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept)
         _add(clock, res.timings)
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
             # singular first KKT factorisation); the primal warm start is kept
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
-            model, _ = _discretise(build, meshes, mesh, scheme, clock)
+            model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, prev[1], keep)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
-            res = _solve(model, solver, opts, scaling, False)
+            res = _solve(model, solver, opts, scaling, False, kept)
             _add(clock, res.timings)
         t2 = time.perf_counter()
         errors, templates = _estimate(model, build, res, templates, error_measure, bounds, path_points)
+        if reuse is not None and templates is not None:
+            reuse.cache.templates[reuse.key] = templates
         clock["error"] = time.perf_counter() - t2
         row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),
                       warm)

@@ -89,7 +89,7 @@ def _require(name: str):
 
 def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool = False,
           scaling=None, warm_start: bool = False, time_limit: float | None = None,
-          progress=None, eliminate: bool = True) -> SolveResult:
+          progress=None, eliminate: bool = True, nlp=None) -> SolveResult:
     """Solve ``model`` and return a :class:`SolveResult`.
 
     Parameters
@@ -111,6 +111,9 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
         variables and collocation rows of ``pyomo_ucav.lgr`` (the same problem,
         a smaller KKT matrix; :mod:`pyomo_ucav.elimination`). Their values and
         multipliers are still loaded into the model.
+    nlp : cyipopt only: a :class:`~pyomo_ucav.reuse.ReusableNLP` of ``model``,
+        written earlier and refreshed (bounds, fixed values, start) from the
+        model here: no NL file is written (:mod:`pyomo_ucav.reuse`).
     """
     _require(solver)
     options = dict(options or {})
@@ -124,8 +127,10 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     timings = {}
     if solver == "cyipopt":
         out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings,
-                             eliminate)
+                             eliminate, nlp)
     else:
+        if nlp is not None:
+            raise ValueError("solve: a ReusableNLP (nlp=) needs solver 'cyipopt', not %r" % solver)
         out = _solve_factory(model, solver, options, tee)
     wall = time.perf_counter() - t0
     timings.setdefault("solver", wall)
@@ -191,7 +196,7 @@ def _sigint_to_flag():
 
 
 def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None,
-                   eliminate=True):
+                   eliminate=True, reusable=None):
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
@@ -199,8 +204,14 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     timings["evaluations"] = 0.0
     t0 = time.perf_counter()
     try:
-        full = PyomoNLP(model)
-        nlp = _eliminated(full, model) if eliminate else full
+        if reusable is not None:
+            if reusable.model is not model:
+                raise ValueError("the ReusableNLP was written for another model")
+            full = reusable.refresh()
+            nlp = (reusable.reduced or full) if eliminate else full
+        else:
+            full = PyomoNLP(model)
+            nlp = _eliminated(full, model) if eliminate else full
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
         return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
                 None, None, None, None)

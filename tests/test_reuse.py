@@ -1,0 +1,117 @@
+"""An NLP written once and solved with other data (``pyomo_ucav.reuse``).
+
+The problem: min ½ c x(T)² + ½∫(x²+u²), ẋ = a x + u, with the horizon ``T``
+and the initial state ``x0`` as data (fixed Vars) and a control bound
+``u >= u_min`` as data (a Var bound). Its optimum without the bound is
+x0² J*(T) (tests/hp_problems.lq_optimum, the Riccati value); a solve on a kept
+NLP must equal a fresh build's solve with the same data.
+"""
+import pyomo.environ as pyo
+import pytest
+from pyomo.dae import ContinuousSet, DerivativeVar, Integral
+
+import pyomo_ucav as pu
+from pyomo_ucav.reuse import ModelCache, Reuse, ReusableNLP, StaleNLP
+
+from .conftest import requires_cyipopt
+from .hp_problems import lq_optimum
+
+pytestmark = requires_cyipopt
+
+C, A = 2.0, 1.0
+TOL = {"tol": 1e-10}
+
+
+def build(T=2.0, x0=1.0, u_min=None):
+    m = pyo.ConcreteModel(name="lq_data")
+    m.t = ContinuousSet(bounds=(0.0, 1.0))
+    m.T = pyo.Var(initialize=T)
+    m.T.fix(T)
+    m.x = pyo.Var(m.t, initialize=1.0)
+    m.u = pyo.Var(m.t, initialize=0.0, bounds=(u_min, None))
+    m.dxdt = DerivativeVar(m.x, wrt=m.t)
+    m.ode = pyo.Constraint(m.t, rule=lambda m, t: m.dxdt[t] == m.T * (A * m.x[t] + m.u[t]))
+    m.x[0.0].fix(x0)
+    m.cost = Integral(m.t, wrt=m.t, rule=lambda m, t: 0.5 * m.T * (m.x[t] ** 2 + m.u[t] ** 2))
+    m.obj = pyo.Objective(expr=0.5 * C * m.x[1.0] ** 2 + m.cost)
+    return m
+
+
+def update(m, T=2.0, x0=1.0, u_min=None):
+    m.T.fix(T)
+    m.x[0.0].fix(x0)
+    for u in m.u.values():
+        u.setlb(u_min)
+
+
+MESH = pu.Mesh.uniform(4, 6)
+
+
+def discretised(**data):
+    m = build(**data)
+    pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh={"t": MESH})
+    return m
+
+
+def test_kept_nlp_solves_new_data_as_a_fresh_build():
+    m = discretised()
+    nlp = ReusableNLP(m)
+    first = pu.solve(m, options=TOL, nlp=nlp)
+    assert first.ok and first.objective == pytest.approx(lq_optimum(2.0, C, A), rel=1e-8)
+    for data in ({"T": 1.5, "x0": 0.5}, {"T": 3.0, "x0": -2.0}, {"T": 2.0, "x0": 1.0, "u_min": -0.3}):
+        update(m, **data)
+        kept = pu.solve(m, options=TOL, nlp=nlp)
+        fresh_model = discretised(**data)
+        fresh = pu.solve(fresh_model, options=TOL)
+        assert kept.ok and fresh.ok
+        assert kept.objective == pytest.approx(fresh.objective, rel=1e-9, abs=1e-12)
+        if "u_min" not in data:  # the Riccati value scales with x0^2
+            assert kept.objective == pytest.approx(data["x0"] ** 2 * lq_optimum(data["T"], C, A), rel=1e-7)
+        else:  # the bound binds: the optimum rises, and u stays above it
+            assert kept.objective > lq_optimum(2.0, C, A) * (1 + 1e-6)
+            assert min(pyo.value(u) for u in m.u.values()) >= -0.3 - 1e-7
+        for t in m.t:
+            assert pyo.value(m.x[t]) == pytest.approx(pyo.value(fresh_model.x[t]), abs=1e-7)
+    # the fixed variables are data in the NLP, still fixed in the model
+    assert m.T.fixed and m.x[0.0].fixed and nlp.n_primals() > sum(1 for v in m.component_data_objects(
+        pyo.Var) if not v.fixed and v.parent_component() is not m.dxdt) - 1
+
+
+def test_structural_changes_are_refused():
+    m = discretised()
+    nlp = ReusableNLP(m)
+    m.ode[m.t.at(3)].deactivate()
+    with pytest.raises(StaleNLP, match="deactivated"):
+        nlp.refresh()
+    m.ode[m.t.at(3)].activate()
+    m.extra = pyo.Constraint(expr=m.u[1.0] >= -10)
+    with pytest.raises(StaleNLP, match="active constraints"):
+        nlp.refresh()
+    m.del_component(m.extra)
+    nlp.refresh()
+    m.p = pyo.Param(initialize=1.0, mutable=True)
+    nlp2 = ReusableNLP(m)
+    m.p = 2.0
+    with pytest.raises(StaleNLP, match="mutable Param"):
+        nlp2.refresh()
+
+
+def test_hp_runs_on_kept_models_match_fresh_runs():
+    cache = ModelCache()
+    mesh = {"t": pu.Mesh.uniform(2, 3)}
+    kw = dict(mesh=mesh, tol=1e-8, options=TOL, verbose=False)
+    runs = []
+    for T, x0 in ((2.0, 1.0), (2.5, 0.7)):
+        reuse = Reuse(cache, "lq", lambda m, T=T, x0=x0: update(m, T, x0))
+        kept = pu.solve_hp(lambda: build(T, x0), reuse=reuse, **kw)
+        fresh = pu.solve_hp(lambda: build(T, x0), **kw)
+        assert kept.reason == fresh.reason == "converged"
+        assert kept.objective == pytest.approx(fresh.objective, rel=1e-9)
+        assert kept.objective == pytest.approx(x0 ** 2 * lq_optimum(T, C, A), rel=1e-7)
+        assert [h.meshes for h in kept.history] == [h.meshes for h in fresh.history]
+        runs.append(kept)
+    # the second run found every mesh of the first kept: no build, no transformation
+    shared = min(len(runs[0].history), len(runs[1].history))
+    for h in runs[1].history[:shared]:
+        assert "reuse" in h.timings and "build" not in h.timings and "transform" not in h.timings
+    assert cache.hits >= shared and "lq" in cache.templates
