@@ -13,7 +13,10 @@ rest: window set-up, extraction), medians over windows and runs; and whether
 the runs flew the same trajectory (they must: the meshes depend on the error
 alone).
 
-    python bench/bench_online.py [--cases case1 case2] [--reps 3]
+    python bench/bench_online.py [--cases case1 case2] [--reps 3] [--variants default rebuilt ...]
+
+``--variants`` compares window settings in one interleaved run (`VARIANTS`:
+the models kept or rebuilt, the first mesh the last window's or uniform).
 """
 from __future__ import annotations
 
@@ -29,9 +32,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {"case1": "online_case1.toml", "case2": "online_case2.toml"}
+#: window settings compared by ``--variants`` (an A/B in one interleaved run)
+VARIANTS = {
+    "default": {},
+    "rebuilt": {"reuse_models": False, "start_mesh": "uniform"},  # every mesh built, written, from uniform
+    "rebuilt-previous-mesh": {"reuse_models": False},  # built every time, starting on the last window's mesh
+    "kept-uniform-start": {"start_mesh": "uniform"},  # kept models, every window from the uniform mesh
+}
 
 
-def child(case):
+def child(case, variant="default"):
     """One online run; JSON with per-window records and a digest of the flown trajectory."""
     sys.path.insert(0, str(ROOT))
     import hashlib
@@ -39,7 +49,15 @@ def child(case):
 
     import numpy as np
 
+    import models.ucav.online as online
     from models.ucav.online import ensure_offline, mission_end_time, run_online
+    load = online.load_online
+
+    def load_variant(path):  # the case's file with the variant's window settings
+        spec, base = load(path)
+        window = spec.window.model_copy(update=VARIANTS[variant])
+        return spec.model_copy(update={"window": window}), base
+    online.load_online = load_variant
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)
     logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
     path = ROOT / "models" / "scenarios" / CASES[case]
@@ -58,12 +76,13 @@ def child(case):
     t = np.linspace(out.plan.start, mission_end_time(out.plan), 4001)
     vals = out.plan(t)
     digest = hashlib.sha256(b"".join(np.ascontiguousarray(vals[k]).tobytes() for k in sorted(vals))).hexdigest()
-    return {"case": case, "windows": windows, "total_s": total, "ok": out.ok, "failures": out.failures,
-            "digest": digest[:16]}
+    return {"case": case, "variant": variant, "windows": windows, "total_s": total, "ok": out.ok,
+            "failures": out.failures, "digest": digest[:16],
+            "kept_models": {"hits": out.planner.models.hits, "misses": out.planner.models.misses}}
 
 
-def spawn(case, timeout=3600):
-    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", case],
+def spawn(case, variant="default", timeout=3600):
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", case, variant],
                           capture_output=True, text=True, timeout=timeout,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
@@ -124,21 +143,25 @@ def tables(results, reps):
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--child":
-        print(json.dumps(child(argv[1]), default=float))
+        print(json.dumps(child(*argv[1:3]), default=float))
         return 0
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--variants", nargs="+", default=["default"], choices=list(VARIANTS),
+                   help="window settings to compare, interleaved (VARIANTS)")
     p.add_argument("--out", default=str(ROOT / "bench" / "results_online.md"))
     args = p.parse_args(argv)
-    results = {c: [] for c in args.cases}
+    label = lambda c, v: c if args.variants == ["default"] else "%s %s" % (c, v)  # noqa: E731
+    results = {label(c, v): [] for c in args.cases for v in args.variants}
+    runs = [(case, variant) for case in args.cases for variant in args.variants]
     for rep in range(args.reps):
-        for case in args.cases:
+        for case, variant in runs:
             t0 = time.perf_counter()
-            r = spawn(case)
-            results[case].append(r)
+            r = spawn(case, variant)
+            results[label(case, variant)].append(r)
             print("[%d/%d] %s: %s (%.0f s wall)" % (
-                rep + 1, args.reps, case, r["error"].splitlines()[-1][:80] if "error" in r else
+                rep + 1, args.reps, label(case, variant), r["error"].splitlines()[-1][:80] if "error" in r else
                 "%d windows, %d used, %.1f s" % (len(r["windows"]), sum(w["accepted"] for w in r["windows"]),
                                                  r["total_s"]), time.perf_counter() - t0), flush=True)
     text = "\n".join(["# Online replanning (`bench/bench_online.py`)", ""] + tables(results, args.reps)) + "\n"

@@ -5,7 +5,9 @@ exposes the public API:
 
 * :class:`Mesh` -- breakpoints and per-interval degree;
 * :func:`solve` -- solve a discretised model, returning a :class:`SolveResult`;
-* :func:`solve_hp` -- hp-adaptive mesh refinement driver.
+* :func:`solve_hp` -- hp-adaptive mesh refinement driver;
+* :class:`Reuse`, :class:`ModelCache`, :class:`ReusableNLP` -- build once and
+  solve with other data (:mod:`pyomo_ucav.reuse`).
 """
 from .startup import defer_eager_imports
 
@@ -22,6 +24,7 @@ from .mission import MissionPhase, MissionTrajectory
 from .messages import Inbox, Message, MessageError
 from .plan import PlanSpec, run_plan
 from .driver import HPResult, MeshIteration, solve_hp
+from .reuse import ModelCache, Reuse, ReusableNLP
 from .error import ErrorEstimate, estimate_errors
 from .refine import RefineConfig, refine
 from .warmstart import load_trajectories
@@ -32,7 +35,8 @@ __version__ = "0.1.0"
 __all__ = [
     "Mesh", "Grid", "LGRTransformation", "get_grid", "lgr_sets", "solve",
     "solver_available", "SolveResult", "SolverUnavailable", "Trajectory",
-    "estimate_costates", "HPConfig", "MissionTrajectory", "MissionPhase", "Message", "MessageError", "Inbox", "PlanSpec", "run_plan", "solve_hp", "HPResult", "MeshIteration", "ErrorEstimate",
+    "estimate_costates", "HPConfig", "MissionTrajectory", "MissionPhase", "Message", "MessageError", "Inbox", "PlanSpec", "run_plan", "solve_hp", "HPResult", "MeshIteration",
+    "Reuse", "ModelCache", "ReusableNLP", "ErrorEstimate",
     "estimate_errors", "RefineConfig", "refine", "load_trajectories", "Plan",
     "RollingHorizon", "WindowPlan", "__version__",
 ]

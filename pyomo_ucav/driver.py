@@ -300,8 +300,12 @@ def _solve(model, solver, options, scaling, warm, kept=None) -> SolveResult:
     starting point) becomes a failed result so the loop keeps its last solution."""
     t0 = time.perf_counter()
     try:
-        nlp = kept.nlp() if kept is not None else None
-        return solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp)
+        nlp = kept.nlp() if kept is not None else None  # written on first use, then refreshed
+        setup = time.perf_counter() - t0
+        res = solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp)
+        if nlp is not None:
+            res.timings["nlp_setup"] = res.timings.get("nlp_setup", 0.0) + setup
+        return res
     except SolverUnavailable:
         raise
     except Exception as err:
@@ -358,7 +362,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         the mesh's points). A mesh whose model an earlier run with the same key
         built is solved on that model and its NLP (no build, transformation or
         NL file); the error templates are kept by key. Models are kept for
-        cyipopt only (other solvers build every mesh, ``update`` still runs).
+        cyipopt only and with a ``cache`` (other solvers, or ``cache=None``:
+        every mesh is built, ``update`` still runs).
 
     A failed ``'full'`` warm start is retried ``'primal'``; ``warm_options``
     replace ``options``' on the warm-started meshes (e.g. ``{'mu_init': 1e-6}``:
@@ -383,8 +388,8 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
     # the kept NLPs are PyNumero's: other solvers write their own files (update still runs)
-    keep = solver == "cyipopt"
-    if reuse is not None:
+    keep = solver == "cyipopt" and reuse is not None and reuse.cache is not None
+    if keep:
         templates = reuse.cache.templates.get(reuse.key)
     if verbose:
         print(_HEADER)
@@ -417,7 +422,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             _add(clock, res.timings)
         t2 = time.perf_counter()
         errors, templates = _estimate(model, build, res, templates, error_measure, bounds, path_points)
-        if reuse is not None and templates is not None:
+        if keep and templates is not None:
             reuse.cache.templates[reuse.key] = templates
         clock["error"] = time.perf_counter() - t2
         row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),

@@ -72,13 +72,16 @@ class EliminatedNLP:
     pairs : ``[(constraint index, variable index)]`` in ``nlp``'s numbering:
         row ``r`` defines variable ``e``. Pairs that do not qualify (module
         doc) are left in the NLP.
+    fixed : indices of variables held at given values (data, :meth:`set_fixed`;
+        at first their start values): they leave the NLP too, their values
+        entering ``q`` (:mod:`pyomo_ucav.reuse` writes data as such variables).
 
     The object implements the part of PyNumero's NLP interface that
     ``CyIpoptNLP`` calls; :meth:`full_primals` and :meth:`full_duals` give
     the solution in ``nlp``'s numbering.
     """
 
-    def __init__(self, nlp, pairs):
+    def __init__(self, nlp, pairs, fixed=()):
         self._nlp = nlp
         n, m = nlp.n_primals(), nlp.n_constraints()
         x0 = nlp.init_primals().copy()
@@ -86,10 +89,14 @@ class EliminatedNLP:
         J = nlp.evaluate_jacobian().tocsr()
         lb, ub = nlp.primals_lb(), nlp.primals_ub()
         glb, gub = nlp.constraints_lb(), nlp.constraints_ub()
+        F = np.unique(np.asarray(fixed, dtype=np.int64).ravel())
+        is_fixed = np.zeros(n, bool)
+        is_fixed[F] = True
         pairs = np.array([(int(r), int(e)) for r, e in pairs], dtype=np.int64).reshape(-1, 2)
         r_all, e_all = pairs[:, 0], pairs[:, 1]
         coefs = np.asarray(J[r_all, e_all]).ravel() if len(pairs) else np.zeros(0)
-        ok = np.isneginf(lb[e_all]) & np.isposinf(ub[e_all]) & (glb[r_all] == gub[r_all]) & (coefs != 0)
+        ok = (np.isneginf(lb[e_all]) & np.isposinf(ub[e_all]) & (glb[r_all] == gub[r_all])
+              & (coefs != 0) & ~is_fixed[e_all])
         is_elim = np.zeros(n, bool)
         is_elim[e_all[ok]] = True
         rows, evars = [], []
@@ -100,29 +107,38 @@ class EliminatedNLP:
             rows.append(r)
             evars.append(e)
         self.n_eliminated = len(evars)
+        self.n_fixed = F.size
         R, E = np.array(rows, dtype=np.int64), np.array(evars, dtype=np.int64)
         keep_x = np.ones(n, bool)
         keep_x[E] = False
+        keep_x[F] = False
         keep_g = np.ones(m, bool)
         keep_g[R] = False
         self._kx, self._kg = np.flatnonzero(keep_x), np.flatnonzero(keep_g)
-        self._R, self._E = R, E
+        self._R, self._E, self._F = R, E, F
+        # columns: the kept variables, then the fixed ones (their values enter q, set_fixed)
+        nk = self._kx.size
         newcol = np.full(n, -1, dtype=np.int64)
-        newcol[self._kx] = np.arange(self._kx.size)
-        # P: kept variables map to themselves; e = (rhs - J[r, z] z) / J[r, e]
+        newcol[self._kx] = np.arange(nk)
+        newcol[F] = nk + np.arange(F.size)
+        # P: kept and fixed variables map to themselves; e = (rhs - J[r, z] z) / J[r, e]
         JR = J[R]
         diag = np.asarray(JR[np.arange(R.size), E]).ravel()
         JRc = JR.tocoo()
         off = JRc.col != E[JRc.row]
-        pr = np.concatenate([self._kx, E[JRc.row[off]]])
-        pc = np.concatenate([np.arange(self._kx.size), newcol[JRc.col[off]]])
-        pw = np.concatenate([np.ones(self._kx.size), -JRc.data[off] / diag[JRc.row[off]]])
-        self._P = sp.csr_matrix((pw, (pr, pc)), shape=(n, self._kx.size))
+        keepF = np.concatenate([self._kx, F])
+        pr = np.concatenate([keepF, E[JRc.row[off]]])
+        pc = np.concatenate([np.arange(keepF.size), newcol[JRc.col[off]]])
+        pw = np.concatenate([np.ones(keepF.size), -JRc.data[off] / diag[JRc.row[off]]])
+        P_all = sp.csr_matrix((pw, (pr, pc)), shape=(n, keepF.size)).tocsc()
+        self._P = P_all[:, :nk].tocsr()
+        self._PF = P_all[:, nk:].tocsr()
         self._PT = self._P.T.tocsr()
         body = nlp.evaluate_constraints()[R] if R.size else np.zeros(0)
         const = body - np.asarray(JR @ x0).ravel()  # c_r(x) = J_r x + const_r
-        self._q = np.zeros(n)
-        self._q[E] = (glb[R] - const) / diag
+        self._q0 = np.zeros(n)
+        self._q0[E] = (glb[R] - const) / diag
+        self.set_fixed(x0[F])
         # the constant maps of the derivatives
         jac = nlp.evaluate_jacobian()
         self._jrow, self._jcol = jac.row.astype(np.int64), jac.col.astype(np.int64)
@@ -141,6 +157,11 @@ class EliminatedNLP:
         self._jac_full, self._hess_full = jac, hess
         self._y = np.zeros(m)
         self._z = x0[self._kx].copy()
+
+    def set_fixed(self, values):
+        """The values of the ``fixed`` variables (in their order, sorted): ``x = P z + q(values)``."""
+        values = np.asarray(values, dtype=float)
+        self._q = self._q0 + (self._PF @ values if self._F.size else 0.0)
 
     # -- sizes, bounds, start ------------------------------------------------------
     def n_primals(self):
@@ -228,7 +249,7 @@ class EliminatedNLP:
 
     # -- the solution in the full numbering ----------------------------------------------
     def full_bound_multipliers(self, zl, zu):
-        """Bound multipliers of the full NLP (0 on the free eliminated variables)."""
+        """Bound multipliers of the full NLP (0 on the free eliminated and the fixed variables)."""
         n = self._nlp.n_primals()
         out_l, out_u = np.zeros(n), np.zeros(n)
         out_l[self._kx], out_u[self._kx] = zl, zu

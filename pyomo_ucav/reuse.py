@@ -62,8 +62,11 @@ def _mutable_params(model):
 class ReusableNLP:
     """A PyNumero ``PyomoNLP`` of ``model`` written once, its bounds and start read from the model.
 
-    ``eliminate``: also keep the :class:`~pyomo_ucav.elimination.EliminatedNLP`
-    of the collocation rows (what :func:`pyomo_ucav.solve` solves by default).
+    ``reduced`` is the :class:`~pyomo_ucav.elimination.EliminatedNLP` IPOPT
+    solves: without the variables fixed at the build (the data) and, with
+    ``eliminate``, the collocation rows' derivative variables (what
+    :func:`pyomo_ucav.solve` solves by default), so that it has the size of a
+    fresh build's NLP. A data variable unfixed later stays in it, bounded.
     The object answers the part of PyNumero's NLP interface that ``CyIpoptNLP``
     and :func:`pyomo_ucav.solve` use, delegating everything else to the
     ``PyomoNLP``.
@@ -88,13 +91,12 @@ class ReusableNLP:
         self._lb = np.array(self._nlp.primals_lb(), dtype=float)
         self._ub = np.array(self._nlp.primals_ub(), dtype=float)
         self._x0 = np.array(self._nlp.init_primals(), dtype=float)
+        self.eliminate = bool(eliminate)
+        # the data: variables fixed at the build leave the NLP IPOPT sees (their values enter
+        # the affine map of EliminatedNLP), so its size is a fresh build's
+        self._data = np.flatnonzero([v.fixed for v in self.variables])
+        self._held = None  # the data indices the reduced NLP was built for
         self.reduced = None
-        if eliminate:
-            from .solve import _eliminated
-
-            self.reduced = _eliminated(self, model)
-            if self.reduced is self:
-                self.reduced = None
         self.refresh()
 
     # -- data in place ---------------------------------------------------------------
@@ -130,6 +132,16 @@ class ReusableNLP:
         if np.any(self._ub < self._lb):
             bad = [self.variables[i].name for i in np.flatnonzero(self._ub < self._lb)[:5]]
             raise ValueError("ReusableNLP: lower bound above upper bound for %s" % ", ".join(bad))
+        # data still fixed (one unfixed since the build stays in the NLP with its bounds)
+        held = self._data[[self.variables[i].fixed for i in self._data]] if self._data.size else self._data
+        if self._held is None or not np.array_equal(held, self._held):
+            from .solve import eliminated_nlp
+
+            reduced = eliminated_nlp(self, self.model, fixed=held, collocation=self.eliminate)
+            self.reduced = None if reduced is self else reduced
+            self._held = held
+        if self.reduced is not None:
+            self.reduced.set_fixed(self._x0[held])
         return self
 
     # -- the NLP interface ------------------------------------------------------------
@@ -174,7 +186,7 @@ class _Entry:
                 v.fix() if fixed else v.unfix()
 
     def nlp(self, eliminate=True) -> ReusableNLP:
-        if self._nlp is None or (self._nlp.reduced is not None) != bool(eliminate):
+        if self._nlp is None or self._nlp.eliminate != bool(eliminate):
             self._nlp = ReusableNLP(self.model, eliminate=eliminate)
         return self._nlp.refresh()
 
@@ -218,13 +230,14 @@ class ModelCache:
 class Reuse:
     """What :func:`pyomo_ucav.solve_hp` needs to solve a run on kept models.
 
-    ``cache``: the :class:`ModelCache` shared by the runs; ``key``: a hashable
+    ``cache``: the :class:`ModelCache` shared by the runs (None: nothing is
+    kept, every mesh is built and ``update`` writes its data); ``key``: a hashable
     name of this run's structure (two runs with equal keys build the same
     components; only fixed values and bounds differ); ``update(model)``: writes
     this run's data into a discretised model: a fresh one (after the
     transformation) or one kept from an earlier run.
     """
 
-    cache: ModelCache
+    cache: ModelCache | None
     key: Hashable
     update: Callable

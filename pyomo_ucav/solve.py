@@ -33,7 +33,7 @@ from .scaling import apply_scaling
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["solve", "solver_available", "SETUP_HINT"]
+__all__ = ["solve", "solver_available", "eliminated_nlp", "SETUP_HINT"]
 
 SETUP_HINT = {
     "cyipopt": "run `bash scripts/setup.sh` (installs cyipopt-wheels and builds "
@@ -113,7 +113,8 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
         multipliers are still loaded into the model.
     nlp : cyipopt only: a :class:`~pyomo_ucav.reuse.ReusableNLP` of ``model``,
         written earlier and refreshed (bounds, fixed values, start) from the
-        model here: no NL file is written (:mod:`pyomo_ucav.reuse`).
+        model here: no NL file is written (:mod:`pyomo_ucav.reuse`); its own
+        ``eliminate`` setting applies.
     """
     _require(solver)
     options = dict(options or {})
@@ -208,10 +209,10 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
             if reusable.model is not model:
                 raise ValueError("the ReusableNLP was written for another model")
             full = reusable.refresh()
-            nlp = (reusable.reduced or full) if eliminate else full
+            nlp = reusable.reduced or full  # its own elimination setting
         else:
             full = PyomoNLP(model)
-            nlp = _eliminated(full, model) if eliminate else full
+            nlp = eliminated_nlp(full, model) if eliminate else full
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
         return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
                 None, None, None, None)
@@ -288,19 +289,20 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
             full.get_pyomo_variables(), objective)
 
 
-def _eliminated(nlp, model):
-    """``nlp`` without the collocation rows' derivative variables, or ``nlp`` itself
-    when the model has none (:mod:`pyomo_ucav.elimination`)."""
+def eliminated_nlp(nlp, model, fixed=(), collocation=True):
+    """``nlp`` without the collocation rows' derivative variables (``collocation``) and
+    the variables of index ``fixed`` (data), or ``nlp`` itself when there are none
+    (:mod:`pyomo_ucav.elimination`)."""
     from .elimination import EliminatedNLP
     from .transformation import collocation_pairs
 
-    pairs = [(c, v) for c, v in collocation_pairs(model) if c.active and not v.fixed]
-    if not pairs:
+    pairs = [(c, v) for c, v in collocation_pairs(model) if c.active and not v.fixed] if collocation else []
+    if not pairs and not len(fixed):
         return nlp
-    rows = nlp.get_constraint_indices([c for c, _ in pairs])
-    cols = nlp.get_primal_indices([v for _, v in pairs])
-    reduced = EliminatedNLP(nlp, zip(rows, cols))
-    return reduced if reduced.n_eliminated else nlp
+    rows = nlp.get_constraint_indices([c for c, _ in pairs]) if pairs else []
+    cols = nlp.get_primal_indices([v for _, v in pairs]) if pairs else []
+    reduced = EliminatedNLP(nlp, zip(rows, cols), fixed=fixed)
+    return reduced if reduced.n_eliminated or reduced.n_fixed else nlp
 
 
 def _load(model, nlp, x, info):

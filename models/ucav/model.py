@@ -16,6 +16,7 @@ Structure (N aircraft on one time axis, paper §3 and ref §4):
   terms are the Integrals ``J_threat`` (eq 11) and ``J_collision`` (eq 8).
 * ``m.link`` joins the phases: every state is continuous except the mass of
   the releasing aircraft, which drops by the weapon mass.
+* ``m.t_start`` (t_0, a fixed Var), ``m.t_final`` = t_0 + the phase durations.
 * ``m.release_range`` / ``m.release_cone`` are the release condition at the end
   of the phase that a release closes (ref §4); ``m.time_error`` splits
   t_i - t_ic into s+ - s- (eq 9).
@@ -349,7 +350,11 @@ def initial_state(vehicle_spec):
 def _add_timing(m):
     """t_f = t_0 + sum of durations (free, bounded); release times t_i; eq (9) slacks."""
     scn, data = m.ucav.scenario, m.ucav
-    t0 = scn.mission.start_time_s
+    # t_0 a fixed Var (data, not a number in the expressions: a window planner solving this
+    # model again from another start time updates it in place, pyomo_ucav.reuse)
+    m.t_start = pyo.Var(initialize=scn.mission.start_time_s, doc="t_0 [s]")
+    m.t_start.fix()
+    t0 = m.t_start
     m.t_final = pyo.Expression(expr=t0 + sum(m.phase[p].T for p in m.P), doc="t_f [s]")
     lo, hi = scn.mission.final_time_s
     m.final_time = pyo.Constraint(expr=pyo.inequality(lo, m.t_final, hi))
@@ -390,7 +395,7 @@ def _add_release_conditions(m):
 def _add_objective(m):
     """Eq (12) with the smooth terms of ref §5, divided by T_ref."""
     w = m.ucav.scenario.weights
-    m.J_time = pyo.Expression(expr=m.t_final - m.ucav.scenario.mission.start_time_s, doc="t_f - t_0 [s]")
+    m.J_time = pyo.Expression(expr=m.t_final - m.t_start, doc="t_f - t_0 [s]")
     m.J_threat = pyo.Expression(expr=sum(m.phase[p].J_threat for p in m.P), doc="eq (11) [s]")
     m.J_collision = pyo.Expression(expr=sum(m.phase[p].J_collision for p in m.P), doc="eq (8) [s]")
     m.J_cooperative = pyo.Expression(expr=sum(m.s_plus[e] + m.s_minus[e] for e in m.E_TIMED),

@@ -139,6 +139,8 @@ import pyomo.environ as pyo
 from pyomo.dae import Integral
 from pydantic import Field, ValidationError
 
+from pyomo_ucav.reuse import ModelCache
+
 from . import formation, threats as thr
 from . import objective as obj_terms
 from .guess import set_derivatives_from_rates
@@ -150,6 +152,8 @@ from .scenario import (Name, Scenario, ScenarioError, _Section, describe_error, 
 from .plots import _hemisphere, _save
 from .solution import extract
 from .variables import CONTROLS, STATES, bounds, si_scale
+from .window import (REJOIN_STATES, TRACKING_SCALE, WindowData, build_window_model, initial_intervals,  # noqa: F401
+                     reference_polynomials, set_window_data, window_key, window_scenario)
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -162,10 +166,6 @@ __all__ = ["OnlineScenario", "load_online", "check_online", "PiecewiseTrajectory
 PAPER = {"online_case1": {"runtime_s": 14.74, "objective": 56.34, "region_s": (25.0, 45.0)},
          "online_case2": {"runtime_s": 14.67, "objective": 56.37, "region_s": (65.0, 85.0)}}
 
-# terminal-cost scales (model units: km, km/s, rad)
-TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 0.2}
-# tracking-cost scales (model units): the terminal ones, and 0.1 rad for the aerodynamic angles
-TRACKING_SCALE = {**TERMINAL_SCALE, "alpha": 0.1, "beta": 0.1, "mu": 0.1}
 STANDOFF_TOL_KM = 2e-3  # a flown path may cut a sudden threat's standoff by 2 m (the windows' node tolerance)
 MATCH_KM = 1e-3  # a release matches an assignment when aimed within 1 m of the target's position
 
@@ -252,6 +252,12 @@ class WindowSettings(_Section):
     accept_tol: float = Field(1e-2, gt=0.0, lt=1.0)
     solver_options: dict[str, float | int | str] = {}
     warm_options: dict[str, float | int | str] = {}  # on the window's warm meshes, over the offline file's
+    # build once: a window whose structure and mesh an earlier window had is solved on that
+    # window's model and NLP with its own data (pyomo_ucav.reuse); at most kept_models are kept
+    reuse_models: bool = True
+    kept_models: int = Field(12, ge=1, le=200)
+    # the first mesh of a window: the final mesh of the last window of the same structure, or uniform
+    start_mesh: Literal["previous", "uniform"] = "previous"
 
 
 class OnlineScenario(_Section):
@@ -822,6 +828,9 @@ class OnlinePlanner:
         self.regions, self.windows = [], []
         self.announced = set()
         self.weapon_range_max = base.weapon.range_km[1]
+        # window models and NLPs kept by structure and mesh, and the last mesh of each structure
+        self.models = ModelCache(size=spec.window.kept_models)
+        self.last_mesh = {}
 
     # ------------------------------------------------------------------ trigger (Definition 3)
     def situation_at(self, t):
@@ -991,20 +1000,22 @@ class OnlinePlanner:
                 else:
                     radius[v, th.name] = r
         commanded = [a.commanded_time_s is not None for _, a, _ in releases]
-        cache = {}
-
-        def track(tq):  # the (continuous) executing plan at one time, cached
-            key = round(float(tq), 9)
-            if key not in cache:
-                vals = _continuous_guess(plan, np.array([key]), t0, t1)
-                cache[key] = {k: float(x[0]) for k, x in vals.items()}
-            return cache[key]
+        # the structure is built once per key; each window writes its data (pyomo_ucav.reuse)
+        data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t,
+                          track=lambda tt: _continuous_guess(plan, tt, t0, t1))
+        key = window_key(wscn, hard, weight, popups, radius, commanded, tracking=True)
         build = lambda: build_window_model(  # noqa: E731
-            wscn, t1, x0, ref, hard, weight, popups, radius, commanded,
-            self.base.threat_model.zone_margin_km, w, track, bounds_t)
+            wscn, hard, weight, popups, radius, commanded, self.base.threat_model.zone_margin_km, w)
+        reuse = pyomo_ucav.Reuse(self.models if w.reuse_models else None, key,
+                                 lambda m: set_window_data(m, data))
         guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0)  # noqa: E731
-        meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
-                  for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
+        # the first mesh: the last window's of the same structure (its final mesh, in normalised
+        # phase time), else uniform; the meshes depend on the problem sequence, not the clock
+        meshes = self.last_mesh.get(key) if w.start_mesh == "previous" else None
+        if meshes is None:
+            meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
+                      for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
+        info["start_mesh"] = "previous" if meshes is self.last_mesh.get(key) else "uniform"
         options = {**self.base.solver.options, **w.solver_options}
         # meshes decided by the error and the refinement budget alone (deterministic); the wall
         # clock only enforces the deadline (IPOPT's max_wall_time, and the engine's budget check)
@@ -1014,8 +1025,10 @@ class OnlinePlanner:
             path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
             select=_WindowSelection(w.accept_tol))
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess,
-                                 verbose=False, deadline=start + budget)
+                                 verbose=False, deadline=start + budget, reuse=reuse)
         res = hp.result
+        if res is not None and res.ok:
+            self.last_mesh[key] = dict(hp.meshes)
         info["hp_s"] = hp.total_time
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
                 "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
@@ -1124,199 +1137,6 @@ class _WindowSelection:
 
     def __call__(self, row):
         return (not row.max_dynamics <= self.accept_tol, row.max_path, row.max_dynamics)
-
-
-def initial_intervals(spans, interval_s):
-    """Mesh intervals per phase: one per ``interval_s``; a release phase (free duration) at least 2."""
-    if len(spans) == 1:
-        return [max(1, math.ceil((spans[0][1] - spans[0][0]) / interval_s - 1e-9))]
-    return [max(2, math.ceil((b - a) / interval_s - 1e-9)) for a, b in spans]
-
-
-def window_scenario(base, sit, t0, t1, releases, w):
-    """The offline scenario turned into the window problem's scenario.
-
-    Known threats and targets, window times; members with a release in the
-    window keep their assignment as ``target`` (``release_time_s`` = t_ic, or
-    the guessed time just to order the phases), the others have none.
-    Returns ``(scenario, guessed phase spans, releases in the model's phase order)``.
-    """
-    d = base.model_dump(mode="json")
-    d["title"] = f"{base.title} | window [{t0:.2f}, {t1:.2f}] s"
-    d["threats"] = [{"name": th.name, "type": th.type, "position_km": list(th.position_km)} for th in sit.threats]
-    d["targets"] = [{"name": n, "position_km": list(p)} for n, p in sit.targets.items()]
-    by_vehicle = {v: (a, tg) for v, a, tg in releases}
-    for veh in d["vehicles"]:
-        a, tg = by_vehicle.get(veh["name"], (None, None))
-        veh["target"] = a.target if a else None
-        veh["release_time_s"] = (a.commanded_time_s if a.commanded_time_s is not None else tg) if a else None
-    ms = w.min_phase_s
-    d["mission"].update(start_time_s=t0, final_time_s=[t0 + 0.5 * (t1 - t0), t1 + 1.0], final_time_guess_s=t1,
-                        release_window_s=[t0 + ms, t1 - ms])
-    cuts = [t0] + [tg for _, _, tg in releases] + [t1]
-    d["mesh"] = {"intervals": initial_intervals(list(zip(cuts[:-1], cuts[1:])), w.interval_s),
-                 "degree": w.degree, "node_range": list(w.node_range), "tol": w.tol,
-                 "max_refinements": w.max_refinements}
-    scn = scenario_from_dict(d, source=f"window [{t0:.2f}, {t1:.2f}] s")
-    # the model orders the phases by release_time_s, then file order: follow it
-    order = [e.vehicle for e in scn.release_events()]
-    releases = sorted(releases, key=lambda r: order.index(r[0]))
-    cuts, last = [t0], t0
-    for _, _, tg in releases:
-        last = min(max(tg, last + 0.5 * ms), t1 - ms)
-        cuts.append(last)
-    cuts.append(t1)
-    return scn, list(zip(cuts[:-1], cuts[1:])), releases
-
-
-REJOIN_STATES = ("x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu")
-SHIFT_DEGREE = 6  # polynomial degree of the plan's states as functions of the shift
-
-
-def reference_polynomials(traj, t1, max_shift, vehicles, max_delay):
-    """The plan ``traj`` at ``t1 - shift`` as polynomials in ``u = shift / scale`` (power basis).
-
-    ``shift`` lies in ``[-max_shift, min(max_shift, max_delay)]``, clipped to
-    the trajectory's domain: > 0 rejoins behind (late), < 0 ahead.  Returns
-    {"range", "scale", "coef": {(vehicle, state): coefficients}, "fit_error": max |fit - plan| per state}.
-    """
-    lo, hi = -max_shift, min(max_shift, max(max_delay, 0.0))
-    lo = max(lo, t1 - getattr(traj, "t1", math.inf))
-    hi = min(hi, t1 - getattr(traj, "t0", -math.inf))
-    if hasattr(traj, "smooth_interval"):  # do not fit across a phase boundary (a release: kinks)
-        a, b = traj.smooth_interval(t1)
-        lo, hi = max(lo, t1 - b + 1e-6), min(hi, t1 - a - 1e-6)
-    lo, hi = min(lo, 0.0), max(hi, 0.0)
-    scale = max(abs(lo), abs(hi), 1e-9)
-    shifts = np.linspace(lo, hi, 41)
-    fine = np.linspace(lo, hi, 161)
-    vals, check = traj(t1 - shifts), traj(t1 - fine)
-    coef, err = {}, {}
-    for v in vehicles:
-        for st in REJOIN_STATES:
-            if hi - lo < 1e-9:
-                c = np.array([vals[f"{v}.{st}"][0]])
-            else:
-                c = np.polynomial.Chebyshev.fit(shifts / scale, vals[f"{v}.{st}"], SHIFT_DEGREE,
-                                                domain=[-1, 1]).convert(kind=np.polynomial.Polynomial).coef
-            coef[v, st] = c
-            e = np.abs(np.polynomial.polynomial.polyval(fine / scale, c) - check[f"{v}.{st}"]).max()
-            err[st] = max(err.get(st, 0.0), float(e))
-    return {"range": (lo, hi), "scale": scale, "coef": coef, "fit_error": err}
-
-
-def _horner(coef, u):
-    expr = float(coef[-1])
-    for c in coef[-2::-1]:
-        expr = expr * u + float(c)
-    return expr
-
-
-def build_window_model(wscn, t1, x0, ref, hard, weight, popups, radius, commanded, zone_margin_km, w,
-                       track=None, spans=None):
-    """`model.build_model` of the window scenario, turned into the window problem (module doc).
-
-    ``ref`` (`reference_polynomials`): the plan after the window as a function of
-    each member's free shift ``m.shift[k]``; ``hard``: the states
-    ``w.rejoin_states`` at t1 equal it, the others cost ``weight * ((x(t1) - ref) / scale)^2``
-    (without ``hard``: position, speed and angles do).  The delay costs eq (12)'s
-    time weight, ``omega_1 max_k shift_k / T_ref``; ``track`` (the executing plan
-    at one time) gives the tracking cost over the guessed phase ``spans``.
-    ``radius[(member, threat)]``: the standoff kept from each sudden threat.
-    """
-    m = build_model(wscn, envelope_backoff=w.envelope_backoff)
-    first, last = m.phase[m.P.first()], m.phase[m.P.last()]
-    t_a, t_b = first.t.first(), last.t.last()
-    for v in m.V:
-        for s in STATES:
-            var = getattr(first, s)[v, t_a]
-            var.set_value(x0[v][s], skip_validation=True)
-            var.fix()
-        for s in "xyz":
-            getattr(last, s)[v, t_b].unfix()
-    # fixed window duration (the model's t_f window is replaced)
-    m.final_time.deactivate()
-    first.T.setlb(w.min_phase_s)  # the model's phase-1 bound is an absolute time (start at 0)
-    if len(m.P) == 1:
-        first.T.fix(t1 - wscn.mission.start_time_s)
-    else:
-        m.window_duration = pyo.Constraint(expr=m.t_final == t1)
-    # eq (9) only for releases with a commanded time
-    for e in m.E_TIMED:
-        if not commanded[e - 1]:
-            m.time_error[e].deactivate()
-            m.s_plus[e].fix(0.0)
-            m.s_minus[e].fix(0.0)
-    sites = {s.name: s for s in m.ucav.sites}
-    margin = 1e3 * zone_margin_km
-    r_sep = wscn.formation.safe_distance_km + wscn.formation.separation_margin_km
-    if not hard:  # free end position: the model skips zones and separation there
-        m.window_end_zone = pyo.Constraint(m.V, m.THREAT, rule=lambda m, i, k: thr.zone_clearance_ratio(
-            sites[k], 1e3 * last.x[i, t_b], 1e3 * last.y[i, t_b], 1e3 * last.z[i, t_b], margin) >= 1.0)
-        m.window_end_separation = pyo.Constraint(m.PAIR, rule=lambda m, k: formation.separation_sq(
-            *((last.x[i, t_b], last.y[i, t_b], last.z[i, t_b]) for i in m.ucav.pairs[k])) / r_sep**2 >= 1.0)
-    # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), an exact penalty on
-    # one slack per member and threat (window.standoff = "soft", module doc) or hard
-    m.POPUP = pyo.Set(initialize=[th.name for th in popups], ordered=True)
-    where = {th.name: th.position_km for th in popups}
-    m.standoff_slack = pyo.Var(m.V, m.POPUP, bounds=(0.0, 1.0), initialize=0.0,
-                               doc="worst relative cut 1 - d^2/r^2 of each standoff (0: kept)")
-    if w.standoff == "hard":
-        m.standoff_slack.fix(0.0)
-
-    def standoff(b, i, k, t):
-        p = b.index()
-        if (i, k) not in radius or (p == m.P.first() and t == b.t.first()) or (
-                hard and p == m.P.last() and t == b.t.last()):
-            return pyo.Constraint.Skip
-        cx, cy = where[k]
-        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / radius[i, k] ** 2 \
-            + m.standoff_slack[i, k] >= 1.0
-    for p in m.P:
-        b = m.phase[p]
-        b.standoff = pyo.Constraint(m.V, m.POPUP, b.t, rule=standoff)
-    m.window_standoff = pyo.Expression(expr=w.standoff_weight * pyo.quicksum(
-        m.standoff_slack[i, k] for i in m.V for k in m.POPUP))
-    # the end of the window on the following plan's path, shift seconds late
-    lo, hi = ref["range"]
-    m.shift = pyo.Var(m.V, bounds=(lo, hi), initialize=0.0, doc="delay of each member's rejoin along the plan [s]")
-    m.shift_max = pyo.Var(bounds=(lo, hi), initialize=0.0, doc="delay of the formation's withdrawal [s]")
-    if hi - lo < 1e-9:
-        m.shift.fix(0.0)
-        m.shift_max.fix(0.0)
-    else:
-        m.shift_bound = pyo.Constraint(m.V, rule=lambda m, i: m.shift[i] <= m.shift_max)
-    m.REJOIN = pyo.Set(initialize=REJOIN_STATES, ordered=True)
-    m.window_reference = pyo.Expression(m.V, m.REJOIN, rule=lambda m, i, s: _horner(
-        ref["coef"][i, s], m.shift[i] / ref["scale"]))
-    # states without an ODE (beta in coordinated flight) are held at 0: nothing to rejoin
-    equal = tuple(s for s in w.rejoin_states if s in m.STATE) if hard else ()
-    if equal:
-        m.REJOIN_EQUAL = pyo.Set(initialize=equal, ordered=True)
-        m.window_rejoin = pyo.Constraint(m.V, m.REJOIN_EQUAL, rule=lambda m, i, s: (
-            getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s] == 0.0)
-    soft = [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal and s in m.STATE]
-    m.window_terminal = pyo.Expression(expr=weight * sum(
-        ((getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s]) ** 2
-        for i in m.V for s in soft))
-    wts = wscn.weights
-    m.window_delay = pyo.Expression(expr=wts.time * m.shift_max / wts.time_scale_s)  # eq (12): t_f grows
-    # tracking: int sum ((x - plan) / scale)^2 dt, the plan at the guessed phase times
-    total = 0.0
-    if track is not None and w.tracking_weight > 0.0:
-        for p in m.P:
-            b = m.phase[p]
-            a, e = spans[p - 1]
-            b.J_track = Integral(b.t, wrt=b.t, rule=lambda b, t, a=a, e=e: b.T * sum(
-                ((getattr(b, s)[i, t] - track(a + (e - a) * t)[f"{i}.{s}"]) / TRACKING_SCALE[s]) ** 2
-                for i in m.V for s in TRACKING_SCALE if s in m.STATE))
-            total = total + b.J_track
-        total = w.tracking_weight * total / wts.time_scale_s
-    m.window_tracking = pyo.Expression(expr=total)
-    m.objective.deactivate()
-    m.window_objective = pyo.Objective(expr=m.objective.expr + m.window_terminal + m.window_delay
-                                       + m.window_tracking + m.window_standoff)
-    return m
 
 
 def _continuous_guess(plan, tt, t0, t1):
