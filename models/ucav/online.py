@@ -136,7 +136,6 @@ from typing import Annotated, Literal
 
 import numpy as np
 import pyomo.environ as pyo
-from pyomo.dae import Integral
 from pydantic import Field, ValidationError
 
 from pyomo_ucav.reuse import ModelCache
@@ -146,9 +145,8 @@ from . import objective as obj_terms
 from .guess import set_derivatives_from_rates
 from .flycheck import ENVELOPE_TOL, fly_check
 from .mathops import NUMPY
-from .model import build_model
 from .scenario import (Name, Scenario, ScenarioError, _Section, describe_error, load_scenario,
-                       out_of_range, read_toml, scenario_from_dict)
+                       out_of_range, read_toml)
 from .plots import _hemisphere, _save
 from .solution import extract
 from .variables import CONTROLS, STATES, bounds, si_scale
