@@ -117,23 +117,21 @@ class ReusableNLP:
                 raise StaleNLP("ReusableNLP: mutable Param %s changed (%r -> %r): it was written "
                                "into the NL file as a number; write data as fixed Vars"
                                % (p.name, v, p.value))
-        for i, var in enumerate(self.variables):
-            val = var.value
-            if var.fixed:
-                if val is None:
-                    raise StaleNLP("ReusableNLP: %s is fixed without a value" % var.name)
-                self._lb[i] = self._ub[i] = val
-            else:
-                lb, ub = var.lb, var.ub
-                self._lb[i] = -np.inf if lb is None else lb
-                self._ub[i] = np.inf if ub is None else ub
-            if val is not None:
-                self._x0[i] = val
+        rows = [(v.value, v.fixed, v.lb, v.ub) for v in self.variables]
+        if any(r[0] is None and r[1] for r in rows):
+            bad = next(v.name for v, r in zip(self.variables, rows) if r[0] is None and r[1])
+            raise StaleNLP("ReusableNLP: %s is fixed without a value" % bad)
+        val, fixed, lb, ub = (np.array(c, dtype=float) for c in zip(*rows))  # None -> nan
+        fixed = fixed.astype(bool)
+        known = ~np.isnan(val)
+        self._x0[known] = val[known]
+        self._lb[:] = np.where(fixed, val, np.where(np.isnan(lb), -np.inf, lb))
+        self._ub[:] = np.where(fixed, val, np.where(np.isnan(ub), np.inf, ub))
         if np.any(self._ub < self._lb):
             bad = [self.variables[i].name for i in np.flatnonzero(self._ub < self._lb)[:5]]
             raise ValueError("ReusableNLP: lower bound above upper bound for %s" % ", ".join(bad))
         # data still fixed (one unfixed since the build stays in the NLP with its bounds)
-        held = self._data[[self.variables[i].fixed for i in self._data]] if self._data.size else self._data
+        held = self._data[fixed[self._data]]
         if self._held is None or not np.array_equal(held, self._held):
             from .solve import eliminated_nlp
 

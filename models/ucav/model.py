@@ -282,12 +282,13 @@ def _phase_block(b, p):
                                       r_safe, width, PYOMO) for k in m.PAIR) + sum(
         obj_terms.collision_indicator(1e6 * separation_sq(_pos(b, i, t), escort_pos(k, t)),
                                       r_safe, width, PYOMO) for i in m.V for k in m.ESCORTED))
-    b.J_threat = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(b.threat_rate[i, t] for i in m.V))
+    # T inside each sum (one Hessian block per term, not one dense block per node)
+    b.J_threat = Integral(b.t, wrt=b.t, rule=lambda b, t: sum(b.T * b.threat_rate[i, t] for i in m.V))
     b.J_collision = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * b.collision_rate[t])
     # control smoothing (not in the paper, see objective.py): rate controls over their limits, squared
     rate_max = {c: data.bounds[c][1] for c in data.rate_controls}
-    b.J_smoothing = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(
-        (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in data.rate_controls for i in m.V))
+    b.J_smoothing = Integral(b.t, wrt=b.t, rule=lambda b, t: sum(
+        b.T * (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in data.rate_controls for i in m.V))
 
 
 def _per_point(terms):

@@ -1006,7 +1006,9 @@ class OnlinePlanner:
             wscn, hard, weight, popups, radius, commanded, self.base.threat_model.zone_margin_km, w)
         reuse = pyomo_ucav.Reuse(self.models if w.reuse_models else None, key,
                                  lambda m: set_window_data(m, data))
-        guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0)  # noqa: E731
+        # the d/dtau start values only for a solver that sees them (cyipopt eliminates them)
+        guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0,  # noqa: E731
+                                            derivatives=self.base.solver.name != "cyipopt")
         # the first mesh: the last window's of the same structure (its final mesh, in normalised
         # phase time), else uniform; the meshes depend on the problem sequence, not the clock
         meshes = self.last_mesh.get(key) if w.start_mesh == "previous" else None
@@ -1155,8 +1157,13 @@ def _continuous_guess(plan, tt, t0, t1):
     return vals
 
 
-def initialize_window(m, wscn, plan, spans, releases, t0):
-    """Initial guess of a window from the executing plan (masses shifted by the window's releases)."""
+def initialize_window(m, wscn, plan, spans, releases, t0, derivatives=True):
+    """Initial guess of a window from the executing plan (masses shifted by the window's releases).
+
+    ``derivatives``: also set the d/dtau variables from the rates (an evaluation of
+    every right-hand side in Python); without it they keep their values -- IPOPT
+    through `pyomo_ucav.solve`'s elimination never sees them (x = P z + q).
+    """
     rels = plan_releases(plan)
     drop = wscn.weapon.mass_kg / si_scale("m")
     lim = bounds(wscn)
@@ -1190,7 +1197,8 @@ def initialize_window(m, wscn, plan, spans, releases, t0):
             err = spans[e - 1][1] - m.ucav.events[e - 1].commanded_time_s
             m.s_plus[e].set_value(max(err, 0.0))
             m.s_minus[e].set_value(max(-err, 0.0))
-    set_derivatives_from_rates(m)
+    if derivatives:
+        set_derivatives_from_rates(m)
     return m
 
 

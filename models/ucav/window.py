@@ -266,8 +266,10 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, zone_margi
             b = m.phase[p]
             b.track_ref = pyo.Var(m.V, m.TRACKED, b.t, initialize=0.0, doc="the executing plan (data)")
             b.track_ref.fix()
-            b.J_track = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * sum(
-                ((getattr(b, s)[i, t] - b.track_ref[i, s, t]) / TRACKING_SCALE[s]) ** 2
+            # T inside the sum: one small term per state (T times the whole sum made one dense
+            # Hessian block of every state and reference of the node: 3x the NLP's Hessian)
+            b.J_track = Integral(b.t, wrt=b.t, rule=lambda b, t: sum(
+                b.T * ((getattr(b, s)[i, t] - b.track_ref[i, s, t]) / TRACKING_SCALE[s]) ** 2
                 for i in m.V for s in tracked))
             total = total + b.J_track
         total = w.tracking_weight * total / wts.time_scale_s
