@@ -38,6 +38,10 @@ VARIANTS = {
     "rebuilt": {"reuse_models": False, "start_mesh": "uniform"},  # every mesh built, written, from uniform
     "rebuilt-previous-mesh": {"reuse_models": False},  # built every time, starting on the last window's mesh
     "kept-uniform-start": {"start_mesh": "uniform"},  # kept models, every window from the uniform mesh
+    "refine-to-tol": {"refine_until": "tol"},  # refine to window.tol, not only until the plan flies
+    "interval-2s": {"interval_s": 2.0},  # a finer first mesh
+    "interval-1.5s": {"interval_s": 1.5},
+    "degree-4": {"degree": 4},
 }
 
 

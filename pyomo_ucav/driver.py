@@ -94,8 +94,9 @@ class HPResult:
     Attributes
     ----------
     reason : ``'converged'``, ``'max_iterations'``, ``'solve_failed'``,
-        ``'stalled'`` (the refinement could not change the mesh) or
-        ``'callback'`` (the callback asked to stop).
+        ``'stalled'`` (the refinement could not change the mesh),
+        ``'callback'`` (the callback asked to stop) or ``'accepted'``
+        (``accept`` took an unconverged mesh; it is the one returned).
     result : :class:`SolveResult` of the mesh that is returned: the converged
         one; else the successful mesh with the smallest error estimate
         (``config.select``: a later mesh can be worse, a path violation moved by
@@ -333,7 +334,7 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
 
 # -- the loop ---------------------------------------------------------------------------------
 def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
-             initialize=None, callback=None, deadline: float | None = None,
+             initialize=None, callback=None, accept=None, deadline: float | None = None,
              verbose: bool = True, reuse: Reuse | None = None, **settings) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
@@ -352,6 +353,10 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     initialize : ``callable(model)`` run on the first discretised model.
     callback : ``callable(MeshIteration) -> bool`` after each successful mesh
         that did not converge; returning True stops the loop (reason ``'callback'``).
+    accept : ``callable(model, MeshIteration) -> bool`` after each successful mesh
+        that did not converge: True ends the run with this mesh, which is returned
+        (reason ``'accepted'``; e.g. a plan that already passes an independent
+        check needs no more refinement).
     deadline : a :func:`time.perf_counter` time: no mesh is started after it
         (reason ``'deadline'``) and IPOPT's ``max_wall_time`` is cut to what is
         left of it. The meshes depend on the clock only once it has passed.
@@ -443,6 +448,9 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         if _met(errors, tol, path_tol):
             reason = "converged"
             break
+        if accept is not None and accept(model, row):
+            reason = "accepted"
+            break
         if callback is not None and callback(row):
             reason = "callback"
             break
@@ -454,7 +462,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             reason = "stalled"
             break
         meshes = new
-    if reason != "converged" and best is not None:
+    if reason not in ("converged", "accepted") and best is not None:
         good = best
     elif best is None:
         selected = None

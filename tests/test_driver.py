@@ -263,6 +263,22 @@ def test_callback_stops():
     assert hp.reason == "callback" and len(hp.history) == 1
 
 
+def test_accept_returns_the_mesh_it_took():
+    """A check that takes mesh 1 (not the best by error) ends the run there and returns it."""
+    seen = []
+
+    def accept(model, row):
+        seen.append((row.iteration, pyo.value(model.obj)))
+        return row.iteration == 1
+    hp = solve_hp(HS.build, mesh=pu.Mesh.uniform(4, 4), tol=1e-12, max_iterations=6,
+                  initialize=HS.initialize, verbose=False, accept=accept)
+    assert hp.reason == "accepted" and len(hp.history) == 2 and hp.selected == 1
+    assert [it for it, _ in seen] == [0, 1]
+    assert hp.objective == pytest.approx(hp.history[1].objective, rel=1e-12) == seen[1][1]
+    assert seen[0][1] != pytest.approx(seen[1][1], rel=1e-9)  # the meshes differ: a real choice
+    assert {n: (m.breakpoints, m.degrees) for n, m in hp.meshes.items()} == hp.history[1].meshes
+
+
 def test_verbose_table_and_plot(tmp_path, capsys):
     hp = solve_hp(BD.build, tol=1e-4, initialize=BD.initialize, verbose=True)
     out = capsys.readouterr().out

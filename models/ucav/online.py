@@ -256,6 +256,8 @@ class WindowSettings(_Section):
     kept_models: int = Field(12, ge=1, le=200)
     # the first mesh of a window: the final mesh of the last window of the same structure, or uniform
     start_mesh: Literal["previous", "uniform"] = "previous"
+    # refine while above tol ("tol"), or only until a mesh's plan is accepted and flies ("flies")
+    refine_until: Literal["flies", "tol"] = "flies"
 
 
 class OnlineScenario(_Section):
@@ -1024,7 +1026,22 @@ class OnlinePlanner:
             max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
             path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
             select=_WindowSelection(w.accept_tol))
-        hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess,
+        checks = {}  # mesh iteration -> (solution, trajectory, fly check, its seconds)
+
+        def check(model, iteration):  # the plan of a solved mesh, flown (`flycheck.fly_check`)
+            if iteration not in checks:
+                t_c = time.perf_counter()
+                sol = extract(model, wscn)
+                traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
+                fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
+                                interval_times=traj.interval_times())
+                checks[iteration] = (sol, traj, fly, time.perf_counter() - t_c)
+            return checks[iteration]
+        # refine_until = "flies": a mesh whose dynamics error passes acceptance and whose plan
+        # flies is used as it is (more refinement would only buy accuracy the check does not need)
+        accept = (lambda model, row: row.max_dynamics <= w.accept_tol and check(model, row.iteration)[2].ok) \
+            if w.refine_until == "flies" else None
+        hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess, accept=accept,
                                  verbose=False, deadline=start + budget, reuse=reuse)
         res = hp.result
         if res is not None and res.ok:
@@ -1048,16 +1065,15 @@ class OnlinePlanner:
             info["wall_s"] = time.perf_counter() - start
             return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
                                          iterations=iterations, info=info, meshes=meshes_used)
-        sol = extract(hp.model, wscn)
         # the worst relative cut 1 - d^2/r^2 of each sudden threat's standoff (0: kept)
         info["standoff_cut"] = {f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k]))
                                 for i in self.vehicles for k in hp.model.POPUP}
-        traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
         # used only if it flies: dynamics error within tolerance, bounds and eq (6) between the nodes
-        t_fly = time.perf_counter()
-        fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
-                        interval_times=traj.interval_times())
-        info["fly_s"] = time.perf_counter() - t_fly
+        selected = hp.selected if hp.selected is not None else len(hp.history) - 1
+        inside = sum(c[3] for c in checks.values())  # fly checks run by `accept` (in hp_s)
+        sol, traj, fly, _ = check(hp.model, selected)
+        info["fly_s"] = sum(c[3] for c in checks.values()) - inside  # the one after the hp loop
+        info["fly_checks"] = len(checks)
         info["fly_check"] = {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
                              "position_departure_m": fly.position_departure_m,
                              "min_zone_clearance_km": fly.min_zone_clearance_km,
