@@ -53,21 +53,14 @@ def child(case, variant="default"):
 
     import numpy as np
 
-    import models.ucav.online as online
     from models.ucav.online import ensure_offline, mission_end_time, run_online
-    load = online.load_online
-
-    def load_variant(path):  # the case's file with the variant's window settings
-        spec, base = load(path)
-        window = spec.window.model_copy(update=VARIANTS[variant])
-        return spec.model_copy(update={"window": window}), base
-    online.load_online = load_variant
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)
     logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
     path = ROOT / "models" / "scenarios" / CASES[case]
     offline = ensure_offline(path, verbose=False)
     t0 = time.perf_counter()
-    out = run_online(path, offline=offline, verbose=False, figures=False)
+    out = run_online(path, offline=offline, verbose=False, figures=False,
+                     overrides={"window": VARIANTS[variant]})
     total = time.perf_counter() - t0
     windows = []
     for r, w in zip(out.records, out.planner.windows):

@@ -186,7 +186,7 @@ class _Entry:
     def nlp(self, eliminate=True) -> ReusableNLP:
         if self._nlp is None or self._nlp.eliminate != bool(eliminate):
             self._nlp = ReusableNLP(self.model, eliminate=eliminate)
-        return self._nlp.refresh()
+        return self._nlp  # pyomo_ucav.solve refreshes it from the model
 
 
 class ModelCache:

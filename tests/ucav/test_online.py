@@ -326,6 +326,35 @@ def test_same_scenario_flies_the_same_trajectory(synthetic):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
+@requires_cyipopt
+@pytest.mark.solver
+def test_a_kept_window_model_flies_what_a_fresh_build_flies(synthetic):
+    """Three windows, the first two of one structure: the second is solved on the first's kept
+    model and NLP with its own data (pyomo_ucav.reuse). With every model built afresh (same
+    start meshes) the windows, their meshes and the flown trajectory are the same."""
+    base, sol = synthetic
+    spec = synthetic_spec(base)
+    spec = spec.model_copy(update={"region": spec.region.model_copy(update={"rejoin_room_s": 18.0})})
+    runs = {}
+    for reuse in (True, False):
+        s = spec.model_copy(update={"window": spec.window.model_copy(update={"reuse_models": reuse})})
+        pl = planner_for(base, sol, s)
+        res = pl.run(verbose=False)
+        runs[reuse] = (pl, res)
+    kept, fresh = runs[True][0], runs[False][0]
+    assert len(runs[True][1].records) >= 3 and all(r.accepted for r in runs[True][1].records)
+    assert kept.models.hits >= 1 and kept.windows[1]["start_mesh"] == "previous"
+    assert fresh.models.hits == 0 and len(fresh.models) == 0
+    assert [w["mesh_history"][-1]["points"] for w in kept.windows] == \
+        [w["mesh_history"][-1]["points"] for w in fresh.windows]
+    for a, b in zip(kept.windows, fresh.windows):
+        assert a["nlp_objective"] == pytest.approx(b["nlp_objective"], rel=1e-7, abs=1e-9)
+    t = np.linspace(kept.plan.start, mission_end_time(kept.plan), 2001)
+    va, vb = kept.plan(t), fresh.plan(t)
+    for k in va:
+        np.testing.assert_allclose(va[k], vb[k], rtol=0, atol=1e-6, err_msg=k)
+
+
 # ----------------------------------------------------------------------------- the paper's online cases
 def _check_case(out, new_threat, n_releases):
     res, plan, scn = out.horizon, out.plan, out.base

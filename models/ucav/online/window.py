@@ -29,14 +29,16 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.dae import Integral
 
-from . import formation, threats as thr
-from .model import build_model
-from .scenario import Scenario, scenario_from_dict
-from .variables import STATES
+from .. import formation, threats as thr
+from ..guess import set_derivatives_from_rates
+from ..model import build_model
+from ..scenario import Scenario, scenario_from_dict
+from ..variables import CONTROLS, STATES, bounds, si_scale
+from .trajectories import plan_releases
 
 __all__ = ["WindowData", "window_key", "window_scenario", "build_window_model", "set_window_data",
            "reference_polynomials", "initial_intervals", "TERMINAL_SCALE", "TRACKING_SCALE",
-           "REJOIN_STATES", "SHIFT_DEGREE"]
+           "REJOIN_STATES", "SHIFT_DEGREE", "continuous_guess", "initialize_window"]
 
 # terminal-cost scales (model units: km, km/s, rad)
 TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 0.2}
@@ -322,4 +324,68 @@ def set_window_data(m, data: WindowData):
                     series = vals[f"{i}.{s}"]
                     for j, tau in enumerate(taus):
                         b.track_ref[i, s, tau].fix(float(series[j]))
+    return m
+
+
+# ============================================================================== initial guess
+def continuous_guess(plan, tt, t0, t1):
+    """The plan at times tt, with every jump where its owner changes inside (t0, t1) faded out by t1.
+
+    (A window's plan ends off the following plan when that one could not be
+    met; the guess of the next window starts on the former and ends on the latter.)
+    """
+    vals = plan(tt)
+    for tb in sorted({seg[0] for seg in plan.segments} | {seg[1] for seg in plan.segments}):
+        if not t0 < tb < t1 - 1e-9:
+            continue
+        before, after = plan(np.array([tb - 1e-9])), plan(np.array([tb]))
+        fade = np.where(tt >= tb, (t1 - tt) / (t1 - tb), 0.0)
+        for k in vals:
+            if k.rsplit(".", 1)[1] in STATES and not k.endswith(".m"):
+                vals[k] = vals[k] + (before[k][0] - after[k][0]) * fade
+    return vals
+
+
+def initialize_window(m, wscn, plan, spans, releases, t0, derivatives=True):
+    """Initial guess of a window from the executing plan (masses shifted by the window's releases).
+
+    ``derivatives``: also set the d/dtau variables from the rates (an evaluation of
+    every right-hand side in Python); without it they keep their values -- IPOPT
+    through `pyomo_ucav.solve`'s elimination never sees them (x = P z + q).
+    """
+    rels = plan_releases(plan)
+    drop = wscn.weapon.mass_kg / si_scale("m")
+    lim = bounds(wscn)
+    for p in m.P:
+        b = m.phase[p]
+        a, e = spans[p - 1]
+        if not b.T.fixed:
+            b.T.set_value(e - a)
+        taus = list(b.t)
+        tt = a + (e - a) * np.array(taus)
+        vals = continuous_guess(plan, tt, t0, spans[-1][1])
+        for v in m.V:
+            jumps = np.array([sum(1 for r in rels if r["vehicle"] == v and t0 < r["time"] <= t) for t in tt])
+            done = sum(1 for q, (rv, _, _) in enumerate(releases) if rv == v and q < p - 1)
+            for j, tau in enumerate(taus):
+                for s in STATES:
+                    var = getattr(b, s)[v, tau]
+                    if var.fixed:
+                        continue
+                    val = vals[f"{v}.{s}"][j]
+                    if s == "m":
+                        val = val + drop * jumps[j] - drop * done
+                    lo, hi = lim[s]
+                    var.set_value(float(np.clip(val, lo if lo is not None else -np.inf,
+                                                hi if hi is not None else np.inf)))
+                for c in CONTROLS:
+                    lo, hi = lim[c]
+                    getattr(b, c)[v, tau].set_value(float(np.clip(vals[f"{v}.{c}"][j], lo, hi)))
+    for e in m.E_TIMED:
+        if not m.s_plus[e].fixed:
+            err = spans[e - 1][1] - m.ucav.events[e - 1].commanded_time_s
+            m.s_plus[e].set_value(max(err, 0.0))
+            m.s_minus[e].set_value(max(-err, 0.0))
+    if derivatives:
+        set_derivatives_from_rates(m)
     return m

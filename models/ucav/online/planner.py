@@ -1,0 +1,370 @@
+"""The planner: trigger, region and replan callables for `pyomo_ucav.RollingHorizon`.
+
+Part of `models.ucav.online` (the package doc describes the method).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pyomo.environ as pyo
+
+from pyomo_ucav.reuse import ModelCache
+
+from ..flycheck import fly_check
+from ..solution import extract
+from ..variables import STATES, bounds
+from .situation import Cause, Event, Situation, release_matches, replanning_region
+from .trajectories import (ContingencyHold, HeldTrajectory, PiecewiseTrajectory,
+                           ShiftedTrajectory, mission_end_time, plan_releases, segment_owner, without_holds)
+from .window import (WindowData, build_window_model, continuous_guess, initial_intervals, initialize_window,
+                     reference_polynomials, set_window_data, window_key, window_scenario)
+
+logger = logging.getLogger("pyomo_ucav")
+
+
+class OnlinePlanner:
+    """Trigger, region and replan callables for `pyomo_ucav.RollingHorizon` (module doc)."""
+
+    def __init__(self, spec, base, offline, source="<online>"):
+        from pyomo_ucav.horizon import Plan
+
+        self.spec, self.base, self.source = spec, base, str(source)
+        self.offline = offline
+        held = HeldTrajectory(offline, spec.horizon.hold_s)
+        self.plan = Plan(held.t0, held.t1, held, label="offline")
+        self.vehicles = base.vehicle_names
+        self.budget = spec.budget_s
+        self.tau0 = spec.compute_time_s
+        self.attempts = {}
+        self.regions, self.windows = [], []
+        self.announced = set()
+        self.weapon_range_max = base.weapon.range_km[1]
+        # window models and NLPs kept by structure and mesh, and the last mesh of each structure
+        self.models = ModelCache(size=spec.window.kept_models)
+        self.last_mesh = {}
+
+    # ------------------------------------------------------------------ trigger (Definition 3)
+    def situation_at(self, t):
+        return Situation.build(self.spec, self.base, t)
+
+    def violations(self, plan, t, sit):
+        """Causes (`Cause`) for which the plan from t on violates ``sit``."""
+        step = self.spec.region.check_step_s
+        end = mission_end_time(plan)  # not the held course after the withdrawal
+        if t >= end:
+            return []
+        tt = np.unique(np.concatenate([np.arange(t, end, step), [end]]))
+        vals = plan(tt)
+        rels = plan_releases(plan)
+        causes = []
+        for v in self.vehicles:
+            x, y, z = (vals[f"{v}.{k}"] for k in "xyz")
+            for th in sit.threats:
+                d = np.sqrt((x - th.position_km[0]) ** 2 + (y - th.position_km[1]) ** 2 + z**2)
+                bad = d < th.clearance_km - 1e-6
+                if bad.any():
+                    # the window enforces clearance + the model's zone margin: time the violation by it
+                    near = d < th.clearance_km + (self.base.threat_model.zone_margin_km if th.standoff_km else 0.0)
+                    causes.append(Cause("threat", v, th.name, (*th.position_km, 0.0), th.zone_radius_km,
+                                        th.standoff_km or self.base.threat_model.zone_margin_km,
+                                        float(tt[near][0]), float(tt[near][-1]), float(tt[np.argmin(d)]),
+                                        float(d.min()), th.clearance_km))
+            a = sit.assignments.get(v)
+            if a is not None and not any(release_matches(r, a) for r in rels):
+                dh = np.hypot(x - a.position_km[0], y - a.position_km[1])
+                r_d = self.spec.region.target_radius_km or self.weapon_range_max
+                causes.append(Cause("target", v, a.target, a.position_km, r_d, 0.0, float(t), float(t),
+                                    float(tt[np.argmin(dh)]), float(dh.min())))
+        return causes
+
+    def trigger(self, t, plan):
+        self.settle(plan)
+        sit = self.situation_at(t)
+        for k in sit.detected:
+            if k not in self.announced:
+                self.announced.add(k)
+                ev = self.spec.events[k]
+                logger.info("t=%.1f s: event %d known (%s)", t, k, ev.description)
+        if not sit.detected:
+            return None
+        causes = self.violations(plan, t, sit)
+        if not causes:
+            return None
+        n = self.attempts.get(sit.detected, 0)
+        if n >= self.spec.region.max_attempts:
+            return None
+        self.attempts[sit.detected] = n + 1
+        return Event(float(t), sit, causes, n + 1)
+
+    # ------------------------------------------------------------------ region (Definition 4)
+    def region(self, event, t, plan):
+        rs = self.spec.region
+        step = rs.check_step_s
+        tt = np.unique(np.concatenate([np.arange(t, plan.end, step), [plan.end]]))
+        vals = plan(tt)
+        parts = []
+        for c in event.causes:
+            xyz = np.column_stack([vals[f"{c.vehicle}.{k}"] for k in "xyz"])
+            spec = replanning_region(tt, xyz, c.centre_km, c.r_d, c.delta_r, self.tau0)
+            a, b = spec.t_start, spec.t_end
+            if c.kind == "threat":  # ours: cover the whole violation, with a margin
+                a, b = min(a, c.t_first - rs.edge_margin_s), max(b, c.t_last + rs.rejoin_room_s)
+            else:  # ours: start before a release of the plan the new assignment makes obsolete
+                asg = event.situation.assignments[c.vehicle]
+                stale = [r["time"] for r in plan_releases(plan) if r["vehicle"] == c.vehicle
+                         and r["time"] >= t + self.tau0 + rs.edge_margin_s and not release_matches(r, asg)]
+                if stale:
+                    a = min(a, min(stale) - rs.edge_margin_s)
+            parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
+        t_s = max(min(p["t_start"] for p in parts), t + self.tau0)
+        t_e = max(max(p["t_end"] for p in parts), t_s + rs.min_length_s)
+        t_e = min(t_e, mission_end_time(plan))  # a window must not fly past the withdrawal point
+        late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat"
+                and p["cause"]["t_first"] < t_s]
+        rec = {"event_time": t, "attempt": event.attempt, "t_start": t_s, "t_end": t_e,
+               "tau0_s": self.tau0, "parts": parts, "starts_inside_violation": late,
+               "no_room": t_s >= t_e - 1e-9}
+        self.regions.append(rec)
+        if rec["no_room"]:  # no window: the horizon's loop runs none for it
+            logger.warning("event at %.1f s (attempt %d): no replanning region, it would start at "
+                           "%.1f s, after the mission's end at %.1f s; the plan continues",
+                           t, event.attempt, t_s, t_e)
+        if late:
+            logger.warning("region [%.1f, %.1f]: starts after the plan already violates %s",
+                           t_s, t_e, late)
+        return t_s, t_e
+
+    # ------------------------------------------------------------------ replan (window problem)
+    def window_releases(self, sit, plan, t0, t1, rejoin, x0):
+        """Releases the window [t0, t1] must contain, in time order: [(vehicle, Assignment, t_guess)]."""
+        rels = plan_releases(plan)
+        w = self.spec.window
+        out = []
+        for v in self.vehicles:
+            a = sit.assignments.get(v)
+            if a is None:
+                continue
+            matching = [r for r in rels if release_matches(r, a)]
+            if any(r["time"] < t0 for r in matching):
+                continue  # already flown
+            inside = [r for r in matching if t0 <= r["time"] < t1]
+            if inside:
+                out.append((v, a, inside[0]["time"]))
+                continue
+            if any(r["time"] >= t1 for r in matching):
+                continue  # stays in the plan after the window
+            dh = math.hypot(x0[v]["x"] - a.position_km[0], x0[v]["y"] - a.position_km[1])
+            gap = max(0.0, dh - 0.8 * self.weapon_range_max)
+            room = t1 - t0 - 2.0 * w.min_phase_s
+            need = gap / max(0.8 * x0[v]["v"], 1e-3)
+            if rejoin or need <= room:
+                out.append((v, a, t0 + w.min_phase_s + min(need + 1.0, room)))
+        out.sort(key=lambda r: r[2])
+        # keep the guessed times inside the window and min_phase_s apart
+        lo, hi = t0 + w.min_phase_s, t1 - w.min_phase_s
+        fixed, last = [], lo - w.min_phase_s
+        for v, a, tg in out:
+            tg = min(max(tg, lo, last + 0.5 * w.min_phase_s), hi)
+            fixed.append((v, a, tg))
+            last = tg
+        return fixed
+
+    def replan(self, event, t0, t1, state0, plan, budget, rejoin):
+        """Solve the window [t0, t1] (module doc); its record is appended to ``self.windows``."""
+        start = time.perf_counter()
+        info = {"t0": t0, "t1": t1, "rejoin": rejoin}
+        self.windows.append(info)  # one entry per call, in the engine's record order
+        try:
+            return self._replan(event, t0, t1, state0, plan, budget, rejoin, info, start)
+        except Exception as err:
+            info.update(error=f"{type(err).__name__}: {err}", wall_s=time.perf_counter() - start)
+            raise
+
+    def _replan(self, event, t0, t1, state0, plan, budget, rejoin, info, start):
+        import pyomo_ucav
+
+        sit, w = event.situation, self.spec.window
+        x0 = {v: {s: float(state0[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
+        executing = plan
+        plan = without_holds(plan)  # rejoin, track and guess the plan, not a held course
+        # the window ends on the path of the plan that follows it (owner of t1), shift seconds late
+        ref_traj = plan.segments[segment_owner(plan, t1)][2]
+        ref = reference_polynomials(ref_traj, t1, w.max_shift_s, self.vehicles, t1 - t0 - w.min_phase_s)
+        releases = self.window_releases(sit, plan, t0, t1, rejoin, x0)
+        wscn, bounds_t, releases = window_scenario(self.base, sit, t0, t1, releases, w)
+        hard = rejoin and w.rejoin == "hard"
+        weight = w.rejoin_weight if rejoin else w.terminal_weight
+        popups = [th for th in sit.threats if th.standoff_km]
+        # standoff radius per member: R_zone + dR_d + margin, or less if the window starts closer
+        # (then "no closer than at the start"); none if it starts inside the zone itself
+        margin = self.base.threat_model.zone_margin_km
+        radius, skipped = {}, []
+        for th in popups:
+            for v in self.vehicles:
+                d0 = math.dist((x0[v]["x"], x0[v]["y"], x0[v]["z"]), (*th.position_km, 0.0))
+                r = th.clearance_km + margin
+                if d0 <= th.zone_radius_km:
+                    skipped.append((v, th.name))
+                elif d0 < r:
+                    radius[v, th.name] = d0 - 1e-3
+                    skipped.append((v, th.name, "reduced to %.3f km" % (d0 - 1e-3)))
+                else:
+                    radius[v, th.name] = r
+        commanded = [a.commanded_time_s is not None for _, a, _ in releases]
+        # the structure is built once per key; each window writes its data (pyomo_ucav.reuse)
+        data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t,
+                          track=lambda tt: continuous_guess(plan, tt, t0, t1))
+        key = window_key(wscn, hard, weight, popups, radius, commanded, tracking=True)
+        build = lambda: build_window_model(  # noqa: E731
+            wscn, hard, weight, popups, radius, commanded, self.base.threat_model.zone_margin_km, w)
+        reuse = pyomo_ucav.Reuse(self.models if w.reuse_models else None, key,
+                                 lambda m: set_window_data(m, data))
+        # the d/dtau start values only for a solver that sees them (cyipopt eliminates them)
+        guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0,  # noqa: E731
+                                            derivatives=self.base.solver.name != "cyipopt")
+        # the first mesh: the last window's of the same structure (its final mesh, in normalised
+        # phase time), else uniform; the meshes depend on the problem sequence, not the clock
+        meshes = self.last_mesh.get(key) if w.start_mesh == "previous" else None
+        if meshes is None:
+            meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
+                      for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
+        info["start_mesh"] = "previous" if meshes is self.last_mesh.get(key) else "uniform"
+        options = {**self.base.solver.options, **w.solver_options}
+        # meshes decided by the error and the refinement budget alone (deterministic); the wall
+        # clock only enforces the deadline (IPOPT's max_wall_time, and the engine's budget check)
+        config = pyomo_ucav.HPConfig(
+            tol=w.tol, degree_range=tuple(w.node_range), strategy="curvature",
+            max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
+            path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
+            select=_WindowSelection(w.accept_tol))
+        checks = {}  # mesh iteration -> (solution, trajectory, fly check, its seconds)
+
+        def check(model, iteration):  # the plan of a solved mesh, flown (`flycheck.fly_check`)
+            if iteration not in checks:
+                t_c = time.perf_counter()
+                sol = extract(model, wscn)
+                traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
+                fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
+                                interval_times=traj.interval_times())
+                checks[iteration] = (sol, traj, fly, time.perf_counter() - t_c)
+            return checks[iteration]
+        # refine_until = "flies": a mesh whose dynamics error passes acceptance and whose plan
+        # flies is used as it is (more refinement would only buy accuracy the check does not need)
+        accept = (lambda model, row: row.max_dynamics <= w.accept_tol and check(model, row.iteration)[2].ok) \
+            if w.refine_until == "flies" else None
+        hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess, accept=accept,
+                                 verbose=False, deadline=start + budget, reuse=reuse)
+        res = hp.result
+        if res is not None and res.ok:
+            self.last_mesh[key] = dict(hp.meshes)
+        info["hp_s"] = hp.total_time
+        info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
+                "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
+                              "commanded_time_s": a.commanded_time_s, "guess_s": tg} for v, a, tg in releases],
+                "standoff_skipped": skipped, "hp_reason": hp.reason, "meshes": len(hp.history),
+                "mesh_history": [{"iteration": h.iteration, "points": h.n_collocation,
+                                  "variables": h.n_variables, "constraints": h.n_constraints,
+                                  "status": h.status, "max_error": h.max_error, "max_dynamics": h.max_dynamics,
+                                  "max_path": h.max_path, "ipopt": h.ipopt_iterations,
+                                  "build_s": h.build_time, "solve_s": h.solve_time, "error_s": h.error_time}
+                                 for h in hp.history],
+                "state0": x0, "reference": ref_traj, "reference_label": getattr(ref_traj, "label", ""),
+                "reference_fit_error": ref["fit_error"], "shift_range_s": ref["range"]})
+        iterations = sum(h.ipopt_iterations or 0 for h in hp.history)
+        meshes_used = len(hp.history)
+        if res is None or not res.ok:
+            info["wall_s"] = time.perf_counter() - start
+            return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
+                                         iterations=iterations, info=info, meshes=meshes_used)
+        # the worst relative cut 1 - d^2/r^2 of each sudden threat's standoff (0: kept)
+        info["standoff_cut"] = {f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k]))
+                                for i in self.vehicles for k in hp.model.POPUP}
+        # used only if it flies: dynamics error within tolerance, bounds and eq (6) between the nodes
+        selected = hp.selected if hp.selected is not None else len(hp.history) - 1
+        inside = sum(c[3] for c in checks.values())  # fly checks run by `accept` (in hp_s)
+        sol, traj, fly, _ = check(hp.model, selected)
+        info["fly_s"] = sum(c[3] for c in checks.values()) - inside  # the one after the hp loop
+        info["fly_checks"] = len(checks)
+        info["fly_check"] = {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
+                             "position_departure_m": fly.position_departure_m,
+                             "min_zone_clearance_km": fly.min_zone_clearance_km,
+                             "min_separation_km": fly.min_separation_km}
+        why = []
+        # the estimate of the mesh whose solution is returned (a later mesh may have failed): its
+        # dynamics error; the path constraints are judged by the fly check, against the true
+        # limits on its fine grid (the window's own envelope rows are backed off)
+        err = max((float(np.max(e.dynamics)) for e in (hp.errors or {}).values()), default=math.nan)
+        if not err <= w.accept_tol:
+            why.append("dynamics error %.2e > window.accept_tol %g after %d meshes" % (
+                err, w.accept_tol, meshes_used))
+        why += fly.failures
+        if why:
+            info["wall_s"] = time.perf_counter() - start
+            return pyomo_ucav.WindowPlan(False, None, status=res.status, iterations=iterations, info=info,
+                                         reason="does not fly: " + "; ".join(why), meshes=meshes_used)
+        info.update(objective=sol["objective"], nlp_objective=res.objective,
+                    terminal_cost=pyo.value(hp.model.window_terminal),
+                    shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
+                    solution=sol, release_result=sol["releases"])
+        # past t1 the window holds course until a later window (or, for the last, the rejoined
+        # plan's tail, `settle`) takes over: a refused window then leaves no gap
+        held = ContingencyHold(traj, executing.end)
+        info["trajectory"] = held
+        info["wall_s"] = time.perf_counter() - start
+        return pyomo_ucav.WindowPlan(True, held, status=res.status, objective=res.objective,
+                                     iterations=iterations, info=info, meshes=meshes_used,
+                                     valid_until=executing.end)
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, verbose=True):
+        """Run `pyomo_ucav.RollingHorizon` over the whole plan; returns its `HorizonResult`."""
+        from pyomo_ucav.horizon import RollingHorizon
+
+        h = self.spec.horizon
+        rh = RollingHorizon(self.plan, self.trigger, self.region, self.replan, horizon=h.horizon_s,
+                            execution=h.execution_s, budget=self.budget, check_every=h.check_every_s,
+                            verbose=verbose)
+        res = rh.run()
+        self.settle(self.plan)
+        return res
+
+    def settle(self, plan):
+        """Splice the tail behind every newly accepted rejoin window: the plan it rejoined, shifted.
+
+        The window ended on the plan's path at ``t1 - shift`` (`build_window_model`);
+        from ``t1`` on the formation flies that plan ``shift`` seconds late, with
+        the masses offset by the window's (fuel, releases).  Called by the trigger
+        before it looks at the plan, and after the run.
+        """
+        owners = {id(seg[2]) for seg in plan.segments}
+        for w in self.windows:
+            traj = w.get("trajectory")
+            if not w["rejoin"] or w.get("settled") or traj is None or id(traj) not in owners:
+                continue
+            w["settled"] = True
+            t1, ref = w["t1"], w["reference"]
+            end = traj(np.array([t1]))
+            dm = {v: float(end[f"{v}.m"][0] - ref(np.array([t1 - w["shift_s"][v]]))[f"{v}.m"][0])
+                  for v in self.vehicles}
+            w["mass_offset_kg"] = {v: 1e3 * x for v, x in dm.items()}
+            tail = ShiftedTrajectory(ref, w["shift_s"], dm, t1)
+            w["tail"] = tail.label
+            plan.splice(t1, plan.end, tail, tail.label)
+
+
+# ============================================================================== window model
+@dataclass(frozen=True)
+class _WindowSelection:
+    """Which mesh an unconverged window returns (`HPConfig.select`): one whose dynamics error
+    passes ``window.accept_tol`` before one that does not, then the smallest path error
+    (of the backed-off rows: the overshoot the fly check will judge), then the smallest
+    dynamics error."""
+
+    accept_tol: float
+
+    def __call__(self, row):
+        return (not row.max_dynamics <= self.accept_tol, row.max_path, row.max_dynamics)
