@@ -20,9 +20,10 @@ Structure (N aircraft on one time axis, paper §3 and ref §4):
 * ``m.release_range`` / ``m.release_cone`` are the release condition at the end
   of the phase that a release closes (ref §4); ``m.time_error`` splits
   t_i - t_ic into s+ - s- (eq 9).
-* ``m.objective`` is eq (12) divided by T_ref (ref §5), plus a small
-  control-smoothing term (``weights.control_smoothing``, not in the paper; see
-  `objective`).
+* ``m.objective`` is ``m.mission_cost``, eq (12) divided by T_ref (ref §5),
+  plus a small control-smoothing term (``weights.control_smoothing``, not in
+  the paper; see `objective`), plus ``m.extra_cost`` (0 unless a caller adds
+  terms: a window's, `WindowForm`).
 
 Boundary conditions (paper Table 3) are fixed variables: all states at the
 start of phase 1, the positions at the end of the last phase.
@@ -52,6 +53,29 @@ SIDESLIP_STATE, SIDESLIP_RATE = "beta", "beta_dot"
 
 
 @dataclass(frozen=True)
+class WindowForm:
+    """What makes the mission model a receding-horizon window (online replanning, paper §4.1).
+
+    The window starts at ``m.t_start`` (data) with every state given (data:
+    the fixed values of phase 1's first node) and lasts ``m.window_length``
+    (data; a fixed Var), instead of the mission's free t_f in
+    ``mission.final_time_s``. Its end is free (no withdrawal point); with
+    ``end_constraints`` the threat zones and the separation hold at its last
+    node too (without: the caller pins the end, e.g. to a reference path).
+    Phase 1 lasts at least ``min_phase_s`` and every release happens at least
+    ``min_phase_s`` after the start and before the end (``window_release``,
+    relative to ``t_start``). ``commanded[e]``: release e (1-based order of
+    `Scenario.release_events`) keeps eq (9)'s commanded time (None: every
+    release that has one). ``m.extra_cost`` (a named Expression, 0 here) is
+    added to the objective: the window's own terms (`models.ucav.online.window`).
+    """
+
+    end_constraints: bool = True
+    min_phase_s: float = 1.0
+    commanded: tuple | None = None
+
+
+@dataclass(frozen=True)
 class ModelData:
     """What the rules, `initialize`, `extract` and the re-check read from a model (``m.ucav``)."""
 
@@ -65,6 +89,7 @@ class ModelData:
     coordinated: bool = True  # airframe.sideslip == "coordinated": beta = beta_dot = 0, not variables
     escort: Escort | None = None  # the planned paths of the agents before this one (sequential)
     envelope_backoff: float = 0.0  # CONTROL_TERMS' limits tightened by this fraction (`build_model`)
+    window: WindowForm | None = None  # a receding-horizon window (`build_model`), not the whole mission
 
     @property
     def states(self):
@@ -93,7 +118,7 @@ def _fraction(x):
     return x
 
 
-def build_model(scenario, escort=None, envelope_backoff=0.0):
+def build_model(scenario, escort=None, envelope_backoff=0.0, window=None):
     """Build the undiscretised multi-phase formation model of ``scenario`` (see module doc).
 
     ``escort`` (an `escort.Escort`, sequential planning, paper section 2): the
@@ -110,6 +135,10 @@ def build_model(scenario, escort=None, envelope_backoff=0.0):
     and a plan that is to be flown (an online window, `online`) must stay
     inside the true envelope everywhere.
 
+    ``window`` (a `WindowForm`): the model of one receding-horizon window of
+    the mission instead of the whole mission: a given start time, initial state
+    and duration (data: fixed Vars), a free end, releases relative to the start.
+
     Discretise each ``m.phase[p].t`` afterwards (`transcribe.discretize`), then
     call `initialize`.
     """
@@ -119,7 +148,7 @@ def build_model(scenario, escort=None, envelope_backoff=0.0):
         limits=scenario.envelope_limits(), bounds=bounds(scenario),
         pairs={f"{a}/{b}": (a, b) for a, b in member_pairs(scenario.vehicle_names)},
         coordinated=scenario.airframe.sideslip == "coordinated",
-        envelope_backoff=_fraction(envelope_backoff))
+        envelope_backoff=_fraction(envelope_backoff), window=window)
     m = pyo.ConcreteModel(name=scenario.title)
     m.ucav = data
     m.V = pyo.Set(initialize=scenario.vehicle_names, ordered=True, doc="formation members")
@@ -180,6 +209,8 @@ def _phase_block(b, p):
     b.t = ContinuousSet(bounds=(0.0, 1.0), doc="normalised phase time tau")
     tf_hi = scn.mission.final_time_s[1]
     lo = scn.mission.release_window_s[0] if p == 1 and data.events else scn.mission.min_event_gap_s
+    if data.window is not None and p == 1:
+        lo = data.window.min_phase_s  # (the mission's bound is an absolute time: a start at 0)
     b.T = pyo.Var(bounds=(lo, tf_hi), initialize=scn.mission.final_time_guess_s / len(m.P),
                   doc="phase duration [s]")
 
@@ -226,10 +257,12 @@ def _phase_block(b, p):
         return (lo, value, hi)
     b.envelope = pyo.Constraint(m.ENVELOPE, m.V, b.t, rule=envelope_rule)
 
+    end_free = data.window is not None and data.window.end_constraints
+
     def free_position(b, t):
-        # positions are fixed at tau = 0 of phase 1 and tau = 1 of the last phase,
-        # and tau = 0 of a later phase equals tau = 1 of the previous one
-        return t != b.t.first() and not (last and t == b.t.last())
+        # positions are fixed at tau = 0 of phase 1 and tau = 1 of the last phase (a window
+        # with end_constraints: free there), and tau = 0 of a later phase equals tau = 1 of the previous one
+        return t != b.t.first() and not (last and t == b.t.last() and not end_free)
 
     # threat hemispheres, ref §2.4: every vehicle outside every zone (+ margin)
     site_of = {s.name: s for s in data.sites}
@@ -335,6 +368,8 @@ def _add_boundary_conditions(m):
     for v in scn.vehicles:
         for s, value in initial_state(v).items():
             getattr(first, s)[v.name, first.t.first()].fix(value)
+        if m.ucav.window is not None:
+            continue  # a window's end is free
         end = {"x": v.withdrawal.x_km, "y": v.withdrawal.y_km, "z": v.withdrawal.z_km}
         for s, value in end.items():
             getattr(last, s)[v.name, last.t.last()].fix(value)
@@ -358,13 +393,28 @@ def _add_timing(m):
     t0 = m.t_start
     m.t_final = pyo.Expression(expr=t0 + sum(m.phase[p].T for p in m.P), doc="t_f [s]")
     lo, hi = scn.mission.final_time_s
-    m.final_time = pyo.Constraint(expr=pyo.inequality(lo, m.t_final, hi))
     m.t_release = pyo.Expression(m.E, rule=lambda m, e: t0 + sum(m.phase[q].T for q in range(1, e + 1)))
-    wlo, whi = scn.mission.release_window_s
-    m.release_window = pyo.Constraint(m.E, rule=lambda m, e: pyo.inequality(wlo, m.t_release[e], whi))
+    win = data.window
+    if win is None:
+        m.final_time = pyo.Constraint(expr=pyo.inequality(lo, m.t_final, hi))
+        wlo, whi = scn.mission.release_window_s
+        m.release_window = pyo.Constraint(m.E, rule=lambda m, e: pyo.inequality(wlo, m.t_release[e], whi))
+    else:  # a window of fixed length (data), releases min_phase_s inside both of its ends
+        m.window_length = pyo.Var(initialize=scn.mission.final_time_guess_s - scn.mission.start_time_s,
+                                  doc="t_1 - t_0 of the window [s] (data)")
+        m.window_length.fix()
+        ms = win.min_phase_s
+        m.window_release = pyo.Constraint(m.E, rule=lambda m, e: (ms, m.t_release[e] - m.t_start, None))
+        m.window_release_end = pyo.Constraint(m.E, rule=lambda m, e: (
+            None, m.t_release[e] - m.t_start - m.window_length, -ms))
+        if len(m.P) > 1:  # one phase: its T is fixed to the length by the caller's data
+            m.window_duration = pyo.Constraint(expr=m.t_final - m.t_start == m.window_length)
 
     # eq (9): |t_i - t_ic| = s+ + s- at the optimum (ref §5); only events with a commanded time
-    m.E_TIMED = pyo.Set(initialize=[e for e in m.E if data.events[e - 1].commanded_time_s is not None])
+    # (a window: those its form keeps)
+    kept = (lambda e: True) if win is None or win.commanded is None else (lambda e: bool(win.commanded[e - 1]))
+    m.E_TIMED = pyo.Set(initialize=[e for e in m.E if data.events[e - 1].commanded_time_s is not None
+                                    and kept(e)])
     m.s_plus = pyo.Var(m.E_TIMED, bounds=(0.0, hi), initialize=0.0, doc="late release [s]")
     m.s_minus = pyo.Var(m.E_TIMED, bounds=(0.0, hi), initialize=0.0, doc="early release [s]")
     m.time_error = pyo.Constraint(m.E_TIMED, rule=lambda m, e: m.t_release[e] - data.events[e - 1]
@@ -403,9 +453,11 @@ def _add_objective(m):
                                      doc="eq (9) [s]")
     m.J_smoothing = pyo.Expression(expr=sum(m.phase[p].J_smoothing for p in m.P),
                                    doc="integral of squared normalised rate controls [s]")
-    m.objective = pyo.Objective(expr=obj_terms.weighted_objective(
+    m.mission_cost = pyo.Expression(expr=obj_terms.weighted_objective(
         w, m.J_time, m.J_threat, m.J_collision, m.J_cooperative, w.time_scale_s)
-        + w.control_smoothing * m.J_smoothing / w.time_scale_s)
+        + w.control_smoothing * m.J_smoothing / w.time_scale_s, doc="eq (12) / T_ref + smoothing")
+    m.extra_cost = pyo.Expression(expr=0.0, doc="terms added by a caller (a window's, `WindowForm`)")
+    m.objective = pyo.Objective(expr=m.mission_cost + m.extra_cost)
 
 
 def _inside(bounds_pair):

@@ -71,7 +71,7 @@ def extract(model, scenario=None):
     weighted = {k: weight[k] * v / w.time_scale_s for k, v in terms.items()}
     smoothing = pyo.value(model.J_smoothing)
     return {"scenario": scenario.title, "vehicles": vehicles, "phases": phases, "releases": releases,
-            "objective": {"J": pyo.value(model.objective), "J_paper": sum(weight[k] * v for k, v in terms.items()),
+            "objective": {"J": pyo.value(model.mission_cost), "J_paper": sum(weight[k] * v for k, v in terms.items()),
                           "terms": terms, "weighted": weighted, "smoothing": smoothing,
                           "smoothing_weighted": w.control_smoothing * smoothing / w.time_scale_s},
             "units": dict(UNITS)}

@@ -61,6 +61,33 @@ def test_undiscretised_multiphase_structure(case1):
     assert abs(residual(m.link[2, "m", "follower"])) == pytest.approx(0.3)
 
 
+@pytest.mark.parametrize("end_constraints", [True, False])
+def test_window_form_free_end_fixed_length_relative_releases(case1, end_constraints):
+    """`WindowForm`: no withdrawal point, no t_f window; releases min_phase_s inside the window's
+    ends measured from t_start; zones and separation at the last node only with end_constraints;
+    eq (9) only for the releases kept; the objective is the mission cost plus extra_cost."""
+    from models.ucav.model import WindowForm
+
+    m = build_model(case1, window=WindowForm(end_constraints=end_constraints, min_phase_s=2.0,
+                                             commanded=(False,)))
+    last = m.phase[2]
+    assert not last.x["follower", 1.0].fixed and m.phase[1].x["follower", 0.0].fixed
+    assert m.component("final_time") is None and m.component("release_window") is None
+    assert m.phase[1].T.lb == 2.0 and m.window_length.fixed and list(m.E_TIMED) == []
+    assert (("leader", "Threat-1", 1.0) in last.zone) == end_constraints
+    assert (("leader/follower", 1.0) in last.separation) == end_constraints
+    # a release 2 s after t_start: on the lower edge, 13 s before the end
+    m.t_start.fix(40.0)
+    m.window_length.fix(15.0)
+    m.phase[1].T.set_value(2.0)
+    m.phase[2].T.set_value(13.0)
+    assert pyo.value(m.window_release[1].body) == pytest.approx(2.0) == m.window_release[1].lower
+    assert pyo.value(m.window_release_end[1].body) == pytest.approx(-13.0)
+    assert pyo.value(m.window_duration.body) == pytest.approx(0.0)
+    m.extra_cost.set_value(0.25)
+    assert pyo.value(m.objective) == pytest.approx(pyo.value(m.mission_cost) + 0.25)
+
+
 def test_every_pair_is_constrained_for_n_members(scenario_dir):
     m = build_model(load_scenario(scenario_dir / "formation3.toml"))
     assert len(m.V) == 3 and len(m.PAIR) == 3

@@ -220,7 +220,7 @@ class OnlinePlanner:
                           track=lambda tt: continuous_guess(plan, tt, t0, t1))
         key = window_key(wscn, hard, weight, popups, radius, commanded, tracking=True)
         build = lambda: build_window_model(  # noqa: E731
-            wscn, hard, weight, popups, radius, commanded, self.base.threat_model.zone_margin_km, w)
+            wscn, hard, weight, popups, radius, commanded, w)
         reuse = pyomo_ucav.Reuse(self.models if w.reuse_models else None, key,
                                  lambda m: set_window_data(m, data))
         # the d/dtau start values only for a solver that sees them (cyipopt eliminates them)

@@ -29,9 +29,8 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.dae import Integral
 
-from .. import formation, threats as thr
 from ..guess import set_derivatives_from_rates
-from ..model import build_model
+from ..model import WindowForm, build_model
 from ..scenario import Scenario, scenario_from_dict
 from ..variables import CONTROLS, STATES, bounds, si_scale
 from .trajectories import plan_releases
@@ -156,8 +155,9 @@ def window_key(wscn, hard, weight, popups, radius, commanded, tracking) -> tuple
             tuple(commanded), bool(tracking))
 
 
-def build_window_model(wscn, hard, weight, popups, radius, commanded, zone_margin_km, w, tracking=True):
-    """`model.build_model` of the window scenario turned into the window problem's structure.
+def build_window_model(wscn, hard, weight, popups, radius, commanded, w, tracking=True):
+    """The window problem's structure: `model.build_model` of the window scenario in its window
+    form (`model.WindowForm`), plus the window's own constraints and costs (``m.extra_cost``).
 
     Undiscretised; discretise it, then write a window's data with
     `set_window_data` (`online` passes both to `pyomo_ucav.solve_hp`).
@@ -169,39 +169,12 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, zone_margi
     window. ``radius`` (its keys): the members and sudden threats with a
     standoff; ``commanded[e]``: release e keeps its commanded time (eq 9).
     """
-    m = build_model(wscn, envelope_backoff=w.envelope_backoff)
-    first, last = m.phase[m.P.first()], m.phase[m.P.last()]
+    # the model's window form: start, initial state and length data, a free end (zones and
+    # separation held there unless the end is pinned to the plan: hard), releases inside
+    form = WindowForm(end_constraints=not hard, min_phase_s=w.min_phase_s, commanded=tuple(commanded))
+    m = build_model(wscn, envelope_backoff=w.envelope_backoff, window=form)
+    last = m.phase[m.P.last()]
     t_b = last.t.last()
-    for v in m.V:
-        for s in "xyz":
-            getattr(last, s)[v, t_b].unfix()
-    # a fixed window duration (the model's t_f window and its absolute release window are replaced)
-    m.final_time.deactivate()
-    m.release_window.deactivate()
-    m.window_length = pyo.Var(initialize=1.0, doc="t1 - t0 [s]")
-    m.window_length.fix()
-    ms = w.min_phase_s
-    first.T.setlb(ms)  # the model's phase-1 bound is an absolute time (a mission starting at 0)
-    m.window_release = pyo.Constraint(m.E, rule=lambda m, e: (
-        ms, m.t_release[e] - m.t_start, None))
-    m.window_release_end = pyo.Constraint(m.E, rule=lambda m, e: (
-        None, m.t_release[e] - m.t_start - m.window_length, -ms))
-    if len(m.P) > 1:
-        m.window_duration = pyo.Constraint(expr=m.t_final - m.t_start == m.window_length)
-    # eq (9) only for releases with a commanded time
-    for e in m.E_TIMED:
-        if not commanded[e - 1]:
-            m.time_error[e].deactivate()
-            m.s_plus[e].fix(0.0)
-            m.s_minus[e].fix(0.0)
-    sites = {s.name: s for s in m.ucav.sites}
-    margin = 1e3 * zone_margin_km
-    r_sep = wscn.formation.safe_distance_km + wscn.formation.separation_margin_km
-    if not hard:  # free end position: the model skips zones and separation there
-        m.window_end_zone = pyo.Constraint(m.V, m.THREAT, rule=lambda m, i, k: thr.zone_clearance_ratio(
-            sites[k], 1e3 * last.x[i, t_b], 1e3 * last.y[i, t_b], 1e3 * last.z[i, t_b], margin) >= 1.0)
-        m.window_end_separation = pyo.Constraint(m.PAIR, rule=lambda m, k: formation.separation_sq(
-            *((last.x[i, t_b], last.y[i, t_b], last.z[i, t_b]) for i in m.ucav.pairs[k])) / r_sep**2 >= 1.0)
     # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), an exact penalty on
     # one slack per member and threat (window.standoff = "soft", online module doc) or hard
     m.POPUP = pyo.Set(initialize=[th.name for th in popups], ordered=True)
@@ -276,9 +249,7 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, zone_margi
             total = total + b.J_track
         total = w.tracking_weight * total / wts.time_scale_s
     m.window_tracking = pyo.Expression(expr=total)
-    m.objective.deactivate()
-    m.window_objective = pyo.Objective(expr=m.objective.expr + m.window_terminal + m.window_delay
-                                       + m.window_tracking + m.window_standoff)
+    m.extra_cost.set_value(m.window_terminal + m.window_delay + m.window_tracking + m.window_standoff)
     return m
 
 
