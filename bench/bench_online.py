@@ -24,6 +24,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -34,10 +35,10 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {"case1": "online_case1.toml", "case2": "online_case2.toml"}
 #: window settings compared by ``--variants`` (an A/B in one interleaved run)
 VARIANTS = {
-    "default": {},
-    "rebuilt": {"reuse_models": False, "start_mesh": "uniform"},  # every mesh built, written, from uniform
-    "rebuilt-previous-mesh": {"reuse_models": False},  # built every time, starting on the last window's mesh
-    "kept-uniform-start": {"start_mesh": "uniform"},  # kept models, every window from the uniform mesh
+    "default": {},  # kept models, every window from its uniform mesh
+    "rebuilt": {"reuse_models": False},  # every mesh built and written
+    "kept-previous-mesh": {"start_mesh": "previous"},  # kept models, from the last window's final mesh
+    "rebuilt-previous-mesh": {"reuse_models": False, "start_mesh": "previous"},
     "refine-to-tol": {"refine_until": "tol"},  # refine to window.tol, not only until the plan flies
     "interval-2s": {"interval_s": 2.0},  # a finer first mesh
     "interval-1.5s": {"interval_s": 1.5},
@@ -75,7 +76,8 @@ def child(case, variant="default"):
     digest = hashlib.sha256(b"".join(np.ascontiguousarray(vals[k]).tobytes() for k in sorted(vals))).hexdigest()
     return {"case": case, "variant": variant, "windows": windows, "total_s": total, "ok": out.ok,
             "failures": out.failures, "digest": digest[:16],
-            "kept_models": {"hits": out.planner.models.hits, "misses": out.planner.models.misses}}
+            "kept_models": {"hits": out.planner.models.hits, "misses": out.planner.models.misses},
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
 def spawn(case, variant="default", timeout=3600):
@@ -95,18 +97,20 @@ def _med(xs):
 
 def tables(results, reps):
     lines = ["| case | runs | windows per run | used | median window s | worst window s | "
-             "median meshes | same trajectory every run | flown mission ok | not used, why (first run) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "median meshes | kept models: hits / misses | peak memory MB | same trajectory every run | flown mission ok | "
+             "not used, why (first run) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for case, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         if not ok:
-            lines.append("| %s | 0/%d | failed: %s | | | | | | | |" % (case, len(runs), runs[0]["error"].splitlines()[-1][:60]))
+            lines.append("| %s | 0/%d | failed: %s | | | | | | | | | |" % (case, len(runs), runs[0]["error"].splitlines()[-1][:60]))
             continue
         walls = [w["wall_s"] for r in ok for w in r["windows"]]
         why = "; ".join(sorted({w["reason"][:70] for w in ok[0]["windows"] if not w["accepted"]})) or "-"
-        lines.append("| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s | %s | %s |" % (
+        kept = ok[0].get("kept_models", {})
+        lines.append("| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s |" % (
             case, len(ok), len(ok[0]["windows"]), sum(w["accepted"] for w in ok[0]["windows"]),
             len(ok[0]["windows"]), _med(walls), max(walls), _med([w["meshes"] for r in ok for w in r["windows"]]),
+            kept.get("hits", "-"), kept.get("misses", "-"), _med([r.get("peak_rss_mb") for r in ok]),
             "yes" if len({r["digest"] for r in ok}) == 1 else "NO (%d digests)" % len({r["digest"] for r in ok}),
             "yes" if all(r["ok"] for r in ok) else "no", why))
     lines += ["", "Split of a window, seconds (medians over windows and runs): the hp loop is build + "

@@ -311,10 +311,37 @@ def test_an_event_after_the_mission_is_reported_not_crashed_on(synthetic):
     assert checks["events_after_mission"] == [0] and checks["standoff_margin_km"] == {}
 
 
+_DIGEST_RUN = """
+import hashlib, logging, numpy as np
+logging.getLogger("pyomo.core").setLevel(logging.ERROR)
+from tests.ucav.test_online import planner_for, straight_level_solution, synthetic_base, synthetic_spec
+from models.ucav.online import mission_end_time
+base = synthetic_base()
+pl = planner_for(base, straight_level_solution(base), synthetic_spec(base))
+pl.run(verbose=False)
+t = np.linspace(pl.plan.start, mission_end_time(pl.plan), 2001)
+v = pl.plan(t)
+print([len(w["mesh_history"]) for w in pl.windows],
+      hashlib.sha256(b"".join(np.ascontiguousarray(v[k]).tobytes() for k in sorted(v))).hexdigest())
+"""
+
+
 @requires_cyipopt
 @pytest.mark.solver
 def test_same_scenario_flies_the_same_trajectory(synthetic):
-    """Meshes per window depend on the error alone, not the wall clock: two runs, one trajectory."""
+    """Meshes per window depend on the error alone, not the wall clock. Two fresh processes (what
+    two runs of `pyomo-ucav online` are) fly bit for bit the same trajectory; two runs in one
+    process the same meshes and trajectory to rounding (measured: 2e-14 km; Pyomo's NL writer
+    keys variables by object identity, which differs between the two runs)."""
+    import subprocess
+    import sys
+
+    root = SCENARIOS.parents[1]
+    outs = [subprocess.run([sys.executable, "-c", _DIGEST_RUN], cwd=root, capture_output=True, text=True,
+                           timeout=600) for _ in range(2)]
+    for out in outs:
+        assert out.returncode == 0, out.stderr[-2000:]
+    assert outs[0].stdout.strip().splitlines()[-1] == outs[1].stdout.strip().splitlines()[-1]
     base, sol = synthetic
     runs = [planner_for(base, sol, synthetic_spec(base)) for _ in range(2)]
     for pl in runs:
@@ -323,15 +350,15 @@ def test_same_scenario_flies_the_same_trajectory(synthetic):
     t = np.linspace(runs[0].plan.start, mission_end_time(runs[0].plan), 2001)
     a, b = runs[0].plan(t), runs[1].plan(t)
     for k in a:
-        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-10, atol=1e-12, err_msg=k)
 
 
 @requires_cyipopt
 @pytest.mark.solver
 def test_a_kept_window_model_flies_what_a_fresh_build_flies(synthetic):
-    """Three windows, the first two of one structure: the second is solved on the first's kept
-    model and NLP with its own data (pyomo_ucav.reuse). With every model built afresh (same
-    start meshes) the windows, their meshes and the flown trajectory are the same."""
+    """Three windows, the first two of one structure: the second starts on the first's kept
+    model and NLP (its uniform first mesh) with its own data (pyomo_ucav.reuse). With every
+    model built afresh the windows, their meshes and the flown trajectory are the same."""
     base, sol = synthetic
     spec = synthetic_spec(base)
     spec = spec.model_copy(update={"region": spec.region.model_copy(update={"rejoin_room_s": 18.0})})
@@ -343,7 +370,7 @@ def test_a_kept_window_model_flies_what_a_fresh_build_flies(synthetic):
         runs[reuse] = (pl, res)
     kept, fresh = runs[True][0], runs[False][0]
     assert len(runs[True][1].records) >= 3 and all(r.accepted for r in runs[True][1].records)
-    assert kept.models.hits >= 1 and kept.windows[1]["start_mesh"] == "previous"
+    assert kept.models.hits >= 1
     assert fresh.models.hits == 0 and len(fresh.models) == 0
     assert [w["mesh_history"][-1]["points"] for w in kept.windows] == \
         [w["mesh_history"][-1]["points"] for w in fresh.windows]

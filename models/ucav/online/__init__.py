@@ -89,9 +89,20 @@ window is dropped with the plan it belonged to.  The commanded time ``t_ic``
 The window NLP is small (``window.interval_s`` per interval, degree 3 to
 start); hp refinements (at most ``window.max_refinements``) while the error
 estimate, which also checks the path constraints and every bound at
-``window.path_points`` points inside each interval, exceeds ``window.tol``:
-the meshes depend on the problem alone, never on the wall clock, so the same
-scenario flies the same trajectory on every run.  The wall clock is the
+``window.path_points`` points inside each interval, exceeds ``window.tol``,
+and only until a mesh's plan is accepted and flies (``window.refine_until =
+"flies"``, `solve_hp`'s ``accept``: more refinement would buy accuracy no
+check asks for): the meshes depend on the problem alone, never on the wall
+clock, so the same scenario flies the same trajectory on every run.
+
+**Built once** (`window`, `pyomo_ucav.reuse`): a window's structure
+(`window.build_window_model`, named by `window.window_key`) is kept apart from
+its data (`window.WindowData`, written by `window.set_window_data` as fixed
+Vars and bounds). The planner keeps the discretised models and their NLPs by
+structure and mesh (``window.reuse_models``, ``window.kept_models``): every
+window of a structure after its first starts on a kept model (the uniform first
+mesh, ``window.start_mesh``), and when that mesh flies the window is one IPOPT
+solve on an NLP already written, with its own data.  The wall clock is the
 deadline only (`solve_hp`'s ``deadline``: no mesh started after it, IPOPT's
 ``max_wall_time`` cut to what is left; and the engine's budget check); an
 unconverged window returns the mesh `_WindowSelection` prefers.  The window's control-dependent

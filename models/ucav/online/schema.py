@@ -106,8 +106,10 @@ class WindowSettings(_Section):
     # window's model and NLP with its own data (pyomo_ucav.reuse); at most kept_models are kept
     reuse_models: bool = True
     kept_models: int = Field(12, ge=1, le=200)
-    # the first mesh of a window: the final mesh of the last window of the same structure, or uniform
-    start_mesh: Literal["previous", "uniform"] = "previous"
+    # the first mesh of a window: uniform, or the final mesh of the last window of the same structure
+    # (uniform measured faster with refine_until = "flies": its coarse mesh often flies, and it is
+    # the kept model of every window of the structure; bench/results_online.md)
+    start_mesh: Literal["uniform", "previous"] = "uniform"
     # refine while above tol ("tol"), or only until a mesh's plan is accepted and flies ("flies")
     refine_until: Literal["flies", "tol"] = "flies"
 
