@@ -115,3 +115,36 @@ def test_hp_runs_on_kept_models_match_fresh_runs():
     for h in runs[1].history[:shared]:
         assert "reuse" in h.timings and "build" not in h.timings and "transform" not in h.timings
     assert cache.hits >= shared and "lq" in cache.templates
+
+
+def test_a_datum_unfixed_later_becomes_a_variable_again():
+    """T fixed at the build (data), then freed within bounds: the kept NLP optimises it as a
+    fresh build with T free does; fixed again, the NLP holds it out again."""
+    m = discretised()
+    nlp = ReusableNLP(m)
+    n_held = nlp.reduced.n_primals()
+    m.T.unfix()
+    m.T.setlb(0.5)
+    m.T.setub(3.0)
+    kept = pu.solve(m, options=TOL, nlp=nlp)
+    fresh_model = discretised()
+    fresh_model.T.unfix()
+    fresh_model.T.setlb(0.5)
+    fresh_model.T.setub(3.0)
+    fresh = pu.solve(fresh_model, options=TOL)
+    assert kept.ok and fresh.ok and nlp.reduced.n_primals() == n_held + 1
+    assert kept.objective == pytest.approx(fresh.objective, rel=1e-9)
+    assert pyo.value(m.T) == pytest.approx(pyo.value(fresh_model.T), rel=1e-7)
+    assert 0.5 - 1e-8 <= pyo.value(m.T) <= 3.0 + 1e-8
+    m.T.fix(2.0)
+    again = pu.solve(m, options=TOL, nlp=nlp)
+    assert nlp.reduced.n_primals() == n_held
+    assert again.objective == pytest.approx(lq_optimum(2.0, C, A), rel=1e-8)
+
+
+def test_other_solvers_do_not_take_a_kept_nlp():
+    if not pu.solver_available("ripopt"):
+        pytest.skip("ripopt not installed")
+    m = discretised()
+    with pytest.raises(ValueError, match="cyipopt"):
+        pu.solve(m, solver="ripopt", nlp=ReusableNLP(m))
