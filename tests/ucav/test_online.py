@@ -436,10 +436,10 @@ def test_online_case1_sudden_threat(case1_coarse, tmp_path):
 @requires_cyipopt
 @pytest.mark.solver
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 8: from the coarse offline plan of the tests the first window takes 13 s "
-                   "against its 11.8 s budget and is not used; the windows after it start from the held course "
-                   "and do not fly or are infeasible (from the converged plan, `pyomo-ucav online` used 4 of 5 "
-                   "windows and flew clean, when its second window beat its 10 s budget)", strict=False)
+@pytest.mark.xfail(reason="issue 8: its first four windows are used (stop 19), the last one does not fly: "
+                   "the follower exceeds the load-factor limit 0.5 s before the window's end (by 0.071, tolerance 0.01; the "
+                   "path error stays at 0.3 however fine the mesh); the previous plan continues and the "
+                   "test asks every window to be used", strict=False)
 def test_online_case2_mission_change(case1_coarse, tmp_path):
     out = run_online(SCENARIOS / "online_case2.toml", out_dir=tmp_path, offline=case1_coarse.solution)
     ev = out.horizon.events[0]
