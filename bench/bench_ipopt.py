@@ -17,14 +17,15 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
-import platform
 import statistics
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from report import finish  # noqa: E402
 
 VARIANTS = {
     "scenario options": {},
@@ -119,11 +120,7 @@ def main(argv=None):
             which, v, rs[0].status, rs[0].iterations, statistics.median(t), min(t), max(t),
             statistics.median(r.timings.get("evaluations", 0.0) for r in rs), rs[0].objective,
             "yes" if same else "**no**"))
-    lines += ["", "%s, %d cores, Python %s; load average at the end %.2f" % (
-        platform.machine(), os.cpu_count(), platform.python_version(), os.getloadavg()[0])]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    Path(args.out).write_text(text)
+    finish(lines, args.out)
     return 0
 
 

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
-import platform
 import statistics
 import sys
 import time
@@ -24,6 +22,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from report import finish  # noqa: E402
 
 CASES = {"case1": "online_case1.toml", "case2": "online_case2.toml"}
 
@@ -120,12 +121,7 @@ def main(argv=None):
             st, it, _, _ = rows[label, name][0]
             cells.append(str(it) + ("" if st == "optimal" else " " + st))
         lines.append("| %s | %s |" % (label, " | ".join(cells)))
-    load = os.getloadavg()
-    lines += ["", "%s, %d cores, Python %s; load average at the end %.2f %.2f %.2f" % (
-        platform.machine(), os.cpu_count(), platform.python_version(), *load)]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    Path(args.out).write_text(text)
+    finish(lines, args.out)
     return 0
 
 

@@ -203,14 +203,15 @@ def _initial_meshes(model, mesh) -> dict:
     return out
 
 
-def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=None, keep=True):
+def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=(), keep=True):
     """A model on ``meshes`` (the initial ``mesh`` argument when None): ``(model, meshes, kept)``.
 
     Fresh (``build``, then the LGR transformation, then ``reuse.update`` if
     given), or the kept model of ``(reuse.key, meshes)`` reset to its state
     after the transformation and given this run's data by ``reuse.update``
-    (``kept``: its cache entry, else None). A kept model that is ``busy`` (the
-    previous mesh's) is not reused; ``keep``: a fresh model goes into the
+    (``kept``: its cache entry, else None). A kept model in ``busy`` (one an
+    earlier mesh of this run solved: it holds a solution the run may return)
+    is not reused; ``keep``: a fresh model goes into the
     cache. ``clock``: a dict that receives the seconds of ``build``,
     ``transform`` and ``reuse``."""
     clock = {} if clock is None else clock
@@ -220,7 +221,7 @@ def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=None, 
                 isinstance(k, str) and isinstance(m, Mesh) for k, m in mesh.items()):
             meshes = dict(mesh)  # names given: no model needed to resolve them
         kept = reuse.cache.get(reuse.key, meshes) if meshes is not None else None
-        if kept is not None and kept.model is not busy:
+        if kept is not None and not any(kept.model is b for b in busy):
             kept.reset()
             reuse.update(kept.model)
             clock["reuse"] = clock.get("reuse", 0.0) + time.perf_counter() - t0
@@ -392,6 +393,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
+    solved = []  # the models of this run's meshes (a kept one is not reused within the run)
     # the kept NLPs are PyNumero's: other solvers write their own files (update still runs)
     keep = solver == "cyipopt" and reuse is not None and reuse.cache is not None
     if keep:
@@ -406,7 +408,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         clock = {}
         t0 = time.perf_counter()
         model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse,
-                                          prev[1] if prev else None, keep)
+                                          solved, keep)
         t_init = time.perf_counter()
         warm = _initialise(model, prev, warm_start, initialize)
         clock["initialize"] = time.perf_counter() - t_init
@@ -421,10 +423,11 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             # IPOPT's warm start can fail where its own start does not (e.g. a
             # singular first KKT factorisation); the primal warm start is kept
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
-            model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, prev[1], keep)
+            model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
             res = _solve(model, solver, opts, scaling, False, kept)
             _add(clock, res.timings)
+        solved.append(model)
         t2 = time.perf_counter()
         errors, templates = _estimate(model, build, res, templates, error_measure, bounds, path_points)
         if keep and templates is not None:

@@ -234,6 +234,9 @@ class Reuse:
     components; only fixed values and bounds differ); ``update(model)``: writes
     this run's data into a discretised model: a fresh one (after the
     transformation) or one kept from an earlier run.
+
+    A kept model is the next run's to overwrite: read what a run returned
+    (``HPResult.model``) before starting another run with the same cache.
     """
 
     cache: ModelCache | None

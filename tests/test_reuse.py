@@ -72,9 +72,16 @@ def test_kept_nlp_solves_new_data_as_a_fresh_build():
             assert min(pyo.value(u) for u in m.u.values()) >= -0.3 - 1e-7
         for t in m.t:
             assert pyo.value(m.x[t]) == pytest.approx(pyo.value(fresh_model.x[t]), abs=1e-7)
-    # the fixed variables are data in the NLP, still fixed in the model
-    assert m.T.fixed and m.x[0.0].fixed and nlp.n_primals() > sum(1 for v in m.component_data_objects(
-        pyo.Var) if not v.fixed and v.parent_component() is not m.dxdt) - 1
+    # the fixed variables are NLP variables of the written file, still fixed in the model, and
+    # held out of what IPOPT solves: it has the size of a fresh build's eliminated NLP
+    from pyomo.common.collections import ComponentSet
+    from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
+
+    from pyomo_ucav.solve import eliminated_nlp
+
+    written = ComponentSet(nlp.variables)
+    assert m.T.fixed and m.x[0.0].fixed and m.T in written and m.x[0.0] in written
+    assert nlp.reduced.n_primals() == eliminated_nlp(PyomoNLP(fresh_model), fresh_model).n_primals()
 
 
 def test_structural_changes_are_refused():

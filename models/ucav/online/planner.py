@@ -218,7 +218,7 @@ class OnlinePlanner:
         # the structure is built once per key; each window writes its data (pyomo_ucav.reuse)
         data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t,
                           track=lambda tt: continuous_guess(plan, tt, t0, t1))
-        key = window_key(wscn, hard, weight, popups, radius, commanded, tracking=True)
+        key = window_key(wscn, hard, weight, popups, radius, commanded)
         build = lambda: build_window_model(  # noqa: E731
             wscn, hard, weight, popups, radius, commanded, w)
         reuse = pyomo_ucav.Reuse(self.models if w.reuse_models else None, key,

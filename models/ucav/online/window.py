@@ -145,17 +145,17 @@ class WindowData:
     track: Callable | None = None
 
 
-def window_key(wscn, hard, weight, popups, radius, commanded, tracking) -> tuple:
+def window_key(wscn, hard, weight, popups, radius, commanded) -> tuple:
     """A hashable name of a window's structure: windows with equal keys build the same components."""
     threats = tuple((th.name, th.type, tuple(th.position_km)) for th in wscn.threats)
     events = tuple((e.vehicle, e.target, tuple(wscn.target(e.target).position_km), e.commanded_time_s)
                    for e in wscn.release_events())
     return (tuple(wscn.vehicle_names), threats, events, bool(hard), float(weight),
             tuple((th.name, tuple(th.position_km)) for th in popups), tuple(sorted(radius)),
-            tuple(commanded), bool(tracking))
+            tuple(commanded))
 
 
-def build_window_model(wscn, hard, weight, popups, radius, commanded, w, tracking=True):
+def build_window_model(wscn, hard, weight, popups, radius, commanded, w):
     """The window problem's structure: `model.build_model` of the window scenario in its window
     form (`model.WindowForm`), plus the window's own constraints and costs (``m.extra_cost``).
 
@@ -165,8 +165,8 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, trackin
     after the window at ``t1 - shift``, ``m.window_reference``), the others cost
     ``weight * ((x(t1) - ref) / scale)^2`` (without ``hard``: position, speed
     and angles do). The delay costs eq (12)'s time weight,
-    ``omega_1 max_k shift_k / T_ref``; ``tracking``: the tracking cost over the
-    window. ``radius`` (its keys): the members and sudden threats with a
+    ``omega_1 max_k shift_k / T_ref``; with ``w.tracking_weight`` > 0 the tracking
+    cost over the window. ``radius`` (its keys): the members and sudden threats with a
     standoff; ``commanded[e]``: release e keeps its commanded time (eq 9).
     """
     # the model's window form: start, initial state and length data, a free end (zones and
@@ -235,7 +235,7 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, trackin
     # tracking: int sum ((x - plan) / scale)^2 dt, the plan (data) at every node of the guessed phases
     total = 0.0
     tracked = [s for s in TRACKING_SCALE if s in m.STATE]
-    if tracking and w.tracking_weight > 0.0:
+    if w.tracking_weight > 0.0:
         m.TRACKED = pyo.Set(initialize=tracked, ordered=True)
         for p in m.P:
             b = m.phase[p]
