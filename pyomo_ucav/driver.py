@@ -297,14 +297,18 @@ def _span(hp, name):
     return (traj.grid.lower, traj.grid.upper) if traj is not None else (0.0, 1.0)
 
 
-def _solve(model, solver, options, scaling, warm, kept=None) -> SolveResult:
+def _solve(model, solver, options, scaling, warm, kept=None, backend="auto",
+           templates=None) -> SolveResult:
     """:func:`pyomo_ucav.solve`; an exception (e.g. an evaluation error at the
     starting point) becomes a failed result so the loop keeps its last solution."""
     t0 = time.perf_counter()
     try:
-        nlp = kept.nlp() if kept is not None else None  # written on first use, then refreshed
+        # built on first use, then refreshed
+        nlp = kept.nlp(templates=templates if backend != "asl" else None) \
+            if kept is not None else None
         setup = time.perf_counter() - t0
-        res = solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp)
+        res = solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp,
+                    backend=backend, templates=templates or None)
         if nlp is not None:
             res.timings["nlp_setup"] = res.timings.get("nlp_setup", 0.0) + setup
         return res
@@ -417,7 +421,10 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         if deadline is not None and solver == "cyipopt":
             left = max(deadline - time.perf_counter(), 0.01)
             opts = {**(opts or {}), "max_wall_time": min(float((opts or {}).get("max_wall_time", left)), left)}
-        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept)
+        if templates is None and solver == "cyipopt" and hp.nlp != "asl":
+            templates = _templates(model, clock)
+        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept,
+                     hp.nlp, templates)
         _add(clock, res.timings)
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
@@ -425,7 +432,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
             model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
-            res = _solve(model, solver, opts, scaling, False, kept)
+            res = _solve(model, solver, opts, scaling, False, kept, hp.nlp, templates)
             _add(clock, res.timings)
         solved.append(model)
         t2 = time.perf_counter()
@@ -484,6 +491,20 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             print("returned mesh iteration %d (select=%r; max error %.3e)"
                   % (selected, hp.select, history[selected].max_error))
     return out
+
+
+def _templates(model, clock):
+    """The model's constraints compiled (:class:`ConstraintTemplates`), once per run, before
+    the first solve: the NLP and every error estimate use them; False if they cannot be."""
+    t0 = time.perf_counter()
+    try:
+        return ConstraintTemplates(model)
+    except NotCompilable as err:
+        logger.info("solve_hp: constraint templates unavailable (%s); NL files and the error "
+                    "estimate's fine copy are used", err)
+        return False
+    finally:
+        clock["templates"] = time.perf_counter() - t0
 
 
 def _estimate(model, build, res, templates, measure, bounds, path_points=0):

@@ -134,10 +134,9 @@ class EliminatedNLP:
         self._P = P_all[:, :nk].tocsr()
         self._PF = P_all[:, nk:].tocsr()
         self._PT = self._P.T.tocsr()
-        body = nlp.evaluate_constraints()[R] if R.size else np.zeros(0)
-        const = body - np.asarray(JR @ x0).ravel()  # c_r(x) = J_r x + const_r
+        self._JR, self._diag = JR, diag
         self._q0 = np.zeros(n)
-        self._q0[E] = (glb[R] - const) / diag
+        self.refresh_offset()
         self.set_fixed(x0[F])
         # the constant maps of the derivatives
         jac = nlp.evaluate_jacobian()
@@ -158,9 +157,25 @@ class EliminatedNLP:
         self._y = np.zeros(m)
         self._z = x0[self._kx].copy()
 
+    def refresh_offset(self):
+        """The constant part of ``q`` from the full NLP's rows as they are now:
+        ``c_r(x) = J_r x + const_r`` (run again when the full NLP's constants change,
+        e.g. the data of a kept :class:`~pyomo_ucav.templatenlp.TemplateNLP`)."""
+        R, E = self._R, self._E
+        if not R.size:
+            return
+        x0 = self._nlp.init_primals().copy()
+        self._nlp.set_primals(x0)
+        body = self._nlp.evaluate_constraints()[R]
+        const = body - np.asarray(self._JR @ x0).ravel()
+        self._q0[E] = (self._nlp.constraints_lb()[R] - const) / self._diag
+        if hasattr(self, "_fixed_values"):
+            self.set_fixed(self._fixed_values)
+
     def set_fixed(self, values):
         """The values of the ``fixed`` variables (in their order, sorted): ``x = P z + q(values)``."""
         values = np.asarray(values, dtype=float)
+        self._fixed_values = values
         self._q = self._q0 + (self._PF @ values if self._F.size else 0.0)
 
     # -- sizes, bounds, start ------------------------------------------------------

@@ -29,6 +29,9 @@ ERROR_MEASURES = ("integrated", "defect")
 #: which variable bounds count as path constraints
 BOUND_MODES = ("states", "all", "none")
 
+#: how cyipopt's NLP is evaluated (:attr:`HPConfig.nlp`; :data:`pyomo_ucav.solve.BACKENDS`)
+NLP_BACKENDS = ("auto", "template", "asl")
+
 #: what an unconverged hp run returns (:attr:`HPConfig.select`)
 SELECTIONS = ("error", "dynamics", "last")
 
@@ -64,6 +67,9 @@ class HPConfig:
         smallest key (a tuple ranks lexicographically; the online windows rank
         first by whether the dynamics error passes their acceptance, then by the
         path error).
+    nlp : how cyipopt's NLP is evaluated, one of :data:`pyomo_ucav.solve.BACKENDS`:
+        ``'auto'`` (from the compiled templates where the model allows it, else an NL
+        file), ``'template'`` or ``'asl'`` (:func:`pyomo_ucav.solve`'s ``backend``).
     """
 
     tol: float = 1e-6
@@ -82,6 +88,7 @@ class HPConfig:
     path_points: int = 0
     refine_options: Mapping[str, Any] = field(default_factory=dict)
     select: str = "error"
+    nlp: str = "auto"
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
@@ -99,7 +106,8 @@ class HPConfig:
         set_("degree_range", (lo, hi))
         for name, allowed in (("strategy", STRATEGIES), ("warm_start", WARM_STARTS),
                               ("error_measure", ERROR_MEASURES), ("bounds", BOUND_MODES),
-                              ("scheme", SCHEMES), ("select", SELECTIONS)):
+                              ("scheme", SCHEMES), ("select", SELECTIONS),
+                              ("nlp", NLP_BACKENDS)):
             if name == "select" and callable(self.select):
                 continue
             if getattr(self, name) not in allowed:

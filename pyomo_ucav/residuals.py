@@ -41,7 +41,8 @@ from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
 from .results import _key, state_keys
-from .transformation import _subsets, collocation_rows, derivative_vars, get_grid, lgr_sets, time_position
+from .transformation import (_subsets, collocation_rows, derivative_vars, get_grid, integrands,
+                             lgr_sets, time_position)
 from .vectorize import NotCompilable, compile_expressions
 from .warmstart import _rows, _split, interpolation_operator
 
@@ -144,6 +145,28 @@ class SetTemplate:
     coefficients: object = field(repr=False)
     coefficient_rows: list = field(default_factory=list)
     derivative_of: dict = field(default_factory=dict)  # ODE row index -> its derivative's slot key
+    integrals: list = field(default_factory=list)  # [(Integral name, index)] over the set
+    _nlp_source: object = field(default=None, repr=False)
+    _nlp: object = field(default=None, repr=False)
+
+    def nlp_functions(self):
+        """``(derivatives, values)``: the rows' bodies, then the integrands of
+        :attr:`integrals`, compiled with their gradients and Hessians
+        (:func:`pyomo_ucav.autodiff.compile_derivatives`) and for values alone
+        (``compile_expressions``); compiled on the first call. New leaves of the
+        integrands become slots. Raises :class:`NotCompilable`."""
+        if self._nlp is None:
+            from .autodiff import compile_derivatives
+
+            exprs, leaf_key, t_rep = self._nlp_source()
+            derivs = compile_derivatives(exprs, leaf_key)
+            for e in range(len(self.rows), len(exprs)):
+                times = {tag[0] for tag in derivs.leaf_times[e]}
+                if times - {t_rep}:
+                    raise NotCompilable("the integrand of %s uses variables at other times"
+                                        % (self.integrals[e - len(self.rows)][0],))
+            self._nlp = (derivs, compile_expressions(exprs, leaf_key))
+        return self._nlp
 
     @property
     def derivative_keys(self) -> set:
@@ -317,9 +340,34 @@ def _build_set(model, ds) -> SetTemplate:
                         None if upper is None else float(upper), ode_of))
     # the ODE rows alone, for d body / d (dx/dt) by central differences
     coefficients = compile_expressions([reps[i][3].body for i in coef_rows], leaf_key)
-    tpl = SetTemplate(ds.name, rows, list(slots), bodies, coefficients, coef_rows, derivative_of)
+    t_rep = _representative_time(grid, breaks)
+    integrals = []
+    for name, rule, loc in integrands(ds):
+        comp = model.find_component(name)
+        integrals.extend((name, rest, rule, loc, comp.parent_block())
+                         for rest in (() if idx is None else _tuple(idx) for idx in comp.keys()))
+
+    def nlp_source():
+        exprs = [cd.body for _, _, _, cd in reps]
+        for _, rest, rule, loc, block in integrals:
+            exprs.append(rule(block, *(rest[:loc] + (t_rep,) + rest[loc:])))
+        return exprs, leaf_key, t_rep
+
+    tpl = SetTemplate(ds.name, rows, slots, bodies, coefficients, coef_rows, derivative_of,
+                      [(name, rest) for name, rest, *_ in integrals], nlp_source)
     _check(model, ds, tpl, reps)
     return tpl
+
+
+def _tuple(idx):
+    return idx if isinstance(idx, tuple) else (idx,)
+
+
+def _representative_time(grid, breaks) -> float:
+    """A collocation time strictly inside an interval (the middle one), else the middle one."""
+    colloc = [float(t) for t in grid.collocation_times()]
+    inner = [t for t in colloc if t not in breaks] or colloc
+    return inner[len(inner) // 2]
 
 
 def _index(rest, loc, t):

@@ -37,10 +37,15 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable, Hashable
 
+import logging
+
 import numpy as np
 from pyomo.core import Constraint, Objective, Param, Var
 
-__all__ = ["ReusableNLP", "ModelCache", "Reuse", "StaleNLP", "mesh_signature"]
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["ReusableNLP", "ReusableTemplateNLP", "ModelCache", "Reuse", "StaleNLP",
+           "mesh_signature"]
 
 
 class StaleNLP(RuntimeError):
@@ -162,6 +167,51 @@ class ReusableNLP:
         return getattr(self.__dict__["_nlp"], name)
 
 
+class ReusableTemplateNLP:
+    """A :class:`~pyomo_ucav.templatenlp.TemplateNLP` of ``model`` kept for solves with
+    other data: no NL file at all. Fixed variables and mutable parameters are its
+    constants, read again (with the bounds and the start) by :meth:`refresh`;
+    ``reduced`` is the :class:`~pyomo_ucav.elimination.EliminatedNLP` IPOPT solves
+    (with ``eliminate``), its offset recomputed from the new constants. What the
+    constants cannot follow (a datum freed, a row deactivated or added) makes
+    :meth:`refresh` assemble the NLP again from the templates (logged; ``rebuilds``
+    counts it): no file is written either way."""
+
+    def __init__(self, model, templates=None, eliminate: bool = True):
+        self.model = model
+        self.eliminate = bool(eliminate)
+        self.rebuilds = 0
+        self._templates = templates
+        self._build()
+
+    def _build(self):
+        from .solve import eliminated_nlp
+        from .templatenlp import TemplateNLP
+
+        self._nlp = TemplateNLP(self.model, self._templates)
+        self._templates = self._nlp.templates
+        reduced = eliminated_nlp(self._nlp, self.model, collocation=self.eliminate)
+        self.reduced = None if reduced is self._nlp else reduced
+        self._fresh = True
+
+    def refresh(self):
+        """The NLP with the model's data, bounds and start now."""
+        if self._fresh:  # just built from the model as it is
+            self._fresh = False
+            return self._nlp
+        why = self._nlp.stale()
+        if why is not None:
+            logger.info("ReusableTemplateNLP of %r: %s; assembled again", self.model.name, why)
+            self.rebuilds += 1
+            self._build()
+            self._fresh = False
+            return self._nlp
+        self._nlp.refresh()
+        if self.reduced is not None:
+            self.reduced.refresh_offset()
+        return self._nlp
+
+
 def mesh_signature(meshes) -> tuple:
     """A hashable form of ``{set name: Mesh}``: names, breakpoints and degrees."""
     return tuple(sorted((name, tuple(float(b) for b in m.breakpoints), tuple(int(d) for d in m.degrees))
@@ -183,9 +233,20 @@ class _Entry:
             if fixed != v.fixed:
                 v.fix() if fixed else v.unfix()
 
-    def nlp(self, eliminate=True) -> ReusableNLP:
+    def nlp(self, eliminate=True, templates=None):
+        """The kept NLP (built on first use): from ``templates`` where the model allows
+        (:class:`ReusableTemplateNLP`), else an NL file written once (:class:`ReusableNLP`)."""
         if self._nlp is None or self._nlp.eliminate != bool(eliminate):
-            self._nlp = ReusableNLP(self.model, eliminate=eliminate)
+            self._nlp = None
+            if templates:
+                from .templatenlp import NotCompilable
+
+                try:
+                    self._nlp = ReusableTemplateNLP(self.model, templates, eliminate)
+                except NotCompilable:
+                    pass
+            if self._nlp is None:
+                self._nlp = ReusableNLP(self.model, eliminate=eliminate)
         return self._nlp  # pyomo_ucav.solve refreshes it from the model
 
 

@@ -33,7 +33,10 @@ from .scaling import apply_scaling
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["solve", "solver_available", "eliminated_nlp", "SETUP_HINT"]
+__all__ = ["solve", "solver_available", "eliminated_nlp", "full_nlp", "BACKENDS", "SETUP_HINT"]
+
+#: how cyipopt's NLP is evaluated (:func:`solve`)
+BACKENDS = ("auto", "template", "asl")
 
 SETUP_HINT = {
     "cyipopt": "run `bash scripts/setup.sh` (installs cyipopt-wheels and builds "
@@ -89,7 +92,8 @@ def _require(name: str):
 
 def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool = False,
           scaling=None, warm_start: bool = False, time_limit: float | None = None,
-          progress=None, eliminate: bool = True, nlp=None) -> SolveResult:
+          progress=None, eliminate: bool = True, nlp=None, backend: str = "auto",
+          templates=None) -> SolveResult:
     """Solve ``model`` and return a :class:`SolveResult`.
 
     Parameters
@@ -115,7 +119,17 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
         written earlier and refreshed (bounds, fixed values, start) from the
         model here: no NL file is written (:mod:`pyomo_ucav.reuse`); its own
         ``eliminate`` setting applies.
+    backend : cyipopt only: how the NLP is evaluated. ``'template'``: assembled from
+        the model's compiled templates (:class:`~pyomo_ucav.templatenlp.TemplateNLP`:
+        no NL file, vectorised exact derivatives); ``'asl'``: PyNumero's
+        ``PyomoNLP`` (an NL file, ASL); ``'auto'`` (default): the templates where
+        the model allows them (:class:`~pyomo_ucav.vectorize.NotCompilable`
+        otherwise, logged), else ASL. Both give the same NLP.
+    templates : :class:`~pyomo_ucav.residuals.ConstraintTemplates` of a model of
+        this structure (any mesh) for the template backend; built here if None.
     """
+    if backend not in BACKENDS:
+        raise ValueError("solve: backend must be one of %s, got %r" % (BACKENDS, backend))
     _require(solver)
     options = dict(options or {})
     if scaling is not None:
@@ -128,7 +142,7 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     timings = {}
     if solver == "cyipopt":
         out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings,
-                             eliminate, nlp)
+                             eliminate, nlp, backend, templates)
     else:
         if nlp is not None:
             raise ValueError("solve: a ReusableNLP (nlp=) needs solver 'cyipopt', not %r" % solver)
@@ -196,9 +210,26 @@ def _sigint_to_flag():
         signal.signal(signal.SIGINT, previous)
 
 
-def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None,
-                   eliminate=True, reusable=None):
+def full_nlp(model, backend="auto", templates=None):
+    """The NLP of ``model`` for cyipopt: a :class:`~pyomo_ucav.templatenlp.TemplateNLP`
+    or PyNumero's ``PyomoNLP`` (see :func:`solve`'s ``backend``)."""
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
+
+    if backend != "asl":
+        from .templatenlp import NotCompilable, TemplateNLP
+
+        try:
+            return TemplateNLP(model, templates if templates else None)
+        except NotCompilable as err:
+            if backend == "template":
+                raise
+            logger.info("solve: the NLP from templates is not available (%s); writing an "
+                        "NL file", err)
+    return PyomoNLP(model)
+
+
+def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None,
+                   eliminate=True, reusable=None, backend="auto", templates=None):
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
     timings = {} if timings is None else timings
@@ -211,7 +242,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
             full = reusable.refresh()
             nlp = reusable.reduced or full  # its own elimination setting
         else:
-            full = PyomoNLP(model)
+            full = full_nlp(model, backend, templates)
             nlp = eliminated_nlp(full, model) if eliminate else full
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
         return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,

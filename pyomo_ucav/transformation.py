@@ -47,12 +47,14 @@ from .mesh import SCHEMES, Grid, Mesh
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["LGRTransformation", "get_grid", "lgr_sets"]
+__all__ = ["LGRTransformation", "get_grid", "lgr_sets", "integrands"]
 
 #: key under which the Grid is stored in ``ContinuousSet.get_discretization_info()``
 GRID_KEY = "ucav_grid"
 #: key of the list of constraint names deactivated at non-collocated times
 DEACTIVATED_KEY = "ucav_deactivated"
+#: key of the list of ``(Integral name, integrand rule, time position)`` of the set
+INTEGRANDS_KEY = "ucav_integrands"
 
 
 def get_grid(ds) -> Grid:
@@ -62,6 +64,12 @@ def get_grid(ds) -> Grid:
         raise DAE_Error(
             "ContinuousSet '%s' was not discretised by pyomo_ucav.lgr" % ds.name)
     return info[GRID_KEY]
+
+
+def integrands(ds):
+    """``[(Integral name, integrand rule, time position)]`` of the Integrals over ``ds``
+    that ``pyomo_ucav.lgr`` replaced by their quadrature (eq 33)."""
+    return list(ds.get_discretization_info().get(INTEGRANDS_KEY, []))
 
 
 def lgr_sets(model):
@@ -256,6 +264,8 @@ class LGRTransformation(Transformation):
                 continue
             times, wts = info[GRID_KEY].quadrature()
             loc = integral.loc
+            # the integrand stays known: the templates of an NLP evaluate it at any time
+            info.setdefault(INTEGRANDS_KEY, []).append((integral.name, rule, loc))
             for idx in list(integral.keys()):
                 rest = () if idx is None else _index_tuple(idx)
                 expr = sum(float(w) * rule(block, *(rest[:loc] + (float(t),) + rest[loc:]))

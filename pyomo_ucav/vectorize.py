@@ -30,7 +30,8 @@ import numpy as np
 from pyomo.core.expr import numeric_expr as ne
 from pyomo.core.expr import relational_expr as rel
 
-__all__ = ["NotCompilable", "CompiledExpressions", "compile_expressions"]
+__all__ = ["NotCompilable", "CompiledExpressions", "compile_expressions", "node_code",
+           "native_code", "NAMESPACE"]
 
 
 class NotCompilable(ValueError):
@@ -107,7 +108,7 @@ def compile_expressions(exprs, leaf_key) -> CompiledExpressions:
             if _memo_hit(node, names):
                 continue
             if not hasattr(node, "is_expression_type"):
-                _native(node)  # numbers are written inline
+                native_code(node)  # numbers are written inline
                 continue
             if not node.is_expression_type():
                 if node.is_variable_type() or (node.is_parameter_type() and node.mutable):
@@ -126,7 +127,7 @@ def compile_expressions(exprs, leaf_key) -> CompiledExpressions:
                 name = refs[0]  # an alias of its body
             else:
                 name = "t%d" % len(lines)
-                lines.append("    %s = %s" % (name, _code(node, refs)))
+                lines.append("    %s = %s" % (name, node_code(node, refs)))
             names[id(node)] = name
             tags[id(node)] = frozenset().union(*(tags.get(id(a), frozenset()) for a in args))
             keep.append(node)
@@ -139,7 +140,7 @@ def compile_expressions(exprs, leaf_key) -> CompiledExpressions:
     head = "    (%s,) = _in" % ", ".join(input_name[k] for k in inputs) if inputs else ""
     source = "def _compiled(_in):\n%s\n%s\n    return [%s]\n" % (
         head, "\n".join(lines), ", ".join(results))
-    namespace = {"np": np, "_div": _div, "_log": _log, "_log10": _log10}
+    namespace = dict(NAMESPACE)
     exec(compile(source, "<pyomo_ucav.vectorize>", "exec"), namespace)
     return CompiledExpressions(inputs, leaf_times, source, len(lines), namespace["_compiled"])
 
@@ -158,24 +159,28 @@ def _log10(x):
     return np.log10(np.where(x > 0, x, np.nan))
 
 
+#: the names the generated code uses besides its inputs
+NAMESPACE = {"np": np, "_div": _div, "_log": _log, "_log10": _log10}
+
+
 def _memo_hit(node, names) -> bool:
     return hasattr(node, "is_expression_type") and id(node) in names
 
 
 def _ref(node, names) -> str:
     if not hasattr(node, "is_expression_type"):
-        return _native(node)
+        return native_code(node)
     return names[id(node)]
 
 
-def _native(number) -> str:
+def native_code(number) -> str:
     """A native number as code (a bool, an int, a float; not a complex)."""
     if isinstance(number, (bool, int, float, np.integer, np.floating)):
         return "(%r)" % float(number)
     raise NotCompilable("constant %r of type %s" % (number, type(number).__name__))
 
 
-def _code(node, a) -> str:
+def node_code(node, a) -> str:
     """The numpy code of one node from the code names of its arguments."""
     if isinstance(node, (ne.SumExpression, ne.LinearExpression)):
         return " + ".join(a) if a else "0.0"

@@ -155,3 +155,52 @@ def test_other_solvers_do_not_take_a_kept_nlp():
     m = discretised()
     with pytest.raises(ValueError, match="cyipopt"):
         pu.solve(m, solver="ripopt", nlp=ReusableNLP(m))
+
+
+# -- the kept NLP from templates (no NL file at all) --------------------------------------------
+def test_kept_template_nlp_solves_new_data_as_a_fresh_build():
+    """Data (the fixed horizon and initial state, a bound) change the constants of the
+    template NLP and the offset of its eliminated form; the solves equal fresh builds'."""
+    from pyomo_ucav.reuse import ReusableTemplateNLP
+
+    m = discretised()
+    nlp = ReusableTemplateNLP(m)
+    first = pu.solve(m, options=TOL, nlp=nlp)
+    assert first.ok and first.objective == pytest.approx(lq_optimum(2.0, C, A), rel=1e-8)
+    for data in ({"T": 1.5, "x0": 0.5}, {"T": 3.0, "x0": -2.0}, {"T": 2.0, "x0": 1.0, "u_min": -0.3}):
+        update(m, **data)
+        kept = pu.solve(m, options=TOL, nlp=nlp)
+        fresh_model = discretised(**data)
+        fresh = pu.solve(fresh_model, options=TOL, backend="asl")
+        assert kept.ok and fresh.ok
+        assert kept.objective == pytest.approx(fresh.objective, rel=1e-9, abs=1e-12)
+        for t in m.t:
+            assert pyo.value(m.x[t]) == pytest.approx(pyo.value(fresh_model.x[t]), abs=1e-7)
+    assert nlp.reduced.n_primals() == first.n_variables
+
+
+def test_kept_template_nlp_follows_structural_changes():
+    """A row deactivated or added, a datum freed: the NLP is assembled again from the
+    templates (no file), with the model's new structure, and solves as a fresh build."""
+    from pyomo_ucav.reuse import ReusableTemplateNLP
+
+    m = discretised()
+    nlp = ReusableTemplateNLP(m)
+    n_rows = nlp.refresh().n_constraints()
+    m.ode[m.t.at(3)].deactivate()
+    assert nlp.refresh().n_constraints() == n_rows - 1 and nlp.rebuilds == 1
+    m.ode[m.t.at(3)].activate()
+    m.T.unfix()
+    m.T.setlb(0.5)
+    m.T.setub(3.0)
+    kept = pu.solve(m, options=TOL, nlp=nlp)
+    fresh_model = discretised()
+    fresh_model.T.unfix()
+    fresh_model.T.setlb(0.5)
+    fresh_model.T.setub(3.0)
+    fresh = pu.solve(fresh_model, options=TOL, backend="asl")
+    assert nlp.rebuilds == 2 and kept.ok and fresh.ok
+    assert kept.objective == pytest.approx(fresh.objective, rel=1e-9)
+    assert pyo.value(m.T) == pytest.approx(pyo.value(fresh_model.T), rel=1e-7)
+    nlp.refresh()
+    assert nlp.rebuilds == 2  # nothing changed since

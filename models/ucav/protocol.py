@@ -31,7 +31,8 @@ def plan_spec(scenario, escort=None):
         config=HPConfig(tol=scenario.mesh.tol, degree_range=tuple(scenario.mesh.node_range),
                         strategy="curvature", max_iterations=scenario.mesh.max_refinements,
                         solver=scenario.solver.name, options=dict(scenario.solver.options),
-                        scheme="LGR", warm_options=dict(scenario.solver.warm_options)))
+                        scheme="LGR", warm_options=dict(scenario.solver.warm_options),
+                        nlp=scenario.solver.nlp))
 
 
 def report(hp_result, scenario, out_dir):

@@ -257,6 +257,9 @@ class Solver(_Section):
     options: dict[str, float | int | str] = {}
     # replace ``options``' entries on the warm-started meshes of an hp run (solve_hp warm_options)
     warm_options: dict[str, float | int | str] = {}
+    # how cyipopt's NLP is evaluated (pyomo_ucav.HPConfig.nlp): from the compiled templates,
+    # an NL file through ASL, or "auto" (the templates where the model allows them)
+    nlp: Literal["auto", "template", "asl"] = "auto"
 
 
 class AllocationSection(_Section):

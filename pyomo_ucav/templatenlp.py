@@ -1,0 +1,711 @@
+"""The NLP of a discretised model assembled from compiled templates: no NL file.
+
+PyNumero's ``PyomoNLP`` writes the discretised model as an NL file and lets
+ASL evaluate it: every constraint at every node is written, read and
+evaluated as its own expression. But the rows of an LGR transcription are a
+handful of *templates* repeated over the nodes (paper eqs 29-31: the ODE
+right-hand sides and path constraints at every collocation point), plus
+linear collocation rows and a few boundary rows. :class:`TemplateNLP` builds
+the same NLP from them:
+
+* every row indexed by an LGR set that :class:`~pyomo_ucav.residuals.ConstraintTemplates`
+  compiled (eqs 30-31 at the collocation points, and wherever else the row
+  exists) is evaluated at all nodes of its set in one vectorised call, with
+  its exact gradient and Hessian (:mod:`pyomo_ucav.autodiff`); the templates
+  are compiled once per model structure and serve every mesh;
+* every Integral over an LGR set (eq 33) is the quadrature of its integrand
+  template, ``I = sum_p w_p phi(t_p)``; the objective and the other rows may
+  use an integral linearly (a weighted sum of terms, as eq 12 is);
+* a row whose body is a ``LinearExpression`` (the collocation rows of eq 29
+  that ``pyomo_ucav.lgr`` writes, and any other) is read as its coefficients;
+* the rest (boundary conditions, links between phases, the objective) is
+  compiled with derivatives for this model, as scalars.
+
+The variables and rows are those ``PyomoNLP`` would have (the active rows,
+the unfixed variables they use; fixed variables and mutable parameters are
+data), in another order; the object implements the part of PyNumero's NLP
+interface that ``CyIpoptNLP``, :class:`~pyomo_ucav.elimination.EliminatedNLP`
+and :func:`pyomo_ucav.solve.solve` use, and :meth:`refresh` re-reads the
+data, bounds and start point from the model for another solve.
+
+Assumptions, checked on the mesh (a failure raises :class:`NotCompilable`
+and :func:`pyomo_ucav.solve.solve` falls back to ``PyomoNLP``): a template
+row is the same function of the variables at ``t`` at every ``t`` where it
+exists (checked against Pyomo's own value and variables at the first and last
+node of every row, and by the templates at three more times); each integral's
+quadrature equals Pyomo's value of it; the objective and the scalar rows are
+linear in the integrals; the variables are continuous.
+"""
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from pyomo.core import Constraint, Objective, maximize, value
+from pyomo.core.expr.numeric_expr import LinearExpression
+from pyomo.core.expr.visitor import identify_variables
+
+from .autodiff import compile_derivatives
+from .residuals import ConstraintTemplates, NotCompilable, _index, _split
+from .transformation import get_grid, lgr_sets, time_position
+
+logger = logging.getLogger("pyomo_ucav")
+
+__all__ = ["TemplateNLP", "NotCompilable"]
+
+#: relative agreement between a template and Pyomo at the nodes checked (module doc)
+CHECK_RTOL = 1e-8
+#: nodes of every row where its template is checked against Pyomo: the first, the last
+#: and evenly spread ones between
+CHECK_NODES = 5
+#: multiplier kinds of a Hessian entry: a row's, the objective factor's, an integral's
+_ROW, _OBJECTIVE, _INTEGRAL = 0, 1, 2
+
+
+def _cat(arrays):
+    return np.concatenate(arrays).astype(np.int64) if arrays else np.zeros(0, np.int64)
+
+
+def _component_data(model, name, rest):
+    comp = model.find_component(name)
+    return comp[rest[0] if len(rest) == 1 else rest] if rest else comp
+
+
+class _Data:
+    """Where the inputs of a compiled function come from: a column of x, or a constant.
+
+    ``cols`` (n_in, n_pt) int, -1 for a constant; ``objs`` the same shape of the Pyomo
+    objects (None where there is none), read by :meth:`read` into ``const``.
+    """
+
+    def __init__(self, objs):
+        self.objs = objs
+        self.cols = np.full(objs.shape, -1, dtype=np.int64)
+        self.const = np.full(objs.shape, np.nan)
+
+    def read(self):
+        """Constants from the objects: values of fixed variables and parameters."""
+        flat, out = self.objs.ravel(), self.const.ravel()
+        for k in np.flatnonzero(self.cols.ravel() < 0):
+            o = flat[k]
+            if o is not None:
+                v = o.value
+                out[k] = np.nan if v is None else float(v)
+        self._mask = self.cols >= 0
+
+    def inputs(self, x):
+        v = self.const.copy()
+        v[self._mask] = x[self.cols[self._mask]]
+        return v
+
+
+class TemplateNLP:
+    """The NLP of ``model`` (discretised by ``pyomo_ucav.lgr``) from ``templates``.
+
+    Parameters
+    ----------
+    model : the discretised model, initialised.
+    templates : :class:`~pyomo_ucav.residuals.ConstraintTemplates` of a model of the
+        same structure (any mesh); built from ``model`` if None.
+    """
+
+    def __init__(self, model, templates: ConstraintTemplates | None = None):
+        t0 = time.perf_counter()
+        self.model = model
+        self.templates = ConstraintTemplates(model) if templates is None else templates
+        objs = list(model.component_data_objects(Objective, active=True))
+        if len(objs) != 1:
+            raise NotCompilable("TemplateNLP needs exactly one active objective, found %d"
+                                % len(objs))
+        self._objective = objs[0]
+        self._sign = -1.0 if self._objective.sense == maximize else 1.0
+        self._vars, self._col = [], {}
+        self._cons, self._row = [], {}
+        self._glb, self._gub = [], []
+        # Jacobian entries: row, column, and where the value is in the stacked outputs
+        self._jr, self._jc, self._js = [], [], []
+        # Hessian entries: lower-triangle row and column, output, multiplier kind and
+        # index (a row, OBJECTIVE, or an integral), weight
+        self._hr, self._hc, self._hs, self._hk, self._hm, self._hw = [], [], [], [], [], []
+        self._objgrad = []            # (column, output) of the objective's direct gradient
+        self._data_vars = {}          # the fixed variables the NLP reads as constants
+        self._src_offset = 0          # where the next part's outputs start
+        self._n_integrals = 0
+        covered = set()
+        self._sets = [self._set_part(model, ds, covered) for ds in lgr_sets(model)]
+        self._linear = self._linear_part(model, covered)
+        self._scalar = self._scalar_part(model, covered)
+        self._finish()
+        self.build_time = time.perf_counter() - t0
+        logger.debug("TemplateNLP: %d x %d in %.3f s", self.n_primals(), self.n_constraints(),
+                     self.build_time)
+
+    # -- numbering ---------------------------------------------------------------------
+    def _column(self, var) -> int:
+        key = id(var)
+        col = self._col.get(key)
+        if col is None:
+            if not var.is_continuous():
+                raise NotCompilable("variable %s is not continuous" % var.name)
+            col = self._col[key] = len(self._vars)
+            self._vars.append(var)
+        return col
+
+    def _add_rows(self, cds):
+        base = len(self._cons)
+        for cd in cds:
+            self._row[id(cd)] = len(self._cons)
+            self._cons.append(cd)
+            lb, ub = cd.lb, cd.ub
+            self._glb.append(-np.inf if lb is None else float(lb))
+            self._gub.append(np.inf if ub is None else float(ub))
+        return base
+
+    # -- the rows of one LGR set ---------------------------------------------------------
+    def _set_part(self, model, ds, covered):
+        tpl = self.templates.sets.get(ds.name)
+        if tpl is None:
+            raise NotCompilable("no templates for set %s" % ds.name)
+        derivs, values = tpl.nlp_functions()
+        grid = get_grid(ds)
+        pts = [float(p) for p in grid.points]
+        P = len(pts)
+        slots = {s.key: s for s in tpl.slots}
+        # the object of every input at every node
+        objs = np.empty((len(derivs.inputs), P), dtype=object)
+        for i, key in enumerate(derivs.inputs):
+            s = slots[key]
+            if s.kind == "scalar":
+                comp = model.find_component(key)
+                if comp is None:
+                    raise NotCompilable("the model has no component %r" % key)
+                objs[i, :] = comp
+                continue
+            comp = model.find_component(s.component)
+            loc = time_position(comp, ds)
+            for p, t in enumerate(pts):
+                idx = _index(s.rest, loc, t)
+                objs[i, p] = comp[idx] if idx in comp else None
+        data = _Data(objs)
+        # the rows that exist at each node
+        nrow = len(tpl.rows)
+        exists = np.zeros((nrow, P), bool)
+        row_cds = [[None] * P for _ in range(nrow)]
+        column = {t: p for p, t in enumerate(pts)}
+        by_comp = {}
+        for r, row in enumerate(tpl.rows):
+            by_comp.setdefault(row.component, []).append(r)
+        for name, rs in by_comp.items():
+            con = model.find_component(name)
+            if con is None:
+                raise NotCompilable("the model has no constraint %r" % name)
+            loc = time_position(con, ds)
+            want = {tpl.rows[r].rest: r for r in rs}
+            for idx, cd in con.items():
+                rest, t = _split(idx, loc)
+                r = want.get(rest)
+                p = column.get(t)
+                if r is None or p is None or not cd.active:
+                    continue
+                exists[r, p] = True
+                row_cds[r][p] = cd
+        # which inputs are used where: by rows that exist there, by the integrands' nodes
+        times_q, weights = grid.quadrature()
+        wq = np.zeros(P)
+        for t, wt in zip(times_q, weights):
+            wq[column[float(t)]] += float(wt)
+        used = np.zeros(objs.shape, bool)
+        is_series = np.array([slots[k].kind != "scalar" for k in derivs.inputs])
+        n_int = len(tpl.integrals)
+        for e in range(nrow + n_int):
+            on = exists[e] if e < nrow else wq != 0
+            if not on.any():
+                continue
+            dep = np.array(derivs.depends[e], dtype=np.int64)
+            if dep.size:
+                ser = dep[is_series[dep]]
+                used[np.ix_(ser, np.flatnonzero(on))] = True
+                used[dep[~is_series[dep]], 0] = True
+        for i, p in zip(*np.nonzero(used)):
+            o = objs[i, p]
+            if o is None:
+                raise NotCompilable("%s has no variable at t = %r" % (derivs.inputs[i], pts[p]))
+            if o.is_variable_type():
+                if o.fixed:
+                    self._data_vars[id(o)] = o
+                else:
+                    data.cols[i, p] = self._column(o)
+        for i in np.flatnonzero(~is_series):  # a scalar: its column at every node
+            data.cols[i, :] = data.cols[i, 0]
+        data.read()
+        # rows: numbering, bounds, and their Jacobian and Hessian entries
+        rows_of = np.full((nrow, P), -1, dtype=np.int64)
+        for r in range(nrow):
+            ps = np.flatnonzero(exists[r])
+            if not ps.size:
+                continue
+            cds = [row_cds[r][p] for p in ps]
+            covered.update(id(cd) for cd in cds)
+            base = self._add_rows(cds)
+            rows_of[r, ps] = base + np.arange(ps.size)
+        part = {"ds": ds, "tpl": tpl, "derivs": derivs, "values": values, "data": data,
+                "P": P, "exists": exists, "rows_of": rows_of, "wq": wq, "pts": pts,
+                "quad": np.flatnonzero(wq != 0),
+                "row_cds": row_cds}
+        self._template_entries(part)
+        self._check_set(part)
+        return part
+
+    def _template_entries(self, part):
+        derivs, data, P = part["derivs"], part["data"], part["P"]
+        exists, rows_of, nrow = part["exists"], part["rows_of"], len(part["tpl"].rows)
+        src0 = self._src_offset  # this part's outputs (n_out, P) start here, row-major
+        cols = data.cols
+        for r in range(nrow):
+            ps = np.flatnonzero(exists[r])
+            if not ps.size:
+                continue
+            rr = rows_of[r, ps]
+            for i, o in derivs.gradients[r]:
+                c = cols[i, ps]
+                k = c >= 0
+                self._jr.append(rr[k])
+                self._jc.append(c[k])
+                self._js.append(src0 + o * P + ps[k])
+            for i, j, o in derivs.hessians[r]:
+                self._hess_entries(cols[i, ps], cols[j, ps], i != j, src0 + o * P + ps,
+                                   _ROW, rr)
+        # the integrals: the pattern of their gradients, their Hessians times their multiplier
+        wq = part["wq"]
+        on = np.flatnonzero(wq != 0)
+        part["integral_grads"] = []
+        for n in range(len(part["tpl"].integrals)):
+            e = nrow + n
+            g_cols, g_src, g_w = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)], [np.zeros(0)]
+            for i, o in derivs.gradients[e]:
+                c = cols[i, on]
+                k = c >= 0
+                g_cols.append(c[k])
+                g_src.append(src0 + o * P + on[k])
+                g_w.append(wq[on[k]])
+            ucols, inv = np.unique(np.concatenate(g_cols), return_inverse=True)
+            part["integral_grads"].append((ucols, inv, np.concatenate(g_src), np.concatenate(g_w)))
+            number = np.full(on.size, self._n_integrals + n)
+            for i, j, o in derivs.hessians[e]:
+                self._hess_entries(cols[i, on], cols[j, on], i != j, src0 + o * P + on,
+                                   _INTEGRAL, number, weight=wq[on])
+        self._n_integrals += len(part["tpl"].integrals)
+        self._src_offset += derivs.n_outputs * P
+
+    def _hess_entries(self, ca, cb, distinct, src, kind, index, weight=None):
+        """Lower-triangle Hessian entries ``(max, min)`` of columns ``ca``, ``cb`` with
+        multiplier ``kind``/``index`` (arrays over the entries) and ``weight``."""
+        k = (ca >= 0) & (cb >= 0)
+        ca, cb = ca[k], cb[k]
+        w = np.ones(ca.size) if weight is None else np.asarray(weight, float)[k]
+        if distinct:
+            w = np.where(ca == cb, 2.0 * w, w)  # two inputs, one variable: H_ab + H_ba
+        self._hr.append(np.maximum(ca, cb))
+        self._hc.append(np.minimum(ca, cb))
+        self._hs.append(np.asarray(src)[k])
+        self._hk.append(np.full(ca.size, kind, dtype=np.int8))
+        self._hm.append(np.asarray(index, dtype=np.int64)[k])
+        self._hw.append(w)
+
+    def _check_set(self, part):
+        """Template against Pyomo at :data:`CHECK_NODES` nodes of every row (values and
+        variables), and the integrals' quadrature against Pyomo's value (module doc).
+
+        Both sides are evaluated at the start point, where a variable without a value
+        counts as 0 (as in the NLP's start): set so for the check, then unset again."""
+        derivs, values, data = part["derivs"], part["values"], part["data"]
+        tpl = part["tpl"]
+        unset = [v for v in self._vars if v.value is None]
+        for v in unset:
+            v.set_value(0.0, skip_validation=True)
+        try:
+            inputs = data.inputs(self._start_values())
+            out = values([inputs[derivs.inputs.index(k)] for k in values.inputs])
+            for r in range(len(tpl.rows)):
+                ps = np.flatnonzero(part["exists"][r])
+                picks = sorted({int(ps[k]) for k in np.linspace(0, ps.size - 1, CHECK_NODES)
+                                .round().astype(int)}) if ps.size else []
+                for p in picks:
+                    cd = part["row_cds"][r][p]
+                    mine = {id(o) for o in data.objs[derivs.depends[r], p]
+                            if o is not None and o.is_variable_type()}
+                    theirs = {id(v) for v in identify_variables(cd.body, include_fixed=True)}
+                    if mine != theirs:
+                        raise NotCompilable("%s uses other variables than its template" % cd.name)
+                    try:
+                        ref = float(value(cd.body, exception=True))
+                    except (ArithmeticError, ValueError, TypeError):
+                        ref = float("nan")  # not evaluable there: the template must agree
+                    got = float(out[r][p])
+                    if not (np.isnan(ref) and not np.isfinite(got)) and not np.isclose(
+                            got, ref, rtol=CHECK_RTOL, atol=CHECK_RTOL):
+                        raise NotCompilable("%s: the template gives %r, Pyomo %r (an explicit "
+                                            "time dependence?)" % (cd.name, got, ref))
+            q, wq = part["quad"], part["wq"]
+            for n, (name, rest) in enumerate(tpl.integrals):
+                obj = _component_data(self.model, name, rest)
+                try:
+                    ref = float(value(obj, exception=True))
+                except (ArithmeticError, ValueError, TypeError):
+                    ref = float("nan")
+                got = float(np.dot(wq[q], out[len(tpl.rows) + n][q]))
+                if not (np.isnan(ref) and not np.isfinite(got)) and not np.isclose(
+                        got, ref, rtol=CHECK_RTOL, atol=CHECK_RTOL):
+                    raise NotCompilable("integral %s: quadrature of its template %r, Pyomo %r"
+                                        % (obj.name, got, ref))
+        finally:
+            for v in unset:
+                v.set_value(None, skip_validation=True)
+
+    # -- linear rows ------------------------------------------------------------------------
+    def _linear_part(self, model, covered):
+        cds = [cd for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
+               if id(cd) not in covered and type(cd.body) is LinearExpression]
+        base = self._add_rows(cds)
+        rows, cols, coefs = [], [], []
+        for n, cd in enumerate(cds):
+            covered.add(id(cd))
+            body = cd.body
+            for c, v in zip(body.linear_coefs, body.linear_vars):
+                if v.fixed:
+                    self._data_vars[id(v)] = v
+                else:
+                    rows.append(n)
+                    cols.append(self._column(v))
+                    coefs.append(float(value(c)))
+        return {"cds": cds, "rows": np.arange(base, base + len(cds), dtype=np.int64),
+                "jac": (np.array(rows, np.int64), np.array(cols, np.int64), np.array(coefs))}
+
+    def _linear_constants(self):
+        """Per linear row, its constant plus the terms of its fixed variables."""
+        const = np.zeros(len(self._linear["cds"]))
+        for n, cd in enumerate(self._linear["cds"]):
+            body = cd.body
+            c = float(value(body.constant))
+            for coef, v in zip(body.linear_coefs, body.linear_vars):
+                if v.fixed:
+                    c += float(value(coef)) * float(v.value)
+            const[n] = c
+        return const
+
+    # -- everything else: the objective and the scalar rows ------------------------------
+    def _scalar_part(self, model, covered):
+        cds = [cd for cd in model.component_data_objects(Constraint, active=True,
+                                                         descend_into=True)
+               if id(cd) not in covered]
+        integrals, n = {}, 0
+        for part in self._sets:
+            for name, rest in part["tpl"].integrals:
+                integrals[id(_component_data(model, name, rest))] = ("integral", n)
+                n += 1
+        leaves = {}
+
+        def leaf_key(leaf):
+            leaves[id(leaf)] = leaf
+            return id(leaf), None
+
+        exprs = [self._objective.expr] + [cd.body for cd in cds]
+        derivs = compile_derivatives(exprs, leaf_key, extra_leaves=integrals)
+        base = self._add_rows(cds)
+        covered.update(id(cd) for cd in cds)
+        n_in = len(derivs.inputs)
+        objs = np.empty((n_in, 1), dtype=object)
+        integral_of = np.full(n_in, -1, dtype=np.int64)
+        for i, key in enumerate(derivs.inputs):
+            if isinstance(key, tuple):
+                integral_of[i] = key[1]
+            else:
+                objs[i, 0] = leaves[key]
+        data = _Data(objs)
+        for i in range(n_in):
+            o = objs[i, 0]
+            if o is not None and o.is_variable_type():
+                if o.fixed:
+                    self._data_vars[id(o)] = o
+                else:
+                    data.cols[i, 0] = self._column(o)
+        src0 = self._src_offset
+        coef = []  # (integral number, output of d objective / d I)
+        for e in range(len(exprs)):
+            row = base + e - 1
+            for i, o in derivs.gradients[e]:
+                if integral_of[i] >= 0:
+                    if e > 0:
+                        raise NotCompilable("row %s uses an integral" % cds[e - 1].name)
+                    coef.append((int(integral_of[i]), src0 + o))
+                    continue
+                c = data.cols[i, 0]
+                if c < 0:
+                    continue
+                if e == 0:
+                    self._objgrad.append((c, src0 + o))
+                else:
+                    self._jr.append(np.array([row]))
+                    self._jc.append(np.array([c]))
+                    self._js.append(np.array([src0 + o]))
+            for i, j, o in derivs.hessians[e]:
+                if integral_of[i] >= 0 or integral_of[j] >= 0:
+                    raise NotCompilable("the objective is not linear in the integrals")
+                self._hess_entries(data.cols[i, :1], data.cols[j, :1], i != j,
+                                   np.array([src0 + o]), _OBJECTIVE if e == 0 else _ROW,
+                                   np.array([row]))
+        self._src_offset += derivs.n_outputs
+        return {"derivs": derivs, "data": data, "coef": coef, "integral_of": integral_of,
+                "rows": np.arange(base, base + len(cds), dtype=np.int64)}
+
+    # -- the fixed structure -----------------------------------------------------------------
+    def _finish(self):
+        n, m = len(self._vars), len(self._cons)
+        self._n, self._m = n, m
+        nn = max(n, 1)
+        self._glb, self._gub = np.array(self._glb, float), np.array(self._gub, float)
+        lin_r, lin_c, lin_v = self._linear["jac"]
+        jr = np.concatenate([_cat(self._jr), self._linear["rows"][lin_r]])
+        jc = np.concatenate([_cat(self._jc), lin_c])
+        self._jsrc = _cat(self._js)
+        self._lin_jac = lin_v
+        keys, self._jtarget = np.unique(jr * nn + jc, return_inverse=True)
+        self._jac = sp.coo_matrix((np.zeros(keys.size), (keys // nn, keys % nn)), shape=(m, n))
+        hr, hc = _cat(self._hr), _cat(self._hc)
+        self._hsrc, self._hidx = _cat(self._hs), _cat(self._hm)
+        self._hkind = np.concatenate(self._hk) if self._hk else np.zeros(0, np.int8)
+        self._hweight = np.concatenate(self._hw) if self._hw else np.zeros(0)
+        keys, self._htarget = np.unique(hr * nn + hc, return_inverse=True)
+        lr, lc = keys // nn, keys % nn
+        self._hlow = keys.size
+        self._hoff = np.flatnonzero(lr != lc)
+        self._hess = sp.coo_matrix(
+            (np.zeros(keys.size + self._hoff.size),
+             (np.concatenate([lr, lc[self._hoff]]), np.concatenate([lc, lr[self._hoff]]))),
+            shape=(n, n))
+        og = np.array(self._objgrad, dtype=np.int64).reshape(-1, 2)
+        self._og_cols, self._og_src = og[:, 0], og[:, 1]
+        self._int_grads = [g for part in self._sets for g in part["integral_grads"]]
+        self._y = np.zeros(m)
+        self._sigma = 1.0
+        self.refresh()
+
+    # -- data from the model ---------------------------------------------------------------
+    def stale(self) -> str | None:
+        """Why this NLP no longer fits its model (None if it does): a variable fixed or
+        freed since the build, a row deactivated or added, the objective changed."""
+        if any(v.fixed for v in self._vars):
+            return "a variable of the NLP was fixed after the build"
+        if any(not v.fixed for v in self._data_vars.values()):
+            return "a datum (fixed variable) was freed after the build"
+        if not self._objective.active or any(not c.active for c in self._cons):
+            return "a row or the objective was deactivated after the build"
+        n = sum(1 for _ in self.model.component_data_objects(Constraint, active=True,
+                                                             descend_into=True))
+        if n != self._m:
+            return "the model has %d active rows, its NLP %d" % (n, self._m)
+        return None
+
+    def _start_values(self):
+        return np.array([0.0 if v.value is None else float(v.value) for v in self._vars])
+
+    def refresh(self):
+        """Data (fixed variables, parameters), bounds and the start point read from the
+        model again: this NLP for the model as it is now. Its structure (which
+        variables are fixed, which rows are active) must not have changed."""
+        for part in self._sets:
+            part["data"].read()
+        self._scalar["data"].read()
+        self._lin_const = self._linear_constants()
+        self._xl = np.array([-np.inf if v.lb is None else float(v.lb) for v in self._vars])
+        self._xu = np.array([np.inf if v.ub is None else float(v.ub) for v in self._vars])
+        self._x0 = self._start_values()
+        self._x = self._x0.copy()
+        self._cache = {}
+
+    # -- evaluation ----------------------------------------------------------------------------
+    def _evaluate(self, derivatives: bool):
+        """Values (``g``, ``f``, integrals ``I``) and, with ``derivatives``, the stacked
+        outputs ``src`` of every compiled function at the current point (cached)."""
+        key = "d" if derivatives else "v"
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        x = self._x
+        chunks, set_vals, integrals = [], [], []
+        for part in self._sets:
+            derivs, values, data = part["derivs"], part["values"], part["data"]
+            inputs = data.inputs(x)
+            if derivatives:
+                out = part.get("out")
+                if out is None:
+                    out = part["out"] = np.empty((derivs.n_outputs, part["P"]))
+                derivs.into(list(inputs), out)
+                chunks.append(out.ravel())
+                vals = out[derivs.values]
+            else:
+                pos = part.get("value_pos")
+                if pos is None:
+                    pos = part["value_pos"] = [derivs.inputs.index(k) for k in values.inputs]
+                vals = np.stack(values([inputs[i] for i in pos])) if pos else \
+                    np.zeros((len(derivs.values), part["P"]))
+            set_vals.append(vals)
+            nrow = len(part["tpl"].rows)
+            q = part["quad"]
+            integrals.append(vals[nrow:, q] @ part["wq"][q])
+        I = np.concatenate(integrals) if integrals else np.zeros(0)
+        sc = self._scalar
+        s_in = sc["data"].inputs(x)[:, 0]
+        k = sc["integral_of"] >= 0
+        s_in[k] = I[sc["integral_of"][k]]
+        s_out = np.array([float(o) for o in sc["derivs"](list(s_in))]) if s_in.size else \
+            np.array([float(o) for o in sc["derivs"]([])])
+        g = np.empty(self._m)
+        for part, vals in zip(self._sets, set_vals):
+            ro = part["rows_of"]
+            on = ro >= 0
+            g[ro[on]] = vals[:ro.shape[0]][on]
+        lin = self._linear
+        if lin["rows"].size:
+            r, c, v = lin["jac"]
+            g[lin["rows"]] = np.bincount(r, weights=v * x[c], minlength=lin["rows"].size) \
+                .astype(float) + self._lin_const
+        dv = sc["derivs"].values
+        g[sc["rows"]] = s_out[dv[1:]]
+        res = {"g": g, "f": self._sign * s_out[dv[0]], "I": I}
+        if derivatives:
+            res["src"] = np.concatenate(chunks + [s_out])
+            self._cache["v"] = res
+        self._cache[key] = res
+        return res
+
+    def _checked(self, arr, what):
+        if not np.all(np.isfinite(arr)):
+            from pyomo.contrib.pynumero.exceptions import PyNumeroEvaluationError
+            raise PyNumeroEvaluationError("TemplateNLP: %s not finite at the point" % what)
+        return arr
+
+    # -- the PyNumero NLP interface ------------------------------------------------------------
+    def n_primals(self):
+        return self._n
+
+    def n_constraints(self):
+        return self._m
+
+    def init_primals(self):
+        return self._x0.copy()
+
+    def init_duals(self):
+        return np.zeros(self._m)
+
+    def primals_lb(self):
+        return self._xl.copy()
+
+    def primals_ub(self):
+        return self._xu.copy()
+
+    def constraints_lb(self):
+        return self._glb.copy()
+
+    def constraints_ub(self):
+        return self._gub.copy()
+
+    def get_obj_scaling(self):
+        sf = self.model.component("scaling_factor")
+        return None if sf is None else sf.get(self._objective, 1.0)
+
+    def get_primals_scaling(self):
+        sf = self.model.component("scaling_factor")
+        return None if sf is None else np.array([sf.get(v, 1.0) for v in self._vars])
+
+    def get_constraints_scaling(self):
+        sf = self.model.component("scaling_factor")
+        return None if sf is None else np.array([sf.get(c, 1.0) for c in self._cons])
+
+    def set_primals(self, x):
+        x = np.asarray(x, dtype=float)
+        if not np.array_equal(x, self._x):
+            self._x = x.copy()
+            self._cache = {}
+
+    def get_primals(self):
+        return self._x.copy()
+
+    def set_duals(self, y):
+        self._y = np.asarray(y, dtype=float).copy()
+
+    def set_obj_factor(self, factor):
+        self._sigma = float(factor)
+
+    def evaluate_objective(self):
+        return float(self._checked(np.array([self._evaluate(False)["f"]]), "the objective")[0])
+
+    def evaluate_constraints(self, out=None):
+        g = self._checked(self._evaluate(False)["g"], "the constraints")
+        if out is not None:
+            out[:] = g
+            return out
+        return g.copy()
+
+    def evaluate_grad_objective(self, out=None):
+        src = self._evaluate(True)["src"]
+        grad = np.bincount(self._og_cols, weights=src[self._og_src], minlength=self._n).astype(float)
+        for n, o in self._scalar["coef"]:
+            ucols, inv, isrc, w = self._int_grads[n]
+            grad[ucols] += src[o] * np.bincount(inv, weights=w * src[isrc], minlength=ucols.size)
+        grad = self._checked(self._sign * grad, "the objective gradient")
+        if out is not None:
+            out[:] = grad
+            return out
+        return grad
+
+    def evaluate_jacobian(self, out=None):
+        src = self._evaluate(True)["src"]
+        raw = np.concatenate([src[self._jsrc], self._lin_jac])
+        data = self._checked(np.bincount(self._jtarget, weights=raw, minlength=self._jac.nnz)
+                             .astype(float), "the Jacobian")
+        if out is not None:
+            out.data = data
+            return out
+        jac = self._jac.copy()
+        jac.data = data
+        return jac
+
+    def evaluate_hessian_lag(self, out=None):
+        src = self._evaluate(True)["src"]
+        obj = self._sigma * self._sign
+        mu = np.zeros(max(self._n_integrals, 1))  # d L / d I_n
+        for n, o in self._scalar["coef"]:
+            mu[n] += obj * src[o]
+        y = np.concatenate([self._y, [0.0]])  # (a row index is never the padding)
+        mult = np.select([self._hkind == _ROW, self._hkind == _INTEGRAL],
+                         [y[np.where(self._hkind == _ROW, self._hidx, -1)],
+                          mu[np.where(self._hkind == _INTEGRAL, self._hidx, 0)]], obj)
+        low = np.bincount(self._htarget, weights=mult * self._hweight * src[self._hsrc],
+                          minlength=self._hlow).astype(float)
+        data = np.concatenate([low, low[self._hoff]])
+        data = self._checked(data, "the Hessian")
+        if out is not None:
+            out.data = data
+            return out
+        hess = self._hess.copy()
+        hess.data = data
+        return hess
+
+    # -- Pyomo side ---------------------------------------------------------------------
+    def get_pyomo_variables(self):
+        return list(self._vars)
+
+    def get_pyomo_constraints(self):
+        return list(self._cons)
+
+    def get_pyomo_objective(self):
+        return self._objective
+
+    def get_primal_indices(self, variables):
+        return [self._col[id(v)] for v in variables]
+
+    def get_constraint_indices(self, constraints):
+        return [self._row[id(c)] for c in constraints]

@@ -1,0 +1,222 @@
+"""TemplateNLP: the NLP from compiled templates is PyNumero's NLP, without an NL file.
+
+Checked against ``PyomoNLP`` (ASL) on the same model at a perturbed point with
+random multipliers: the same variables and rows, the same constraint values,
+objective, gradient, Jacobian and Lagrangian Hessian (to rounding). The
+derivatives of :mod:`pyomo_ucav.autodiff` are checked against Pyomo's own
+reverse-mode gradient and central differences of it. Solving through either
+backend gives the same optimum; a model the templates cannot serve falls back
+to ASL (``backend='auto'``) or is refused (``'template'``); new data are read
+by ``refresh``.
+"""
+import numpy as np
+import pyomo.dae as dae
+import pyomo.environ as pe
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import pyomo_ucav as pu
+from pyomo_ucav.autodiff import compile_derivatives
+from pyomo_ucav.templatenlp import NotCompilable, TemplateNLP
+
+from .conftest import requires_cyipopt
+from .hp_problems import bryson_denham_indexed
+from .test_elimination import free_time
+
+
+# -- autodiff -----------------------------------------------------------------------------------
+def _expressions(m):
+    m.e = pe.Expression(expr=pe.sin(m.x * m.y) + m.x ** 3)  # a shared, named sub-expression
+    return [
+        m.e * m.y / (1 + m.x ** 2),
+        pe.exp(m.p * m.x) - pe.log(m.y) * pe.sqrt(m.x),
+        m.x ** m.y + 2.0 ** m.x,
+        pe.atan(m.x - m.y) ** 2 + pe.tanh(m.x * m.y) - pe.cos(m.y) / m.x,
+        pe.asin(m.x / 3) * pe.acos(m.y / 3) + pe.asinh(m.x) + pe.log10(m.x + m.y),
+        m.e ** 2 - m.p * m.x * m.y,
+    ]
+
+
+@given(x=st.floats(0.2, 2.0), y=st.floats(0.2, 2.0))
+@settings(max_examples=25, deadline=None)
+def test_autodiff_gradient_and_hessian_are_exact(x, y):
+    """Values against Pyomo; the gradient against central differences of Pyomo's values;
+    the Hessian against central differences of the (so checked) gradient."""
+    m = pe.ConcreteModel()
+    m.x = pe.Var(initialize=x)
+    m.y = pe.Var(initialize=y)
+    m.p = pe.Param(mutable=True, initialize=0.7)
+    exprs = _expressions(m)
+    c = compile_derivatives(exprs, lambda leaf: (leaf.name, None))
+    assert c.inputs.count("p") == 1 and not c.differentiable[c.inputs.index("p")]
+    order = ["x", "y"]
+
+    def run(at):
+        vals = {"x": at[0], "y": at[1], "p": 0.7}
+        out = c([vals[k] for k in c.inputs])
+        grads, hess = np.zeros((len(exprs), 2)), np.zeros((len(exprs), 2, 2))
+        for e in range(len(exprs)):
+            for i, o in c.gradients[e]:
+                grads[e, order.index(c.inputs[i])] = out[o]
+            for i, j, o in c.hessians[e]:
+                a, b = order.index(c.inputs[i]), order.index(c.inputs[j])
+                hess[e, a, b] = hess[e, b, a] = out[o]
+        return np.array([out[v] for v in c.values]), grads, hess
+
+    def pyomo_values(at):
+        m.x.set_value(at[0]), m.y.set_value(at[1])
+        out = np.array([pe.value(e) for e in exprs])
+        m.x.set_value(x), m.y.set_value(y)
+        return out
+
+    vals, grads, hess = run((x, y))
+    np.testing.assert_allclose(vals, pyomo_values((x, y)), rtol=1e-13)
+    h = 1e-6
+    steps = [np.array([h, 0.0]), np.array([0.0, h])]
+    fd = np.column_stack([(pyomo_values((x, y) + d) - pyomo_values((x, y) - d)) / (2 * h)
+                          for d in steps])
+    np.testing.assert_allclose(grads, fd, rtol=1e-6, atol=1e-7)
+    fd2 = np.stack([(run((x, y) + d)[1] - run((x, y) - d)[1]) / (2 * h) for d in steps], axis=2)
+    np.testing.assert_allclose(hess, fd2, rtol=1e-6, atol=1e-6)
+
+
+def test_autodiff_pattern_is_structural():
+    m = pe.ConcreteModel()
+    m.x = pe.Var(initialize=0.0)
+    m.y = pe.Var(initialize=0.0)
+    m.z = pe.Var(initialize=1.0)
+    # zero values do not remove entries; linear terms leave no Hessian entry
+    c = compile_derivatives([m.x * m.y + 3 * m.z, m.z ** 2], lambda v: (v.name, None))
+    names = lambda e: sorted((c.inputs[i], c.inputs[j]) for i, j, _ in c.hessians[e])
+    assert names(0) == [("y", "x")] or names(0) == [("x", "y")]
+    assert sorted(c.inputs[i] for i, _ in c.gradients[0]) == ["x", "y", "z"]
+    assert names(1) == [("z", "z")]
+
+
+# -- the NLP against PyomoNLP -----------------------------------------------------------------
+def _compare(m, seed=0, tn=None):
+    from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
+
+    tn, pn = tn or TemplateNLP(m), PyomoNLP(m)
+    assert (tn.n_primals(), tn.n_constraints()) == (pn.n_primals(), pn.n_constraints())
+    pv = np.array(tn.get_primal_indices(pn.get_pyomo_variables()))
+    pc = np.array(tn.get_constraint_indices(pn.get_pyomo_constraints()))
+    assert sorted(pv) == list(range(tn.n_primals()))
+    assert sorted(pc) == list(range(tn.n_constraints()))
+    rng = np.random.default_rng(seed)
+    x = pn.init_primals() * (1 + 0.01 * rng.standard_normal(pn.n_primals())) \
+        + 0.01 * rng.standard_normal(pn.n_primals())
+    y = rng.standard_normal(pn.n_constraints())
+    xt, yt = np.empty_like(x), np.empty_like(y)
+    xt[pv], yt[pc] = x, y
+    pn.set_primals(x), pn.set_duals(y), pn.set_obj_factor(0.7)
+    tn.set_primals(xt), tn.set_duals(yt), tn.set_obj_factor(0.7)
+    assert tn.evaluate_objective() == pytest.approx(pn.evaluate_objective(), rel=1e-12)
+    # ASL moves a row's constants into its bounds: compare body - bound
+    lo_p, lo_t = pn.constraints_lb(), tn.constraints_lb()[pc]
+    up_p, up_t = pn.constraints_ub(), tn.constraints_ub()[pc]
+    with np.errstate(invalid="ignore"):
+        shift = np.where(np.isfinite(lo_p), lo_p - lo_t, np.where(np.isfinite(up_p), up_p - up_t, 0))
+    np.testing.assert_allclose(tn.evaluate_constraints()[pc] + shift, pn.evaluate_constraints(),
+                               rtol=1e-11, atol=1e-11)
+    np.testing.assert_array_equal(tn.primals_lb()[pv], pn.primals_lb())
+    np.testing.assert_array_equal(tn.primals_ub()[pv], pn.primals_ub())
+    np.testing.assert_allclose(tn.evaluate_grad_objective()[pv], pn.evaluate_grad_objective(),
+                               rtol=1e-11, atol=1e-12)
+    J = tn.evaluate_jacobian().toarray()[np.ix_(pc, pv)]
+    Jp = pn.evaluate_jacobian().toarray()
+    np.testing.assert_allclose(J, Jp, rtol=1e-11, atol=1e-11 * np.abs(Jp).max())
+    H = tn.evaluate_hessian_lag().toarray()[np.ix_(pv, pv)]
+    Hp = pn.evaluate_hessian_lag().toarray()
+    np.testing.assert_allclose(H, H.T, rtol=0, atol=0)
+    np.testing.assert_allclose(H, Hp, rtol=1e-10, atol=1e-10 * np.abs(Hp).max())
+    return tn, pn
+
+
+@requires_cyipopt
+def test_same_nlp_as_asl_free_time_with_integral_and_nonlinear_derivative():
+    _compare(free_time())
+
+
+@requires_cyipopt
+def test_same_nlp_as_asl_bryson_denham_indexed():
+    m = bryson_denham_indexed()
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh([0, 0.3, 1], [3, 5]))
+    _compare(m, seed=1)
+
+
+@requires_cyipopt
+def test_same_nlp_as_asl_ucav_case1_two_phases_two_aircraft():
+    from models.ucav.guess import initialize
+    from models.ucav.model import build_model
+    from models.ucav.scenario import load_scenario
+    from models.ucav.transcribe import discretize
+
+    s = load_scenario("models/scenarios/offline_case1.toml")
+    m = build_model(s)
+    discretize(m, s, 3, 4)
+    initialize(m, s)
+    tn, _ = _compare(m, seed=2)
+    assert len(tn.templates.sets) == 2
+
+
+@requires_cyipopt
+@pytest.mark.parametrize("name", ["bryson_denham", "goddard", "min_time_climb"])
+def test_both_backends_reach_the_same_optimum(name):
+    import importlib
+
+    mod = importlib.import_module("models.benchmarks." + name)
+    out = {}
+    for backend in ("template", "asl"):
+        m = mod.build()
+        pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(6, 5))
+        mod.initialize(m)
+        res = pu.solve(m, options={"tol": 1e-10}, backend=backend)
+        assert res.ok, res
+        out[backend] = res
+    assert out["template"].objective == pytest.approx(out["asl"].objective, rel=1e-9)
+    assert (out["template"].n_variables, out["template"].n_constraints) == \
+        (out["asl"].n_variables, out["asl"].n_constraints)
+    assert out["template"].objective == pytest.approx(mod.REFERENCE["objective"], rel=2e-3)
+
+
+def _explicit_time():
+    """x' = u - sin(t): the time itself in a row, which a template cannot hold."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 2))
+    m.x = pe.Var(m.t, initialize=0.0)
+    m.u = pe.Var(m.t, bounds=(-3, 3), initialize=0.0)
+    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t] - pe.sin(t))
+    m.x[0].fix(0.0)
+    m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: (m.x[t] - 1) ** 2 + 0.1 * m.u[t] ** 2)
+    m.obj = pe.Objective(expr=m.L)
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 4))
+    return m
+
+
+@requires_cyipopt
+def test_explicit_time_is_refused_by_templates_and_auto_falls_back():
+    with pytest.raises(NotCompilable):
+        TemplateNLP(_explicit_time())
+    refused = pu.solve(_explicit_time(), backend="template")
+    assert refused.status == "error" and "explicit time dependence" in refused.message
+    res = pu.solve(_explicit_time(), backend="auto", options={"tol": 1e-10})
+    ref = pu.solve(_explicit_time(), backend="asl", options={"tol": 1e-10})
+    assert res.ok and res.objective == pytest.approx(ref.objective, rel=1e-10)
+
+
+@requires_cyipopt
+def test_refresh_reads_new_data_and_bounds():
+    """A fixed variable's value and a bound changed in the model reach the NLP."""
+    m = free_time()
+    nlp = TemplateNLP(m)
+    before = nlp.evaluate_constraints().copy()
+    m.x[1.0].fix(1.5)
+    m.T.setub(3.0)
+    nlp.refresh()
+    col = nlp.get_primal_indices([m.T])[0]
+    assert nlp.primals_ub()[col] == 3.0
+    after = nlp.evaluate_constraints()
+    assert not np.allclose(before, after)
+    _compare(m, tn=nlp)  # the refreshed NLP is the one ASL writes for the new data
