@@ -43,6 +43,8 @@ VARIANTS = {
     "interval-2s": {"interval_s": 2.0},  # a finer first mesh
     "interval-1.5s": {"interval_s": 1.5},
     "degree-4": {"degree": 4},
+    "asl": {"nlp": "asl"},  # NL files through ASL (kept models: written once), not the templates
+    "asl-rebuilt": {"nlp": "asl", "reuse_models": False},  # the NLP of stop 19's `rebuilt`
 }
 
 

@@ -240,7 +240,7 @@ class OnlinePlanner:
             tol=w.tol, degree_range=tuple(w.node_range), strategy="curvature",
             max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
             path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
-            select=_WindowSelection(w.accept_tol), nlp=self.base.solver.nlp)
+            select=_WindowSelection(w.accept_tol), nlp=w.nlp)
         checks = {}  # mesh iteration -> (solution, trajectory, fly check, its seconds)
 
         def check(model, iteration):  # the plan of a solved mesh, flown (`flycheck.fly_check`)

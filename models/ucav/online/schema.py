@@ -112,6 +112,9 @@ class WindowSettings(_Section):
     start_mesh: Literal["uniform", "previous"] = "uniform"
     # refine while above tol ("tol"), or only until a mesh's plan is accepted and flies ("flies")
     refine_until: Literal["flies", "tol"] = "flies"
+    # how a window's NLP is evaluated (pyomo_ucav.HPConfig.nlp): from the compiled templates
+    # (no NL file; kept models read their data into it), an NL file through ASL, or "auto"
+    nlp: Literal["auto", "template", "asl"] = "auto"
 
 
 class OnlineScenario(_Section):
