@@ -68,6 +68,13 @@ def _cat(arrays):
     return np.concatenate(arrays).astype(np.int64) if arrays else np.zeros(0, np.int64)
 
 
+def _with_data(pattern, data, out=None):
+    """``out`` (or a copy of the COO ``pattern``) holding ``data``."""
+    target = pattern.copy() if out is None else out
+    target.data = data
+    return target
+
+
 def _component_data(model, name, rest):
     comp = model.find_component(name)
     return comp[rest[0] if len(rest) == 1 else rest] if rest else comp
@@ -666,12 +673,7 @@ class TemplateNLP:
         raw = np.concatenate([src[self._jsrc], self._lin_jac])
         data = self._checked(np.bincount(self._jtarget, weights=raw, minlength=self._jac.nnz)
                              .astype(float), "the Jacobian")
-        if out is not None:
-            out.data = data
-            return out
-        jac = self._jac.copy()
-        jac.data = data
-        return jac
+        return _with_data(self._jac, data, out)
 
     def evaluate_hessian_lag(self, out=None):
         src = self._evaluate(True)["src"]
@@ -686,13 +688,7 @@ class TemplateNLP:
         low = np.bincount(self._htarget, weights=mult * self._hweight * src[self._hsrc],
                           minlength=self._hlow).astype(float)
         data = np.concatenate([low, low[self._hoff]])
-        data = self._checked(data, "the Hessian")
-        if out is not None:
-            out.data = data
-            return out
-        hess = self._hess.copy()
-        hess.data = data
-        return hess
+        return _with_data(self._hess, self._checked(data, "the Hessian"), out)
 
     # -- Pyomo side ---------------------------------------------------------------------
     def get_pyomo_variables(self):

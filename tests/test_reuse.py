@@ -53,16 +53,21 @@ def discretised(**data):
     return m
 
 
-def test_kept_nlp_solves_new_data_as_a_fresh_build():
+@pytest.mark.parametrize("kind", ["nl-file", "templates"])
+def test_kept_nlp_solves_new_data_as_a_fresh_build(kind):
+    """Both kept NLPs: the NL file written once with the data as held variables, and the
+    template NLP whose constants (and eliminated form's offset) are read again."""
+    from pyomo_ucav.reuse import ReusableTemplateNLP
+
     m = discretised()
-    nlp = ReusableNLP(m)
+    nlp = ReusableNLP(m) if kind == "nl-file" else ReusableTemplateNLP(m)
     first = pu.solve(m, options=TOL, nlp=nlp)
     assert first.ok and first.objective == pytest.approx(lq_optimum(2.0, C, A), rel=1e-8)
     for data in ({"T": 1.5, "x0": 0.5}, {"T": 3.0, "x0": -2.0}, {"T": 2.0, "x0": 1.0, "u_min": -0.3}):
         update(m, **data)
         kept = pu.solve(m, options=TOL, nlp=nlp)
         fresh_model = discretised(**data)
-        fresh = pu.solve(fresh_model, options=TOL)
+        fresh = pu.solve(fresh_model, options=TOL, backend="asl")
         assert kept.ok and fresh.ok
         assert kept.objective == pytest.approx(fresh.objective, rel=1e-9, abs=1e-12)
         if "u_min" not in data:  # the Riccati value scales with x0^2
@@ -72,6 +77,9 @@ def test_kept_nlp_solves_new_data_as_a_fresh_build():
             assert min(pyo.value(u) for u in m.u.values()) >= -0.3 - 1e-7
         for t in m.t:
             assert pyo.value(m.x[t]) == pytest.approx(pyo.value(fresh_model.x[t]), abs=1e-7)
+    if kind == "templates":
+        assert nlp.reduced.n_primals() == first.n_variables and nlp.rebuilds == 0
+        return
     # the fixed variables are NLP variables of the written file, still fixed in the model, and
     # held out of what IPOPT solves: it has the size of a fresh build's eliminated NLP
     from pyomo.common.collections import ComponentSet
@@ -158,27 +166,6 @@ def test_other_solvers_do_not_take_a_kept_nlp():
 
 
 # -- the kept NLP from templates (no NL file at all) --------------------------------------------
-def test_kept_template_nlp_solves_new_data_as_a_fresh_build():
-    """Data (the fixed horizon and initial state, a bound) change the constants of the
-    template NLP and the offset of its eliminated form; the solves equal fresh builds'."""
-    from pyomo_ucav.reuse import ReusableTemplateNLP
-
-    m = discretised()
-    nlp = ReusableTemplateNLP(m)
-    first = pu.solve(m, options=TOL, nlp=nlp)
-    assert first.ok and first.objective == pytest.approx(lq_optimum(2.0, C, A), rel=1e-8)
-    for data in ({"T": 1.5, "x0": 0.5}, {"T": 3.0, "x0": -2.0}, {"T": 2.0, "x0": 1.0, "u_min": -0.3}):
-        update(m, **data)
-        kept = pu.solve(m, options=TOL, nlp=nlp)
-        fresh_model = discretised(**data)
-        fresh = pu.solve(fresh_model, options=TOL, backend="asl")
-        assert kept.ok and fresh.ok
-        assert kept.objective == pytest.approx(fresh.objective, rel=1e-9, abs=1e-12)
-        for t in m.t:
-            assert pyo.value(m.x[t]) == pytest.approx(pyo.value(fresh_model.x[t]), abs=1e-7)
-    assert nlp.reduced.n_primals() == first.n_variables
-
-
 def test_kept_template_nlp_follows_structural_changes():
     """A row deactivated or added, a datum freed: the NLP is assembled again from the
     templates (no file), with the model's new structure, and solves as a fresh build."""

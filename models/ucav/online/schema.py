@@ -112,9 +112,12 @@ class WindowSettings(_Section):
     start_mesh: Literal["uniform", "previous"] = "uniform"
     # refine while above tol ("tol"), or only until a mesh's plan is accepted and flies ("flies")
     refine_until: Literal["flies", "tol"] = "flies"
-    # how a window's NLP is evaluated (pyomo_ucav.HPConfig.nlp): from the compiled templates
-    # (no NL file; kept models read their data into it), an NL file through ASL, or "auto"
-    nlp: Literal["auto", "template", "asl"] = "auto"
+    # how a window's NLP is evaluated (pyomo_ucav.HPConfig.nlp): an NL file through ASL (kept
+    # models: written once), from the compiled templates (no NL file), or "auto" (templates where
+    # the model allows). ASL by measurement: a window's few IPOPT iterations do not pay for
+    # assembling and checking the template NLP (0.9 s per window mesh; median window 1.04 against
+    # 2.40 s on case 1, 2.98 against 5.75 s on case 2; bench/results_online_templatenlp.md)
+    nlp: Literal["auto", "template", "asl"] = "asl"
 
 
 class OnlineScenario(_Section):
