@@ -47,6 +47,14 @@ def update(m, T=2.0, x0=1.0, u_min=None):
 MESH = pu.Mesh.uniform(4, 6)
 
 
+def free_horizon(m):
+    """The horizon T, a datum, freed within [0.5, 3]."""
+    m.T.unfix()
+    m.T.setlb(0.5)
+    m.T.setub(3.0)
+    return m
+
+
 def discretised(**data):
     m = build(**data)
     pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh={"t": MESH})
@@ -138,14 +146,9 @@ def test_a_datum_unfixed_later_becomes_a_variable_again():
     m = discretised()
     nlp = ReusableNLP(m)
     n_held = nlp.reduced.n_primals()
-    m.T.unfix()
-    m.T.setlb(0.5)
-    m.T.setub(3.0)
+    free_horizon(m)
     kept = pu.solve(m, options=TOL, nlp=nlp)
-    fresh_model = discretised()
-    fresh_model.T.unfix()
-    fresh_model.T.setlb(0.5)
-    fresh_model.T.setub(3.0)
+    fresh_model = free_horizon(discretised())
     fresh = pu.solve(fresh_model, options=TOL)
     assert kept.ok and fresh.ok and nlp.reduced.n_primals() == n_held + 1
     assert kept.objective == pytest.approx(fresh.objective, rel=1e-9)
@@ -177,14 +180,9 @@ def test_kept_template_nlp_follows_structural_changes():
     m.ode[m.t.at(3)].deactivate()
     assert nlp.refresh().n_constraints() == n_rows - 1 and nlp.rebuilds == 1
     m.ode[m.t.at(3)].activate()
-    m.T.unfix()
-    m.T.setlb(0.5)
-    m.T.setub(3.0)
+    free_horizon(m)
     kept = pu.solve(m, options=TOL, nlp=nlp)
-    fresh_model = discretised()
-    fresh_model.T.unfix()
-    fresh_model.T.setlb(0.5)
-    fresh_model.T.setub(3.0)
+    fresh_model = free_horizon(discretised())
     fresh = pu.solve(fresh_model, options=TOL, backend="asl")
     assert nlp.rebuilds == 2 and kept.ok and fresh.ok
     assert kept.objective == pytest.approx(fresh.objective, rel=1e-9)
