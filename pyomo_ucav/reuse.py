@@ -243,8 +243,9 @@ class _Entry:
 
                 try:
                     self._nlp = ReusableTemplateNLP(self.model, templates, eliminate)
-                except NotCompilable:
-                    pass
+                except NotCompilable as err:
+                    logger.info("kept model %r: no template NLP (%s); its NL file is written "
+                                "once", self.model.name, err)
             if self._nlp is None:
                 self._nlp = ReusableNLP(self.model, eliminate=eliminate)
         return self._nlp  # pyomo_ucav.solve refreshes it from the model
