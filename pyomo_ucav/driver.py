@@ -308,7 +308,7 @@ def _solve(model, solver, options, scaling, warm, kept=None, backend="auto",
             if kept is not None else None
         setup = time.perf_counter() - t0
         res = solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp,
-                    backend=backend, templates=templates or None)
+                    backend=backend, templates=templates)
         if nlp is not None:
             res.timings["nlp_setup"] = res.timings.get("nlp_setup", 0.0) + setup
         return res

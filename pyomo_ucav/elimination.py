@@ -136,8 +136,8 @@ class EliminatedNLP:
         self._PT = self._P.T.tocsr()
         self._JR, self._diag = JR, diag
         self._q0 = np.zeros(n)
+        self._fixed_values = x0[F]
         self.refresh_offset()
-        self.set_fixed(x0[F])
         # the constant maps of the derivatives
         jac = nlp.evaluate_jacobian()
         self._jrow, self._jcol = jac.row.astype(np.int64), jac.col.astype(np.int64)
@@ -162,15 +162,13 @@ class EliminatedNLP:
         ``c_r(x) = J_r x + const_r`` (run again when the full NLP's constants change,
         e.g. the data of a kept :class:`~pyomo_ucav.templatenlp.TemplateNLP`)."""
         R, E = self._R, self._E
-        if not R.size:
-            return
-        x0 = self._nlp.init_primals().copy()
-        self._nlp.set_primals(x0)
-        body = self._nlp.evaluate_constraints()[R]
-        const = body - np.asarray(self._JR @ x0).ravel()
-        self._q0[E] = (self._nlp.constraints_lb()[R] - const) / self._diag
-        if hasattr(self, "_fixed_values"):
-            self.set_fixed(self._fixed_values)
+        if R.size:
+            x0 = self._nlp.init_primals().copy()
+            self._nlp.set_primals(x0)
+            body = self._nlp.evaluate_constraints()[R]
+            const = body - np.asarray(self._JR @ x0).ravel()
+            self._q0[E] = (self._nlp.constraints_lb()[R] - const) / self._diag
+        self.set_fixed(self._fixed_values)
 
     def set_fixed(self, values):
         """The values of the ``fixed`` variables (in their order, sorted): ``x = P z + q(values)``."""

@@ -212,14 +212,15 @@ def _sigint_to_flag():
 
 def full_nlp(model, backend="auto", templates=None):
     """The NLP of ``model`` for cyipopt: a :class:`~pyomo_ucav.templatenlp.TemplateNLP`
-    or PyNumero's ``PyomoNLP`` (see :func:`solve`'s ``backend``)."""
+    or PyNumero's ``PyomoNLP`` (see :func:`solve`'s ``backend``). ``templates=False``:
+    the caller knows the model cannot be templated (ASL, unless ``'template'``)."""
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
 
-    if backend != "asl":
+    if backend == "template" or (backend == "auto" and templates is not False):
         from .templatenlp import NotCompilable, TemplateNLP
 
         try:
-            return TemplateNLP(model, templates if templates else None)
+            return TemplateNLP(model, templates or None)
         except NotCompilable as err:
             if backend == "template":
                 raise

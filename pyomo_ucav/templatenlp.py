@@ -257,9 +257,8 @@ class TemplateNLP:
             covered.update(id(cd) for cd in cds)
             base = self._add_rows(cds)
             rows_of[r, ps] = base + np.arange(ps.size)
-        part = {"ds": ds, "tpl": tpl, "derivs": derivs, "values": values, "data": data,
-                "P": P, "exists": exists, "rows_of": rows_of, "wq": wq, "pts": pts,
-                "quad": np.flatnonzero(wq != 0),
+        part = {"tpl": tpl, "derivs": derivs, "values": values, "data": data, "P": P,
+                "exists": exists, "rows_of": rows_of, "wq": wq, "quad": np.flatnonzero(wq != 0),
                 "row_cds": row_cds}
         self._template_entries(part)
         self._check_set(part)

@@ -96,3 +96,20 @@ def test_select_is_a_name_or_a_ranking_function():
     assert cfg.select is rank and cfg.as_dict()["select"].endswith("rank")
     with pytest.raises(ValueError, match="'select' must be one of error, dynamics, last"):
         HPConfig(select="best")
+
+
+def test_nlp_backends_are_the_solvers_and_the_scenarios():
+    """The three places that name the NLP backends (hpconfig imports no Pyomo, so it keeps
+    its own tuple) name the same ones."""
+    import typing
+
+    from models.ucav.online.schema import WindowSettings
+    from models.ucav.scenario import Solver
+    from pyomo_ucav.hpconfig import NLP_BACKENDS
+    from pyomo_ucav.solve import BACKENDS
+
+    assert NLP_BACKENDS == BACKENDS
+    for section in (Solver, WindowSettings):
+        assert set(typing.get_args(section.model_fields["nlp"].annotation)) == set(BACKENDS)
+    with pytest.raises(ValueError, match="nlp"):
+        HPConfig(nlp="ampl")
