@@ -45,6 +45,7 @@ VARIANTS = {
     "degree-4": {"degree": 4},
     "asl": {"nlp": "asl"},  # NL files through ASL (kept models: written once), not the templates
     "asl-rebuilt": {"nlp": "asl", "reuse_models": False},  # the NLP of stop 19's `rebuilt`
+    "templates": {"nlp": "auto"},  # the NLP from compiled templates, no NL file
 }
 
 

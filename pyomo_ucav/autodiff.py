@@ -28,7 +28,9 @@ ASL does); ``floor``/``ceil`` have zero derivatives.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -303,6 +305,67 @@ def _term(ref):
         return ref
 
 
+#: compiled functions by the structure of their expressions (:func:`_signature`), most
+#: recently used last: the same rows of another mesh or window differ only in their leaves
+_CACHE: OrderedDict = OrderedDict()
+CACHE_SIZE = 64
+
+
+def _signature(exprs, leaf_key, extra):
+    """``(key, inputs, leaves, leaf_times)``: the structure of ``exprs`` as a hashable key
+    (node types, constants, functions, how nodes are shared; each leaf by the position of
+    its input), the input keys in that order, ``{id(leaf): (key, tag)}`` and each
+    expression's tags -- one walk, without generating code."""
+    index, tokens, tagset = {}, [], {}
+    inputs, position, leaves = [], {}, {}
+
+    def ref(a):
+        if not hasattr(a, "is_expression_type"):
+            return ("c", native_code(a))
+        return index[id(a)]
+
+    def visit(root):
+        stack = [(root, False)]
+        while stack:
+            node, ready = stack.pop()
+            if not hasattr(node, "is_expression_type") or id(node) in index:
+                continue
+            if id(node) in extra or not node.is_expression_type():
+                if id(node) in extra:
+                    key, tag, kind = extra[id(node)], None, "x"
+                elif node.is_variable_type() or (node.is_parameter_type() and node.mutable):
+                    key, tag = leaf_key(node)
+                    kind = "v" if node.is_variable_type() else "p"
+                    leaves[id(node)] = (key, tag)
+                else:
+                    index[id(node)] = ("k", repr(float(node.value)))
+                    tagset[id(node)] = frozenset()
+                    continue
+                if key not in position:
+                    position[key] = len(inputs)
+                    inputs.append(key)
+                index[id(node)] = (kind, position[key])
+                tagset[id(node)] = frozenset() if tag is None else frozenset([tag])
+                continue
+            if not ready:
+                stack.append((node, True))
+                stack.extend((a, False) for a in node.args)
+                continue
+            extra_attr = (node.getname() if isinstance(node, ne.UnaryFunctionExpression) else
+                          getattr(node, "strict", None))
+            tokens.append((type(node).__name__, extra_attr, tuple(ref(a) for a in node.args)))
+            index[id(node)] = ("n", len(tokens) - 1)
+            tagset[id(node)] = frozenset().union(*(tagset.get(id(a), frozenset())
+                                                   for a in node.args))
+
+    for e in exprs:
+        visit(e)
+    key = (tuple(tokens), tuple(ref(e) for e in exprs))
+    leaf_times = [set(tagset.get(id(e), frozenset())) if hasattr(e, "is_expression_type")
+                  else set() for e in exprs]
+    return key, inputs, leaves, leaf_times
+
+
 def compile_derivatives(exprs, leaf_key, extra_leaves=None) -> CompiledDerivatives:
     """Compile ``exprs`` with their gradients and Hessians (module doc).
 
@@ -311,8 +374,28 @@ def compile_derivatives(exprs, leaf_key, extra_leaves=None) -> CompiledDerivativ
     ``{id(node): key}`` of (named) expression nodes to treat as differentiable
     inputs instead of descending into them (e.g. integrals supplied from
     elsewhere).
+
+    Expressions of a structure compiled before (the rows of another mesh, other
+    leaves) reuse that code (:data:`CACHE_SIZE` structures are kept).
     """
     extra = dict(extra_leaves or {})
+    key, sig_inputs, leaves, leaf_times = _signature(exprs, leaf_key, extra)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        compiled, perm = hit
+        return dataclasses.replace(compiled, inputs=[sig_inputs[k] for k in perm],
+                                   leaf_times=leaf_times)
+    compiled = _generate(exprs, lambda leaf: leaves[id(leaf)], extra)
+    position = {k: i for i, k in enumerate(sig_inputs)}
+    _CACHE[key] = (compiled, [position[k] for k in compiled.inputs])
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return compiled
+
+
+def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
+    """The code of :func:`compile_derivatives` (no cache)."""
     w = _Writer()
     names, tags, ders, deps = {}, {}, {}, {}
     keep = []

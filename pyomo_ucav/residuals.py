@@ -148,6 +148,7 @@ class SetTemplate:
     integrals: list = field(default_factory=list)  # [(Integral name, index)] over the set
     _nlp_source: object = field(default=None, repr=False)
     _nlp: object = field(default=None, repr=False)
+    nlp_checked: bool = False  # a TemplateNLP has checked these templates on one mesh
 
     def nlp_functions(self):
         """``(derivatives, values)``: the rows' bodies, then the integrands of

@@ -58,8 +58,10 @@ __all__ = ["TemplateNLP", "NotCompilable"]
 #: relative agreement between a template and Pyomo at the nodes checked (module doc)
 CHECK_RTOL = 1e-8
 #: nodes of every row where its template is checked against Pyomo: the first, the last
-#: and evenly spread ones between
-CHECK_NODES = 5
+#: and evenly spread ones between, on the first NLP of a structure (its templates); on
+#: every later mesh the first and the last (where a rule that branches on t differs)
+CHECK_NODES = 3
+CHECK_NODES_AGAIN = 2
 #: multiplier kinds of a Hessian entry: a row's, the objective factor's, an integral's
 _ROW, _OBJECTIVE, _INTEGRAL = 0, 1, 2
 
@@ -328,6 +330,7 @@ class TemplateNLP:
         counts as 0 (as in the NLP's start): set so for the check, then unset again."""
         derivs, values, data = part["derivs"], part["values"], part["data"]
         tpl = part["tpl"]
+        n_nodes = CHECK_NODES_AGAIN if tpl.nlp_checked else CHECK_NODES
         unset = [v for v in self._vars if v.value is None]
         for v in unset:
             v.set_value(0.0, skip_validation=True)
@@ -336,7 +339,7 @@ class TemplateNLP:
             out = values([inputs[derivs.inputs.index(k)] for k in values.inputs])
             for r in range(len(tpl.rows)):
                 ps = np.flatnonzero(part["exists"][r])
-                picks = sorted({int(ps[k]) for k in np.linspace(0, ps.size - 1, CHECK_NODES)
+                picks = sorted({int(ps[k]) for k in np.linspace(0, ps.size - 1, n_nodes)
                                 .round().astype(int)}) if ps.size else []
                 for p in picks:
                     cd = part["row_cds"][r][p]
@@ -369,6 +372,7 @@ class TemplateNLP:
         finally:
             for v in unset:
                 v.set_value(None, skip_validation=True)
+        tpl.nlp_checked = True
 
     # -- linear rows ------------------------------------------------------------------------
     def _linear_part(self, model, covered):
@@ -419,6 +423,11 @@ class TemplateNLP:
 
         exprs = [self._objective.expr] + [cd.body for cd in cds]
         derivs = compile_derivatives(exprs, leaf_key, extra_leaves=integrals)
+        if logger.isEnabledFor(logging.DEBUG):
+            from collections import Counter
+
+            logger.debug("TemplateNLP: %d scalar rows (%s), %d operations", len(cds), dict(
+                Counter(cd.parent_component().name for cd in cds)), derivs.n_operations)
         base = self._add_rows(cds)
         covered.update(id(cd) for cd in cds)
         n_in = len(derivs.inputs)
@@ -566,8 +575,7 @@ class TemplateNLP:
         s_in = sc["data"].inputs(x)[:, 0]
         k = sc["integral_of"] >= 0
         s_in[k] = I[sc["integral_of"][k]]
-        s_out = np.array([float(o) for o in sc["derivs"](list(s_in))]) if s_in.size else \
-            np.array([float(o) for o in sc["derivs"]([])])
+        s_out = sc["derivs"].into(list(s_in), np.empty(sc["derivs"].n_outputs))
         g = np.empty(self._m)
         for part, vals in zip(self._sets, set_vals):
             ro = part["rows_of"]

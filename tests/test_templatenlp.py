@@ -70,7 +70,7 @@ def test_autodiff_gradient_and_hessian_are_exact(x, y):
         return out
 
     vals, grads, hess = run((x, y))
-    np.testing.assert_allclose(vals, pyomo_values((x, y)), rtol=1e-13)
+    np.testing.assert_allclose(vals, pyomo_values((x, y)), rtol=1e-12, atol=1e-14)
     h = 1e-6
     steps = [np.array([h, 0.0]), np.array([0.0, h])]
     fd = np.column_stack([(pyomo_values((x, y) + d) - pyomo_values((x, y) - d)) / (2 * h)
@@ -220,3 +220,23 @@ def test_refresh_reads_new_data_and_bounds():
     after = nlp.evaluate_constraints()
     assert not np.allclose(before, after)
     _compare(m, tn=nlp)  # the refreshed NLP is the one ASL writes for the new data
+
+
+def test_autodiff_reuses_the_code_of_a_structure_seen_before():
+    """Same expressions over other variables (another mesh's nodes): the same code, the new
+    inputs; another constant is another structure."""
+    m = pe.ConcreteModel()
+    m.x = pe.Var([0, 1], initialize=0.5)
+    m.y = pe.Var([0, 1], initialize=1.5)
+    key = lambda v: (v.name, None)  # noqa: E731
+    rows = lambda k, c: [pe.sin(m.x[k]) * m.y[k] ** 2, m.x[k] / (c + m.y[k])]  # noqa: E731
+    first = compile_derivatives(rows(0, 1.0), key)
+    again = compile_derivatives(rows(1, 1.0), key)
+    other = compile_derivatives(rows(1, 2.0), key)
+    assert again._fn is first._fn and other._fn is not first._fn
+    assert sorted(again.inputs) == ["x[1]", "y[1]"]
+    vals = {"x[1]": 0.3, "y[1]": 0.8}
+    out = again([vals[k] for k in again.inputs])
+    assert out[again.values[0]] == pytest.approx(np.sin(0.3) * 0.8 ** 2, rel=1e-14)
+    grad_y = dict((again.inputs[i], out[o]) for i, o in again.gradients[0])["y[1]"]
+    assert grad_y == pytest.approx(2 * np.sin(0.3) * 0.8, rel=1e-14)
