@@ -39,7 +39,7 @@ from pyomo.core.expr import relational_expr as rel
 
 from .vectorize import NAMESPACE, NotCompilable, native_code, node_code
 
-__all__ = ["CompiledDerivatives", "compile_derivatives"]
+__all__ = ["CompiledDerivatives", "compile_derivatives", "structure_key"]
 
 
 @dataclass
@@ -311,7 +311,7 @@ _CACHE: OrderedDict = OrderedDict()
 CACHE_SIZE = 64
 
 
-def _signature(exprs, leaf_key, extra):
+def _signature(exprs, leaf_key, extra, with_tags=True):
     """``(key, inputs, leaves, leaf_times)``: the structure of ``exprs`` as a hashable key
     (node types, constants, functions, how nodes are shared; each leaf by the position of
     its input), the input keys in that order, ``{id(leaf): (key, tag)}`` and each
@@ -355,8 +355,9 @@ def _signature(exprs, leaf_key, extra):
                           getattr(node, "strict", None))
             tokens.append((type(node).__name__, extra_attr, tuple(ref(a) for a in node.args)))
             index[id(node)] = ("n", len(tokens) - 1)
-            tagset[id(node)] = frozenset().union(*(tagset.get(id(a), frozenset())
-                                                   for a in node.args))
+            if with_tags:
+                tagset[id(node)] = frozenset().union(*(tagset.get(id(a), frozenset())
+                                                       for a in node.args))
 
     for e in exprs:
         visit(e)
@@ -364,6 +365,16 @@ def _signature(exprs, leaf_key, extra):
     leaf_times = [set(tagset.get(id(e), frozenset())) if hasattr(e, "is_expression_type")
                   else set() for e in exprs]
     return key, inputs, leaves, leaf_times
+
+
+def structure_key(exprs, leaf_key, extra_leaves=None, tags=True):
+    """``(key, leaf_times)``: a hashable form of the structure of ``exprs`` -- node types,
+    constants, functions, which nodes are shared, and every leaf as the input
+    ``leaf_key`` names (by order of first appearance) -- and each expression's tags
+    (empty sets without ``tags``). Two lists with equal keys are the same function of
+    their inputs; one memoised walk."""
+    key, _, _, leaf_times = _signature(exprs, leaf_key, dict(extra_leaves or {}), tags)
+    return key, leaf_times
 
 
 def compile_derivatives(exprs, leaf_key, extra_leaves=None) -> CompiledDerivatives:

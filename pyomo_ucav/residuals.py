@@ -21,9 +21,10 @@ The assumption, as for ``pyomo.dae.Simulator``'s templates: the constraint at
 time ``t`` is the same function of the variables at ``t`` for every ``t`` (no
 ``t`` written into the expression, no rule that branches on ``t`` except to
 skip a time). It is checked when the templates are built: at three times
-spread over each set, every row's compiled value must equal Pyomo's value of
-that constraint; a model that breaks it raises :class:`NotCompilable` (the
-error estimate then falls back to its second-model method).
+spread over each set, every row must have its template's structure (nodes,
+constants, functions, and the same series and scalars as leaves, all at that
+time); a model that breaks it raises :class:`NotCompilable` (the error estimate
+then falls back to its second-model method).
 
 Which rows exist at a time that is not a node: the rows that exist (and are
 active) at a node strictly inside the same interval, else at the interval's
@@ -49,10 +50,8 @@ from .warmstart import _rows, _split, interpolation_operator
 logger = logging.getLogger("pyomo_ucav")
 
 __all__ = ["ConstraintTemplates", "SetTemplate", "Row", "RowValues", "NotCompilable",
-           "relative_violation", "variable_bounds", "CHECK_RTOL"]
+           "relative_violation", "variable_bounds"]
 
-#: relative agreement required between a compiled row and Pyomo's value of it
-CHECK_RTOL = 1e-9
 #: relative step of the central difference giving an ODE row's derivative coefficient
 DERIVATIVE_STEP = 1e-4
 
@@ -148,7 +147,7 @@ class SetTemplate:
     integrals: list = field(default_factory=list)  # [(Integral name, index)] over the set
     _nlp_source: object = field(default=None, repr=False)
     _nlp: object = field(default=None, repr=False)
-    nlp_checked: bool = False  # a TemplateNLP has checked these templates on one mesh
+    signatures: list = field(default_factory=list, repr=False)  # set by nlp_functions
 
     def nlp_functions(self):
         """``(derivatives, values)``: the rows' bodies, then the integrands of
@@ -157,9 +156,12 @@ class SetTemplate:
         (``compile_expressions``); compiled on the first call. New leaves of the
         integrands become slots. Raises :class:`NotCompilable`."""
         if self._nlp is None:
-            from .autodiff import compile_derivatives
+            from .autodiff import compile_derivatives, structure_key
 
             exprs, leaf_key, t_rep = self._nlp_source()
+            # each row's and integrand's own structure, inputs named by slot: what the same
+            # row at another node must have (pyomo_ucav.templatenlp checks it)
+            self.signatures = [structure_key([e], leaf_key)[0] for e in exprs]
             derivs = compile_derivatives(exprs, leaf_key)
             for e in range(len(self.rows), len(exprs)):
                 times = {tag[0] for tag in derivs.leaf_times[e]}
@@ -356,7 +358,7 @@ def _build_set(model, ds) -> SetTemplate:
 
     tpl = SetTemplate(ds.name, rows, slots, bodies, coefficients, coef_rows, derivative_of,
                       [(name, rest) for name, rest, *_ in integrals], nlp_source)
-    _check(model, ds, tpl, reps)
+    _check(model, ds, tpl, reps, leaf_key)
     return tpl
 
 
@@ -384,38 +386,33 @@ def _slot(slots, slot_of, slot) -> str:
     return slot.key
 
 
-def _check(model, ds, tpl, reps):
-    """Compiled rows against Pyomo's own values at three collocation times (module doc)."""
+def _check(model, ds, tpl, reps, leaf_key):
+    """Every row at three collocation times against its template, by structure
+    (:func:`pyomo_ucav.autodiff.structure_key`: the same nodes, constants and
+    functions, each leaf the same series or scalar, all at that time), and its
+    bounds (module doc). Exact without values, and one memoised walk per row,
+    where Pyomo's own evaluation walks shared sub-expressions again each time."""
+    from .autodiff import structure_key
+
     colloc = get_grid(ds).collocation_times()
     picks = sorted({float(colloc[i]) for i in (1 % colloc.size, colloc.size // 2, -1)})
+    n_slots = len(tpl.slots)
+    signature = [structure_key([cd.body], leaf_key)[0] for _, _, _, cd in reps]
     for t in picks:
-        inputs = {s.key: _slot_value(model, ds, s, t) for s in tpl.slots}
-        if any(v is None or not np.isfinite(v) for v in inputs.values()):
-            continue  # nothing to compare at a time with unset values
-        bodies, _ = tpl(inputs, coefficients=False)
         for i, (con, rest, _, _) in enumerate(reps):
             idx = _index(rest, time_position(con, ds), t)
             if idx not in con or not con[idx].active:
                 continue
             cd = con[idx]
-            try:
-                ref = float(value(cd.body))
-            except (ArithmeticError, ValueError):
-                continue
-            if not np.isclose(bodies[i], ref, rtol=CHECK_RTOL, atol=CHECK_RTOL):
+            key, tags = structure_key([cd.body], leaf_key)
+            if key != signature[i] or {tag[0] for tag in tags[0]} - {t} \
+                    or len(tpl.slots) != n_slots:
                 raise NotCompilable(
-                    "%s: the template of row %s at t=%r gives %r, Pyomo %r (an explicit "
-                    "time dependence?)" % (ds.name, tpl.rows[i].name, t, float(bodies[i]), ref))
+                    "%s: row %s at t=%r is not the function of its template (an explicit "
+                    "time dependence?)" % (ds.name, tpl.rows[i].name, t))
             lo, hi = value(cd.lower), value(cd.upper)
             if (lo, hi) != (tpl.rows[i].lower, tpl.rows[i].upper):
                 raise NotCompilable("%s: bounds of %s change with time" % (ds.name, cd.name))
-
-
-def _slot_value(model, ds, slot, t):
-    if slot.kind == "scalar":
-        return _scalar(model, slot.key)
-    comp = model.find_component(slot.component)
-    return comp[_index(slot.rest, time_position(comp, ds), t)].value
 
 
 def _existence(model, ds, rows, times) -> list:

@@ -45,29 +45,32 @@ import numpy as np
 import scipy.sparse as sp
 from pyomo.core import Constraint, Objective, maximize, value
 from pyomo.core.expr.numeric_expr import LinearExpression
-from pyomo.core.expr.visitor import identify_variables
 
-from .autodiff import compile_derivatives
+from .autodiff import compile_derivatives, structure_key
 from .residuals import ConstraintTemplates, NotCompilable, _index, _split
-from .transformation import get_grid, lgr_sets, time_position
+from .transformation import get_grid, integrands, lgr_sets, time_position
 
 logger = logging.getLogger("pyomo_ucav")
 
 __all__ = ["TemplateNLP", "NotCompilable"]
 
-#: relative agreement between a template and Pyomo at the nodes checked (module doc)
-CHECK_RTOL = 1e-8
-#: nodes of every row where its template is checked against Pyomo: the first, the last
-#: and evenly spread ones between, on the first NLP of a structure (its templates); on
-#: every later mesh the first and the last (where a rule that branches on t differs)
+#: nodes of every row (and integrand) where its structure is checked against its
+#: template's on every mesh: the first, the last and evenly spread ones between
 CHECK_NODES = 3
-CHECK_NODES_AGAIN = 2
 #: multiplier kinds of a Hessian entry: a row's, the objective factor's, an integral's
 _ROW, _OBJECTIVE, _INTEGRAL = 0, 1, 2
 
 
 def _cat(arrays):
     return np.concatenate(arrays).astype(np.int64) if arrays else np.zeros(0, np.int64)
+
+
+def _spread(nodes):
+    """:data:`CHECK_NODES` of ``nodes`` (node indices): the first, the last, evenly between."""
+    if not len(nodes):
+        return []
+    return sorted({int(nodes[k]) for k in np.linspace(0, len(nodes) - 1, CHECK_NODES)
+                   .round().astype(int)})
 
 
 def _with_data(pattern, data, out=None):
@@ -259,7 +262,7 @@ class TemplateNLP:
             covered.update(id(cd) for cd in cds)
             base = self._add_rows(cds)
             rows_of[r, ps] = base + np.arange(ps.size)
-        part = {"tpl": tpl, "derivs": derivs, "values": values, "data": data, "P": P,
+        part = {"ds": ds, "tpl": tpl, "derivs": derivs, "values": values, "data": data, "P": P,
                 "exists": exists, "rows_of": rows_of, "wq": wq, "quad": np.flatnonzero(wq != 0),
                 "row_cds": row_cds}
         self._template_entries(part)
@@ -323,56 +326,43 @@ class TemplateNLP:
         self._hw.append(w)
 
     def _check_set(self, part):
-        """Template against Pyomo at :data:`CHECK_NODES` nodes of every row (values and
-        variables), and the integrals' quadrature against Pyomo's value (module doc).
+        """Every row's structure at :data:`CHECK_NODES` nodes, and every integrand's at as
+        many quadrature nodes, against its template's (:func:`~pyomo_ucav.autodiff.structure_key`):
+        the same nodes, constants and functions, each leaf the input the template reads
+        at that node. Equal structures are the same function, so the template is exact
+        there; a time written into a row (a constant that changes), a variable of another
+        node or a rule that branches on t shows as another structure."""
+        derivs, data, tpl = part["derivs"], part["data"], part["tpl"]
+        objs, nrow = data.objs, len(tpl.rows)
 
-        Both sides are evaluated at the start point, where a variable without a value
-        counts as 0 (as in the NLP's start): set so for the check, then unset again."""
-        derivs, values, data = part["derivs"], part["values"], part["data"]
-        tpl = part["tpl"]
-        n_nodes = CHECK_NODES_AGAIN if tpl.nlp_checked else CHECK_NODES
-        unset = [v for v in self._vars if v.value is None]
-        for v in unset:
-            v.set_value(0.0, skip_validation=True)
-        try:
-            inputs = data.inputs(self._start_values())
-            out = values([inputs[derivs.inputs.index(k)] for k in values.inputs])
-            for r in range(len(tpl.rows)):
-                ps = np.flatnonzero(part["exists"][r])
-                picks = sorted({int(ps[k]) for k in np.linspace(0, ps.size - 1, n_nodes)
-                                .round().astype(int)}) if ps.size else []
-                for p in picks:
-                    cd = part["row_cds"][r][p]
-                    mine = {id(o) for o in data.objs[derivs.depends[r], p]
-                            if o is not None and o.is_variable_type()}
-                    theirs = {id(v) for v in identify_variables(cd.body, include_fixed=True)}
-                    if mine != theirs:
-                        raise NotCompilable("%s uses other variables than its template" % cd.name)
-                    try:
-                        ref = float(value(cd.body, exception=True))
-                    except (ArithmeticError, ValueError, TypeError):
-                        ref = float("nan")  # not evaluable there: the template must agree
-                    got = float(out[r][p])
-                    if not (np.isnan(ref) and not np.isfinite(got)) and not np.isclose(
-                            got, ref, rtol=CHECK_RTOL, atol=CHECK_RTOL):
-                        raise NotCompilable("%s: the template gives %r, Pyomo %r (an explicit "
-                                            "time dependence?)" % (cd.name, got, ref))
-            q, wq = part["quad"], part["wq"]
-            for n, (name, rest) in enumerate(tpl.integrals):
-                obj = _component_data(self.model, name, rest)
-                try:
-                    ref = float(value(obj, exception=True))
-                except (ArithmeticError, ValueError, TypeError):
-                    ref = float("nan")
-                got = float(np.dot(wq[q], out[len(tpl.rows) + n][q]))
-                if not (np.isnan(ref) and not np.isfinite(got)) and not np.isclose(
-                        got, ref, rtol=CHECK_RTOL, atol=CHECK_RTOL):
-                    raise NotCompilable("integral %s: quadrature of its template %r, Pyomo %r"
-                                        % (obj.name, got, ref))
-        finally:
-            for v in unset:
-                v.set_value(None, skip_validation=True)
-        tpl.nlp_checked = True
+        def check(expr, e, p, what):
+            names = {}
+            for i in derivs.depends[e]:
+                if objs[i, p] is not None:
+                    names[id(objs[i, p])] = derivs.inputs[i]
+
+            def leaf_key(leaf):
+                if id(leaf) not in names:
+                    raise NotCompilable("%s uses %s, which its template does not read there"
+                                        % (what, leaf.name))
+                return names[id(leaf)], None
+
+            if structure_key([expr], leaf_key, tags=False)[0] != tpl.signatures[e]:
+                raise NotCompilable("%s is not its template's function there (a time written "
+                                    "into it, or a rule that branches on t?)" % what)
+
+        for r in range(nrow):
+            for p in _spread(np.flatnonzero(part["exists"][r])):
+                cd = part["row_cds"][r][p]
+                check(cd.body, r, p, cd.name)
+        rules = {name: (rule, loc) for name, rule, loc in integrands(part["ds"])}
+        pts = get_grid(part["ds"]).points
+        for n, (name, rest) in enumerate(tpl.integrals):
+            rule, loc = rules[name]
+            block = self.model.find_component(name).parent_block()
+            for p in _spread(part["quad"]):
+                expr = rule(block, *(rest[:loc] + (float(pts[p]),) + rest[loc:]))
+                check(expr, nrow + n, p, "the integrand of %s at t = %r" % (name, float(pts[p])))
 
     # -- linear rows ------------------------------------------------------------------------
     def _linear_part(self, model, covered):

@@ -200,7 +200,7 @@ def test_explicit_time_is_refused_by_templates_and_auto_falls_back():
     with pytest.raises(NotCompilable):
         TemplateNLP(_explicit_time())
     refused = pu.solve(_explicit_time(), backend="template")
-    assert refused.status == "error" and "explicit time dependence" in refused.message
+    assert refused.status == "error" and "time" in refused.message and "NotCompilable" in refused.message
     res = pu.solve(_explicit_time(), backend="auto", options={"tol": 1e-10})
     ref = pu.solve(_explicit_time(), backend="asl", options={"tol": 1e-10})
     assert res.ok and res.objective == pytest.approx(ref.objective, rel=1e-10)
@@ -240,3 +240,20 @@ def test_autodiff_reuses_the_code_of_a_structure_seen_before():
     assert out[again.values[0]] == pytest.approx(np.sin(0.3) * 0.8 ** 2, rel=1e-14)
     grad_y = dict((again.inputs[i], out[o]) for i, o in again.gradients[0])["y[1]"]
     assert grad_y == pytest.approx(2 * np.sin(0.3) * 0.8, rel=1e-14)
+
+
+def test_a_rule_that_branches_on_t_is_refused():
+    """A path row written differently after t = 1.5: the template (from an interior node)
+    is not that row at the last nodes, which the structural check sees."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 2))
+    m.x = pe.Var(m.t, initialize=0.0)
+    m.u = pe.Var(m.t, bounds=(-3, 3), initialize=0.1)
+    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
+    m.cap = pe.Constraint(m.t, rule=lambda m, t: (m.x[t] <= 1) if t < 1.5 else (m.x[t] + m.u[t] <= 1))
+    m.x[0].fix(0.0)
+    m.obj = pe.Objective(expr=-m.x[2])
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 3))
+    with pytest.raises(NotCompilable, match="cap"):
+        TemplateNLP(m)
