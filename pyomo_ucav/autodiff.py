@@ -92,7 +92,11 @@ class CompiledDerivatives:
 
 
 class _Writer:
-    """Straight-line code with constant folding: a term is a float or a code name."""
+    """Straight-line code with constant folding.
+
+    A term is a float, a code name, or ``(c, name)``: ``c * name`` not yet written
+    (scaling a derivative by a constant -- a division by 1000, a negation -- writes
+    no line; the coefficient enters the next product or sum, or the output)."""
 
     def __init__(self):
         self.lines = []
@@ -109,30 +113,45 @@ class _Writer:
         for f in factors:
             if isinstance(f, float):
                 const *= f
+            elif isinstance(f, tuple):
+                const *= f[0]
+                names.append(f[1])
             else:
                 names.append(f)
         if const == 0.0:
             return 0.0
         if not names:
             return const
-        if const == -1.0:
-            return self.emit("-(%s)" % " * ".join(names))
-        if const != 1.0:
-            names.insert(0, repr(const))
-        return names[0] if len(names) == 1 else self.emit(" * ".join(names))
+        name = names[0] if len(names) == 1 else self.emit(" * ".join(names))
+        return name if const == 1.0 else (const, name)
 
     def add(self, *terms):
-        const, names = 0.0, []
+        const, coef = 0.0, {}
         for t in terms:
             if isinstance(t, float):
                 const += t
             else:
-                names.append(t)
-        if not names:
+                c, n = t if isinstance(t, tuple) else (1.0, t)
+                coef[n] = coef.get(n, 0.0) + c
+        coef = {n: c for n, c in coef.items() if c != 0.0}
+        if not coef:
             return const
+        if len(coef) == 1 and const == 0.0:
+            (n, c), = coef.items()
+            return n if c == 1.0 else (c, n)
+        parts = [n if c == 1.0 else "%r * %s" % (c, n) for n, c in coef.items()]
         if const != 0.0:
-            names.append(repr(const))
-        return names[0] if len(names) == 1 else self.emit(" + ".join(names))
+            parts.append(repr(const))
+        return self.emit(" + ".join(parts))
+
+
+def code(term) -> str:
+    """A term as code."""
+    if isinstance(term, float):
+        return repr(term)
+    if isinstance(term, tuple):
+        return "%r * %s" % term
+    return term
 
 
 def _pairs(*grads):
@@ -220,10 +239,10 @@ def _select(w, cond, a, b):
     out = {}
     for k in set(a) | set(b):
         x, y = a.get(k, 0.0), b.get(k, 0.0)
-        if isinstance(x, float) and isinstance(y, float) and x == y:
+        if x == y:
             out[k] = x
         else:
-            out[k] = w.emit("np.where(%s, %s, %s)" % (cond, x, y))
+            out[k] = w.emit("np.where(%s, %s, %s)" % (cond, code(x), code(y)))
     return _clean(out)
 
 
@@ -250,7 +269,8 @@ def _derivatives(w, node, refs, value, args_d):
     if isinstance(node, ne.DivisionExpression):
         a, b = refs
         if not g[1]:  # a / constant
-            return _chain_unary(w, w.emit("1.0 / %s" % b), 0.0, g[0], h[0])
+            inv = 1.0 / _term(b) if isinstance(_term(b), float) else w.emit("1.0 / %s" % b)
+            return _chain_unary(w, inv, 0.0, g[0], h[0])
         r = w.emit("1.0 / %s" % b)
         fb = w.emit("-%s * %s" % (value, r))        # -a / b^2
         fbb = w.emit("-2.0 * %s * %s" % (fb, r))    # 2 a / b^3
@@ -261,8 +281,13 @@ def _derivatives(w, node, refs, value, args_d):
         if not g[1]:  # a ** constant
             if not g[0]:
                 return {}, {}
-            d1 = w.emit("%s * np.power(%s, %s - 1.0)" % (b, a, b))
-            d2 = w.emit("%s * (%s - 1.0) * np.power(%s, %s - 2.0)" % (b, b, a, b))
+            c = _term(b)
+            if isinstance(c, float):  # folded: x**2 -> 2 x and 2, no power written
+                d1 = w.mul(c, _power(w, a, c - 1.0))
+                d2 = w.mul(c * (c - 1.0), _power(w, a, c - 2.0))
+            else:
+                d1 = w.emit("%s * np.power(%s, %s - 1.0)" % (b, a, b))
+                d2 = w.emit("%s * (%s - 1.0) * np.power(%s, %s - 2.0)" % (b, b, a, b))
             return _chain_unary(w, d1, d2, g[0], h[0])
         la = w.emit("np.log(%s)" % a)
         fb = w.emit("%s * %s" % (value, la))
@@ -295,6 +320,17 @@ def _derivatives(w, node, refs, value, args_d):
     if isinstance(node, (rel.EqualityExpression, rel.InequalityExpression, rel.RangedExpression)):
         return {}, {}  # a condition: no derivative flows through it
     raise NotCompilable("expression node %s" % type(node).__name__)
+
+
+def _power(w, a, c):
+    """``a ** c`` for a literal ``c`` as a term (1, ``a``, ``a * a``, or a power)."""
+    if c == 0.0:
+        return 1.0
+    if c == 1.0:
+        return a
+    if c == 2.0:
+        return w.emit("%s * %s" % (a, a))
+    return w.emit("np.power(%s, %r)" % (a, c))
 
 
 def _term(ref):
@@ -463,7 +499,8 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
             if node.is_named_expression_type():
                 name, d = refs[0], args_d[0]
             else:
-                name = w.emit(node_code(node, refs))
+                square = isinstance(node, ne.PowExpression) and _term(refs[1]) == 2.0
+                name = w.emit("%s * %s" % (refs[0], refs[0]) if square else node_code(node, refs))
                 d = _derivatives(w, node, refs, name, args_d)
             names[id(node)], ders[id(node)] = name, d
             deps[id(node)] = frozenset().union(
@@ -502,5 +539,5 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
 
 
 def _out(outputs, term) -> int:
-    outputs.append(repr(term) if isinstance(term, float) else term)
+    outputs.append(code(term))
     return len(outputs) - 1
