@@ -39,7 +39,7 @@ from pyomo.core.expr import relational_expr as rel
 
 from .vectorize import NAMESPACE, NotCompilable, native_code, node_code
 
-__all__ = ["CompiledDerivatives", "compile_derivatives", "structure_key"]
+__all__ = ["CompiledDerivatives", "compile_derivatives", "structure_key", "structure"]
 
 
 @dataclass
@@ -411,6 +411,13 @@ def structure_key(exprs, leaf_key, extra_leaves=None, tags=True):
     their inputs; one memoised walk."""
     key, _, _, leaf_times = _signature(exprs, leaf_key, dict(extra_leaves or {}), tags)
     return key, leaf_times
+
+
+def structure(exprs, leaf_key):
+    """``(key, inputs)``: :func:`structure_key`'s key and the input keys in the order the
+    key numbers them (so two lists with equal keys pair their inputs by position)."""
+    key, inputs, _, _ = _signature(exprs, leaf_key, {}, False)
+    return key, inputs
 
 
 def compile_derivatives(exprs, leaf_key, extra_leaves=None) -> CompiledDerivatives:

@@ -147,29 +147,44 @@ class SetTemplate:
     integrals: list = field(default_factory=list)  # [(Integral name, index)] over the set
     _nlp_source: object = field(default=None, repr=False)
     _nlp: object = field(default=None, repr=False)
-    signatures: list = field(default_factory=list, repr=False)  # set by nlp_functions
+    signatures: list = field(default_factory=list, repr=False)  # set by nlp_source
+    blocks: object = field(default=None, repr=False)  # pyomo_ucav.templatenlp's fusion plan
 
-    def nlp_functions(self):
-        """``(derivatives, values)``: the rows' bodies, then the integrands of
-        :attr:`integrals`, compiled with their gradients and Hessians
-        (:func:`pyomo_ucav.autodiff.compile_derivatives`) and for values alone
-        (``compile_expressions``); compiled on the first call. New leaves of the
-        integrands become slots. Raises :class:`NotCompilable`."""
+    def nlp_source(self):
+        """``(exprs, leaf_key)``: the rows' bodies, then the integrands of :attr:`integrals`
+        (at a representative time), and the leaf naming of the templates (slot keys; new
+        leaves of the integrands become slots); :attr:`signatures` set on the first call.
+        Raises :class:`NotCompilable` for an integrand using variables at other times."""
         if self._nlp is None:
-            from .autodiff import compile_derivatives, structure_key
+            from .autodiff import structure_key
 
             exprs, leaf_key, t_rep = self._nlp_source()
             # each row's and integrand's own structure, inputs named by slot: what the same
             # row at another node must have (pyomo_ucav.templatenlp checks it)
-            self.signatures = [structure_key([e], leaf_key)[0] for e in exprs]
-            derivs = compile_derivatives(exprs, leaf_key)
+            keys = [structure_key([e], leaf_key) for e in exprs]
+            self.signatures = [k for k, _ in keys]
             for e in range(len(self.rows), len(exprs)):
-                times = {tag[0] for tag in derivs.leaf_times[e]}
-                if times - {t_rep}:
+                if {tag[0] for tag in keys[e][1][0]} - {t_rep}:
                     raise NotCompilable("the integrand of %s uses variables at other times"
                                         % (self.integrals[e - len(self.rows)][0],))
-            self._nlp = (derivs, compile_expressions(exprs, leaf_key))
-        return self._nlp
+            self._nlp = (exprs, leaf_key, {})
+        return self._nlp[0], self._nlp[1]
+
+    def nlp_functions(self, indices=None):
+        """``(derivatives, values)`` of the expressions ``indices`` of :meth:`nlp_source`
+        (all if None) compiled with their gradients and Hessians
+        (:func:`pyomo_ucav.autodiff.compile_derivatives`) and for values alone
+        (``compile_expressions``), once per selection."""
+        exprs, leaf_key = self.nlp_source()
+        indices = tuple(range(len(exprs))) if indices is None else tuple(indices)
+        cache = self._nlp[2]
+        if indices not in cache:
+            from .autodiff import compile_derivatives
+
+            chosen = [exprs[i] for i in indices]
+            cache[indices] = (compile_derivatives(chosen, leaf_key),
+                              compile_expressions(chosen, leaf_key))
+        return cache[indices]
 
     @property
     def derivative_keys(self) -> set:

@@ -57,12 +57,66 @@ __all__ = ["TemplateNLP", "NotCompilable"]
 #: nodes of every row (and integrand) where its structure is checked against its
 #: template's on every mesh: the first, the last and evenly spread ones between
 CHECK_NODES = 3
+#: evaluate isomorphic blocks of a set's rows (one aircraft's and another's) as one
+#: function on all their nodes (:func:`_blocks`)
+FUSE = True
 #: multiplier kinds of a Hessian entry: a row's, the objective factor's, an integral's
 _ROW, _OBJECTIVE, _INTEGRAL = 0, 1, 2
 
 
 def _cat(arrays):
     return np.concatenate(arrays).astype(np.int64) if arrays else np.zeros(0, np.int64)
+
+
+def _blocks(tpl, exprs, leaf_key):
+    """``(groups, rest)``: rows of a set that are the same functions of other inputs, as
+    the rows of one aircraft and those of another are, grouped to be evaluated as one
+    function on all their nodes at once (fewer numpy operations on longer arrays).
+
+    Candidates: the values of the rows' other indices (``'leader'``). A value's rows are
+    those whose indices hold it, labelled by their component and indices with the
+    value blanked; values whose rows have the same labels form a class (the aircraft),
+    and each value's rows, in label order, a block (a row holding two values of the
+    class belongs to no block). The class covering the most rows whose blocks have one
+    structure (:func:`~pyomo_ucav.autodiff.structure`: the same expressions of inputs
+    paired by position) is used. ``groups``: ``[(blocks, maps)]``, ``maps[j]`` block
+    ``j``'s input for each of block 0's; ``rest``: the other rows."""
+    from .autodiff import structure
+
+    rows = tpl.rows
+    holding = {}
+    for r, row in enumerate(rows):
+        for v in set(row.rest):
+            holding.setdefault(v, []).append(r)
+
+    def label(r, v):
+        return repr((rows[r].component, tuple("*" if x == v else x for x in rows[r].rest)))
+
+    classes = {}
+    for v, rs in holding.items():
+        classes.setdefault(frozenset(label(r, v) for r in rs), []).append(v)
+    best = None
+    for values in classes.values():
+        if len(values) < 2:
+            continue
+        members = set(values)
+        blocks = [sorted((r for r in holding[v] if len(members & set(rows[r].rest)) == 1),
+                         key=lambda r, v=v: label(r, v)) for v in values]
+        labels = [[label(r, v) for r in b] for b, v in zip(blocks, values)]
+        if not blocks[0] or any(lb != labels[0] for lb in labels[1:]):
+            continue
+        size = sum(len(b) for b in blocks)
+        if best is not None and size <= best[0]:
+            continue
+        sigs = [structure([exprs[r] for r in b], leaf_key) for b in blocks]
+        if any(sg[0] != sigs[0][0] for sg in sigs[1:]):
+            continue
+        best = (size, blocks, [dict(zip(sigs[0][1], sg[1])) for sg in sigs])
+    if best is None:
+        return [], list(range(len(rows)))
+    _, blocks, maps = best
+    fused = {r for b in blocks for r in b}
+    return [(blocks, maps)], [r for r in range(len(rows)) if r not in fused]
 
 
 def _spread(nodes):
@@ -146,7 +200,7 @@ class TemplateNLP:
         self._src_offset = 0          # where the next part's outputs start
         self._n_integrals = 0
         covered = set()
-        self._sets = [self._set_part(model, ds, covered) for ds in lgr_sets(model)]
+        self._sets = [part for ds in lgr_sets(model) for part in self._set_parts(model, ds, covered)]
         self._linear = self._linear_part(model, covered)
         self._scalar = self._scalar_part(model, covered)
         self._finish()
@@ -176,36 +230,22 @@ class TemplateNLP:
         return base
 
     # -- the rows of one LGR set ---------------------------------------------------------
-    def _set_part(self, model, ds, covered):
+    def _set_parts(self, model, ds, covered) -> list:
+        """The parts of one set: each group of isomorphic row blocks (one aircraft's rows,
+        :func:`_blocks`) as one part evaluated on all blocks' nodes at once, then the
+        other rows with the integrands."""
         tpl = self.templates.sets.get(ds.name)
         if tpl is None:
             raise NotCompilable("no templates for set %s" % ds.name)
-        derivs, values = tpl.nlp_functions()
+        exprs, leaf_key = tpl.nlp_source()
         grid = get_grid(ds)
         pts = [float(p) for p in grid.points]
         P = len(pts)
-        slots = {s.key: s for s in tpl.slots}
-        # the object of every input at every node
-        objs = np.empty((len(derivs.inputs), P), dtype=object)
-        for i, key in enumerate(derivs.inputs):
-            s = slots[key]
-            if s.kind == "scalar":
-                comp = model.find_component(key)
-                if comp is None:
-                    raise NotCompilable("the model has no component %r" % key)
-                objs[i, :] = comp
-                continue
-            comp = model.find_component(s.component)
-            loc = time_position(comp, ds)
-            for p, t in enumerate(pts):
-                idx = _index(s.rest, loc, t)
-                objs[i, p] = comp[idx] if idx in comp else None
-        data = _Data(objs)
+        column = {t: p for p, t in enumerate(pts)}
         # the rows that exist at each node
         nrow = len(tpl.rows)
         exists = np.zeros((nrow, P), bool)
         row_cds = [[None] * P for _ in range(nrow)]
-        column = {t: p for p, t in enumerate(pts)}
         by_comp = {}
         for r, row in enumerate(tpl.rows):
             by_comp.setdefault(row.component, []).append(r)
@@ -223,55 +263,96 @@ class TemplateNLP:
                     continue
                 exists[r, p] = True
                 row_cds[r][p] = cd
-        # which inputs are used where: by rows that exist there, by the integrands' nodes
         times_q, weights = grid.quadrature()
         wq = np.zeros(P)
         for t, wt in zip(times_q, weights):
             wq[column[float(t)]] += float(wt)
+        if tpl.blocks is None:
+            tpl.blocks = _blocks(tpl, exprs, leaf_key) if FUSE else ([], list(range(nrow)))
+        groups, rest_rows = tpl.blocks
+        setinfo = {"ds": ds, "tpl": tpl, "pts": pts, "exists": exists, "row_cds": row_cds,
+                   "wq": wq, "slots": {s.key: s for s in tpl.slots}}
+        parts = [self._part(model, setinfo, blocks, maps, False, covered)
+                 for blocks, maps in groups]
+        if rest_rows or tpl.integrals:
+            parts.append(self._part(model, setinfo, [rest_rows], [{}], True, covered))
+        return parts
+
+    def _part(self, model, info, blocks, maps, with_integrals, covered):
+        """One compiled function over ``k = len(blocks)`` aligned row blocks: its nodes are
+        the set's nodes once per block (block-major); ``maps[j]`` names block ``j``'s input
+        for each of block 0's (:func:`_blocks`)."""
+        tpl, ds, pts = info["tpl"], info["ds"], info["pts"]
+        P, k = len(pts), len(blocks)
+        nrow = len(blocks[0])
+        integrals = list(tpl.integrals) if with_integrals else []
+        first_int = len(tpl.rows)
+        indices = list(blocks[0]) + list(range(first_int, first_int + len(integrals)))
+        derivs, values = tpl.nlp_functions(indices)
+        PP = k * P
+        # the object of every input at every node of every block
+        objs = np.empty((len(derivs.inputs), PP), dtype=object)
+        for i, key in enumerate(derivs.inputs):
+            for j in range(k):
+                s = info["slots"][maps[j].get(key, key)]
+                cols = slice(j * P, (j + 1) * P)
+                if s.kind == "scalar":
+                    comp = model.find_component(s.key)
+                    if comp is None:
+                        raise NotCompilable("the model has no component %r" % s.key)
+                    objs[i, cols] = comp
+                    continue
+                comp = model.find_component(s.component)
+                loc = time_position(comp, ds)
+                for p, t in enumerate(pts):
+                    idx = _index(s.rest, loc, t)
+                    objs[i, j * P + p] = comp[idx] if idx in comp else None
+        data = _Data(objs)
+        exists = np.zeros((nrow, PP), bool)
+        row_cds = [[None] * PP for _ in range(nrow)]
+        for j, block in enumerate(blocks):
+            for n, r in enumerate(block):
+                exists[n, j * P:(j + 1) * P] = info["exists"][r]
+                row_cds[n][j * P:(j + 1) * P] = info["row_cds"][r]
+        wq = np.concatenate([info["wq"]] + [np.zeros(P)] * (k - 1)) if integrals else np.zeros(PP)
+        # which inputs are used where: by rows that exist there, by the integrands' nodes
         used = np.zeros(objs.shape, bool)
-        is_series = np.array([slots[k].kind != "scalar" for k in derivs.inputs])
-        n_int = len(tpl.integrals)
-        for e in range(nrow + n_int):
+        for e in range(nrow + len(integrals)):
             on = exists[e] if e < nrow else wq != 0
-            if not on.any():
-                continue
             dep = np.array(derivs.depends[e], dtype=np.int64)
-            if dep.size:
-                ser = dep[is_series[dep]]
-                used[np.ix_(ser, np.flatnonzero(on))] = True
-                used[dep[~is_series[dep]], 0] = True
-        for i, p in zip(*np.nonzero(used)):
-            o = objs[i, p]
+            if dep.size and on.any():
+                used[np.ix_(dep, np.flatnonzero(on))] = True
+        for i, c in zip(*np.nonzero(used)):
+            o = objs[i, c]
             if o is None:
-                raise NotCompilable("%s has no variable at t = %r" % (derivs.inputs[i], pts[p]))
+                raise NotCompilable("%s has no variable at t = %r" % (derivs.inputs[i], pts[c % P]))
             if o.is_variable_type():
                 if o.fixed:
                     self._data_vars[id(o)] = o
                 else:
-                    data.cols[i, p] = self._column(o)
-        for i in np.flatnonzero(~is_series):  # a scalar: its column at every node
-            data.cols[i, :] = data.cols[i, 0]
+                    data.cols[i, c] = self._column(o)
         data.read()
         # rows: numbering, bounds, and their Jacobian and Hessian entries
-        rows_of = np.full((nrow, P), -1, dtype=np.int64)
-        for r in range(nrow):
-            ps = np.flatnonzero(exists[r])
+        rows_of = np.full((nrow, PP), -1, dtype=np.int64)
+        for n in range(nrow):
+            ps = np.flatnonzero(exists[n])
             if not ps.size:
                 continue
-            cds = [row_cds[r][p] for p in ps]
+            cds = [row_cds[n][c] for c in ps]
             covered.update(id(cd) for cd in cds)
             base = self._add_rows(cds)
-            rows_of[r, ps] = base + np.arange(ps.size)
-        part = {"ds": ds, "tpl": tpl, "derivs": derivs, "values": values, "data": data, "P": P,
-                "exists": exists, "rows_of": rows_of, "wq": wq, "quad": np.flatnonzero(wq != 0),
-                "row_cds": row_cds}
+            rows_of[n, ps] = base + np.arange(ps.size)
+        part = {"ds": ds, "derivs": derivs, "values": values, "data": data, "P": PP,
+                "nrow": nrow, "integrals": integrals, "exists": exists, "rows_of": rows_of,
+                "wq": wq, "quad": np.flatnonzero(wq != 0), "row_cds": row_cds,
+                "signatures": [tpl.signatures[e] for e in indices], "pts": pts}
         self._template_entries(part)
         self._check_set(part)
         return part
 
     def _template_entries(self, part):
         derivs, data, P = part["derivs"], part["data"], part["P"]
-        exists, rows_of, nrow = part["exists"], part["rows_of"], len(part["tpl"].rows)
+        exists, rows_of, nrow = part["exists"], part["rows_of"], part["nrow"]
         src0 = self._src_offset  # this part's outputs (n_out, P) start here, row-major
         cols = data.cols
         for r in range(nrow):
@@ -292,7 +373,7 @@ class TemplateNLP:
         wq = part["wq"]
         on = np.flatnonzero(wq != 0)
         part["integral_grads"] = []
-        for n in range(len(part["tpl"].integrals)):
+        for n in range(len(part["integrals"])):
             e = nrow + n
             g_cols, g_src, g_w = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)], [np.zeros(0)]
             for i, o in derivs.gradients[e]:
@@ -307,7 +388,7 @@ class TemplateNLP:
             for i, j, o in derivs.hessians[e]:
                 self._hess_entries(cols[i, on], cols[j, on], i != j, src0 + o * P + on,
                                    _INTEGRAL, number, weight=wq[on])
-        self._n_integrals += len(part["tpl"].integrals)
+        self._n_integrals += len(part["integrals"])
         self._src_offset += derivs.n_outputs * P
 
     def _hess_entries(self, ca, cb, distinct, src, kind, index, weight=None):
@@ -332,8 +413,8 @@ class TemplateNLP:
         at that node. Equal structures are the same function, so the template is exact
         there; a time written into a row (a constant that changes), a variable of another
         node or a rule that branches on t shows as another structure."""
-        derivs, data, tpl = part["derivs"], part["data"], part["tpl"]
-        objs, nrow = data.objs, len(tpl.rows)
+        derivs, data = part["derivs"], part["data"]
+        objs, nrow = data.objs, part["nrow"]
 
         def check(expr, e, p, what):
             names = {}
@@ -347,7 +428,7 @@ class TemplateNLP:
                                         % (what, leaf.name))
                 return names[id(leaf)], None
 
-            if structure_key([expr], leaf_key, tags=False)[0] != tpl.signatures[e]:
+            if structure_key([expr], leaf_key, tags=False)[0] != part["signatures"][e]:
                 raise NotCompilable("%s is not its template's function there (a time written "
                                     "into it, or a rule that branches on t?)" % what)
 
@@ -356,8 +437,8 @@ class TemplateNLP:
                 cd = part["row_cds"][r][p]
                 check(cd.body, r, p, cd.name)
         rules = {name: (rule, loc) for name, rule, loc in integrands(part["ds"])}
-        pts = get_grid(part["ds"]).points
-        for n, (name, rest) in enumerate(tpl.integrals):
+        pts = part["pts"]
+        for n, (name, rest) in enumerate(part["integrals"]):
             rule, loc = rules[name]
             block = self.model.find_component(name).parent_block()
             for p in _spread(part["quad"]):
@@ -402,7 +483,7 @@ class TemplateNLP:
                if id(cd) not in covered]
         integrals, n = {}, 0
         for part in self._sets:
-            for name, rest in part["tpl"].integrals:
+            for name, rest in part["integrals"]:
                 integrals[id(_component_data(model, name, rest))] = ("integral", n)
                 n += 1
         leaves = {}
@@ -557,7 +638,7 @@ class TemplateNLP:
                 vals = np.stack(values([inputs[i] for i in pos])) if pos else \
                     np.zeros((len(derivs.values), part["P"]))
             set_vals.append(vals)
-            nrow = len(part["tpl"].rows)
+            nrow = part["nrow"]
             q = part["quad"]
             integrals.append(vals[nrow:, q] @ part["wq"][q])
         I = np.concatenate(integrals) if integrals else np.zeros(0)

@@ -158,6 +158,10 @@ def test_same_nlp_as_asl_ucav_case1_two_phases_two_aircraft():
     initialize(m, s)
     tn, _ = _compare(m, seed=2)
     assert len(tn.templates.sets) == 2
+    # the two aircraft's rows are one function evaluated on both aircraft's nodes (per phase:
+    # the fused block, then the separation row and the integrands)
+    n_nodes = [len(s) for s in (m.phase[1].t, m.phase[2].t)]
+    assert [p["P"] for p in tn._sets] == [2 * n_nodes[0], n_nodes[0], 2 * n_nodes[1], n_nodes[1]]
 
 
 @requires_cyipopt
