@@ -28,13 +28,18 @@ interface that ``CyIpoptNLP``, :class:`~pyomo_ucav.elimination.EliminatedNLP`
 and :func:`pyomo_ucav.solve.solve` use, and :meth:`refresh` re-reads the
 data, bounds and start point from the model for another solve.
 
-Assumptions, checked on the mesh (a failure raises :class:`NotCompilable`
+Rows that are the same functions of other inputs (one aircraft's rows and
+another's, :func:`_blocks`) are evaluated as one function on all their nodes.
+
+Assumptions, checked on every mesh (a failure raises :class:`NotCompilable`
 and :func:`pyomo_ucav.solve.solve` falls back to ``PyomoNLP``): a template
 row is the same function of the variables at ``t`` at every ``t`` where it
-exists (checked against Pyomo's own value and variables at the first and last
-node of every row, and by the templates at three more times); each integral's
-quadrature equals Pyomo's value of it; the objective and the scalar rows are
-linear in the integrals; the variables are continuous.
+exists, and so is an integrand (checked by structure, exact and cheaper than
+Pyomo's own evaluation: at :data:`CHECK_NODES` nodes of every row and
+integrand its expression must have the template's structure with the
+variables of that node as leaves; the templates were checked so at three
+times when built); the objective and the scalar rows are linear in the
+integrals; the variables are continuous.
 """
 from __future__ import annotations
 
