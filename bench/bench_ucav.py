@@ -287,7 +287,7 @@ def scaling_table(rows, plot=None):
              "One fixed-mesh solve per row, each in a fresh process; formations at the "
              "scenario's initial mesh (8 x 6 per phase), points per phase as K x 6 for case 1.", "",
              "| study | size | points | NLP vars x cons | status | IPOPT it | build s | transform s "
-             "| NL + set-up s | IPOPT s | of which evaluations s | post s | error estimate s "
+             "| NLP set-up s | IPOPT s | of which evaluations s | post s | error estimate s "
              "| peak MB |", "|---" * 14 + "|"]
     for r in rows:
         if "error" in r:
@@ -304,7 +304,7 @@ def scaling_table(rows, plot=None):
     lines += ["", machine()]
     if plot:
         plot_scaling(rows, plot)
-        lines += ["", "Figure: `%s`" % Path(plot).relative_to(ROOT)]
+        lines += ["", "Figure: `%s`" % Path(plot).resolve().relative_to(ROOT)]
     return lines
 
 
@@ -319,7 +319,7 @@ def plot_scaling(rows, path):
         rs = [r for r in rows if "error" not in r and r["kind"] == kind]
         x = [r["size"] for r in rs]
         parts = [("model build + LGR transformation", lambda r: r["build"] + r["transform"]),
-                 ("NL writing + PyNumero set-up", lambda r: r["nlp_setup"] or 0),
+                 ("NLP set-up (templates, or NL file + ASL)", lambda r: r["nlp_setup"] or 0),
                  ("IPOPT (linear algebra)", lambda r: (r["ipopt"] or 0) - (r["evaluations"] or 0)),
                  ("IPOPT's function/derivative calls", lambda r: r["evaluations"] or 0),
                  ("post-processing + error estimate", lambda r: (r["post"] or 0) + r["error_estimate"])]
