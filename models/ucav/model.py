@@ -262,7 +262,8 @@ def _phase_block(b, p):
     def free_position(b, t):
         # positions are fixed at tau = 0 of phase 1 and tau = 1 of the last phase (a window
         # with end_constraints: free there), and tau = 0 of a later phase equals tau = 1 of the previous one
-        return t != b.t.first() and not (last and t == b.t.last() and not end_free)
+        # (the set's bounds: ContinuousSet.last() walks the whole set backwards per call)
+        return t != b.t.first() and not (last and t == b.t.bounds()[1] and not end_free)
 
     # threat hemispheres, ref §2.4: every vehicle outside every zone (+ margin)
     site_of = {s.name: s for s in data.sites}
