@@ -59,7 +59,7 @@ from .residuals import ConstraintTemplates, NotCompilable, relative_violation, v
 from .quadrature import interpolation_derivative_matrix
 from .results import _key, extract_trajectories
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
-from .warmstart import interpolation_operator, load_trajectories, time_location, _rows, _split
+from .warmstart import interpolation_operator, load_trajectories, time_location, rows_by_rest, split_time
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -179,7 +179,7 @@ def _set_derivatives(copy, ds, traj):
     column = {float(p): i for i, p in enumerate(grid.points)}
     for d in derivative_vars(copy, ds):
         state = d.get_state_var()
-        for rest, items in _rows(d, ds).items():
+        for rest, items in rows_by_rest(d, ds).items():
             key = _key(state.name, rest)
             if key not in traj.values:
                 continue
@@ -209,7 +209,7 @@ def _candidates(copy, ds, times):
         loc = time_location(con, ds)
         if loc is None or con in disc:
             continue
-        out.extend(cd for idx, cd in con.items() if cd.active and _split(idx, loc)[1] in times)
+        out.extend(cd for idx, cd in con.items() if cd.active and split_time(idx, loc)[1] in times)
     return out
 
 
@@ -339,7 +339,7 @@ def _residuals(copy, ds, odes, colloc_map) -> dict:
         loc = time_location(d, ds)
         state = d.get_state_var()
         for idx, vd in d.items():
-            rest, t = _split(idx, loc)
+            rest, t = split_time(idx, loc)
             hit = odes.get(vd)
             if hit is None and t not in colloc_map:
                 continue  # the non-collocated end carries no residual
@@ -375,7 +375,7 @@ def _path_errors(path_rows, ds, interval_of, K) -> np.ndarray:
     """(K,) relative violation of the path constraints at the fine points (eq 35)."""
     path = np.zeros(K)
     for cd, row in path_rows:
-        t = _split(cd.index(), time_location(cd.parent_component(), ds))[1]
+        t = split_time(cd.index(), time_location(cd.parent_component(), ds))[1]
         # bounds as written by the user set the scale (PyNumero shifts constants)
         v = _violation(row.lower, row.body, row.upper, value(cd.lower), value(cd.upper))
         k = interval_of[t]
@@ -427,7 +427,7 @@ def _bound_violations(copy, ds, interval_of, bounds, traj, path):
         if loc is None or var in derivs:
             continue
         for idx, vd in var.items():
-            rest, t = _split(idx, loc)
+            rest, t = split_time(idx, loc)
             k = interval_of.get(t)
             if k is None or vd.fixed or vd.value is None:
                 continue

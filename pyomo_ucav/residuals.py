@@ -45,7 +45,7 @@ from .results import _key, state_keys
 from .transformation import (_subsets, collocation_rows, derivative_vars, get_grid, integrands,
                              lgr_sets, time_position)
 from .vectorize import NotCompilable, compile_expressions
-from .warmstart import _rows, _split, interpolation_operator
+from .warmstart import interpolation_operator, join_time, rows_by_rest, split_time
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -316,7 +316,7 @@ def _build_set(model, ds) -> SetTemplate:
             if _indexed_by_continuous_set(parent):
                 raise NotCompilable("%s is indexed by another ContinuousSet" % leaf.name)
             return _slot(slots, slot_of, _Slot(leaf.name)), None
-        rest, t = _split(leaf.index(), loc)
+        rest, t = split_time(leaf.index(), loc)
         key = _key(parent.name, rest)
         if isinstance(parent, DerivativeVar):
             sv = parent.get_state_var()
@@ -330,7 +330,7 @@ def _build_set(model, ds) -> SetTemplate:
         loc = time_position(con, ds)
         if loc is None or con in disc:
             continue
-        for rest, items in _rows(con, ds, loc).items():
+        for rest, items in rows_by_rest(con, ds, loc).items():
             rep = _representative([(t, cd) for t, cd in items if cd.active], grid, breaks)
             if rep is not None:
                 reps.append((con, rest, rep[0], rep[1]))
@@ -388,12 +388,6 @@ def _representative_time(grid, breaks) -> float:
     return inner[len(inner) // 2]
 
 
-def _index(rest, loc, t):
-    """The component index of ``rest`` with time ``t`` inserted at ``loc``."""
-    idx = rest[:loc] + (t,) + rest[loc:]
-    return idx[0] if len(idx) == 1 else idx
-
-
 def _slot(slots, slot_of, slot) -> str:
     if slot.key not in slot_of:
         slot_of[slot.key] = len(slots)
@@ -415,7 +409,7 @@ def _check(model, ds, tpl, reps, leaf_key):
     signature = [structure_key([cd.body], leaf_key)[0] for _, _, _, cd in reps]
     for t in picks:
         for i, (con, rest, _, _) in enumerate(reps):
-            idx = _index(rest, time_position(con, ds), t)
+            idx = join_time(rest, time_position(con, ds), t)
             if idx not in con or not con[idx].active:
                 continue
             cd = con[idx]
@@ -451,7 +445,7 @@ def _existence(model, ds, rows, times) -> list:
         con = model.find_component(name)
         loc = time_position(con, ds)
         active = {rest: [column[t] for t, cd in items if cd.active]
-                  for rest, items in _rows(con, ds, loc).items()}
+                  for rest, items in rows_by_rest(con, ds, loc).items()}
         for row in rws:
             on = np.zeros(pts.size, bool)
             on[active.get(row.rest, [])] = True
@@ -482,7 +476,7 @@ def variable_bounds(model, ds, keys, times):
         series = {}
         name = var.name
         for idx, vd in var.items():
-            rest, t = _split(idx, loc)
+            rest, t = split_time(idx, loc)
             key = _key(name, rest)
             if key not in keys:
                 continue

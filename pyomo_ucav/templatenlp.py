@@ -52,7 +52,8 @@ from pyomo.core import Constraint, Objective, maximize, value
 from pyomo.core.expr.numeric_expr import LinearExpression
 
 from .autodiff import compile_derivatives, structure_key
-from .residuals import ConstraintTemplates, NotCompilable, _index, _split
+from .residuals import ConstraintTemplates, NotCompilable
+from .warmstart import join_time, split_time
 from .transformation import get_grid, integrands, lgr_sets, time_position
 
 logger = logging.getLogger("pyomo_ucav")
@@ -261,7 +262,7 @@ class TemplateNLP:
             loc = time_position(con, ds)
             want = {tpl.rows[r].rest: r for r in rs}
             for idx, cd in con.items():
-                rest, t = _split(idx, loc)
+                rest, t = split_time(idx, loc)
                 r = want.get(rest)
                 p = column.get(t)
                 if r is None or p is None or not cd.active:
@@ -310,7 +311,7 @@ class TemplateNLP:
                 comp = model.find_component(s.component)
                 loc = time_position(comp, ds)
                 for p, t in enumerate(pts):
-                    idx = _index(s.rest, loc, t)
+                    idx = join_time(s.rest, loc, t)
                     objs[i, j * P + p] = comp[idx] if idx in comp else None
         data = _Data(objs)
         exists = np.zeros((nrow, PP), bool)

@@ -47,7 +47,7 @@ from .transformation import collocation_rows, derivative_vars, get_grid, lgr_set
 logger = logging.getLogger("pyomo_ucav")
 
 __all__ = ["load_trajectories", "WarmStartReport", "interpolation_operator",
-           "time_location", "MULTIPLIER_SUFFIXES"]
+           "time_location", "split_time", "join_time", "rows_by_rest", "MULTIPLIER_SUFFIXES"]
 
 #: suffixes that :func:`pyomo_ucav.solve` reads with ``warm_start=True``
 MULTIPLIER_SUFFIXES = ("dual", "ipopt_zL_out", "ipopt_zU_out")
@@ -77,18 +77,25 @@ def time_location(component, ds):
     return time_position(component, ds)
 
 
-def _split(idx, loc):
+def split_time(idx, loc):
     """``(rest, t)`` of an index tuple, ``t`` at position ``loc``."""
     idx = idx if isinstance(idx, tuple) else (idx,)
     return idx[:loc] + idx[loc + 1:], float(idx[loc])
 
 
-def _rows(component, ds, loc=None):
+def join_time(rest, loc, t):
+    """The component index of ``rest`` with time ``t`` inserted at ``loc`` (inverse of
+    :func:`split_time`)."""
+    idx = rest[:loc] + (t,) + rest[loc:]
+    return idx[0] if len(idx) == 1 else idx
+
+
+def rows_by_rest(component, ds, loc=None):
     """``{rest: [(t, data), ...]}`` of a component indexed by ``ds``."""
     loc = time_location(component, ds) if loc is None else loc
     rows = {}
     for idx, cd in component.items():
-        rest, t = _split(idx, loc)
+        rest, t = split_time(idx, loc)
         rows.setdefault(rest, []).append((t, cd))
     return rows
 
@@ -228,7 +235,7 @@ def _load_indexed(model, ds, traj, smap, report, clip):
         loc = time_location(var, ds)
         if loc is None:
             continue
-        for rest, items in _rows(var, ds, loc).items():
+        for rest, items in rows_by_rest(var, ds, loc).items():
             key = _key(var.name, rest)
             if key not in traj.values:
                 report.missing += len(items)
@@ -273,8 +280,8 @@ def _ensure_suffixes(model):
 def _move_rows(new_comp, old_comp, ds, old_ds, smap, pairs, composite, linear) -> int:
     """Move the suffix values of every row of ``new_comp`` (indexed by ``ds``)."""
     n = 0
-    old_rows = _rows(old_comp, old_ds)
-    for rest, items in _rows(new_comp, ds).items():
+    old_rows = rows_by_rest(old_comp, old_ds)
+    for rest, items in rows_by_rest(new_comp, ds).items():
         if rest not in old_rows:
             continue
         for old_sfx, new_sfx in pairs:
