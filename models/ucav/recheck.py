@@ -196,6 +196,28 @@ class PiecewisePolynomial:
         q = w / d
         return q @ y / q.sum()
 
+    def on_pieces(self, t):
+        """Piece k's polynomial at ``t[k]``, for every piece at once ((pieces x controls)).
+
+        Each piece is evaluated on its own closed interval (at its right end too, where
+        ``__call__`` gives the next piece), as the batched re-integration needs."""
+        if not hasattr(self, "_padded"):
+            size = max(len(nodes) for nodes, _, _ in self.pieces)
+            k, c = len(self.pieces), self.pieces[0][2].shape[1]
+            nodes, w, y = np.full((k, size), np.inf), np.zeros((k, size)), np.zeros((k, size, c))
+            for j, (nj, wj, yj) in enumerate(self.pieces):  # padding: weight 0 at infinity
+                nodes[j, :nj.size], w[j, :nj.size], y[j, :nj.size] = nj, wj, yj
+            self._padded = nodes, w, y
+        nodes, w, y = self._padded
+        d = np.asarray(t, float)[:, None] - nodes
+        hit = d == 0.0
+        d[hit] = 1.0
+        q = w / d
+        out = np.einsum("kp,kpc->kc", q, y) / q.sum(axis=1)[:, None]
+        rows, cols = np.nonzero(hit)
+        out[rows] = y[rows, cols]
+        return out
+
 
 class _Pchip:
     """PCHIP through all collocated points of a phase (the alternative `_control_interpolants` offers)."""
@@ -206,6 +228,9 @@ class _Pchip:
     def __call__(self, t):
         return self.f(t)
 
+    def on_pieces(self, t):
+        return self.f(np.asarray(t, float))
+
 
 class Saturated:
     """A control interpolant flown through actuators: its value clipped to the bounds (SI)."""
@@ -215,6 +240,10 @@ class Saturated:
 
     def __call__(self, t):
         return np.clip(self.raw(t), self.lower, self.upper)
+
+    def on_pieces(self, t):
+        """``raw.on_pieces(t)`` clipped: piece k's flown control at ``t[k]``."""
+        return np.clip(self.raw.on_pieces(t), self.lower, self.upper)
 
 
 def _control_interpolants(ph, scenario, method="polynomial"):
@@ -231,23 +260,6 @@ def _control_interpolants(ph, scenario, method="polynomial"):
         ph["breaks"], t, values, left_collocated=bool(mask[0]))
     lim = bounds(scenario)
     return Saturated(raw, [lim[c][0] * si_scale(c) for c in CONTROLS], [lim[c][1] * si_scale(c) for c in CONTROLS])
-
-
-def _rhs_factory(scenario, controls_by_vehicle, names):
-    """f(t, y) of the specified eqs (1)-(2) (`specified.rates`) for the vehicles in ``names`` (stacked SI)."""
-    a = scenario.airframe
-    wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
-    n = len(STATES)
-
-    def control_at(name, t):
-        return dict(zip(CONTROLS, controls_by_vehicle[name](t)))
-
-    def rhs(t, y):  # every vehicle in one call: specified.rates takes arrays
-        u = np.array([controls_by_vehicle[name](t) for name in names])
-        r, _ = specified.rates(dict(zip(STATES, y.reshape(len(names), n).T)), dict(zip(CONTROLS, u.T)),
-                               a, wind, wind_rate)
-        return np.array([r[x] for x in STATES]).T.ravel()
-    return rhs, control_at
 
 
 class _Piecewise:
@@ -272,21 +284,54 @@ def _node_states(phases_of, name, p, t):
     return [ph[s][j] * si_scale(s) for s in STATES]
 
 
+class _Batched:
+    """The re-integrated trajectory of `_simulate_phase`: interval k's states at time t are
+    the batched solution's block k at sigma = (t - a_k) / h_k; a break belongs to the interval
+    it starts (where the states restart from the solution)."""
+
+    def __init__(self, breaks, sol, width):
+        self.breaks, self.sol, self.width = np.asarray(breaks, float), sol, width
+
+    def __call__(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        a, h = self.breaks[:-1], np.diff(self.breaks)
+        k = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, a.size - 1)
+        y = self.sol.sol((t - a[k]) / h[k]).reshape(a.size, self.width, t.size)
+        return y[k, :, np.arange(t.size)].T
+
+
 def _simulate_phase(scenario, phases_of, p, names, ctrl, failures):
     """Re-integrate all ``names`` over phase p with their flown controls ``ctrl``, starting
     again from the solved state at every mesh interval (the local error a collocation method
-    controls; `open_loop_phase` gives the open-loop drift).  Returns (trajectory, control_at).
+    controls; `open_loop_phase` gives the open-loop drift).  Returns the trajectory (`_Batched`).
+
+    The K intervals are integrated together, as one system in normalised time: interval k's
+    states ``y_k`` obey dy_k/dsigma = h_k f(a_k + sigma h_k, y_k) on sigma in [0, 1], each with
+    its own interval's control polynomials (`PiecewisePolynomial.on_pieces`), so one
+    vectorised right-hand side serves every interval and vehicle.  solve_ivp's error norm is
+    the RMS over all components; with rtol and atol divided by sqrt(K), every interval's own
+    RMS norm stays within RTOL and ATOL, as if it were integrated alone.
     """
-    rhs, control_at = _rhs_factory(scenario, ctrl, names)
-    breaks = phases_of[names[0]][p]["breaks"]
-    pieces = []
-    for a, b in zip(breaks[:-1], breaks[1:]):
-        y0 = np.concatenate([_node_states(phases_of, name, p, a) for name in names])
-        sol = solve_ivp(rhs, (a, b), y0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
-        if not sol.success:  # kept (extrapolated past the failure) and reported
-            failures.append(f"phase {p + 1}, [{a:.2f}, {b:.2f}] s: {sol.message}")
-        pieces.append(sol)
-    return _Piecewise(breaks, pieces), control_at
+    a_f, wind, wind_rate = scenario.airframe, scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
+    breaks = np.asarray(phases_of[names[0]][p]["breaks"], float)
+    a, h = breaks[:-1], np.diff(breaks)
+    n, nv, k = len(STATES), len(names), a.size
+
+    def rhs(sigma, y):
+        t = a + sigma * h
+        u = np.stack([ctrl[name].on_pieces(t) for name in names], axis=1)  # (K, vehicles, controls)
+        s = y.reshape(k, nv, n)
+        r, _ = specified.rates({x: s[:, :, i] for i, x in enumerate(STATES)},
+                               {c: u[:, :, j] for j, c in enumerate(CONTROLS)}, a_f, wind, wind_rate)
+        return (np.stack([r[x] for x in STATES], axis=2) * h[:, None, None]).ravel()
+
+    y0 = np.concatenate([_node_states(phases_of, name, p, t) for t in a for name in names])
+    scale = 1.0 / math.sqrt(k)
+    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=RTOL * scale, atol=ATOL * scale,
+                    dense_output=True)
+    if not sol.success:  # kept (extrapolated past the failure) and reported
+        failures.append(f"phase {p + 1}, its {k} intervals from {a[0]:.2f} s: {sol.message}")
+    return _Batched(breaks, sol, nv * n)
 
 
 def _states_on(traj, t, k):
@@ -314,7 +359,7 @@ def recheck(solution, scenario):
     thr_int = col_int = 0.0
     for p in range(len(solution["phases"])):
         ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
-        traj, control_at = _simulate_phase(scenario, phases_of, p, names, ctrl, rep.failures)
+        traj = _simulate_phase(scenario, phases_of, p, names, ctrl, rep.failures)
         drift, rel_errors = open_loop_phase(scenario, phases_of, p, names, leader, ctrl)
         ph0 = phases_of[names[0]][p]
         t_fine = np.linspace(ph0["t"][0], ph0["t"][-1], FINE_POINTS_PER_PHASE)
@@ -329,10 +374,11 @@ def recheck(solution, scenario):
             rep.drift_m = max(rep.drift_m, _position_gap(_states_on(drift, ph["t"], k), ph))
             st = _states_on(traj, t_fine, k)
             fine[name] = st
-            u = {c: np.array([control_at(name, t)[c] for t in t_fine]) for c in CONTROLS}
+            raw = np.array([ctrl[name].raw(t) for t in t_fine])
+            flown = np.clip(raw, ctrl[name].lower, ctrl[name].upper)
+            u = {c: flown[:, j] for j, c in enumerate(CONTROLS)}
             _check_bounds(rep.bound_violation, st, u, lim)
             _check_envelope(rep.bound_violation, st, u, scenario)
-            raw = np.array([ctrl[name].raw(t) for t in t_fine])
             for j, c in enumerate(CONTROLS):
                 lo, hi = (b * si_scale(c) for b in lim[c])
                 over = _excess(raw[:, j], lo, hi) / max(hi - lo, 1e-12) if hi > lo else 0.0
@@ -464,24 +510,27 @@ def open_loop_phase(scenario, phases_of, p, names, leader, ctrl=None):
     """
     if ctrl is None:
         ctrl = {name: _control_interpolants(phases_of[name][p], scenario) for name in names}
-    rhs_xy, control_at = _rhs_factory(scenario, ctrl, names)
+    a_f, wind, wind_rate = scenario.airframe, scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
     n, nv = len(STATES), len(names)
     ig, ip = STATES.index("gamma"), STATES.index("psi")
     i_lead = names.index(leader)
     followers = [k for k, name in enumerate(names) if name != leader]
+    nf = len(followers)
 
-    def rhs(t, y):
-        base = rhs_xy(t, y[:nv * n])  # each follower's own rates, reused for its frame rates
-        sl = dict(zip(STATES, y[i_lead * n:(i_lead + 1) * n]))
-        out = [base]
-        for j, k in enumerate(followers):
-            sw = dict(zip(STATES, y[k * n:(k + 1) * n]))
-            uw = control_at(names[k], t)
-            p_w, q_w, r_w = specified.frame_rates(sw, uw, {"gamma": base[k * n + ig], "psi": base[k * n + ip]})
-            out.append(formation.relative_motion_rates(
-                y[nv * n + 3 * j:nv * n + 3 * j + 3], sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"],
-                sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY))
-        return np.concatenate(out)
+    def rhs(t, y):  # every member, then eq (7) for every follower, in one vectorised call
+        u = np.array([ctrl[name](t) for name in names]).T  # (controls, members)
+        st = dict(zip(STATES, y[:nv * n].reshape(nv, n).T))
+        r, _ = specified.rates(st, dict(zip(CONTROLS, u)), a_f, wind, wind_rate)
+        base = np.array([r[x] for x in STATES])  # (states, members)
+        if not nf:
+            return base.T.ravel()
+        sw = {x: st[x][followers] for x in STATES}
+        p_w, q_w, r_w = specified.frame_rates(sw, {"mu_dot": u[CONTROLS.index("mu_dot")][followers]},
+                                              {"gamma": r["gamma"][followers], "psi": r["psi"][followers]})
+        rel = formation.relative_motion_rates(
+            y[nv * n:].reshape(nf, 3).T, st["v"][i_lead], st["gamma"][i_lead], st["psi"][i_lead], sw["v"],
+            sw["gamma"], sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY)
+        return np.concatenate([base.T.ravel(), np.array(rel).T.ravel()])
 
     y0 = np.concatenate([[phases_of[name][p][s][0] * si_scale(s) for s in STATES] for name in names])
     s0 = [dict(zip(STATES, y0[k * n:(k + 1) * n])) for k in range(nv)]

@@ -121,6 +121,23 @@ def test_saturated_controls_stay_in_their_bounds():
     assert values.min() == 0.0 and values.max() <= 1.0
 
 
+def test_piecewise_polynomial_on_pieces_is_each_pieces_own_polynomial():
+    """The batched re-integration's evaluation: piece k at t[k], its right end included."""
+    from models.ucav.recheck import PiecewisePolynomial
+    rng = np.random.default_rng(7)
+    breaks = np.array([0.0, 1.0, 2.5])
+    t = np.array([0.0, 0.3, 0.7, 1.0, 1.4, 1.9, 2.2])  # 3 points, then 4 (LGR: left end collocated)
+    values = rng.normal(size=(t.size, 2))
+    raw = PiecewisePolynomial(breaks, t, values)
+    exact = [np.polyfit(t[:3], values[:3], 2), np.polyfit(t[3:], values[3:], 3)]
+    for x0, x1 in [(0.5, 2.0), (0.3, 1.4), (1.0, 2.5), (0.0, 1.0)]:  # inside, nodes, right ends
+        got = raw.on_pieces(np.array([x0, x1]))
+        want = np.array([[np.polyval(exact[k][:, c], x) for c in range(2)] for k, x in enumerate((x0, x1))])
+        assert np.allclose(got, want, atol=1e-12)
+    assert np.allclose(raw.on_pieces(np.array([0.5, 2.0])), [raw(0.5), raw(2.0)], atol=1e-14)
+    assert not np.allclose(raw.on_pieces(np.array([1.0, 2.0]))[0], raw(1.0))  # __call__: the next piece
+
+
 @requires_cyipopt
 @pytest.mark.solver
 def test_control_overshoot_is_reported(case1_coarse):
