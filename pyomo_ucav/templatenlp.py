@@ -125,6 +125,19 @@ def _blocks(tpl, exprs, leaf_key):
     return [(blocks, maps)], [r for r in range(len(rows)) if r not in fused]
 
 
+def _same_functions(parts) -> list:
+    """Indices of ``parts`` grouped by the function they evaluate: the same compiled
+    derivative code (one structure, `compile_derivatives`' cache: another phase's rows)
+    and the same value code, its inputs in the same order. A group is evaluated as one
+    call on all its parts' nodes (fewer numpy operations on longer arrays)."""
+    groups = {}
+    for i, part in enumerate(parts):
+        d, v = part["derivs"], part["values"]
+        pos = tuple(d.inputs.index(k) for k in v.inputs)
+        groups.setdefault((id(d._into), v.source, pos), []).append(i)
+    return list(groups.values())
+
+
 def _spread(nodes):
     """:data:`CHECK_NODES` of ``nodes`` (node indices): the first, the last, evenly between."""
     if not len(nodes):
@@ -580,6 +593,7 @@ class TemplateNLP:
         og = np.array(self._objgrad, dtype=np.int64).reshape(-1, 2)
         self._og_cols, self._og_src = og[:, 0], og[:, 1]
         self._int_grads = [g for part in self._sets for g in part["integral_grads"]]
+        self._groups = _same_functions(self._sets) if FUSE else [[i] for i in range(len(self._sets))]
         self._y = np.zeros(m)
         self._sigma = 1.0
         self.refresh()
@@ -616,6 +630,7 @@ class TemplateNLP:
         self._x0 = self._start_values()
         self._x = self._x0.copy()
         self._cache = {}
+        self._group_out = {}
 
     # -- evaluation ----------------------------------------------------------------------------
     def _evaluate(self, derivatives: bool):
@@ -626,24 +641,31 @@ class TemplateNLP:
         if hit is not None:
             return hit
         x = self._x
-        chunks, set_vals, integrals = [], [], []
-        for part in self._sets:
-            derivs, values, data = part["derivs"], part["values"], part["data"]
-            inputs = data.inputs(x)
+        n_sets = len(self._sets)
+        chunks, set_vals, integrals = [None] * n_sets, [None] * n_sets, []
+        for group in self._groups:  # parts of one function (another phase's rows): one call
+            parts = [self._sets[i] for i in group]
+            derivs, values = parts[0]["derivs"], parts[0]["values"]
+            ins = [part["data"].inputs(x) for part in parts]
+            inputs = ins[0] if len(ins) == 1 else np.concatenate(ins, axis=1)
+            ends = np.cumsum([0] + [part["P"] for part in parts])
             if derivatives:
-                out = part.get("out")
+                out = self._group_out.get(group[0])
                 if out is None:
-                    out = part["out"] = np.empty((derivs.n_outputs, part["P"]))
+                    out = self._group_out[group[0]] = np.empty((derivs.n_outputs, ends[-1]))
                 derivs.into(list(inputs), out)
-                chunks.append(out.ravel())
                 vals = out[derivs.values]
+                for i, a, b in zip(group, ends[:-1], ends[1:]):
+                    chunks[i] = out[:, a:b].ravel()
             else:
-                pos = part.get("value_pos")
+                pos = parts[0].get("value_pos")
                 if pos is None:
-                    pos = part["value_pos"] = [derivs.inputs.index(k) for k in values.inputs]
+                    pos = parts[0]["value_pos"] = [derivs.inputs.index(k) for k in values.inputs]
                 vals = np.stack(values([inputs[i] for i in pos])) if pos else \
-                    np.zeros((len(derivs.values), part["P"]))
-            set_vals.append(vals)
+                    np.zeros((len(derivs.values), ends[-1]))
+            for i, a, b in zip(group, ends[:-1], ends[1:]):
+                set_vals[i] = vals[:, a:b]
+        for part, vals in zip(self._sets, set_vals):
             nrow = part["nrow"]
             q = part["quad"]
             integrals.append(vals[nrow:, q] @ part["wq"][q])

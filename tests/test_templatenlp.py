@@ -162,6 +162,8 @@ def test_same_nlp_as_asl_ucav_case1_two_phases_two_aircraft():
     # the fused block, then the separation row and the integrands)
     n_nodes = [len(s) for s in (m.phase[1].t, m.phase[2].t)]
     assert [p["P"] for p in tn._sets] == [2 * n_nodes[0], n_nodes[0], 2 * n_nodes[1], n_nodes[1]]
+    # and the two phases' parts are the same functions: one call each on both phases' nodes
+    assert sorted(tn._groups) == [[0, 2], [1, 3]]
 
 
 @requires_cyipopt
