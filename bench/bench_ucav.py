@@ -22,6 +22,7 @@ are the run's own), printed and written as Markdown (``--out``):
 
     python bench/bench_ucav.py plan [--reps 3] [--before /tmp/before] [--cases case1 case2]
         [--variant LABEL='{"warm_options": {"mu_init": 1e-6}}']  (solver settings, interleaved)
+        [--variant LABEL='{"mesh": {"intervals": [5, 2, 5]}}']  (the first mesh)
     python bench/bench_ucav.py scaling [--plot bench/scaling_ucav.png]
 """
 from __future__ import annotations
@@ -51,7 +52,9 @@ POINTS_PER_PHASE = (48, 96, 192, 288, 480)
 def child_plan(case, checkout, solver_update=None):
     """One ``pyomo-ucav plan`` of a case, timed; runs inside ``checkout``.
 
-    ``solver_update``: fields of the scenario's ``[solver]`` table replaced (a variant).
+    ``solver_update``: fields of the scenario's ``[solver]`` table replaced (a variant); its
+    key ``"mesh"``, if any, replaces fields of ``[mesh]`` instead (e.g. the first mesh's
+    intervals).
     """
     t0 = time.perf_counter()
     sys.path.insert(0, str(checkout))
@@ -64,6 +67,10 @@ def child_plan(case, checkout, solver_update=None):
     path = Path(checkout) / "models" / "scenarios" / SCENARIOS[case]
     module = load_model_module(path)
     scenario = module.load_scenario(path)
+    solver_update = dict(solver_update or {})
+    mesh_update = solver_update.pop("mesh", None)
+    if mesh_update:
+        scenario = scenario.model_copy(update={"mesh": scenario.mesh.model_copy(update=mesh_update)})
     if solver_update:
         scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(update=solver_update)})
     t_import = time.perf_counter() - t0
@@ -258,7 +265,7 @@ def run_plan_study(args):
              "(`pyomo-ucav plan` minus writing result.json); %d runs per case, interleaved. "
              % args.reps + ("`before`: %s, %d run(s) per case. " % (args.before, args.before_reps)
                             if args.before else "")
-             + "".join("`%s`: this code with `[solver]` %s. " % (label, update)
+             + "".join("`%s`: this code with %s replaced. " % (label, update)
                        for label, _, update in checkouts if update), ""]
     lines += plan_tables(results, args.reps)
     lines += ["", machine()]
