@@ -1,6 +1,7 @@
-"""Joint against sequential planning (paper section 2) on offline cases 1 and 2 and formation3.
+"""Joint against sequential planning (paper section 2): offline cases 1 and 2, formation3, online cases 1 and 2.
 
     python examples/architecture_comparison.py [--cases offline_case1 offline_case2 formation3]
+        [--online online_case1 online_case2]
 
 Joint: every aircraft in one NLP (``pyomo-ucav plan``). Sequential: the leader
 plans alone, each follower against the tracks of those before it
@@ -9,6 +10,13 @@ each: the formation's objective J and its eq (12) terms, the worst separation
 (flown: re-integrated through `specified`'s physics), wall time per agent and in
 total. Writes ``runs/architecture/comparison.md`` (and .json) and the
 separation figures of the sequential plans; the README quotes the table.
+
+Online (``pyomo-ucav online --architecture joint|sequential``): every window
+planned jointly, or agent by agent (the leader's window first, each follower's
+against the window plans before it). For each: windows used, window wall times
+(per agent summed over the windows), the executed mission's eq (12) terms, its
+worst separation and standoff margin (`online.executed_checks`, on the spliced
+flown trajectory).
 """
 import argparse
 import json
@@ -60,9 +68,33 @@ def sequential(scn, out):
             "reason": ", ".join(a.hp.reason for a in plan.agents), "figure": str(fig)}
 
 
+def online(case, architecture, out):
+    from models.ucav.online import ensure_offline, run_online
+
+    scenario = ROOT / "models" / "scenarios" / f"{case}.toml"
+    t0 = time.perf_counter()
+    res = run_online(scenario, out_dir=out / case / architecture, offline=ensure_offline(scenario, verbose=False),
+                     verbose=False, overrides={"window": {"architecture": architecture}})
+    wall = time.perf_counter() - t0
+    recs, windows = res.horizon.records, res.planner.windows
+    agents = {}
+    for w in windows:
+        for name, a in (w.get("agents") or {"all": w}).items():
+            agents[name] = agents.get(name, 0.0) + (a.get("hp_s") or 0.0)
+    c, mission = res.checks, res.checks["objective"]["mission"]
+    return {"architecture": architecture, "ok": True, "case": case, "J_paper": mission["J_paper"],
+            "J": mission["J"], "terms": mission["terms"], "windows": len(recs),
+            "used": sum(r.accepted for r in recs), "window_wall_s": [r.wall_time for r in recs],
+            "min_separation_km": c["min_separation_km"],
+            "standoff_margin_km": min(c["standoff_margin_km"].values(), default=float("nan")),
+            "agents": agents, "wall_s": wall,
+            "refused": [r.reason for r in recs if not r.accepted]}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cases", nargs="+", default=["offline_case1", "offline_case2", "formation3"])
+    ap.add_argument("--cases", nargs="*", default=["offline_case1", "offline_case2", "formation3"])
+    ap.add_argument("--online", nargs="*", default=["online_case1", "online_case2"])
     ap.add_argument("--out", default=str(ROOT / "runs" / "architecture"))
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -93,6 +125,33 @@ def main(argv=None):
                      + " | ".join(f"{r['terms'][k]:.4g}" for k in TERMS)
                      + f" | {r['min_separation_km']:.3f} | {r['meshes']} | {r['wall_s']:.1f} | "
                      + ", ".join(f"{k} {v:.1f}" for k, v in r["agents"].items()) + " |")
+    online_rows = []
+    for case in args.online:
+        for arch in ("joint", "sequential"):
+            print(f"{case}: {arch} ...", flush=True)
+            r = online(case, arch, out)
+            online_rows.append(r)
+            print(f"    {r['used']} of {r['windows']} windows used, executed J_paper {r['J_paper']:.3f}, "
+                  f"min separation {r['min_separation_km']:.3f} km, windows "
+                  + ", ".join(f"{x:.2f}" for x in r["window_wall_s"]) + " s", flush=True)
+    if online_rows:
+        terms = ("time", "threat", "collision", "cooperative_time")
+        lines += ["", "Online (`pyomo-ucav online --architecture ...`): the executed mission (the spliced flown "
+                  "trajectory, `executed_checks`); window wall times; hp time per agent summed over the windows.",
+                  "", "| case | architecture | windows used | J_paper (T_ref = 1 s) | " + " | ".join(terms)
+                  + " | min separation km | min standoff margin km | window wall s (median, max) | per agent s |",
+                  "|---|---|---|---|" + "---|" * len(terms) + "---|---|---|---|"]
+        for r in online_rows:
+            ws = sorted(r["window_wall_s"])
+            med = ws[len(ws) // 2] if len(ws) % 2 else 0.5 * (ws[len(ws) // 2 - 1] + ws[len(ws) // 2])
+            lines.append(f"| {r['case']} | {r['architecture']} | {r['used']} of {r['windows']} | {r['J_paper']:.3f} | "
+                         + " | ".join(f"{r['terms'][k]:.4g}" for k in terms)
+                         + f" | {r['min_separation_km']:.3f} | {r['standoff_margin_km']:.3f} | {med:.2f}, {ws[-1]:.2f} | "
+                         + ", ".join(f"{k} {v:.1f}" for k, v in r["agents"].items()) + " |")
+        for r in online_rows:
+            for why in r["refused"]:
+                lines.append(f"\n{r['case']} {r['architecture']}: a window not used: {why}")
+    rows += online_rows
     lines += ["", "%s, %d cores, Python %s; load average at the end %.2f" % (
         platform.machine(), os.cpu_count(), platform.python_version(), os.getloadavg()[0])]
     out.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,7 @@
 """Online case 2 of the paper (§5.3 (2), Figs 21-24): at 50 s a new target for the leader, the follower's
 target moved, and a sudden SAM-B at (19.5, 21) km.
 
-    python examples/online_case2.py
+    python examples/online_case2.py [--architecture joint|sequential]
 
 Uses the offline plan of offline case 1 in runs/offline_case1/result.json when it
 was planned for the current scenario file, otherwise plans it first with the hp
@@ -9,6 +9,7 @@ planner (``pyomo-ucav plan``, about 2 minutes); then runs the rolling horizon
 (T = 15 s, l = 10 s, node range [3, 5]; one line per replanned window) and writes
 the figures and result.json into runs/online_case2/.
 """
+import argparse
 import sys
 from pathlib import Path
 
@@ -18,10 +19,17 @@ sys.path.insert(0, str(ROOT))
 from models.ucav.online import ensure_offline, run_online  # noqa: E402
 
 
-def main():
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--architecture", choices=("joint", "sequential"), default="joint",
+                    help="who plans a window (paper section 2): every aircraft in one NLP, or the leader "
+                         "first and the follower against it (results in runs/online_case2_sequential/)")
+    args = ap.parse_args(argv)
     scenario = ROOT / "models" / "scenarios" / "online_case2.toml"
     offline = ensure_offline(scenario)
-    out = run_online(scenario, out_dir=ROOT / "runs" / "online_case2", offline=offline)
+    name = "online_case2" + ("" if args.architecture == "joint" else "_" + args.architecture)
+    out = run_online(scenario, out_dir=ROOT / "runs" / name, offline=offline,
+                     overrides={"window": {"architecture": args.architecture}})
     return 0 if out.doc["summary"]["all_accepted"] else 1
 
 

@@ -223,11 +223,13 @@ def cmd_sweep(args) -> int:
 def cmd_online(args) -> int:
     path = Path(args.scenario)
     module = load_model_module(path, ONLINE_PROTOCOL, follow="offline")
+    overrides = {"window": {"architecture": args.architecture}} if args.architecture else None
     try:
-        module.load_online(path)
+        module.load_online(path, overrides) if overrides else module.load_online(path)
     except Exception as err:  # the model's validation error, shown as is
         raise CLIError(str(err)) from None
-    out = module.run_online(path, out_dir=Path(args.out), verbose=not args.quiet)
+    kwargs = {"overrides": overrides} if overrides else {}
+    out = module.run_online(path, out_dir=Path(args.out), verbose=not args.quiet, **kwargs)
     if out.ok:
         return 0
     print("pyomo-ucav: the flown mission breaks %d check(s): %s (written to %s)"
@@ -267,6 +269,10 @@ def main(argv=None) -> int:
     o.add_argument("scenario", help="online scenario TOML file (names its offline scenario)")
     o.add_argument("--out", default="runs/online", help="output directory")
     o.add_argument("--quiet", action="store_true", help="no progress lines")
+    o.add_argument("--architecture", choices=("joint", "sequential"), default=None,
+                   help="who plans a window: joint, every aircraft in one NLP; sequential, the "
+                        "leader first, each follower against the window plans before it (paper "
+                        "section 2); default: the file's [window] architecture")
     o.set_defaults(func=cmd_online)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")

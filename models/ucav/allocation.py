@@ -11,7 +11,8 @@ the straight path).  The assignment minimises the total cost with
 `scipy.optimize.linear_sum_assignment` (Hungarian method) on the matrix whose
 rows are aircraft *slots*: each aircraft appears ``capacity`` times, so an
 aircraft may take up to ``capacity`` targets; with fewer targets than slots the
-aircraft left without one escort.  More targets than slots is an error.
+aircraft left without one escort.  More targets than slots is an error offline; online
+(`assign`'s ``partial``) the cheapest targets are taken and the others left, logged.
 
 Chosen by us (the paper names the agent's task, not its method): the cost is a
 straight-line estimate, as a planner's first guess is (`guess.straight_line_plan`
@@ -56,6 +57,17 @@ def leg_cost_s(start_km, via_km, end_km, speed_m_s, sites, threat_weight=1.0, sa
     return total
 
 
+def leg_costs(starts_km, ends_km, targets_km, sites, speed_m_s, threat_weight):
+    """(aircraft x targets) matrix of `leg_cost_s`: aircraft i from ``starts_km[i]`` via target j
+    to ``ends_km[i]`` (the general control agent's estimate, offline from the start points,
+    online from the positions when an event is known)."""
+    out = np.empty((len(starts_km), len(targets_km)))
+    for i, (start, end) in enumerate(zip(starts_km, ends_km)):
+        for j, target in enumerate(targets_km):
+            out[i, j] = leg_cost_s(start, target, end, speed_m_s, sites, threat_weight)
+    return out
+
+
 def cost_matrix(scenario, target_names=None, threat_weight=None, speed_m_s=None):
     """(vehicles x targets) matrix of `leg_cost_s` for ``scenario`` (default: all its targets).
 
@@ -66,24 +78,23 @@ def cost_matrix(scenario, target_names=None, threat_weight=None, speed_m_s=None)
     threat_weight = (w.threat / w.time if w.time > 0 else 1.0) if threat_weight is None else threat_weight
     speed = scenario.mission.cruise_speed_guess_m_s if speed_m_s is None else speed_m_s
     names = tuple(target_names if target_names is not None else (t.name for t in scenario.targets))
-    sites = scenario.threat_sites()
-    out = np.empty((len(scenario.vehicles), len(names)))
-    for i, v in enumerate(scenario.vehicles):
-        start = (v.start.x_km, v.start.y_km, v.start.z_km)
-        end = (v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km)
-        for j, name in enumerate(names):
-            out[i, j] = leg_cost_s(start, scenario.target(name).position_km, end, speed, sites, threat_weight)
-    return out
+    return leg_costs([(v.start.x_km, v.start.y_km, v.start.z_km) for v in scenario.vehicles],
+                     [(v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km) for v in scenario.vehicles],
+                     [scenario.target(name).position_km for name in names], scenario.threat_sites(),
+                     speed, threat_weight)
 
 
-def assign(costs, capacity=1):
+def assign(costs, capacity=1, partial=False):
     """Minimum-cost assignment of columns (targets) to rows (aircraft), each row taking at most
-    ``capacity`` columns and every column assigned; returns (list of column lists per row, cost)."""
+    ``capacity`` columns and every column assigned; returns (list of column lists per row, cost).
+
+    ``partial``: more columns than slots is allowed; then every slot takes one column, the
+    set of columns of least total cost (the others are left unassigned)."""
     costs = np.asarray(costs, float)
     n_rows, n_cols = costs.shape
     if capacity < 1:
         raise ValueError("capacity must be >= 1, got %r" % (capacity,))
-    if n_cols > capacity * n_rows:
+    if n_cols > capacity * n_rows and not partial:
         raise ValueError("%d targets for %d aircraft taking at most %d each" % (n_cols, n_rows, capacity))
     if not np.all(np.isfinite(costs)):
         raise ValueError("the cost matrix has non-finite entries")

@@ -358,15 +358,17 @@ class Scenario(_Section):
 
     def threat_sites(self):
         """Threats as `threats.ThreatSite` objects in SI units."""
-        sites = []
-        for t in self.threats:
-            tt = self.threat_types[t.type]
-            sites.append(ThreatSite(
-                name=t.name, kind=tt.kind, x=1e3 * t.position_km[0], y=1e3 * t.position_km[1],
-                zone_radius=1e3 * tt.zone_radius_km, r50=1e3 * tt.r50_km if tt.r50_km else None,
-                exponent=tt.exponent_c1, p_max=tt.p_max, width=1e3 * tt.width_km,
-                speed_scale=tt.speed_scale_m_s))
-        return sites
+        return [self.threat_site(t.name, t.type, t.position_km) for t in self.threats]
+
+    def threat_site(self, name, type_name, position_km):
+        """A threat of type ``type_name`` (of ``threat_types``) at ``position_km`` (x, y) as a
+        `threats.ThreatSite` in SI units (a file's threat, or one that pops up online)."""
+        tt = self.threat_types[type_name]
+        return ThreatSite(
+            name=name, kind=tt.kind, x=1e3 * position_km[0], y=1e3 * position_km[1],
+            zone_radius=1e3 * tt.zone_radius_km, r50=1e3 * tt.r50_km if tt.r50_km else None,
+            exponent=tt.exponent_c1, p_max=tt.p_max, width=1e3 * tt.width_km,
+            speed_scale=tt.speed_scale_m_s)
 
     def vehicle_params(self):
         """`vehicle.VehicleParams` (equations of motion constants) from ``airframe``."""

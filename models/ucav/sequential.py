@@ -28,7 +28,8 @@ from .escort import Escort, mission_of
 from .objective import weighted_objective
 from .solution import extract
 
-__all__ = ["AgentPlan", "SequentialPlan", "plan_sequential", "check_separation", "agent_order"]
+__all__ = ["AgentPlan", "SequentialPlan", "plan_sequential", "check_separation", "agent_order",
+           "formation_terms", "formation_objective"]
 
 #: grid step of the separation check [s]
 CHECK_STEP_S = 0.05
@@ -59,22 +60,31 @@ class SequentialPlan:
                                          for a in self.agents)
 
     def terms(self):
-        """Eq (12)'s terms of the formation [s]: t_f - t_0 of the last to arrive,
-        threat, collision (each follower against those before it), cooperative time and
-        smoothing summed over the agents."""
-        obj = [a.solution["objective"] for a in self.agents]
-        return {"time": max(o["terms"]["time"] for o in obj),
-                "threat": sum(o["terms"]["threat"] for o in obj),
-                "collision": sum(o["terms"]["collision"] for o in obj),
-                "cooperative_time": sum(o["terms"]["cooperative_time"] for o in obj),
-                "smoothing": sum(o["smoothing"] for o in obj)}
+        """Eq (12)'s terms of the formation [s] (`formation_terms` of the agents')."""
+        return formation_terms([a.solution["objective"] for a in self.agents])
 
     def objective(self, weights):
         """The formation's J (the joint model's objective formula on `terms`)."""
-        t = self.terms()
-        return (weighted_objective(weights, t["time"], t["threat"], t["collision"],
-                                   t["cooperative_time"], weights.time_scale_s)
-                + weights.control_smoothing * t["smoothing"] / weights.time_scale_s)
+        return formation_objective(self.terms(), weights)
+
+
+def formation_terms(objectives):
+    """Eq (12)'s terms of a formation planned agent by agent, from each agent's objective
+    (`solution.extract`'s ``"objective"``) [s]: t_f - t_0 of the last to arrive; threat,
+    collision (each agent against those before it), cooperative time and smoothing summed."""
+    return {"time": max(o["terms"]["time"] for o in objectives),
+            "threat": sum(o["terms"]["threat"] for o in objectives),
+            "collision": sum(o["terms"]["collision"] for o in objectives),
+            "cooperative_time": sum(o["terms"]["cooperative_time"] for o in objectives),
+            "smoothing": sum(o["smoothing"] for o in objectives)}
+
+
+def formation_objective(terms, weights):
+    """J of `formation_terms`: the joint model's objective formula (eq 12 / T_ref plus the
+    control smoothing)."""
+    return (weighted_objective(weights, terms["time"], terms["threat"], terms["collision"],
+                               terms["cooperative_time"], weights.time_scale_s)
+            + weights.control_smoothing * terms["smoothing"] / weights.time_scale_s)
 
 
 def agent_order(scenario):

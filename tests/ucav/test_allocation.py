@@ -37,6 +37,24 @@ def test_assignment_is_optimal(n_rows, n_cols, capacity, seed):
     assert total == pytest.approx(brute_force(costs, capacity), rel=1e-12)
 
 
+def brute_force_partial(costs):
+    """Minimum over every injective map aircraft -> target (more targets than aircraft)."""
+    n_rows, n_cols = costs.shape
+    return min(sum(costs[r, c] for r, c in enumerate(cols))
+               for cols in itertools.permutations(range(n_cols), n_rows))
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(st.integers(1, 3), st.integers(0, 3), st.integers(0, 2**32 - 1))
+def test_partial_assignment_takes_the_cheapest_targets(n_rows, extra, seed):
+    """Online (more open targets than aircraft): every aircraft one target, the set of least cost."""
+    costs = np.random.default_rng(seed).uniform(0.0, 100.0, (n_rows, n_rows + extra))
+    per_row, total = assign(costs, partial=True)
+    chosen = [c for cols in per_row for c in cols]
+    assert all(len(cols) == 1 for cols in per_row) and len(set(chosen)) == n_rows
+    assert total == pytest.approx(brute_force_partial(costs), rel=1e-12)
+
+
 def test_fewer_targets_than_aircraft_and_several_per_aircraft():
     costs = np.array([[1.0, 5.0, 6.0], [9.0, 9.0, 9.0], [2.0, 1.0, 8.0]])
     assert assign(costs[:, :1], 1)[0] == [[0], [], []]  # one target: the others escort

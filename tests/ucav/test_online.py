@@ -78,11 +78,12 @@ def straight_level_solution(base, duration=70.0):
     return {"vehicles": vehicles, "phases": [{"index": 1, "t0": 0.0, "tf": duration}], "releases": []}
 
 
-def synthetic_spec(base, popup_km=(9.0, 0.0), **events):
+def synthetic_spec(base, popup_km=(9.0, 0.0), window=None, **events):
     spec = OnlineScenario.model_validate({
         "title": "synthetic", "offline": "(synthetic)",
         "horizon": {"budget_s": 120.0},  # generous: wall time is reported, not asserted
         "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
+        **({"window": window} if window else {}),
         "events": [{"time_s": 5.0, "threats": [{"name": "popup", "type": "SAM-B", "position_km": list(popup_km)}],
                     **events}]})
     check_online(spec, base, "synthetic")
@@ -270,6 +271,89 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
         assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 1.0
         assert abs(np.degrees(a[f"{v}.psi"][0] - b[f"{v}.psi"][0])) < 1.0
     print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records])
+
+
+@requires_cyipopt
+@pytest.mark.solver
+def test_sequential_windows_plan_the_leader_first_and_the_follower_against_it(synthetic):
+    """Paper section 2 online: every window is the leader's problem, then the follower's with the
+    leader's window plan as data; used only if both are and their union flies."""
+    from models.ucav.escort import FIT_TOL_KM
+    from pyomo_ucav.mission import MissionTrajectory
+
+    base, sol = synthetic
+    pl = planner_for(base, sol, synthetic_spec(base, window={"architecture": "sequential"}))
+    res = pl.run(verbose=False)
+    assert len(res.records) == 2 and all(r.accepted and r.status in ("optimal", "acceptable")
+                                         for r in res.records), [r.reason for r in res.records]
+    r_safe = base.formation.safe_distance_km
+    for r, w in zip(res.records, pl.windows):
+        assert w["architecture"] == "sequential" and list(w["agents"]) == ["leader", "follower"]
+        assert "against" not in w["agents"]["leader"] and w["agents"]["follower"]["against"] == ["leader"]
+        assert w["agents"]["follower"]["track_fit_error_km"]["leader"] <= FIT_TOL_KM
+        # ... against the leader's plan of this window: the polynomials sent to it are the ones flown
+        sent = MissionTrajectory.from_dict(w["agents"]["follower"]["against_plans"]["leader"])
+        tt = np.linspace(r.t0, r.t1 - 1e-6, 301)
+        flown = w["trajectory"](tt)
+        for k in ("x", "y", "z", "v", "psi"):
+            np.testing.assert_allclose(sent.evaluate(f"{k}[leader]", tt), flown[f"leader.{k}"], atol=1e-9)
+        assert w["fly_check"]["ok"] and w["solution"]["architecture"] == "sequential"
+        # the follower's window plan keeps R_safe from the leader's, between the nodes too
+        tt = np.linspace(r.t0, r.t1, 1501)
+        plan = w["trajectory"](tt)
+        sep = np.sqrt(sum((plan[f"leader.{k}"] - plan[f"follower.{k}"]) ** 2 for k in "xyz"))
+        assert sep.min() >= r_safe
+        # the window's J counts its length once (not once per agent)
+        agents = w["objective"]["agents"]
+        assert w["objective"]["J"] < agents["leader"]["J"] + agents["follower"]["J"]
+        assert w["objective"]["terms"]["time"] == pytest.approx(r.t1 - r.t0, abs=1e-6)
+    assert "replan@18.3" in pl.plan.label_at(25.0)
+    t, vals = _fine(pl.plan, 5.0, 60.0)  # the executed plan: standoff and separation
+    for v in ("leader", "follower"):
+        assert _distance(vals, v, (9.0, 0.0)).min() >= 2.0 + 1.5 - 1e-3, v
+    sep = np.sqrt(sum((vals[f"leader.{k}"] - vals[f"follower.{k}"]) ** 2 for k in "xyz"))
+    assert sep.min() >= r_safe
+    assert_windows_continuous(pl.plan, res.records)
+    fly = fly_check(pl.plan, base, pl.plan.start, mission_end_time(pl.plan), integrate=False)
+    assert fly.failures == [], fly.failures
+
+
+def test_an_event_either_assigns_or_allocates(synthetic):
+    base, _ = synthetic
+    with pytest.raises(ScenarioError, match=r"events\[0\]\.allocate"):
+        synthetic_spec(base, allocate=True, assign={"leader": "target-1"})
+
+
+@requires_cyipopt
+@pytest.mark.solver
+def test_new_targets_are_allocated_online_and_attacked(synthetic):
+    """Paper section 2 online: two targets appear at 5 s; the general control agent assigns them
+    (the minimum-cost assignment from the members' positions then) and each is attacked."""
+    import itertools
+
+    base, sol = synthetic
+    doc = base.model_dump(mode="json")
+    doc["targets"] = []  # only the two new ones are open
+    base = scenario_from_dict(doc, "synthetic")
+    new = {"t-b": (14.0, -0.5, 0.0), "t-a": (15.0, 3.5, 0.0)}
+    spec = synthetic_spec(base, threats=[], allocate=True,
+                          targets=[{"name": n, "position_km": list(p)} for n, p in new.items()])
+    pl = planner_for(base, sol, spec)
+    res = pl.run(verbose=False)
+    (alloc,) = pl.allocations.values()  # made once, when the event became known
+    assert alloc["time_s"] == 5.0 and alloc["open_targets"] == ["t-b", "t-a"]
+    at = pl.plan(np.array([5.0]))
+    for v, pos in alloc["positions_km"].items():  # costed from where the members were then
+        assert pos == pytest.approx([at[f"{v}.{c}"][0] for c in "xyz"])
+    costs = np.asarray(alloc["costs_s"])
+    best = min(itertools.permutations(range(2)), key=lambda cols: sum(costs[r, c] for r, c in enumerate(cols)))
+    assert alloc["targets"] == {v: alloc["open_targets"][c] for v, c in zip(pl.vehicles, best)}
+    assert alloc["targets"] == {"leader": "t-a", "follower": "t-b"}  # each the one on its side
+    assert all(r.accepted for r in res.records), [r.reason for r in res.records]
+    rels = {r["vehicle"]: r for r in plan_releases(pl.plan)}
+    assert {v: r["target"] for v, r in rels.items()} == alloc["targets"]
+    for v, r in rels.items():  # released in a replanned window, at the target's position
+        assert pl.plan.label_at(r["time"]).startswith("replan") and r["target_km"] == new[r["target"]]
 
 
 @requires_cyipopt

@@ -18,7 +18,7 @@ from ..flycheck import fly_check
 from ..solution import extract
 from ..variables import STATES, bounds
 from .situation import Cause, Event, Situation, release_matches, replanning_region
-from .trajectories import (ContingencyHold, HeldTrajectory, PiecewiseTrajectory,
+from .trajectories import (ContingencyHold, FormationTrajectory, HeldTrajectory, PiecewiseTrajectory,
                            ShiftedTrajectory, mission_end_time, plan_releases, segment_owner, without_holds)
 from .window import (WindowData, build_window_model, continuous_guess, initial_intervals, initialize_window,
                      reference_polynomials, set_window_data, window_key, window_scenario)
@@ -46,10 +46,46 @@ class OnlinePlanner:
         # window models and NLPs kept by structure and mesh, and the last mesh of each structure
         self.models = ModelCache(size=spec.window.kept_models)
         self.last_mesh = {}
+        self.allocations = {}  # event index -> the general control agent's decision (`allocate`)
 
     # ------------------------------------------------------------------ trigger (Definition 3)
     def situation_at(self, t):
-        return Situation.build(self.spec, self.base, t)
+        for k, ev in enumerate(self.spec.events):
+            if ev.time_s > t:
+                break
+            if ev.allocate and k not in self.allocations:
+                self.allocations[k] = self.allocate(k, ev)
+        return Situation.build(self.spec, self.base, t, {k: a["targets"] for k, a in self.allocations.items()})
+
+    def allocate(self, k, ev):
+        """The general control agent's task allocation when event ``k`` becomes known (paper
+        section 2, `allocation`): the open targets -- known after the event, not yet attacked on
+        the executing plan -- to the members, each from its position on the plan at the event's
+        time via the target to its withdrawal point (straight legs at the cruise-speed guess,
+        plus the weighted eq (11) exposure to every threat known then). Made once per event, so
+        the decision does not move with later plans. Returns the record kept in the result."""
+        from ..allocation import assign, leg_costs
+
+        sit = Situation.build(self.spec, self.base, ev.time_s,
+                              {j: a["targets"] for j, a in self.allocations.items()})
+        attacked = {r["target"] for r in plan_releases(self.plan) if r["time"] < ev.time_s}
+        open_targets = [name for name in sit.targets if name not in attacked]
+        at = self.plan(np.array([ev.time_s]))
+        starts = [tuple(float(at[f"{v}.{c}"][0]) for c in "xyz") for v in self.vehicles]
+        ends = [(w.x_km, w.y_km, w.z_km) for w in (self.base.vehicle(v).withdrawal for v in self.vehicles)]
+        sites = [self.base.threat_site(th.name, th.type, th.position_km) for th in sit.threats]
+        wts = self.base.weights
+        threat_weight = wts.threat / wts.time if wts.time > 0 else 1.0
+        costs = leg_costs(starts, ends, [sit.targets[n] for n in open_targets], sites,
+                          self.base.mission.cruise_speed_guess_m_s, threat_weight)
+        per_row, total = assign(costs, partial=True) if open_targets else ([[] for _ in starts], 0.0)
+        targets = {v: (open_targets[cols[0]] if cols else None) for v, cols in zip(self.vehicles, per_row)}
+        left = [n for n in open_targets if n not in targets.values()]
+        logger.info("t=%.1f s: task allocation (event %d): %s%s", ev.time_s, k, targets,
+                    f"; left unassigned: {left}" if left else "")
+        return {"event": k, "time_s": ev.time_s, "targets": targets, "open_targets": open_targets,
+                "attacked": sorted(attacked), "costs_s": costs, "cost_s": total, "left": left,
+                "positions_km": dict(zip(self.vehicles, starts))}
 
     def violations(self, plan, t, sit):
         """Causes (`Cause`) for which the plan from t on violates ``sit``."""
@@ -74,10 +110,16 @@ class OnlinePlanner:
                                         float(tt[near][0]), float(tt[near][-1]), float(tt[np.argmin(d)]),
                                         float(d.min()), th.clearance_km))
             a = sit.assignments.get(v)
+            r_d = self.spec.region.target_radius_km or self.weapon_range_max
             if a is not None and not any(release_matches(r, a) for r in rels):
                 dh = np.hypot(x - a.position_km[0], y - a.position_km[1])
-                r_d = self.spec.region.target_radius_km or self.weapon_range_max
                 causes.append(Cause("target", v, a.target, a.position_km, r_d, 0.0, float(t), float(t),
+                                    float(tt[np.argmin(dh)]), float(dh.min())))
+            stale = [r for r in rels if r["vehicle"] == v and r["time"] >= t and a is None]
+            if stale:  # a release the member has no target for any more (a task allocation moved it)
+                r = stale[0]
+                dh = np.hypot(x - r["target_km"][0], y - r["target_km"][1])
+                causes.append(Cause("target", v, r["target"], r["target_km"], r_d, 0.0, float(t), float(t),
                                     float(tt[np.argmin(dh)]), float(dh.min())))
         return causes
 
@@ -116,7 +158,8 @@ class OnlinePlanner:
             else:  # ours: start before a release of the plan the new assignment makes obsolete
                 asg = event.situation.assignments[c.vehicle]
                 stale = [r["time"] for r in plan_releases(plan) if r["vehicle"] == c.vehicle
-                         and r["time"] >= t + self.tau0 + rs.edge_margin_s and not release_matches(r, asg)]
+                         and r["time"] >= t + self.tau0 + rs.edge_margin_s
+                         and (asg is None or not release_matches(r, asg))]
                 if stale:
                     a = min(a, min(stale) - rs.edge_margin_s)
             parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
@@ -187,15 +230,124 @@ class OnlinePlanner:
     def _replan(self, event, t0, t1, state0, plan, budget, rejoin, info, start):
         import pyomo_ucav
 
-        sit, w = event.situation, self.spec.window
+        w = self.spec.window
         x0 = {v: {s: float(state0[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
         executing = plan
         plan = without_holds(plan)  # rejoin, track and guess the plan, not a held course
         # the window ends on the path of the plan that follows it (owner of t1), shift seconds late
         ref_traj = plan.segments[segment_owner(plan, t1)][2]
-        ref = reference_polynomials(ref_traj, t1, w.max_shift_s, self.vehicles, t1 - t0 - w.min_phase_s)
-        releases = self.window_releases(sit, plan, t0, t1, rejoin, x0)
-        wscn, bounds_t, releases = window_scenario(self.base, sit, t0, t1, releases, w)
+        ctx = _Window(event, t0, t1, rejoin, x0, plan, ref_traj,
+                      self.window_releases(event.situation, plan, t0, t1, rejoin, x0), start + budget)
+        info["reference"] = ref_traj
+        if w.architecture == "sequential":
+            return self._replan_sequential(ctx, executing, info, start)
+        agent = self._solve_members(ctx, self.vehicles)
+        info.update(agent.info)
+        info["wall_s"] = time.perf_counter() - start
+        if not agent.ok:
+            return pyomo_ucav.WindowPlan(False, None, status=agent.status, iterations=agent.iterations,
+                                         info=info, reason=agent.reason, meshes=agent.meshes)
+        # past t1 the window holds course until a later window (or, for the last, the rejoined
+        # plan's tail, `settle`) takes over: a refused window then leaves no gap
+        held = ContingencyHold(agent.traj, executing.end)
+        info["trajectory"] = held
+        return pyomo_ucav.WindowPlan(True, held, status=agent.status, objective=agent.objective,
+                                     iterations=agent.iterations, info=info, meshes=agent.meshes,
+                                     valid_until=executing.end)
+
+    def _replan_sequential(self, ctx, executing, info, start):
+        """The window planned agent by agent (paper section 2, `sequential`): the leader's window
+        problem first, then each follower's with the window plans of those before it as data
+        (`escort.Escort`: R_safe to their tracks at its nodes, eq (8) against them). The window
+        is used only if every agent's plan is, and their union flies (`flycheck.fly_check` of
+        the formation: separation between the agents included)."""
+        import pyomo_ucav
+
+        from ..escort import Escort, mission_of
+        from ..sequential import agent_order, formation_objective, formation_terms
+
+        w, sit = self.spec.window, ctx.event.situation
+        agents, missions = {}, {}
+        for name in agent_order(self.base):
+            escort = Escort.from_missions(missions) if missions else None
+            agent = agents[name] = self._solve_members(ctx, [name], escort)
+            if escort is not None:  # what it planned against: the plans sent to it (their polynomials)
+                agent.info["against_plans"] = {n: m.to_dict() for n, m in missions.items()}
+            if not agent.ok:
+                break
+            missions[name] = mission_of(agent.hp, agent.sol, [name])
+        info["architecture"] = "sequential"
+        info["agents"] = {name: {k: v for k, v in a.info.items() if k != "solution"}  # in info["solution"]
+                          for name, a in agents.items()}
+        info["meshes"] = sum(a.meshes for a in agents.values())
+        info["mesh_history"] = [{"agent": name, **h} for name, a in agents.items()
+                                for h in a.info.get("mesh_history", [])]
+        info["hp_s"] = sum(a.info.get("hp_s") or 0.0 for a in agents.values())
+        info["hp_reason"] = {name: a.info.get("hp_reason") for name, a in agents.items()}
+        iterations = sum(a.iterations for a in agents.values())
+        meshes = info["meshes"]
+        failed = next(((n, a) for n, a in agents.items() if not a.ok), None)
+        if failed is not None:
+            info["wall_s"] = time.perf_counter() - start
+            return pyomo_ucav.WindowPlan(False, None, status=failed[1].status, iterations=iterations,
+                                         info=info, reason=f"agent {failed[0]}: "
+                                         + (failed[1].reason or f"solver status {failed[1].status!r}"),
+                                         meshes=meshes)
+        # the formation's window: every agent's plan, checked together (separation between them)
+        traj = FormationTrajectory([a.traj for a in agents.values()], "replan@%.1f" % ctx.t0)
+        wscn, _, _ = window_scenario(self.base, sit, ctx.t0, ctx.t1, ctx.releases, w)
+        t_c = time.perf_counter()
+        fly = fly_check(traj, wscn, ctx.t0, ctx.t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
+                        interval_times=traj.interval_times())
+        info["fly_s"] = sum(a.info.get("fly_s", 0.0) for a in agents.values()) + time.perf_counter() - t_c
+        info["fly_check"] = _fly_record(fly)
+        # the formation's eq (12) over the window: the window's length once, the other terms summed
+        objs = {name: a.info["objective"] for name, a in agents.items()}
+        terms = formation_terms(list(objs.values()))
+        wts = self.base.weights
+        info.update(
+            objective={"J": formation_objective(terms, wts), "terms": terms, "agents": objs,
+                       "J_paper": wts.time * terms["time"] + wts.threat * terms["threat"]
+                       + wts.collision * terms["collision"] + wts.cooperative_time * terms["cooperative_time"]},
+            nlp_objective=sum(a.objective for a in agents.values()),
+            terminal_cost=sum(a.info["terminal_cost"] for a in agents.values()),
+            shift_s={v: x for a in agents.values() for v, x in a.info["shift_s"].items()},
+            standoff_cut={k: x for a in agents.values() for k, x in a.info["standoff_cut"].items()},
+            solution={"architecture": "sequential",
+                      "vehicles": {v: ph for a in agents.values() for v, ph in a.sol["vehicles"].items()},
+                      "agents": {name: a.sol for name, a in agents.items()},
+                      "releases": sorted((r for a in agents.values() for r in a.sol["releases"]),
+                                         key=lambda r: r["time"])})
+        info["release_result"] = info["solution"]["releases"]
+        info["wall_s"] = time.perf_counter() - start
+        status = agents[next(iter(agents))].status
+        if not fly.ok:
+            return pyomo_ucav.WindowPlan(False, None, status=status, iterations=iterations, info=info,
+                                         reason="the agents' plans together do not fly: "
+                                         + "; ".join(fly.failures), meshes=meshes)
+        held = ContingencyHold(traj, executing.end)
+        info["trajectory"] = held
+        return pyomo_ucav.WindowPlan(True, held, status=status, objective=info["nlp_objective"],
+                                     iterations=iterations, info=info, meshes=meshes,
+                                     valid_until=executing.end)
+
+    def _solve_members(self, ctx, members, escort=None):
+        """The window problem of ``members`` (all of them: the joint window; one agent in
+        sequential planning, with the ``escort`` of the agents before it) solved and judged:
+        accepted only if its dynamics error passes ``window.accept_tol`` and its plan flies."""
+        import pyomo_ucav
+
+        sit, w, t0, t1 = ctx.event.situation, self.spec.window, ctx.t0, ctx.t1
+        plan, x0, rejoin = ctx.plan, ctx.x0, ctx.rejoin
+        info = {}
+        ref = reference_polynomials(ctx.ref_traj, t1, w.max_shift_s, members, t1 - t0 - w.min_phase_s)
+        wscn, bounds_t, releases = window_scenario(self.base, sit, t0, t1, ctx.releases, w)
+        if list(members) != list(self.vehicles):  # one agent's problem: the formation's window
+            # scenario restricted to it (`Scenario.for_members`), its phases cut at its own releases
+            cuts = [t0] + [bounds_t[q][1] for q, r in enumerate(releases) if r[0] in members] + [t1]
+            wscn = wscn.for_members(list(members))
+            bounds_t = list(zip(cuts[:-1], cuts[1:]))
+            releases = [r for r in releases if r[0] in members]
         hard = rejoin and w.rejoin == "hard"
         weight = w.rejoin_weight if rejoin else w.terminal_weight
         popups = [th for th in sit.threats if th.standoff_km]
@@ -204,7 +356,7 @@ class OnlinePlanner:
         margin = self.base.threat_model.zone_margin_km
         radius, skipped = {}, []
         for th in popups:
-            for v in self.vehicles:
+            for v in members:
                 d0 = math.dist((x0[v]["x"], x0[v]["y"], x0[v]["z"]), (*th.position_km, 0.0))
                 r = th.clearance_km + margin
                 if d0 <= th.zone_radius_km:
@@ -215,20 +367,22 @@ class OnlinePlanner:
                 else:
                     radius[v, th.name] = r
         commanded = [a.commanded_time_s is not None for _, a, _ in releases]
-        # the structure is built once per key; each window writes its data (pyomo_ucav.reuse)
+        # the structure is built once per key; each window writes its data (pyomo_ucav.reuse).
+        # An agent planned against others' window plans has their tracks in its expressions:
+        # its structure is its own (never kept)
         data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t,
                           track=lambda tt: continuous_guess(plan, tt, t0, t1))
         key = window_key(wscn, hard, weight, popups, radius, commanded)
         build = lambda: build_window_model(  # noqa: E731
-            wscn, hard, weight, popups, radius, commanded, w)
-        reuse = pyomo_ucav.Reuse(self.models if w.reuse_models else None, key,
+            wscn, hard, weight, popups, radius, commanded, w, escort=escort)
+        reuse = pyomo_ucav.Reuse(self.models if w.reuse_models and escort is None else None, key,
                                  lambda m: set_window_data(m, data))
         # the d/dtau start values only for a solver that sees them (cyipopt eliminates them)
         guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0,  # noqa: E731
                                             derivatives=self.base.solver.name != "cyipopt")
         # the first mesh: the last window's of the same structure (its final mesh, in normalised
         # phase time), else uniform; the meshes depend on the problem sequence, not the clock
-        meshes = self.last_mesh.get(key) if w.start_mesh == "previous" else None
+        meshes = self.last_mesh.get(key) if w.start_mesh == "previous" and escort is None else None
         if meshes is None:
             meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
                       for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
@@ -257,9 +411,9 @@ class OnlinePlanner:
         accept = (lambda model, row: row.max_dynamics <= w.accept_tol and check(model, row.iteration)[2].ok) \
             if w.refine_until == "flies" else None
         hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess, accept=accept,
-                                 verbose=False, deadline=start + budget, reuse=reuse)
+                                 verbose=False, deadline=ctx.deadline, reuse=reuse)
         res = hp.result
-        if res is not None and res.ok:
+        if res is not None and res.ok and escort is None:
             self.last_mesh[key] = dict(hp.meshes)
         info["hp_s"] = hp.total_time
         info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
@@ -272,27 +426,27 @@ class OnlinePlanner:
                                   "max_path": h.max_path, "ipopt": h.ipopt_iterations,
                                   "build_s": h.build_time, "solve_s": h.solve_time, "error_s": h.error_time}
                                  for h in hp.history],
-                "state0": x0, "reference": ref_traj, "reference_label": getattr(ref_traj, "label", ""),
+                "state0": {v: x0[v] for v in members}, "reference_label": getattr(ctx.ref_traj, "label", ""),
                 "reference_fit_error": ref["fit_error"], "shift_range_s": ref["range"]})
-        iterations = sum(h.ipopt_iterations or 0 for h in hp.history)
-        meshes_used = len(hp.history)
+        if escort is not None:
+            info["against"] = list(escort.names)
+            info["track_fit_error_km"] = {tr.name: tr.fit_error_km for tr in escort.tracks}
+        out = _Solved(members, hp=hp, info=info, iterations=sum(h.ipopt_iterations or 0 for h in hp.history),
+                      meshes=len(hp.history))
         if res is None or not res.ok:
-            info["wall_s"] = time.perf_counter() - start
-            return pyomo_ucav.WindowPlan(False, None, status=res.status if res else "error",
-                                         iterations=iterations, info=info, meshes=meshes_used)
+            out.status = res.status if res else "error"  # the engine reports the status
+            return out
+        out.status = res.status
         # the worst relative cut 1 - d^2/r^2 of each sudden threat's standoff (0: kept)
         info["standoff_cut"] = {f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k]))
-                                for i in self.vehicles for k in hp.model.POPUP}
+                                for i in members for k in hp.model.POPUP}
         # used only if it flies: dynamics error within tolerance, bounds and eq (6) between the nodes
         selected = hp.selected if hp.selected is not None else len(hp.history) - 1
         inside = sum(c[3] for c in checks.values())  # fly checks run by `accept` (in hp_s)
         sol, traj, fly, _ = check(hp.model, selected)
         info["fly_s"] = sum(c[3] for c in checks.values()) - inside  # the one after the hp loop
         info["fly_checks"] = len(checks)
-        info["fly_check"] = {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
-                             "position_departure_m": fly.position_departure_m,
-                             "min_zone_clearance_km": fly.min_zone_clearance_km,
-                             "min_separation_km": fly.min_separation_km}
+        info["fly_check"] = _fly_record(fly)
         why = []
         # the estimate of the mesh whose solution is returned (a later mesh may have failed): its
         # dynamics error; the path constraints are judged by the fly check, against the true
@@ -300,24 +454,17 @@ class OnlinePlanner:
         err = max((float(np.max(e.dynamics)) for e in (hp.errors or {}).values()), default=math.nan)
         if not err <= w.accept_tol:
             why.append("dynamics error %.2e > window.accept_tol %g after %d meshes" % (
-                err, w.accept_tol, meshes_used))
+                err, w.accept_tol, out.meshes))
         why += fly.failures
         if why:
-            info["wall_s"] = time.perf_counter() - start
-            return pyomo_ucav.WindowPlan(False, None, status=res.status, iterations=iterations, info=info,
-                                         reason="does not fly: " + "; ".join(why), meshes=meshes_used)
+            out.reason = "does not fly: " + "; ".join(why)
+            return out
         info.update(objective=sol["objective"], nlp_objective=res.objective,
                     terminal_cost=pyo.value(hp.model.window_terminal),
-                    shift_s={v: pyo.value(hp.model.shift[v]) for v in self.vehicles},
+                    shift_s={v: pyo.value(hp.model.shift[v]) for v in members},
                     solution=sol, release_result=sol["releases"])
-        # past t1 the window holds course until a later window (or, for the last, the rejoined
-        # plan's tail, `settle`) takes over: a refused window then leaves no gap
-        held = ContingencyHold(traj, executing.end)
-        info["trajectory"] = held
-        info["wall_s"] = time.perf_counter() - start
-        return pyomo_ucav.WindowPlan(True, held, status=res.status, objective=res.objective,
-                                     iterations=iterations, info=info, meshes=meshes_used,
-                                     valid_until=executing.end)
+        out.ok, out.sol, out.traj, out.objective = True, sol, traj, res.objective
+        return out
 
     # ------------------------------------------------------------------ the loop
     def run(self, verbose=True):
@@ -368,3 +515,44 @@ class _WindowSelection:
 
     def __call__(self, row):
         return (not row.max_dynamics <= self.accept_tol, row.max_path, row.max_dynamics)
+
+
+@dataclass(frozen=True)
+class _Window:
+    """What every agent's problem of one window shares: the event, the window, the start
+    state, the executing plan (holds cut back), the plan it rejoins, the releases it must
+    contain, the deadline."""
+
+    event: Event
+    t0: float
+    t1: float
+    rejoin: bool
+    x0: dict
+    plan: object
+    ref_traj: object
+    releases: list
+    deadline: float
+
+
+@dataclass
+class _Solved:
+    """One window problem (the formation's, or one agent's) solved and judged (`_solve_members`)."""
+
+    members: list
+    hp: object = None
+    info: dict = None
+    iterations: int = 0
+    meshes: int = 0
+    ok: bool = False
+    status: str = "error"
+    reason: str | None = None
+    objective: float | None = None
+    sol: dict | None = None
+    traj: object = None
+
+
+def _fly_record(fly):
+    return {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
+            "position_departure_m": fly.position_departure_m,
+            "min_zone_clearance_km": fly.min_zone_clearance_km,
+            "min_separation_km": fly.min_separation_km}

@@ -346,7 +346,8 @@ def _run_online(scenario_path, out_dir, offline, verbose, figures, overrides=Non
            "offline_scenario_file": str(offline_toml), "offline_source": why, "offline_time_s": offline_time,
            "settings": spec.model_dump(mode="json"), "summary": summary,
            "events": [{"time": t, "event": repr(e), "causes": [asdict(c) for c in e.causes]} for t, e in res.events],
-           "regions": planner.regions, "replans": recs, "checks": checks,
+           "regions": planner.regions, "allocations": list(planner.allocations.values()),
+           "replans": recs, "checks": checks,
            "flown_segments": _flown_segments(planner), "offline_solution": solution,
            "executed": _executed_samples(planner)}
     out = OnlineResult(spec, base, planner, res, checks, doc, [], Path(out_dir) if out_dir else None)

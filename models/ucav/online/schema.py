@@ -38,13 +38,19 @@ class TargetUpdate(_Section):
 
 
 class OnlineEventSpec(_Section):
-    """What becomes known at ``time_s``: threats, target updates, new assignments vehicle -> target."""
+    """What becomes known at ``time_s``: threats, target updates, new assignments vehicle -> target.
+
+    ``allocate``: the general control agent assigns the open targets (known after this event,
+    not yet attacked) to the members again (paper section 2; `allocation`), from their
+    positions on the executing plan at ``time_s``; instead of ``assign``.
+    """
 
     time_s: float = Field(ge=0.0, le=3600.0)
     description: str = ""
     threats: list[PopupThreat] = []
     targets: list[TargetUpdate] = []
     assign: dict[Name, Name] = {}
+    allocate: bool = False
 
 
 class HorizonSettings(_Section):
@@ -100,6 +106,9 @@ class WindowSettings(_Section):
     # flies (flycheck): its controls through the specified dynamics stay within 25 m of its path,
     # and bounds, envelope, zones and separation hold on a fine grid
     accept_tol: float = Field(1e-2, gt=0.0, lt=1.0)
+    # who plans a window (paper section 2): "joint", every member in one NLP; "sequential", the
+    # leader's window first, then each follower's against the window plans before it
+    architecture: Literal["joint", "sequential"] = "joint"
     solver_options: dict[str, float | int | str] = {}
     warm_options: dict[str, float | int | str] = {}  # on the window's warm meshes, over the offline file's
     # build once: a window whose structure and mesh an earlier window had is solved on that
@@ -212,6 +221,9 @@ def check_online(spec, base, source="<online>"):
                         fail(f"{f}.threats[{j}].position_km", f"{v.name}'s {which} point lies inside its zone")
         for j, t in enumerate(ev.targets):
             targets.add(t.name)
+        if ev.allocate and ev.assign:
+            fail(f"{f}.allocate", "an event either assigns targets (assign) or lets the general control "
+                 "agent allocate them (allocate = true), not both")
         for vname, tname in ev.assign.items():
             if vname not in vehicles:
                 fail(f"{f}.assign.{vname}", f"unknown vehicle {vname!r}; known: {sorted(vehicles)}")

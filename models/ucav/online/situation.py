@@ -56,7 +56,13 @@ class Situation:
     assignments: dict
 
     @classmethod
-    def build(cls, spec, base, t):
+    def build(cls, spec, base, t, allocations=None):
+        """The situation at ``t``: the offline scenario plus every event known by then.
+
+        ``allocations``: ``{event index: {vehicle: target or None}}``, the general control
+        agent's decisions for the events with ``allocate`` (the planner makes them once, when
+        the event becomes known: `OnlinePlanner.situation_at`); an event not in it leaves the
+        assignments as they were."""
         types = base.threat_types
         threats = [ThreatInfo(th.name, th.type, types[th.type].kind, tuple(th.position_km),
                               types[th.type].zone_radius_km) for th in base.threats]
@@ -74,8 +80,14 @@ class Situation:
                                           types[th.type].zone_radius_km, dr, ev.time_s))
             for tg in ev.targets:
                 targets[tg.name] = tuple(tg.position_km)
-            for vname, tname in ev.assign.items():
+            chosen = dict(ev.assign)
+            if ev.allocate and allocations is not None and k in allocations:
+                chosen = allocations[k]
+            for vname, tname in chosen.items():
                 old = assignments.get(vname)
+                if tname is None:
+                    assignments[vname] = None
+                    continue
                 keep_tic = old is not None and old.target == tname and old.position_km == targets[tname]
                 assignments[vname] = Assignment(vname, tname, targets[tname],
                                                 old.commanded_time_s if keep_tic else None)

@@ -152,6 +152,35 @@ class PiecewiseTrajectory:
         return out
 
 
+class FormationTrajectory:
+    """The formation's trajectory made of its members' planned apart (sequential planning,
+    one window plan per agent): each member's values from the part that planned it.
+
+    The parts cover the same window; the union covers what all of them cover."""
+
+    def __init__(self, parts, label=""):
+        self.parts, self.label = list(parts), label
+        self.vehicles = [v for part in self.parts for v in part.vehicles]
+        if len(set(self.vehicles)) != len(self.vehicles):
+            raise ValueError("FormationTrajectory: a member is planned by two parts: %s" % self.vehicles)
+        self.t0 = max(part.t0 for part in self.parts)
+        self.t1 = min(part.t1 for part in self.parts)
+        self.releases = sorted((r for part in self.parts for r in part.releases), key=lambda r: r["time"])
+
+    def interval_times(self):
+        return np.unique(np.concatenate([interval_times(part) for part in self.parts]))
+
+    def smooth_interval(self, t):
+        ends = [part.smooth_interval(t) for part in self.parts]
+        return max(a for a, _ in ends), min(b for _, b in ends)
+
+    def __call__(self, t):
+        out = {}
+        for part in self.parts:
+            out.update(part(t))
+        return out
+
+
 class HeldTrajectory:
     """A trajectory continued after its end by holding course (dead reckoning, controls held).
 

@@ -155,7 +155,7 @@ def window_key(wscn, hard, weight, popups, radius, commanded) -> tuple:
             tuple(commanded))
 
 
-def build_window_model(wscn, hard, weight, popups, radius, commanded, w):
+def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=None):
     """The window problem's structure: `model.build_model` of the window scenario in its window
     form (`model.WindowForm`), plus the window's own constraints and costs (``m.extra_cost``).
 
@@ -167,12 +167,14 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w):
     and angles do). The delay costs eq (12)'s time weight,
     ``omega_1 max_k shift_k / T_ref``; with ``w.tracking_weight`` > 0 the tracking
     cost over the window. ``radius`` (its keys): the members and sudden threats with a
-    standoff; ``commanded[e]``: release e keeps its commanded time (eq 9).
+    standoff; ``commanded[e]``: release e keeps its commanded time (eq 9). ``escort``
+    (sequential planning, an `escort.Escort`): the window plans of the agents before
+    this one, kept R_safe from and in eq (8) (`model.build_model`).
     """
     # the model's window form: start, initial state and length data, a free end (zones and
     # separation held there unless the end is pinned to the plan: hard), releases inside
     form = WindowForm(end_constraints=not hard, min_phase_s=w.min_phase_s, commanded=tuple(commanded))
-    m = build_model(wscn, envelope_backoff=w.envelope_backoff, window=form)
+    m = build_model(wscn, escort, envelope_backoff=w.envelope_backoff, window=form)
     last = m.phase[m.P.last()]
     t_b = last.t.last()
     # sudden threats: standoff R_zone + dR_d (+ the model's zone margin), an exact penalty on
@@ -352,6 +354,13 @@ def initialize_window(m, wscn, plan, spans, releases, t0, derivatives=True):
                 for c in CONTROLS:
                     lo, hi = lim[c]
                     getattr(b, c)[v, tau].set_value(float(np.clip(vals[f"{v}.{c}"][j], lo, hi)))
+    if m.ucav.escort is not None:  # sequential planning: the absolute time of every node
+        for p in m.P:
+            b = m.phase[p]
+            a, e = spans[p - 1]
+            for tau in b.t:
+                if not b.escort_time[tau].fixed:
+                    b.escort_time[tau].set_value(a + (e - a) * tau)
     for e in m.E_TIMED:
         if not m.s_plus[e].fixed:
             err = spans[e - 1][1] - m.ucav.events[e - 1].commanded_time_s
