@@ -19,7 +19,11 @@ The model supplies ``trigger(t, plan) -> event or None``,
 ``region(event, t, plan) -> (t_start, t_end)`` and
 ``replan(event, t0, t1, state0, plan, budget, rejoin) -> WindowPlan``, where
 ``rejoin`` says the window ends at the region's end, so its final state must
-meet the plan there.
+meet the plan there. Optionally ``interrupt(t, plan, event) -> event or None``:
+asked before each later window of a region, at the time its computation starts
+(``t0 - budget``, not before the region's event); a new event (something else became known) ends the region
+there and is handled as a trigger's, from that time (ours: the paper's steps
+say nothing of an event during a region).
 """
 from __future__ import annotations
 
@@ -137,14 +141,17 @@ class RollingHorizon:
         start, ``max(budget, t_start - t_event)``.
     check_every : spacing of the trigger checks along the plan.
     verbose : print one line per replan.
+    interrupt : the model's callable (module docstring), or None: a region's
+        windows then all belong to the event that started it.
     """
 
     def __init__(self, plan: Plan, trigger, region, replan, horizon: float = 15.0,
                  execution: float = 10.0, budget: float | None = None,
-                 check_every: float = 1.0, verbose: bool = True):
+                 check_every: float = 1.0, verbose: bool = True, interrupt=None):
         if not 0 < execution <= horizon:
             raise ValueError("need 0 < execution (%g) <= horizon (%g)" % (execution, horizon))
         self.plan, self.trigger, self.region, self.replan = plan, trigger, region, replan
+        self.interrupt = interrupt
         self.horizon, self.execution = float(horizon), float(execution)
         self.budget = float(execution if budget is None else budget)
         self.check_every = float(check_every)
@@ -159,8 +166,9 @@ class RollingHorizon:
             print("%8s %8s %8s %-22s %-12s %6s %6s %8s %8s %s" % (
                 "t0 [s]", "t1 [s]", "exec to", "trigger", "status", "meshes", "iter", "wall s",
                 "budget", "used"))
+        pending = None  # an event that ended the region before it
         while t < t_end:
-            event = self.trigger(t, self.plan)
+            event, pending = (pending, None) if pending is not None else (self.trigger(t, self.plan), None)
             if event is None:
                 t = min(t + self.check_every, t_end)
                 continue
@@ -181,9 +189,15 @@ class RollingHorizon:
                 # the region's start (eq 14 puts that start tau_0 ahead); the others while
                 # the window before them is flown: l
                 budget = max(self.budget, w0 - t) if w0 == t_s else self.budget
+                now = max(w0 - budget, t)  # when this window's computation starts
+                if w0 > t_s and self.interrupt is not None:
+                    pending = self.interrupt(now, self.plan, event)
+                    if pending is not None:  # something new: a region of its own from now on
+                        logger.info("event %r at t=%.2f ends the region of %r", pending, now, event)
+                        break
                 records.append(self._window(event, w0, w1, ex, rejoin=w1 >= t_e, budget=budget))
                 w0 = ex
-            t = max(t_e, t + self.check_every)
+            t = now if pending is not None else max(t_e, t + self.check_every)
         return HorizonResult(self.plan, records, events)
 
     def _window(self, event, t0, t1, executed_until, rejoin, budget=None) -> ReplanRecord:

@@ -55,6 +55,37 @@ def test_windows_cover_region_and_last_one_rejoins():
     assert plan(45.0)["y"][0] == pytest.approx(plan(44.999999)["y"][0], abs=1e-6)
 
 
+def test_a_new_event_during_a_region_starts_a_region_of_its_own():
+    seen = []
+
+    def rec(event, t0, t1, state0, plan, budget, rejoin):
+        seen.append((event, t0, t1, rejoin))
+        return detour(event, t0, t1, state0, plan, budget, rejoin)
+
+    def region(event, t, plan):
+        return (25.0, 45.0) if event == "threat" else (t + 10.0, t + 25.0)
+
+    asked = []
+
+    def interrupt(t, plan, event):  # something new is known from t = 24 s on
+        asked.append((t, event))
+        return "second" if t >= 24.0 and event == "threat" else None
+
+    plan = Plan(0.0, 60.0, offline)
+    fired = []
+    rh = RollingHorizon(plan, lambda t, p: None if fired or t < 10 else fired.append(t) or "threat",
+                        region, rec, horizon=15.0, execution=10.0, verbose=False, interrupt=interrupt)
+    res = rh.run()
+    # the second window of the first region (computed from 35 - l = 25 s) is not started: the
+    # new event's region starts tau_0 = 10 s after it was seen, where the first window's
+    # execution ends, and rejoins at its own end
+    assert seen == [("threat", 25.0, 40.0, False), ("second", 35.0, 50.0, True)]
+    assert [(t, e) for t, e in res.events] == [(10.0, "threat"), (25.0, "second")]
+    assert asked == [(25.0, "threat")]  # asked before every later window of a region only
+    assert plan.label_at(30.0) == "replan@25.0" and plan.label_at(45.0) == "replan@35.0"
+    assert plan.label_at(55.0) == "offline"
+
+
 def test_a_short_remainder_is_folded_into_the_last_window():
     seen = []
 

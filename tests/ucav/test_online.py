@@ -318,6 +318,44 @@ def test_sequential_windows_plan_the_leader_first_and_the_follower_against_it(sy
     assert fly.failures == [], fly.failures
 
 
+@requires_cyipopt
+@pytest.mark.solver
+def test_a_target_withdrawn_during_a_region_is_not_attacked(synthetic):
+    """An event during a region (a later entry of the events) ends that region when the plan
+    violates it (`RollingHorizon`'s interrupt): the target the follower was replanned for is
+    withdrawn before its release, and the windows from then on drop the release."""
+    base, sol = synthetic
+    doc = base.model_dump(mode="json")
+    doc["targets"] = []
+    base = scenario_from_dict(doc, "synthetic")
+    spec = OnlineScenario.model_validate({
+        "title": "synthetic", "offline": "(synthetic)", "horizon": {"budget_s": 10.0},
+        "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
+        "events": [{"time_s": 5.0, "targets": [{"name": "t-b", "position_km": [19.5, -0.5, 0.0]}],
+                    "assign": {"follower": "t-b"}},
+                   {"time_s": 30.0, "remove_targets": ["t-b"]}]})
+    check_online(spec, base, "synthetic")
+    pl = planner_for(base, sol, spec)
+    res = pl.run(verbose=False)
+    (t1, first), (t2, second) = res.events
+    assert t1 == 5.0 and 30.0 <= t2 < 40.0  # seen when the region's second window was due
+    assert [(c.kind, c.vehicle, c.name) for c in second.causes] == [("target", "follower", "t-b")]
+    assert second.situation.assignments["follower"] is None and "t-b" not in second.situation.targets
+    planned = [r for w in pl.windows for r in w.get("releases", [])]
+    assert planned and planned[0]["target"] == "t-b"  # the first window flew towards it ...
+    assert plan_releases(pl.plan) == []  # ... and nothing was released at it
+    assert all(r.accepted for r in res.records), [r.reason for r in res.records]
+    assert_windows_continuous(pl.plan, res.records)
+    fly = fly_check(pl.plan, base, pl.plan.start, mission_end_time(pl.plan), integrate=False)
+    assert fly.failures == [], fly.failures
+
+
+def test_a_removed_target_must_be_known(synthetic):
+    base, _ = synthetic
+    with pytest.raises(ScenarioError, match=r"events\[0\]\.remove_targets\[0\]"):
+        synthetic_spec(base, remove_targets=["nowhere"])
+
+
 def test_an_event_either_assigns_or_allocates(synthetic):
     base, _ = synthetic
     with pytest.raises(ScenarioError, match=r"events\[0\]\.allocate"):

@@ -94,3 +94,10 @@ def test_sequential_command_line_offline_case1(tmp_path):
         a["solution"]["objective"]["terms"]["time"] for a in model["agents"]))
     assert model["terms"]["threat"] == pytest.approx(sum(
         a["solution"]["objective"]["terms"]["threat"] for a in model["agents"]))
+    # the joint problem has more freedom: its optimum is never worse (paper section 2's price)
+    joint = tmp_path / "joint"
+    assert cli.main(["plan", str(SCENARIOS / "offline_case1.toml"), "--out", str(joint), "--quiet"]) == 0
+    j = json.loads((joint / "result.json").read_text())
+    assert j["architecture"] == "joint" and j["mesh_tolerance_met"]
+    assert j["objective"] <= model["objective"]
+    assert model["objective"] - j["objective"] < 0.02 * j["objective"]  # by about 0.5 % (README)

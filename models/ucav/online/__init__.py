@@ -17,7 +17,19 @@ against the known situation; the trigger fires when a member's plan
   at the target's current position (a moved target, a new target or assignment).
 
 A situation still violated after replanning fires again (paper Step 3 ->
-Step 1), at most ``region.max_attempts`` times.
+Step 1), at most ``region.max_attempts`` times. An event that becomes known
+during a region (a later entry of the file's events) ends that region if the plan
+violates it (`OnlinePlanner.interrupt`, before each later window), else the
+windows after it know it. An event may add, move or withdraw targets
+(``remove_targets``), assign them, or let the general control agent allocate the
+open ones (``allocate``, `OnlinePlanner.allocate`: once per event, from the
+members' positions then; `allocation`).
+
+**Who plans a window** (``window.architecture``, paper section 2): ``"joint"``,
+every member in one NLP; ``"sequential"``, the leader's window problem first,
+then each follower's with the window plans before it as escort tracks
+(`OnlinePlanner._replan_sequential`), used only if every agent's plan is and
+their union flies.
 
 **Region** (Definition 4, eqs 13-15), per cause, along the member's planned
 path (3-D arc length s; `replanning_region`):

@@ -4,6 +4,7 @@ Part of `models.ucav.online` (the package doc describes the method).
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -142,6 +143,14 @@ class OnlinePlanner:
         self.attempts[sit.detected] = n + 1
         return Event(float(t), sit, causes, n + 1)
 
+    def interrupt(self, t, plan, event):
+        """`RollingHorizon`'s interrupt: an event known at ``t`` that the region's ``event``
+        did not know (a later entry of the scenario's events) and that the plan violates
+        ends the region; it is handled as a trigger's (its own region from ``t``)."""
+        if self.situation_at(t).detected == event.situation.detected:
+            return None
+        return self.trigger(t, plan)
+
     # ------------------------------------------------------------------ region (Definition 4)
     def region(self, event, t, plan):
         rs = self.spec.region
@@ -231,6 +240,11 @@ class OnlinePlanner:
         import pyomo_ucav
 
         w = self.spec.window
+        # what is known when the window is computed (an event after the region's, which the
+        # plan did not violate, is known to the windows after it)
+        now = self.situation_at(max(t0 - budget, event.time))
+        if now.detected != event.situation.detected:
+            event = dataclasses.replace(event, situation=now)
         x0 = {v: {s: float(state0[f"{v}.{s}"][0]) for s in STATES} for v in self.vehicles}
         executing = plan
         plan = without_holds(plan)  # rejoin, track and guess the plan, not a held course
@@ -474,7 +488,7 @@ class OnlinePlanner:
         h = self.spec.horizon
         rh = RollingHorizon(self.plan, self.trigger, self.region, self.replan, horizon=h.horizon_s,
                             execution=h.execution_s, budget=self.budget, check_every=h.check_every_s,
-                            verbose=verbose)
+                            verbose=verbose, interrupt=self.interrupt)
         res = rh.run()
         self.settle(self.plan)
         return res

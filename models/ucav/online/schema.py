@@ -40,15 +40,18 @@ class TargetUpdate(_Section):
 class OnlineEventSpec(_Section):
     """What becomes known at ``time_s``: threats, target updates, new assignments vehicle -> target.
 
-    ``allocate``: the general control agent assigns the open targets (known after this event,
-    not yet attacked) to the members again (paper section 2; `allocation`), from their
-    positions on the executing plan at ``time_s``; instead of ``assign``.
+    ``remove_targets``: targets withdrawn; an assignment on one ends (a member's planned
+    release there is dropped by the next window). ``allocate``: the general control agent
+    assigns the open targets (known after this event, not yet attacked) to the members again
+    (paper section 2; `allocation`), from their positions on the executing plan at
+    ``time_s``; instead of ``assign``.
     """
 
     time_s: float = Field(ge=0.0, le=3600.0)
     description: str = ""
     threats: list[PopupThreat] = []
     targets: list[TargetUpdate] = []
+    remove_targets: list[Name] = []
     assign: dict[Name, Name] = {}
     allocate: bool = False
 
@@ -221,6 +224,10 @@ def check_online(spec, base, source="<online>"):
                         fail(f"{f}.threats[{j}].position_km", f"{v.name}'s {which} point lies inside its zone")
         for j, t in enumerate(ev.targets):
             targets.add(t.name)
+        for j, name in enumerate(ev.remove_targets):
+            if name not in targets:
+                fail(f"{f}.remove_targets[{j}]", f"unknown target {name!r}; known then: {sorted(targets)}")
+            targets.discard(name)
         if ev.allocate and ev.assign:
             fail(f"{f}.allocate", "an event either assigns targets (assign) or lets the general control "
                  "agent allocate them (allocate = true), not both")

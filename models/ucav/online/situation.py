@@ -80,6 +80,11 @@ class Situation:
                                           types[th.type].zone_radius_km, dr, ev.time_s))
             for tg in ev.targets:
                 targets[tg.name] = tuple(tg.position_km)
+            for name in ev.remove_targets:  # withdrawn: an assignment on it ends
+                targets.pop(name, None)
+                for vname, a in list(assignments.items()):
+                    if a is not None and a.target == name:
+                        assignments[vname] = None
             chosen = dict(ev.assign)
             if ev.allocate and allocations is not None and k in allocations:
                 chosen = allocations[k]
