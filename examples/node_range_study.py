@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from pyomo_ucav.plan import run_plan  # noqa: E402
 from models.ucav import load_scenario  # noqa: E402
-from models.ucav.plots import THREAT_COLOURS, _hemisphere, aircraft_colours, _series  # noqa: E402
+from models.ucav.plots import THREAT_COLOURS, hemisphere, aircraft_colours, series  # noqa: E402
 from models.ucav.protocol import plan_spec  # noqa: E402
 from models.ucav.solution import extract  # noqa: E402
 
@@ -70,11 +70,11 @@ def figure(case, scn, rows, path):
         ax = fig.add_subplot(2, 2, i + 1, projection="3d")
         for t in scn.threats:
             tt = scn.threat_types[t.type]
-            _hemisphere(ax, t.position_km, tt.zone_radius_km, THREAT_COLOURS[tt.kind],
+            hemisphere(ax, t.position_km, tt.zone_radius_km, THREAT_COLOURS[tt.kind],
                         "--" if tt.kind == "radar" else "-")
         if row["solution"] is not None:
             for name in scn.vehicle_names:
-                xyz = [_series(row["solution"], name, k)[1] for k in "xyz"]
+                xyz = [series(row["solution"], name, k)[1] for k in "xyz"]
                 ax.plot(*xyz, color=colours[name], lw=2, label=name)
         for tg in scn.targets:
             ax.scatter(*tg.position_km, color="k", s=20)

@@ -21,7 +21,7 @@ __all__ = ["estimate_costates"]
 
 def estimate_costates(model) -> dict:
     """``{set name: {state key: (times, costate)}}`` from the ``dual`` suffix."""
-    from .results import _key
+    from .results import component_key
 
     dual = model.component("dual")
     if dual is None or len(dual) == 0:
@@ -49,7 +49,7 @@ def estimate_costates(model) -> dict:
                     if grid.scheme == "LGR" and k == grid.mesh.intervals - 1:
                         times.append([grid.upper])
                         lam.append([-grid.diff[k][:, -1] @ Lk])
-                out_key = _key(state.name, rest)
+                out_key = component_key(state.name, rest)
                 per_state[out_key] = (np.concatenate(times), np.concatenate(lam))
         out[ds.name] = per_state
     return out

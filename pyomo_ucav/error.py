@@ -57,7 +57,7 @@ from pyomo.common.collections import ComponentMap, ComponentSet
 from .mesh import Mesh
 from .residuals import ConstraintTemplates, NotCompilable, relative_violation, variable_bounds
 from .quadrature import interpolation_derivative_matrix
-from .results import _key, extract_trajectories
+from .results import component_key, extract_trajectories
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 from .warmstart import interpolation_operator, load_trajectories, time_location, rows_by_rest, split_time
 
@@ -180,7 +180,7 @@ def _set_derivatives(copy, ds, traj):
     for d in derivative_vars(copy, ds):
         state = d.get_state_var()
         for rest, items in rows_by_rest(d, ds).items():
-            key = _key(state.name, rest)
+            key = component_key(state.name, rest)
             if key not in traj.values:
                 continue
             vals = op @ traj.values[key]
@@ -343,7 +343,7 @@ def _residuals(copy, ds, odes, colloc_map) -> dict:
             hit = odes.get(vd)
             if hit is None and t not in colloc_map:
                 continue  # the non-collocated end carries no residual
-            res = states.setdefault(_key(state.name, rest), {})
+            res = states.setdefault(component_key(state.name, rest), {})
             res[t] = float("nan") if hit is None else _residual(hit[1], hit[1].coefs[0][1])
     for key in [k for k, r in states.items() if all(np.isnan(v) for v in r.values())]:
         logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
@@ -431,7 +431,7 @@ def _bound_violations(copy, ds, interval_of, bounds, traj, path):
             k = interval_of.get(t)
             if k is None or vd.fixed or vd.value is None:
                 continue
-            if bounds == "states" and _key(var.name, rest) not in traj.states:
+            if bounds == "states" and component_key(var.name, rest) not in traj.states:
                 continue
             path[k] = max(path[k], _violation(vd.lb, vd.value, vd.ub))
 

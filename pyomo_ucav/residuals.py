@@ -41,8 +41,8 @@ from pyomo.common.collections import ComponentSet
 from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
-from .results import _key, state_keys
-from .transformation import (_subsets, collocation_rows, derivative_vars, get_grid, integrands,
+from .results import component_key, state_keys
+from .transformation import (index_subsets, collocation_rows, derivative_vars, get_grid, integrands,
                              lgr_sets, time_position)
 from .vectorize import NotCompilable, compile_expressions
 from .warmstart import interpolation_operator, join_time, rows_by_rest, split_time
@@ -75,7 +75,7 @@ class Row:
 
     @property
     def name(self) -> str:
-        return _key(self.component, self.rest)
+        return component_key(self.component, self.rest)
 
 
 @dataclass(frozen=True)
@@ -283,7 +283,7 @@ def _scalar(model, name):
 
 def _indexed_by_continuous_set(component) -> bool:
     return component.is_indexed() and any(
-        isinstance(s, ContinuousSet) for s in _subsets(component))
+        isinstance(s, ContinuousSet) for s in index_subsets(component))
 
 
 def _representative(items, grid, breaks):
@@ -317,10 +317,10 @@ def _build_set(model, ds) -> SetTemplate:
                 raise NotCompilable("%s is indexed by another ContinuousSet" % leaf.name)
             return _slot(slots, slot_of, _Slot(leaf.name)), None
         rest, t = split_time(leaf.index(), loc)
-        key = _key(parent.name, rest)
+        key = component_key(parent.name, rest)
         if isinstance(parent, DerivativeVar):
             sv = parent.get_state_var()
-            slot = _Slot(key, parent.name, rest, "derivative", _key(sv.name, rest))
+            slot = _Slot(key, parent.name, rest, "derivative", component_key(sv.name, rest))
             return _slot(slots, slot_of, slot), (t, key)
         kind = "state" if key in states else "control"
         return _slot(slots, slot_of, _Slot(key, parent.name, rest, kind)), (t, None)
@@ -477,7 +477,7 @@ def variable_bounds(model, ds, keys, times):
         name = var.name
         for idx, vd in var.items():
             rest, t = split_time(idx, loc)
-            key = _key(name, rest)
+            key = component_key(name, rest)
             if key not in keys:
                 continue
             lb, ub, fx = series.setdefault(key, (np.full(pts.size, np.nan), np.full(pts.size, np.nan),

@@ -21,7 +21,7 @@ from pyomo.dae import DerivativeVar
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .transformation import (GRID_KEY, _index_tuple, derivative_vars, get_grid, lgr_sets,
+from .transformation import (GRID_KEY, index_tuple, derivative_vars, get_grid, lgr_sets,
                              time_position)
 
 __all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories",
@@ -32,7 +32,7 @@ class SolverUnavailable(RuntimeError):
     """The requested solver is not installed; the message says how to install it."""
 
 
-def _key(name: str, rest: tuple) -> str:
+def component_key(name: str, rest: tuple) -> str:
     return name if not rest else "%s[%s]" % (name, ",".join(str(r) for r in rest))
 
 
@@ -201,7 +201,7 @@ def _series(var, ds, times) -> dict:
         rows.setdefault(rest, {})[idx[loc]] = vd.value
     out = {}
     for rest, d in rows.items():
-        out[_key(var.name, rest)] = np.array(
+        out[component_key(var.name, rest)] = np.array(
             [np.nan if d.get(float(t)) is None else d[float(t)] for t in times], dtype=float)
     return out
 
@@ -249,20 +249,20 @@ def fill_noncollocated(model, trajectories, used=None) -> int:
                 continue
             state_of = var.get_state_var() if isinstance(var, DerivativeVar) else None
             for idx, vd in var.items():
-                it = _index_tuple(idx)
+                it = index_tuple(idx)
                 t = it[loc]
                 if t not in loose or vd.fixed or vd in used:
                     continue
                 rest = it[:loc] + it[loc + 1:]
                 if state_of is not None:
-                    key = _key(state_of.name, rest)
+                    key = component_key(state_of.name, rest)
                     k = int(grid.mesh.interval_of((t - grid.lower) / (grid.upper - grid.lower)))
                     ys = traj.values[key][[column[float(p)] for p in grid.support[k]]]
                     s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
                     val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys
                                 / grid.half_widths[k])
                 else:
-                    key = _key(var.name, rest)
+                    key = component_key(var.name, rest)
                     if key in traj.states:
                         continue
                     val = float(traj.evaluate(key, [t])[0])
@@ -284,7 +284,7 @@ def _used_at_loose_times(model, sets) -> ComponentSet:
         for idx, cd in con.items():
             if not cd.active:
                 continue
-            it = _index_tuple(idx)
+            it = index_tuple(idx)
             if hits and not any(it[loc] in loose[id(ds)] for ds, loc in hits):
                 continue
             used.update(identify_variables(cd.body, include_fixed=False))

@@ -78,7 +78,7 @@ def lgr_sets(model):
             if GRID_KEY in ds.get_discretization_info()]
 
 
-def _index_tuple(idx):
+def index_tuple(idx):
     return idx if isinstance(idx, tuple) else (idx,)
 
 
@@ -201,7 +201,7 @@ class LGRTransformation(Transformation):
         for d in derivs:
             loc = d.get_state_var()._contset[ds]
             for idx, vd in d.items():
-                if _index_tuple(idx)[loc] in loose:
+                if index_tuple(idx)[loc] in loose:
                     dvars.add(vd)
         names = []
         for con in model.component_objects(Constraint, active=True, descend_into=True):
@@ -211,7 +211,7 @@ class LGRTransformation(Transformation):
             if loc is None:
                 continue
             for idx, cd in con.items():
-                if _index_tuple(idx)[loc] in loose and cd.active and any(
+                if index_tuple(idx)[loc] in loose and cd.active and any(
                         v in dvars for v in identify_variables(cd.body, include_fixed=True)):
                     cd.deactivate()
                     names.append(cd.name)
@@ -267,7 +267,7 @@ class LGRTransformation(Transformation):
             # the integrand stays known: the templates of an NLP evaluate it at any time
             info.setdefault(INTEGRANDS_KEY, []).append((integral.name, rule, loc))
             for idx in list(integral.keys()):
-                rest = () if idx is None else _index_tuple(idx)
+                rest = () if idx is None else index_tuple(idx)
                 expr = sum(float(w) * rule(block, *(rest[:loc] + (float(t),) + rest[loc:]))
                            for t, w in zip(times, wts))
                 integral[idx].set_value(expr)
@@ -324,7 +324,7 @@ def time_position(component, ds):
     if not component.is_indexed():
         return None
     pos = 0
-    for st in _subsets(component):
+    for st in index_subsets(component):
         if st is ds:
             return pos
         pos += st.dimen if isinstance(st.dimen, int) else 1
@@ -333,9 +333,9 @@ def time_position(component, ds):
 
 def _has(component, ds) -> bool:
     """Whether ``ds`` indexes ``component`` (by identity: equal sets compare equal)."""
-    return any(s is ds for s in _subsets(component))
+    return any(s is ds for s in index_subsets(component))
 
 
-def _subsets(component):
+def index_subsets(component):
     index = component.index_set()
     return list(index.subsets()) if index.dimen != 1 else [index]

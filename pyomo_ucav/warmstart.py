@@ -41,7 +41,7 @@ from scipy import sparse
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .results import SolveResult, Trajectory, _key, extract_trajectories
+from .results import SolveResult, Trajectory, component_key, extract_trajectories
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
@@ -65,7 +65,7 @@ class WarmStartReport:
 
 
 # -- indexing helpers -------------------------------------------------------------
-def _subsets(component):
+def index_subsets(component):
     iset = component.index_set()
     return list(iset.subsets()) if iset.dimen != 1 else [iset]
 
@@ -236,7 +236,7 @@ def _load_indexed(model, ds, traj, smap, report, clip):
         if loc is None:
             continue
         for rest, items in rows_by_rest(var, ds, loc).items():
-            key = _key(var.name, rest)
+            key = component_key(var.name, rest)
             if key not in traj.values:
                 report.missing += len(items)
                 continue
@@ -266,7 +266,7 @@ def _set_of(component, sets):
     """The LGR set (by name, from ``sets``) indexing ``component``, or None."""
     if not component.is_indexed():
         return None
-    found = [s for s in _subsets(component) if s.ctype is ContinuousSet and s.name in sets]
+    found = [s for s in index_subsets(component) if s.ctype is ContinuousSet and s.name in sets]
     return found[0] if len(found) == 1 else None
 
 

@@ -13,7 +13,7 @@ radars are drawn dashed, SAMs solid; release events are stars / dotted lines.
 Controls are drawn at their collocated points only (elsewhere they belong to no
 interpolating polynomial).  Figures are `matplotlib.figure.Figure` objects, not
 pyplot's: importing this module selects no backend and keeps no global state.
-matplotlib itself is imported at the first figure (`_figure`): a plan that is
+matplotlib itself is imported at the first figure (`new_figure`): a plan that is
 drawn in the background (`plot_all_in_background`) imports it there, not on the
 critical path (Pyomo's import hook no longer adds pyplot and pylab to it:
 `pyomo_ucav.startup`).
@@ -39,7 +39,7 @@ def aircraft_colours(scenario):
     return {n: AIRCRAFT_COLOURS[k % len(AIRCRAFT_COLOURS)] for k, n in enumerate(names)}
 
 
-def _series(solution, name, key, collocated_only=False):
+def series(solution, name, key, collocated_only=False):
     """Concatenated (t, values) of one vehicle over all phases."""
     ts, vs = [], []
     for ph in solution["vehicles"][name]:
@@ -54,7 +54,7 @@ def _release_lines(ax, solution, colours):
         ax.axvline(rel["time"], color=colours[rel["vehicle"]], ls=":", lw=1)
 
 
-def _hemisphere(ax, centre, radius, colour, linestyle="-"):
+def hemisphere(ax, centre, radius, colour, linestyle="-"):
     """A threat zone's hemisphere as a wireframe on a 3-D axis."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 36), np.linspace(0, np.pi / 2, 10))
     x = centre[0] + radius * np.cos(u) * np.sin(v)
@@ -66,7 +66,7 @@ def _hemisphere(ax, centre, radius, colour, linestyle="-"):
 def plot_trajectories(solution, scenario, path):
     """Figs 7/11: (a) top view with threat circles, (b) 3-D view with threat hemispheres."""
     colours = aircraft_colours(scenario)
-    fig = _figure(figsize=(14, 6.2))
+    fig = new_figure(figsize=(14, 6.2))
     ax2 = fig.add_subplot(1, 2, 1)
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     seen = set()
@@ -79,16 +79,16 @@ def plot_trajectories(solution, scenario, path):
         ax2.add_patch(_circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
                                  ls="--" if dashed else "-", lw=1.2, label=label))
         ax2.annotate(t.name, t.position_km, ha="center", va="center", fontsize=7, color=c)
-        _hemisphere(ax3, t.position_km, tt.zone_radius_km, c, "--" if dashed else "-")
+        hemisphere(ax3, t.position_km, tt.zone_radius_km, c, "--" if dashed else "-")
     for tg in scenario.targets:
         for ax in (ax2,):
             ax.plot(*tg.position_km[:2], "k.", ms=10)
             ax.annotate(tg.name, tg.position_km[:2], xytext=(4, 4), textcoords="offset points", fontsize=8)
         ax3.scatter(*tg.position_km, color="k", s=20)
     for name in scenario.vehicle_names:
-        _, x = _series(solution, name, "x")
-        _, y = _series(solution, name, "y")
-        _, z = _series(solution, name, "z")
+        _, x = series(solution, name, "x")
+        _, y = series(solution, name, "y")
+        _, z = series(solution, name, "z")
         c = colours[name]
         ax2.plot(x, y, color=c, lw=2, label=f"{name} ({scenario.vehicle(name).role})")
         ax2.plot(x[0], y[0], "o", color=c, ms=6)
@@ -111,7 +111,7 @@ def plot_trajectories(solution, scenario, path):
     ax3.view_init(elev=28, azim=-125)
     ax3.legend(fontsize=7)
     fig.suptitle(f"{scenario.title}: formation trajectories")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_controls(solution, scenario, path):
@@ -122,11 +122,11 @@ def plot_controls(solution, scenario, path):
               ("beta_dot", "(b) sideslip rate [deg/s]", np.degrees),
               ("mu_dot", "(c) bank rate [deg/s]", np.degrees),
               ("delta", "(d) throttle delta [-]", lambda a: a)]
-    fig = _figure(figsize=(12, 7.5))
+    fig = new_figure(figsize=(12, 7.5))
     axes = fig.subplots(2, 2, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
         for name in scenario.vehicle_names:
-            t, u = _series(solution, name, key, collocated_only=True)
+            t, u = series(solution, name, key, collocated_only=True)
             ax.plot(t, conv(u), ".-", color=colours[name], lw=1.3, ms=3, label=name)
         for b in lim[key]:
             if b is not None:
@@ -138,7 +138,7 @@ def plot_controls(solution, scenario, path):
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{scenario.title}: control variables (dashed: bounds, dotted: releases)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_states(solution, scenario, path):
@@ -152,11 +152,11 @@ def plot_states(solution, scenario, path):
               ("beta", "(f) sideslip beta [deg]", np.degrees),
               ("mu", "(g) bank mu [deg]", np.degrees),
               ("z", "(h) altitude z [km]", lambda a: a)]
-    fig = _figure(figsize=(17, 7.5))
+    fig = new_figure(figsize=(17, 7.5))
     axes = fig.subplots(2, 4, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
         for name in scenario.vehicle_names:
-            t, x = _series(solution, name, key)
+            t, x = series(solution, name, key)
             ax.plot(t, conv(x), color=colours[name], lw=1.6, label=name)
         _release_lines(ax, solution, colours)
         ax.set(title=title)
@@ -165,18 +165,18 @@ def plot_states(solution, scenario, path):
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{scenario.title}: state variables (dotted: releases)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_separation(solution, scenario, path):
     """Figs 10/14: distance between every pair of members, with R_safe."""
     colours = aircraft_colours(scenario)  # release lines
-    fig = _figure(figsize=(8, 4.5))
+    fig = new_figure(figsize=(8, 4.5))
     ax = fig.subplots()
     styles = ["-", "--", "-.", ":"]
     for k, (a, b) in enumerate(member_pairs(scenario.vehicle_names)):
-        t, _ = _series(solution, a, "x")
-        d = np.sqrt(sum((_series(solution, a, s)[1] - _series(solution, b, s)[1]) ** 2 for s in "xyz"))
+        t, _ = series(solution, a, "x")
+        d = np.sqrt(sum((series(solution, a, s)[1] - series(solution, b, s)[1]) ** 2 for s in "xyz"))
         ax.plot(t, d, styles[k % len(styles)], color=PAIR_COLOURS[k % len(PAIR_COLOURS)], lw=1.8,
                 label=f"|{a} - {b}|")
     ax.axhline(scenario.formation.safe_distance_km, color="tab:blue", ls="--",
@@ -186,7 +186,7 @@ def plot_separation(solution, scenario, path):
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_all(solution, scenario, out_dir, prefix=""):
@@ -200,7 +200,7 @@ def plot_all(solution, scenario, out_dir, prefix=""):
     return figures
 
 
-def _figure(**kw):
+def new_figure(**kw):
     from matplotlib.figure import Figure
     return Figure(**kw)
 
@@ -229,7 +229,7 @@ def plot_all_in_background(solution, scenario, out_dir, prefix=""):
     return future
 
 
-def _save(fig, path):
+def save_figure(fig, path):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

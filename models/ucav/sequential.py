@@ -179,12 +179,12 @@ def check_separation(plan, safe_distance_km):
 
 def plot_separation_over_time(plan, safe_distance_km, path):
     """Distance between every pair of agents over time, planned and flown, with R_safe."""
-    from .plots import _figure, _save
+    from .plots import new_figure, save_figure
 
     agents = plan.agents
     t_end = min(a.solution["phases"][-1]["tf"] for a in agents)
     t = np.arange(agents[0].solution["phases"][0]["t0"], t_end, 0.25)
-    fig = _figure(figsize=(8, 4.5))
+    fig = new_figure(figsize=(8, 4.5))
     ax = fig.subplots()
     for i, a in enumerate(agents):
         for b in agents[i + 1:]:
@@ -196,7 +196,7 @@ def plot_separation_over_time(plan, safe_distance_km, path):
     ax.set(xlabel="time [s]", ylabel="distance [km]",
            title="Sequential plan: separation of each agent from those planned before it")
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def run_sequential(scenario, out_dir, settings=(), verbose=True):

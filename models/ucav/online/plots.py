@@ -11,7 +11,7 @@ import numpy as np
 
 
 from .. import formation
-from ..plots import _hemisphere, _save
+from ..plots import hemisphere, save_figure
 from .trajectories import mission_end_time, plan_releases
 
 logger = logging.getLogger("pyomo_ucav")
@@ -68,7 +68,7 @@ def plot_online(out, out_dir):
                 ax.add_patch(Circle(th.position_km, th.clearance_km, fill=False, color="k", ls=":", lw=0.8))
             ax.annotate(th.name + (f" (new, {th.detected_s:g} s)" if new else ""), th.position_km,
                         ha="center", va="center", fontsize=7, color=col)
-        _hemisphere(ax3, th.position_km, th.zone_radius_km, col, ":" if new else "-")
+        hemisphere(ax3, th.position_km, th.zone_radius_km, col, ":" if new else "-")
     old_targets = {tg.name: tg.position_km for tg in base.targets}
     for ax in (ax2, axz):
         for n, p in sit.targets.items():
@@ -120,7 +120,7 @@ def plot_online(out, out_dir):
     ax3.set(xlabel="x [km]", ylabel="y [km]", zlabel="z [km]", title="(c) 3-D (altitude x3)")
     ax3.view_init(elev=28, azim=-125)
     fig.suptitle(f"{title}: replanned trajectories (cf. paper Fig 17 / 21)")
-    paths.append(_save(fig, out_dir / "online_trajectories.png"))
+    paths.append(save_figure(fig, out_dir / "online_trajectories.png"))
 
     # -- Figs 18 / 22 and 19 / 23: controls and states
     spans = [(g["t_start"], g["t_end"]) for g in planner.regions]
@@ -146,7 +146,7 @@ def plot_online(out, out_dir):
         np.atleast_1d(axes).flat[0].legend(fontsize=7)
         fig.suptitle(f"{title}\n{name} (grey: replanning region; cf. paper Fig {18 if name == 'controls' else 19}"
                      f" / {22 if name == 'controls' else 23})")
-        paths.append(_save(fig, out_dir / fname))
+        paths.append(save_figure(fig, out_dir / fname))
 
     # -- Fig 20 / 24: relative distance with R_safe
     fig = Figure(figsize=(9, 4.6))
@@ -165,5 +165,5 @@ def plot_online(out, out_dir):
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    paths.append(_save(fig, out_dir / "online_separation.png"))
+    paths.append(save_figure(fig, out_dir / "online_separation.png"))
     return paths
