@@ -176,7 +176,7 @@ def _set_derivatives(copy, ds, traj):
     """Each DerivativeVar of ``ds`` := d/dt of its state polynomial (eq 28)."""
     grid = get_grid(ds)
     op = interpolation_operator(traj.grid, grid.points, "derivative")
-    column = {float(p): i for i, p in enumerate(grid.points)}
+    column = grid.column
     for d in derivative_vars(copy, ds):
         state = d.get_state_var()
         for rest, items in rows_by_rest(d, ds).items():
@@ -405,7 +405,7 @@ def _assemble(set_name, g_old, g, traj, measure, integrated, defect, path, scale
     K = g_old.mesh.intervals
     chosen = integrated if measure == "integrated" else defect
     worst = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
-    index = {float(p): i for i, p in enumerate(traj.time)}
+    index = traj.column
     ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k, index)
                       for k, w in enumerate(worst)])
 

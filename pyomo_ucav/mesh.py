@@ -204,6 +204,22 @@ class Grid:
                    weights, points, cmap)
 
     @property
+    def column(self) -> dict:
+        """``{time: its position in points}`` for every grid time (built once per grid)."""
+        cached = self.__dict__.get("_column")
+        if cached is None:
+            cached = self.__dict__["_column"] = {float(p): i for i, p in enumerate(self.points)}
+        return cached
+
+    def locate(self, t) -> np.ndarray:
+        """Index of the interval holding each time ``t`` (in the set's units): a break belongs
+        to the interval it starts, the span's end (and beyond) to the last, a time before the
+        span to the first. Compared with the grid's own breaks, so a break is never misplaced
+        by rounding a fraction of the span."""
+        k = np.searchsorted(self.breaks, np.asarray(t, dtype=float), side="right") - 1
+        return np.clip(k, 0, self.mesh.intervals - 1)
+
+    @property
     def half_widths(self) -> np.ndarray:
         """``(t_k - t_{k-1}) / 2`` per interval, in the set's units (eq 21)."""
         return np.diff(self.breaks) / 2.0

@@ -430,12 +430,12 @@ def _existence(model, ds, rows, times) -> list:
     K = grid.mesh.intervals
     span = grid.upper - grid.lower
     pts = grid.points
-    column = {float(p): i for i, p in enumerate(pts)}
-    node_k = grid.mesh.interval_of((pts - grid.lower) / span)
+    column = grid.column
+    node_k = grid.locate(pts)
     is_break = np.isin(pts, grid.breaks)
     start_k = np.searchsorted(grid.breaks, pts)  # interval a breakpoint starts
     has_interior = np.array([len(grid.support[k]) > 2 for k in range(K)])
-    k_of = grid.mesh.interval_of((times - grid.lower) / span)
+    k_of = grid.locate(times)
     at_node = np.array([column.get(float(t), -1) for t in times])
     by_component = {}
     for row in rows:
@@ -466,7 +466,7 @@ def variable_bounds(model, ds, keys, times):
     nearest = np.clip(np.searchsorted(pts, times), 0, pts.size - 1)
     left = np.clip(nearest - 1, 0, pts.size - 1)
     nearest = np.where(np.abs(pts[left] - times) < np.abs(pts[nearest] - times), left, nearest)
-    column = {float(p): i for i, p in enumerate(pts)}
+    column = grid.column
     exact = np.isin(times, pts)
     out = {}
     for var in model.component_objects(Var, descend_into=True):

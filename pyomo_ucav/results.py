@@ -63,6 +63,16 @@ class Trajectory:
     def __getitem__(self, key: str) -> np.ndarray:
         return self.values[key]
 
+    @property
+    def column(self) -> dict:
+        """``{time: its position in time}`` (the grid's map when ``time`` is its points)."""
+        if self.time is self.grid.points:
+            return self.grid.column
+        cached = self.__dict__.get("_column")
+        if cached is None:
+            cached = self.__dict__["_column"] = {float(p): i for i, p in enumerate(self.time)}
+        return cached
+
     def keys(self):
         return self.values.keys()
 
@@ -70,10 +80,9 @@ class Trajectory:
         """The interpolating polynomial of ``key`` at times ``t`` (eq 26/27)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         g = self.grid
-        frac = (t - g.lower) / (g.upper - g.lower)
-        k_of = g.mesh.interval_of(frac)
+        k_of = g.locate(t)
         vals = self.values[key]
-        index = {float(p): i for i, p in enumerate(self.time)}
+        index = self.column
         out = np.empty_like(t)
         for k in np.unique(k_of):
             sel = k_of == k
@@ -242,7 +251,7 @@ def fill_noncollocated(model, trajectories, used=None) -> int:
         loose = set(grid.non_collocated)
         if traj is None:
             continue
-        column = {float(p): i for i, p in enumerate(traj.time)}
+        column = traj.column
         for var in model.component_objects(Var, descend_into=True):
             loc = time_position(var, ds)
             if loc is None:
@@ -256,7 +265,7 @@ def fill_noncollocated(model, trajectories, used=None) -> int:
                 rest = it[:loc] + it[loc + 1:]
                 if state_of is not None:
                     key = component_key(state_of.name, rest)
-                    k = int(grid.mesh.interval_of((t - grid.lower) / (grid.upper - grid.lower)))
+                    k = int(grid.locate(t))
                     ys = traj.values[key][[column[float(p)] for p in grid.support[k]]]
                     s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
                     val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys

@@ -260,7 +260,7 @@ class TemplateNLP:
         grid = get_grid(ds)
         pts = [float(p) for p in grid.points]
         P = len(pts)
-        column = {t: p for p, t in enumerate(pts)}
+        column = grid.column
         # the rows that exist at each node
         nrow = len(tpl.rows)
         exists = np.zeros((nrow, P), bool)

@@ -110,8 +110,8 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
     Times outside the span are clamped to it.
     """
     times = np.clip(np.atleast_1d(np.asarray(times, dtype=float)), grid.lower, grid.upper)
-    column = {float(p): i for i, p in enumerate(grid.points)}
-    k_of = grid.mesh.interval_of((times - grid.lower) / (grid.upper - grid.lower))
+    column = grid.column
+    k_of = grid.locate(times)
     rows, cols, vals = [], [], []
     memo = {}  # intervals of one degree at the same reference points share a matrix
     for k in np.unique(k_of):
@@ -139,7 +139,7 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
 def _weights(grid: Grid, composite: bool) -> np.ndarray:
     """Weight ``w_i h_k/2`` (composite) or ``w_i`` at each grid point, else NaN."""
     out = np.full(len(grid.points), np.nan)
-    column = {float(p): i for i, p in enumerate(grid.points)}
+    column = grid.column
     for k in range(grid.mesh.intervals):
         scale = grid.half_widths[k] if composite else 1.0
         for j, w in zip(grid.collocated[k], grid.weights[k]):
@@ -152,8 +152,8 @@ class _SetMap:
 
     def __init__(self, old: Grid, new: Grid):
         self.old, self.new = old, new
-        self.column = {float(p): i for i, p in enumerate(new.points)}
-        self.old_column = {float(p): i for i, p in enumerate(old.points)}
+        self.column = new.column
+        self.old_column = old.column
         self.state = interpolation_operator(old, new.points, "state")
         self.control = interpolation_operator(old, new.points, "control")
         self.weights = {c: (_weights(old, c), _weights(new, c)) for c in (True, False)}
