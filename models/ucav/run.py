@@ -34,13 +34,13 @@ class RunResult:
     figures: list
 
 
-def run_scenario(scenario, intervals=None, degree=None, method="auto", out_dir=None, check=True,
+def run_scenario(scenario, intervals=None, degree=None, out_dir=None, check=True,
                  **solver_options):
     """Solve ``scenario`` (a `Scenario` or a path) on a fixed mesh; see module doc."""
     scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     start = time.perf_counter()
     model = build_model(scenario)
-    discretize(model, scenario, intervals, degree, method)
+    discretize(model, scenario, intervals, degree)
     initialize(model, scenario)
     build_time = time.perf_counter() - start
     summary = solve(model, scenario, **solver_options)
@@ -57,10 +57,9 @@ def main(argv=None):
     parser.add_argument("--out", default=None, help="directory for the figures and summary.txt")
     parser.add_argument("--intervals", type=int, default=None, help="mesh intervals per phase")
     parser.add_argument("--degree", type=int, default=None, help="LGR points per interval")
-    parser.add_argument("--method", default="auto", choices=("auto", "lgr", "dae"))
     args = parser.parse_args(argv)
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)  # W1002 on loading bound-touching values
-    res = run_scenario(args.scenario, args.intervals, args.degree, args.method, args.out)
+    res = run_scenario(args.scenario, args.intervals, args.degree, args.out)
     s, obj = res.summary, res.solution["objective"]
     lines = [f"{res.scenario.title}",
              f"  {s.termination}: {s.iterations} IPOPT iterations, {s.wall_time:.1f} s (build {res.build_time:.1f} s)",

@@ -6,7 +6,7 @@ import pytest
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 
 from models.ucav import build_model, discretize, initialize, load_scenario
-from models.ucav.transcribe import collocated_points, lgr_engine
+from models.ucav.transcribe import collocated_points
 from models.ucav.variables import CONTROLS, STATES
 
 
@@ -94,15 +94,12 @@ def test_every_pair_is_constrained_for_n_members(scenario_dir):
     assert list(m.P) == [1, 2, 3] and len(m.E_TIMED) == 2
 
 
-@pytest.mark.parametrize("method", ["dae", "lgr"])
-def test_discretisation_keeps_integrals_on_every_point(case1, method):
-    if method == "lgr" and lgr_engine() is None:
-        pytest.skip("pyomo_ucav not importable")
+def test_discretisation_keeps_integrals_on_every_point(case1):
     m = build_model(case1)
-    discretize(m, case1, intervals=3, degree=3, method=method)
+    discretize(m, case1, intervals=3, degree=3)
     b = m.phase[2]
     assert len(b.t) == 3 * 3 + 1
-    # the Integral uses the collocation points, not just tau = 0 and 1 (transcribe.rebuild_integrals)
+    # the Integral uses the collocation points, not just tau = 0 and 1 (all sets discretised at once)
     expr = str(b.J_threat.expr)
     assert sum(f"leader,{t}]" in expr for t in collocated_points(b)) >= 3 * 3 - 1
     initialize(m, case1)
