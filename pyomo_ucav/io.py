@@ -1,6 +1,7 @@
 """Result files: one self-describing JSON document, written atomically.
 
-``write_json(path, doc)`` serialises numpy arrays and scalars, writes to a
+``write_json(path, doc)`` serialises numpy arrays and scalars (a value that is not a
+finite number as null: JSON has no NaN), writes to a
 temporary file in the same directory and renames it over ``path``, so a
 reader sees the whole file or none of it.
 """

@@ -428,7 +428,6 @@ def _existence(model, ds, rows, times) -> list:
     """Per row, a boolean array over ``times`` (module doc)."""
     grid = get_grid(ds)
     K = grid.mesh.intervals
-    span = grid.upper - grid.lower
     pts = grid.points
     column = grid.column
     node_k = grid.locate(pts)

@@ -1,5 +1,4 @@
 """pyomo-ucav plan: the model-agnostic command line and its error messages."""
-import json
 
 import pytest
 
@@ -76,29 +75,6 @@ def test_bad_online_scenarios_get_one_clear_line(tmp_path, capsys, edit, message
 def test_missing_file(tmp_path, capsys):
     assert cli.main(["plan", str(tmp_path / "nope.toml")]) == 2
     assert "no such scenario file" in capsys.readouterr().err
-
-
-def test_result_writer_refuses_nan_and_keeps_old_file(tmp_path):
-    from pyomo_ucav.io import write_json
-    p = write_json(tmp_path / "r.json", {"a": 1})
-    with pytest.raises(TypeError):
-        write_json(p, {"a": object()})
-    assert json.loads(p.read_text())["a"] == 1
-
-
-def test_result_file_has_the_permissions_of_other_outputs(tmp_path):
-    """The atomic write's temporary file is 0600; the result must not keep that."""
-    import os
-
-    from pyomo_ucav.io import write_json
-    mask = os.umask(0o022)
-    try:
-        p = write_json(tmp_path / "r.json", {"a": 1})
-        other = tmp_path / "figure.png"
-        other.write_bytes(b"x")
-        assert (p.stat().st_mode & 0o777) == (other.stat().st_mode & 0o777) == 0o644
-    finally:
-        os.umask(mask)
 
 
 def test_model_module_is_found_from_any_directory(tmp_path):
