@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Idempotent set-up of the peers' own environment, bench/peers/.venv, kept apart
 # from the project's lean .venv. It holds the peers raced by bench/bench_peers.py
-# (yapss, dymos + OpenMDAO) next to our package, so one script runs them all:
+# (yapss, dymos + OpenMDAO; rockit and pycollo for bench/race.py) next to our package:
 #
 #   bash bench/peers/setup.sh
 #   bench/peers/.venv/bin/python bench/bench_peers.py --repeat 5
@@ -37,7 +37,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 
 # pinned so that the benchmark table can be reproduced
-PEERS=(yapss==0.2.3 dymos==1.15.1 openmdao==3.45.1)
+PEERS=(yapss==0.2.3 dymos==1.15.1 openmdao==3.45.1 rockit-meco==0.6.7 pycollo==0.1.6)
 BASE=(pyomo==6.11.0 numpy scipy cyipopt-wheels==1.7.0.dev0 matplotlib)
 stamp="$VENV/.installed-$(echo "${PEERS[*]} ${BASE[*]}" | cat - "$0" | sha1sum | cut -c1-12)"
 if [ ! -f "$stamp" ]; then

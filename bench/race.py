@@ -1,0 +1,310 @@
+"""The race: pyomo_ucav against its peers, problem by problem, as a script and warm.
+
+One command sets up the peers' own environment (``bench/peers/setup.sh``: never the
+package's ``.venv``) and races, interleaved (A B C ... A B C ...), every tool on the
+same problems and the same K x N points:
+
+    python bench/race.py [--rounds 5] [--only goddard ...] [--tools ours pyomo.dae ...]
+
+(run with any Python: it re-executes itself in ``bench/peers/.venv``). Every run is a
+fresh process, timed twice:
+
+* **script**: from spawning the interpreter to the answer (start-up, imports, build,
+  solve), what a user running a script waits for;
+* **warm**: a second build + solve in the same process (imports and caches warm), what a
+  study of many solves pays per solve.
+
+Printed and written: ``bench/results_race.md`` (the table: tool, problem, objective and
+its error against the published optimum, NLP size, IPOPT iterations, script and warm
+medians with their spread, ratio to ours), ``bench/results_race.csv`` (every run) and
+``bench/race.png`` (script and warm time per problem and tool, log scale).
+
+Tools (each where its environment has it; a missing one is said so, with how to get it):
+
+* ``ours``: ``pyomo_ucav.lgr`` on ``models/benchmarks``, in-process IPOPT (cyipopt), the
+  NLP from compiled templates where the model allows (the default backend);
+* ``pyomo.dae``: the same Pyomo models discretised by ``dae.collocation``
+  (``LAGRANGE-RADAU``, the same K x N; finite-element boundaries at the graded mesh for
+  the hyper-sensitive problem) and solved by Pyomo's ``SolverFactory('cyipopt')``. Its
+  ``Integral`` is the trapezoidal rule over the points (pyomo.dae has no other), so a
+  Lagrange cost is less accurate than the collocation itself;
+* ``yapss``, ``dymos+ipopt``, ``dymos+slsqp``: ``bench/peers/yapss_problems.py`` and
+  ``dymos_problems.py`` through ``bench/bench_peers.py``'s runners (see its notes: dymos
+  has no pyOptSparse from PyPI, so SciPy's SLSQP and a small cyipopt driver).
+
+Not raced yet (issue 9): mpopt (it needs Python 3.12: ``python3.12 -m venv
+bench/peers/.venv312 && bench/peers/.venv312/bin/pip install mpopt``), pycollo and
+rockit (they install from PyPI beside yapss; their problem definitions are not written),
+and the hp runs against the peers that refine (``bench/bench_hp.py`` races pycollo's
+refinement on two problems).
+
+All tools solve to IPOPT tol 1e-8 (SLSQP: its own 1e-8); the objectives are compared
+with the published optima of ``bench/bench_peers.py``'s ``REFERENCE``.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+PEERS = HERE / "peers"
+PEERS_PY = PEERS / ".venv" / "bin" / "python"
+
+#: (problem, K intervals, N points); K None: the graded hyper-sensitive mesh (bench_peers)
+PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6),
+            ("hypersensitive", None, 8)]
+TOOLS = ("ours", "pyomo.dae", "yapss", "dymos+ipopt", "dymos+slsqp")
+#: bench_peers' names of the tools it runs
+PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt",
+             "dymos+slsqp": "dymos+slsqp"}
+
+
+# ---------------------------------------------------------------- in the child process
+def run_dae(problem, K, N):
+    """``dae.collocation`` (LAGRANGE-RADAU) on the benchmark's Pyomo model, Pyomo's cyipopt."""
+    import importlib
+
+    import pyomo.environ as pe
+
+    import bench_peers as bp
+
+    t0 = time.perf_counter()
+    mod = importlib.import_module("models.benchmarks." + problem)
+    K, N, fractions = bp._mesh_args(problem, K, N)
+    if fractions is not None:
+        m = mod.build(time_points=list(fractions))
+    else:
+        m = mod.build()
+    pe.TransformationFactory("dae.collocation").apply_to(m, wrt=m.t, nfe=K, ncp=N,
+                                                         scheme="LAGRANGE-RADAU")
+    mod.initialize(m)
+    build = time.perf_counter() - t0
+    solver = pe.SolverFactory("cyipopt")
+    solver.config.options["tol"] = bp.TOL
+    solver.config.options["print_level"] = 0
+    count = [0]
+
+    def it(*args):
+        count[0] = int(args[2])
+        return True
+    solver.config.intermediate_callback = it
+    res = solver.solve(m, tee=False)
+    total = time.perf_counter() - t0
+    ok = pe.check_optimal_termination(res)
+    obj = next(m.component_data_objects(pe.Objective, active=True))
+    n_vars = sum(1 for v in m.component_data_objects(pe.Var) if not v.fixed)
+    n_cons = sum(1 for _ in m.component_data_objects(pe.Constraint, active=True))
+    return dict(ok=ok, status="optimal" if ok else str(res.solver.termination_condition),
+                objective=float(pe.value(obj)), iterations=count[0], n_vars=n_vars, n_cons=n_cons,
+                build=build, solve=total - build, total=total)
+
+
+def child(problem, tool, K, N):
+    """Import the tool, build + solve twice; JSON on the last stdout line."""
+    import logging
+    import warnings
+
+    warnings.simplefilter("ignore")
+    sys.path[:0] = [str(ROOT), str(HERE), str(PEERS)]
+    logging.getLogger("pyomo").setLevel(logging.ERROR)
+    logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
+    import bench_peers as bp
+
+    def once():
+        if tool == "pyomo.dae":
+            return run_dae(problem, K, N)
+        return bp.run_tool(problem, PEER_NAME[tool], K, N)
+    first = once()
+    t_first = time.time()
+    warm = once()
+    print("@@RACE " + json.dumps({"first": first, "warm": warm, "first_done": t_first}), flush=True)
+
+
+# ---------------------------------------------------------------- in the parent
+def spawn(problem, tool, K, N, timeout):
+    """One fresh process; ``script`` = spawn to the first answer (wall clock)."""
+    with tempfile.TemporaryDirectory(prefix="race_") as work:
+        env = dict(os.environ, OPENMDAO_REPORTS="0", OPENMDAO_WORKDIR=work, PYTHONWARNINGS="ignore")
+        start = time.time()
+        try:
+            cp = subprocess.run([str(PEERS_PY), str(Path(__file__).resolve()), "--child", problem, tool,
+                                 str(K), str(N)], capture_output=True, text=True, timeout=timeout,
+                                env=env, cwd=work)
+        except subprocess.TimeoutExpired:
+            return {"ok": False, "status": "timeout (%d s)" % timeout}
+    for line in cp.stdout.splitlines():
+        if line.startswith("@@RACE "):
+            doc = json.loads(line[len("@@RACE "):])
+            first, warm = doc["first"], doc["warm"]
+            return {**first, "script": doc["first_done"] - start, "warm": warm["total"],
+                    "warm_ok": warm["ok"]}
+    tail = (cp.stderr or cp.stdout).strip().splitlines()[-1:] or ["no output"]
+    return {"ok": False, "status": "error: " + tail[0][:160]}
+
+
+def available(tool):
+    """None if the peers' environment has ``tool``, else how to get it."""
+    mod = {"yapss": "yapss", "dymos+ipopt": "dymos", "dymos+slsqp": "dymos", "ours": "pyomo_ucav",
+           "pyomo.dae": "pyomo"}[tool]
+    cp = subprocess.run([str(PEERS_PY), "-c", "import %s" % mod], capture_output=True, text=True)
+    return None if cp.returncode == 0 else "not in bench/peers/.venv (bash bench/peers/setup.sh)"
+
+
+def _median(xs):
+    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    return statistics.median(xs) if xs else math.nan
+
+
+def report(rows, problems, tools, rounds, out_md, out_csv, out_png):
+    import bench_peers as bp
+
+    with open(out_csv, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["round", "problem", "tool", "ok", "status", "objective", "iterations", "n_vars",
+                    "n_cons", "script_s", "warm_s"])
+        for r in rows:
+            w.writerow([r["round"], r["problem"], r["tool"], r["ok"], r.get("status"), r.get("objective"),
+                        r.get("iterations"), r.get("n_vars"), r.get("n_cons"), r.get("script"),
+                        r.get("warm")])
+    summary = {}
+    for problem, _, _ in problems:
+        for tool in tools:
+            runs = [r for r in rows if r["problem"] == problem and r["tool"] == tool]
+            if not runs:
+                continue
+            good = [r for r in runs if r["ok"]]
+            last = (good or runs)[-1]
+            summary[problem, tool] = {
+                "ok": len(good), "runs": len(runs), "status": last.get("status"),
+                "objective": last.get("objective"), "iterations": last.get("iterations"),
+                "size": "%sx%s" % (last.get("n_vars"), last.get("n_cons")),
+                "script": _median([r.get("script") for r in good]),
+                "script_range": (min((r["script"] for r in good), default=math.nan),
+                                 max((r["script"] for r in good), default=math.nan)),
+                "warm": _median([r.get("warm") for r in good if r.get("warm_ok")])}
+    lines = ["# The race (`bench/race.py`)", "",
+             "Every run a fresh process in the peers' environment (`bench/peers/.venv`), "
+             "interleaved tool by tool, %d rounds; medians over the runs that reached an optimal "
+             "status. **script**: spawning the interpreter to the answer (start-up, imports, build, "
+             "solve); **warm**: a second build + solve in that process. Ratio: the tool's time over "
+             "ours (above 1: ours is faster). Error: relative to the published optimum "
+             "(`bench/bench_peers.py` `REFERENCE`)." % rounds, "",
+             "| problem | tool | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
+             "| script / ours | warm / ours |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for problem, K, N in problems:
+        mesh = "%dx%d" % (K, N) if K else "graded %dx%d" % (len(bp.hypersensitive_fractions()) - 1, N)
+        ours = summary.get((problem, "ours"))
+        for tool in tools:
+            s = summary.get((problem, tool))
+            if s is None:
+                continue
+            if not s["ok"]:
+                lines.append("| %s %s | %s | failed: %s | | | | | | | |" % (problem, mesh, tool,
+                                                                       str(s["status"])[:70]))
+                continue
+            ref = bp.REFERENCE[problem][0]
+            err = abs(s["objective"] - ref) / abs(ref)
+            rs = s["script"] / ours["script"] if ours and ours["ok"] else math.nan
+            rw = s["warm"] / ours["warm"] if ours and ours["ok"] else math.nan
+            lines.append("| %s %s | %s | %.10g | %.1e | %s | %s | %.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |" % (
+                problem, mesh, tool, s["objective"], err, s["size"], s["iterations"], s["script"],
+                *s["script_range"], s["warm"], rs, rw))
+    host, vers = bp.machine()
+    lines += ["", "Machine: %s; load average at the end %.2f. Packages: %s." % (
+        host, os.getloadavg()[0], vers), ""]
+    Path(out_md).write_text("\n".join(lines) + "\n")
+    _plot(summary, problems, tools, out_png)
+    return lines
+
+
+def _plot(summary, problems, tools, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
+    width = 0.8 / max(len(tools), 1)
+    x = np.arange(len(problems))
+    for ax, key, title in ((axes[0], "script", "as a script (start-up to answer)"),
+                           (axes[1], "warm", "warm (second build + solve in the process)")):
+        for j, tool in enumerate(tools):
+            vals = [summary.get((p, tool), {}).get(key, math.nan) if summary.get((p, tool), {}).get("ok")
+                    else math.nan for p, _, _ in problems]
+            ax.bar(x + (j - (len(tools) - 1) / 2) * width, vals, width, label=tool)
+        ax.set_xticks(x, [p for p, _, _ in problems], rotation=15)
+        ax.set_yscale("log")
+        ax.set_ylabel("seconds (median)")
+        ax.set_title(title)
+        ax.grid(axis="y", which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("pyomo_ucav against its peers, same K x N points, IPOPT tol 1e-8")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--only", nargs="*", help="problems")
+    ap.add_argument("--tools", nargs="*", default=list(TOOLS), choices=list(TOOLS))
+    ap.add_argument("--timeout", type=float, default=900.0, help="per run, s")
+    ap.add_argument("--no-setup", action="store_true", help="do not run bench/peers/setup.sh first")
+    ap.add_argument("--out", default=str(HERE / "results_race.md"))
+    ap.add_argument("--csv", default=str(HERE / "results_race.csv"))
+    ap.add_argument("--plot", default=str(HERE / "race.png"))
+    ap.add_argument("--child", nargs=4, metavar=("PROBLEM", "TOOL", "K", "N"))
+    args = ap.parse_args(argv)
+    if args.child:
+        problem, tool, K, N = args.child
+        child(problem, tool, None if K == "None" else int(K), int(N))
+        return 0
+    if not args.no_setup or not PEERS_PY.exists():
+        subprocess.run(["bash", str(PEERS / "setup.sh")], check=True)
+    if Path(sys.prefix).resolve() != (PEERS / ".venv").resolve():  # run in the peers' environment
+        os.execv(str(PEERS_PY), [str(PEERS_PY), str(Path(__file__).resolve()), "--no-setup",
+                                 *[a for a in (argv if argv is not None else sys.argv[1:])
+                                   if a != "--no-setup"]])
+    sys.path[:0] = [str(ROOT), str(HERE), str(PEERS)]
+    problems = [p for p in PROBLEMS if not args.only or p[0] in args.only]
+    tools = []
+    for tool in args.tools:
+        why = available(tool)
+        if why:
+            print("%s: %s" % (tool, why))
+        else:
+            tools.append(tool)
+    rows = []
+    total = args.rounds * len(problems) * len(tools)
+    n = 0
+    for rnd in range(args.rounds):
+        for problem, K, N in problems:
+            for tool in tools:  # interleaved: A B C ... every round
+                n += 1
+                r = spawn(problem, tool, K, N, args.timeout)
+                r.update(round=rnd + 1, problem=problem, tool=tool)
+                rows.append(r)
+                print("[%d/%d] %-16s %-12s %s" % (
+                    n, total, problem, tool, "%s, script %.2f s, warm %.3f s, J = %.8g, %s it" % (
+                        r["status"], r["script"], r["warm"], r["objective"], r["iterations"])
+                    if "script" in r else r["status"]), flush=True)
+    lines = report(rows, problems, tools, args.rounds, args.out, args.csv, args.plot)
+    print("\n".join(lines))
+    print("written: %s, %s, %s" % (args.out, args.csv, args.plot))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
