@@ -165,7 +165,7 @@ def _median(xs):
     return statistics.median(xs) if xs else math.nan
 
 
-def report(rows, problems, tools, rounds, out_md, out_csv, out_png):
+def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
     import bench_peers as bp
 
     with open(out_csv, "w", newline="") as fh:
@@ -198,9 +198,10 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png):
              "status. **script**: spawning the interpreter to the answer (start-up, imports, build, "
              "solve); **warm**: a second build + solve in that process. Ratio: the tool's time over "
              "ours (above 1: ours is faster). Error: relative to the published optimum "
-             "(`bench/bench_peers.py` `REFERENCE`)." % rounds, "",
-             "| problem | tool | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
-             "| script / ours | warm / ours |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "(`bench/bench_peers.py` `REFERENCE`). A pair that failed or took over %.0f s in its "
+             "first round ran once (runs column)." % (rounds, slow), "",
+             "| problem | tool | runs | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
+             "| script / ours | warm / ours |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for problem, K, N in problems:
         mesh = "%dx%d" % (K, N) if K else "graded %dx%d" % (len(bp.hypersensitive_fractions()) - 1, N)
         ours = summary.get((problem, "ours"))
@@ -209,15 +210,15 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png):
             if s is None:
                 continue
             if not s["ok"]:
-                lines.append("| %s %s | %s | failed: %s | | | | | | | |" % (problem, mesh, tool,
-                                                                       str(s["status"])[:70]))
+                lines.append("| %s %s | %s | %d | failed: %s | | | | | | | |" % (
+                    problem, mesh, tool, s["runs"], str(s["status"])[:70]))
                 continue
             ref = bp.REFERENCE[problem][0]
             err = abs(s["objective"] - ref) / abs(ref)
             rs = s["script"] / ours["script"] if ours and ours["ok"] else math.nan
             rw = s["warm"] / ours["warm"] if ours and ours["ok"] else math.nan
-            lines.append("| %s %s | %s | %.10g | %.1e | %s | %s | %.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |" % (
-                problem, mesh, tool, s["objective"], err, s["size"], s["iterations"], s["script"],
+            lines.append("| %s %s | %s | %d | %.10g | %.1e | %s | %s | %.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |" % (
+                problem, mesh, tool, s["runs"], s["objective"], err, s["size"], s["iterations"], s["script"],
                 *s["script_range"], s["warm"], rs, rw))
     host, vers = bp.machine()
     lines += ["", "Machine: %s; load average at the end %.2f. Packages: %s." % (
@@ -260,7 +261,9 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--only", nargs="*", help="problems")
     ap.add_argument("--tools", nargs="*", default=list(TOOLS), choices=list(TOOLS))
-    ap.add_argument("--timeout", type=float, default=900.0, help="per run, s")
+    ap.add_argument("--timeout", type=float, default=300.0, help="per run, s")
+    ap.add_argument("--slow", type=float, default=30.0,
+                    help="a pair whose first run fails or takes longer than this (s) is not run again")
     ap.add_argument("--no-setup", action="store_true", help="do not run bench/peers/setup.sh first")
     ap.add_argument("--out", default=str(HERE / "results_race.md"))
     ap.add_argument("--csv", default=str(HERE / "results_race.csv"))
@@ -289,18 +292,23 @@ def main(argv=None):
     rows = []
     total = args.rounds * len(problems) * len(tools)
     n = 0
+    once = set()  # pairs that failed or were slow in their first round: not run again
     for rnd in range(args.rounds):
         for problem, K, N in problems:
             for tool in tools:  # interleaved: A B C ... every round
                 n += 1
+                if (problem, tool) in once:
+                    continue
                 r = spawn(problem, tool, K, N, args.timeout)
+                if not r.get("ok") or r.get("script", 0.0) > args.slow:
+                    once.add((problem, tool))
                 r.update(round=rnd + 1, problem=problem, tool=tool)
                 rows.append(r)
                 print("[%d/%d] %-16s %-12s %s" % (
                     n, total, problem, tool, "%s, script %.2f s, warm %.3f s, J = %.8g, %s it" % (
                         r["status"], r["script"], r["warm"], r["objective"], r["iterations"])
                     if "script" in r else r["status"]), flush=True)
-    lines = report(rows, problems, tools, args.rounds, args.out, args.csv, args.plot)
+    lines = report(rows, problems, tools, args.rounds, args.out, args.csv, args.plot, args.slow)
     print("\n".join(lines))
     print("written: %s, %s, %s" % (args.out, args.csv, args.plot))
     return 0
