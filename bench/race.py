@@ -28,13 +28,16 @@ Tools (each where its environment has it; a missing one is said so, with how to 
   the hyper-sensitive problem) and solved by Pyomo's ``SolverFactory('cyipopt')``. Its
   ``Integral`` is the trapezoidal rule over the points (pyomo.dae has no other), so a
   Lagrange cost is less accurate than the collocation itself;
+* ``rockit``: ``bench/peers/rockit_problems.py``, ``DirectCollocation`` (Radau, K x N;
+  controls piecewise constant per interval, rockit's way; the graded hyper-sensitive mesh
+  is run on K equal intervals), CasADi's exact derivatives and bundled IPOPT;
 * ``yapss``, ``dymos+ipopt``, ``dymos+slsqp``: ``bench/peers/yapss_problems.py`` and
   ``dymos_problems.py`` through ``bench/bench_peers.py``'s runners (see its notes: dymos
   has no pyOptSparse from PyPI, so SciPy's SLSQP and a small cyipopt driver).
 
 Not raced yet (issue 9): mpopt (it needs Python 3.12: ``python3.12 -m venv
-bench/peers/.venv312 && bench/peers/.venv312/bin/pip install mpopt``), pycollo and
-rockit (they install from PyPI beside yapss; their problem definitions are not written),
+bench/peers/.venv312 && bench/peers/.venv312/bin/pip install mpopt``), pycollo (installed
+beside yapss; its problem definitions are not written),
 and the hp runs against the peers that refine (``bench/bench_hp.py`` races pycollo's
 refinement on two problems).
 
@@ -63,7 +66,7 @@ PEERS_PY = PEERS / ".venv" / "bin" / "python"
 #: (problem, K intervals, N points); K None: the graded hyper-sensitive mesh (bench_peers)
 PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6),
             ("hypersensitive", None, 8)]
-TOOLS = ("ours", "pyomo.dae", "yapss", "dymos+ipopt", "dymos+slsqp")
+TOOLS = ("ours", "pyomo.dae", "yapss", "rockit", "dymos+ipopt", "dymos+slsqp")
 #: bench_peers' names of the tools it runs
 PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt",
              "dymos+slsqp": "dymos+slsqp"}
@@ -123,6 +126,10 @@ def child(problem, tool, K, N):
     def once():
         if tool == "pyomo.dae":
             return run_dae(problem, K, N)
+        if tool == "rockit":
+            import rockit_problems
+            k, n, fractions = bp._mesh_args(problem, K, N)  # no graded mesh: K equal intervals
+            return rockit_problems.solve(problem, k, n, bp.TOL)
         return bp.run_tool(problem, PEER_NAME[tool], K, N)
     first = once()
     t_first = time.time()
@@ -155,7 +162,7 @@ def spawn(problem, tool, K, N, timeout):
 def available(tool):
     """None if the peers' environment has ``tool``, else how to get it."""
     mod = {"yapss": "yapss", "dymos+ipopt": "dymos", "dymos+slsqp": "dymos", "ours": "pyomo_ucav",
-           "pyomo.dae": "pyomo"}[tool]
+           "pyomo.dae": "pyomo", "rockit": "rockit"}[tool]
     cp = subprocess.run([str(PEERS_PY), "-c", "import %s" % mod], capture_output=True, text=True)
     return None if cp.returncode == 0 else "not in bench/peers/.venv (bash bench/peers/setup.sh)"
 

@@ -9,29 +9,13 @@ planner (``pyomo-ucav plan``, about 2 minutes); then runs the rolling horizon
 (T = 15 s, l = 10 s, node range [3, 5]; one line per replanned window) and writes
 the figures and result.json into runs/online_case2/.
 """
-import argparse
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from models.ucav.online import ensure_offline, run_online  # noqa: E402
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--architecture", choices=("joint", "sequential"), default="joint",
-                    help="who plans a window (paper section 2): every aircraft in one NLP, or the leader "
-                         "first and the follower against it (results in runs/online_case2_sequential/)")
-    args = ap.parse_args(argv)
-    scenario = ROOT / "models" / "scenarios" / "online_case2.toml"
-    offline = ensure_offline(scenario)
-    name = "online_case2" + ("" if args.architecture == "joint" else "_" + args.architecture)
-    out = run_online(scenario, out_dir=ROOT / "runs" / name, offline=offline,
-                     overrides={"window": {"architecture": args.architecture}})
-    return 0 if out.doc["summary"]["all_accepted"] else 1
-
+from models.ucav.online.run import run_example  # noqa: E402
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_example("online_case2", __doc__.split("\n")[0]))

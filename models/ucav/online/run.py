@@ -419,3 +419,24 @@ def _print_summary(out):
           f"windows: sum J_paper {s['window_objective_paper_sum']:.3f}")
     if s.get("paper"):
         print(f"  paper: replanning runtime {s['paper']['runtime_s']} s, objective {s['paper']['objective']}")
+
+
+def run_example(case, description, argv=None):
+    """The command line of ``examples/<case>.py`` (``online_case1``, ``online_case2``): the
+    offline plan (`ensure_offline`), the rolling horizon with ``--architecture`` joint or
+    sequential, figures and ``result.json`` in ``runs/<case>[_sequential]/``. Returns the
+    exit status: 0 when every window was used."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--architecture", choices=("joint", "sequential"), default="joint",
+                    help="who plans a window (paper section 2): every aircraft in one NLP, or the "
+                         "leader first and each follower against it (results in runs/%s_sequential/)"
+                         % case)
+    args = ap.parse_args(argv)
+    scenario = repo_root() / "models" / "scenarios" / f"{case}.toml"
+    offline = ensure_offline(scenario)
+    name = case + ("" if args.architecture == "joint" else "_" + args.architecture)
+    out = run_online(scenario, out_dir=repo_root() / "runs" / name, offline=offline,
+                     overrides={"window": {"architecture": args.architecture}})
+    return 0 if out.doc["summary"]["all_accepted"] else 1
