@@ -33,12 +33,14 @@ Tools (each where its environment has it; a missing one is said so, with how to 
   is run on K equal intervals), CasADi's exact derivatives and bundled IPOPT;
 * ``yapss``, ``dymos+ipopt``, ``dymos+slsqp``: ``bench/peers/yapss_problems.py`` and
   ``dymos_problems.py`` through ``bench/bench_peers.py``'s runners (see its notes: dymos
-  has no pyOptSparse from PyPI, so SciPy's SLSQP and a small cyipopt driver).
+  has no pyOptSparse from PyPI, so SciPy's SLSQP and a small cyipopt driver);
+* ``mpopt``: ``bench/peers/mpopt_problems.py``, LGR on K segments of order N (the graded
+  mesh as its segment widths), CasADi's exact derivatives and bundled IPOPT; it needs
+  Python 3.12, so it runs in ``bench/peers/.venv312``, which the set-up makes when it
+  finds a ``python3.12`` (on PATH or in pyenv), else the table says how.
 
-Not raced yet (issue 9): mpopt (it needs Python 3.12: ``python3.12 -m venv
-bench/peers/.venv312 && bench/peers/.venv312/bin/pip install mpopt``), pycollo (installed
-beside yapss; its problem definitions are not written),
-and the hp runs against the peers that refine (``bench/bench_hp.py`` races pycollo's
+Not raced yet (issue 9): pycollo (installed beside yapss; its problem definitions are not
+written), and the hp runs against the peers that refine (``bench/bench_hp.py`` races pycollo's
 refinement on two problems).
 
 All tools solve to IPOPT tol 1e-8 (SLSQP: its own 1e-8); the objectives are compared
@@ -62,11 +64,15 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PEERS = HERE / "peers"
 PEERS_PY = PEERS / ".venv" / "bin" / "python"
+#: mpopt needs Python 3.12: its own environment (`setup_mpopt`)
+PEERS312 = PEERS / ".venv312"
+PEERS312_PY = PEERS312 / "bin" / "python"
+MPOPT_PINS = ("mpopt==1.0.2", "casadi==3.8.2", "pyomo==6.11.0")
 
 #: (problem, K intervals, N points); K None: the graded hyper-sensitive mesh (bench_peers)
 PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6),
             ("hypersensitive", None, 8)]
-TOOLS = ("ours", "pyomo.dae", "yapss", "rockit", "dymos+ipopt", "dymos+slsqp")
+TOOLS = ("ours", "pyomo.dae", "yapss", "mpopt", "rockit", "dymos+ipopt", "dymos+slsqp")
 #: bench_peers' names of the tools it runs
 PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt",
              "dymos+slsqp": "dymos+slsqp"}
@@ -126,6 +132,10 @@ def child(problem, tool, K, N):
     def once():
         if tool == "pyomo.dae":
             return run_dae(problem, K, N)
+        if tool == "mpopt":
+            import mpopt_problems
+            k, n, fractions = bp._mesh_args(problem, K, N)
+            return mpopt_problems.solve(problem, k, n, bp.TOL, fractions=fractions)
         if tool == "rockit":
             import rockit_problems
             k, n, fractions = bp._mesh_args(problem, K, N)  # no graded mesh: K equal intervals
@@ -144,7 +154,8 @@ def spawn(problem, tool, K, N, timeout):
         env = dict(os.environ, OPENMDAO_REPORTS="0", OPENMDAO_WORKDIR=work, PYTHONWARNINGS="ignore")
         start = time.time()
         try:
-            cp = subprocess.run([str(PEERS_PY), str(Path(__file__).resolve()), "--child", problem, tool,
+            python = PEERS312_PY if tool == "mpopt" else PEERS_PY
+            cp = subprocess.run([str(python), str(Path(__file__).resolve()), "--child", problem, tool,
                                  str(K), str(N)], capture_output=True, text=True, timeout=timeout,
                                 env=env, cwd=work)
         except subprocess.TimeoutExpired:
@@ -161,10 +172,35 @@ def spawn(problem, tool, K, N, timeout):
 
 def available(tool):
     """None if the peers' environment has ``tool``, else how to get it."""
+    if tool == "mpopt":
+        if not PEERS312_PY.exists():
+            return ("needs Python 3.12, none found: install one (e.g. pyenv install 3.12), then "
+                    "python3.12 -m venv %s && %s/bin/pip install %s" % (PEERS312, PEERS312, " ".join(MPOPT_PINS)))
+        cp = subprocess.run([str(PEERS312_PY), "-c", "import mpopt"], capture_output=True, text=True)
+        return None if cp.returncode == 0 else "mpopt does not import in %s" % PEERS312
     mod = {"yapss": "yapss", "dymos+ipopt": "dymos", "dymos+slsqp": "dymos", "ours": "pyomo_ucav",
            "pyomo.dae": "pyomo", "rockit": "rockit"}[tool]
     cp = subprocess.run([str(PEERS_PY), "-c", "import %s" % mod], capture_output=True, text=True)
     return None if cp.returncode == 0 else "not in bench/peers/.venv (bash bench/peers/setup.sh)"
+
+
+def setup_mpopt():
+    """``bench/peers/.venv312`` with mpopt (pinned), if a Python 3.12 is found; else nothing
+    (`available` says how)."""
+    import shutil
+
+    if PEERS312_PY.exists():
+        return
+    candidates = [str(q) for q in sorted(Path.home().glob(".pyenv/versions/3.12*/bin/python3.12"))]
+    candidates += [shutil.which("python3.12")] if shutil.which("python3.12") else []
+    py = next((c for c in candidates if subprocess.run(  # a pyenv shim may refuse to run
+        [c, "-c", "import sys; sys.exit(sys.version_info[:2] != (3, 12))"], capture_output=True).returncode == 0),
+        None)
+    if py is None:
+        return
+    print("[peers] creating %s with %s for mpopt" % (PEERS312, py), flush=True)
+    subprocess.run([py, "-m", "venv", str(PEERS312)], check=True)
+    subprocess.run([str(PEERS312_PY), "-m", "pip", "install", "-q", *MPOPT_PINS], check=True)
 
 
 def _median(xs):
@@ -283,6 +319,7 @@ def main(argv=None):
         return 0
     if not args.no_setup or not PEERS_PY.exists():
         subprocess.run(["bash", str(PEERS / "setup.sh")], check=True)
+        setup_mpopt()
     if Path(sys.prefix).resolve() != (PEERS / ".venv").resolve():  # run in the peers' environment
         os.execv(str(PEERS_PY), [str(PEERS_PY), str(Path(__file__).resolve()), "--no-setup",
                                  *[a for a in (argv if argv is not None else sys.argv[1:])
