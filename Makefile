@@ -1,7 +1,7 @@
 # Every target first runs the idempotent set-up (seconds when already done).
 PY := .venv/bin/python
 
-.PHONY: setup main online test study studies bench bench-ucav bench-online node-range
+.PHONY: setup main online test study studies bench bench-ucav bench-online node-range race
 setup:
 	@bash scripts/setup.sh
 
@@ -34,6 +34,10 @@ bench-ucav: setup
 # online windows: wall time per window, split by stage, determinism (3 runs per case)
 bench-online: setup
 	$(PY) bench/bench_online.py --reps 3
+
+# the race against the peers, in their own environments (bench/peers/; long: dymos fails slowly)
+race: setup
+	$(PY) bench/race.py --rounds 5
 
 # paper Tables 5 and 6, Figs 15 and 16 (long: runs/node_range/)
 node-range: setup
