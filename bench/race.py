@@ -39,9 +39,11 @@ Tools (each where its environment has it; a missing one is said so, with how to 
   Python 3.12, so it runs in ``bench/peers/.venv312``, which the set-up makes when it
   finds a ``python3.12`` (on PATH or in pyenv), else the table says how.
 
-Not raced yet (issue 9): pycollo (installed beside yapss; its problem definitions are not
-written), and the hp runs against the peers that refine (``bench/bench_hp.py`` races pycollo's
-refinement on two problems).
+* ``pycollo``: ``bench/peers/pycollo_problems.py``, K mesh sections of N nodes (the graded
+  mesh as section sizes), one mesh iteration, exact second derivatives; its build time
+  includes its symbolic processing and compilation (``initialise``).
+
+Not raced yet (issue 9): hp runs from a coarse mesh against the peers that refine.
 
 All tools solve to IPOPT tol 1e-8 (SLSQP: its own 1e-8); the objectives are compared
 with the published optima of ``bench/bench_peers.py``'s ``REFERENCE``.
@@ -72,7 +74,7 @@ MPOPT_PINS = ("mpopt==1.0.2", "casadi==3.8.2", "pyomo==6.11.0")
 #: (problem, K intervals, N points); K None: the graded hyper-sensitive mesh (bench_peers)
 PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6),
             ("hypersensitive", None, 8)]
-TOOLS = ("ours", "pyomo.dae", "yapss", "mpopt", "rockit", "dymos+ipopt", "dymos+slsqp")
+TOOLS = ("ours", "pyomo.dae", "yapss", "mpopt", "pycollo", "rockit", "dymos+ipopt", "dymos+slsqp")
 #: bench_peers' names of the tools it runs
 PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt",
              "dymos+slsqp": "dymos+slsqp"}
@@ -136,6 +138,10 @@ def child(problem, tool, K, N):
             import mpopt_problems
             k, n, fractions = bp._mesh_args(problem, K, N)
             return mpopt_problems.solve(problem, k, n, bp.TOL, fractions=fractions)
+        if tool == "pycollo":
+            import pycollo_problems
+            k, n, fractions = bp._mesh_args(problem, K, N)
+            return pycollo_problems.solve(problem, k, n, bp.TOL, fractions=fractions)
         if tool == "rockit":
             import rockit_problems
             k, n, fractions = bp._mesh_args(problem, K, N)  # no graded mesh: K equal intervals
@@ -179,7 +185,7 @@ def available(tool):
         cp = subprocess.run([str(PEERS312_PY), "-c", "import mpopt"], capture_output=True, text=True)
         return None if cp.returncode == 0 else "mpopt does not import in %s" % PEERS312
     mod = {"yapss": "yapss", "dymos+ipopt": "dymos", "dymos+slsqp": "dymos", "ours": "pyomo_ucav",
-           "pyomo.dae": "pyomo", "rockit": "rockit"}[tool]
+           "pyomo.dae": "pyomo", "rockit": "rockit", "pycollo": "pycollo"}[tool]
     cp = subprocess.run([str(PEERS_PY), "-c", "import %s" % mod], capture_output=True, text=True)
     return None if cp.returncode == 0 else "not in bench/peers/.venv (bash bench/peers/setup.sh)"
 
