@@ -270,11 +270,29 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                 problem, mesh, tool, s["runs"], s["objective"], err, s["size"], s["iterations"], s["script"],
                 *s["script_range"], s["warm"], rs, rw))
     host, vers = bp.machine()
-    lines += ["", "Machine: %s; load average at the end %.2f. Packages: %s." % (
-        host, os.getloadavg()[0], vers), ""]
+    lines += ["", "Machine: %s; load average at the end %.2f. Packages: %s; %s." % (
+        host, os.getloadavg()[0], vers, _more_versions()), ""]
     Path(out_md).write_text("\n".join(lines) + "\n")
     _plot(summary, problems, tools, out_png)
     return lines
+
+
+def _more_versions():
+    """Versions of the peers bench_peers.machine() does not list (mpopt from its own env)."""
+    import importlib.metadata as md
+
+    out = []
+    for name in ("pycollo", "rockit-meco"):
+        try:
+            out.append("%s %s" % (name, md.version(name)))
+        except md.PackageNotFoundError:
+            out.append("%s (not installed)" % name)
+    if PEERS312_PY.exists():
+        cp = subprocess.run([str(PEERS312_PY), "-c", "import importlib.metadata as m, sys; print('mpopt %s, "
+                             "casadi %s (Python %d.%d)' % (m.version('mpopt'), m.version('casadi'), "
+                             "*sys.version_info[:2]))"], capture_output=True, text=True)
+        out.append(cp.stdout.strip() or "mpopt (not importable)")
+    return ", ".join(out)
 
 
 def _plot(summary, problems, tools, path):
