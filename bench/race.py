@@ -4,7 +4,7 @@ One command sets up the peers' own environment (``bench/peers/setup.sh``: never 
 package's ``.venv``) and races, interleaved (A B C ... A B C ...), every tool on the
 same problems and the same K x N points:
 
-    python bench/race.py [--rounds 5] [--only goddard ...] [--tools ours pyomo.dae ...]
+    python bench/race.py [--rounds 5] [--only goddard ...] [--tools ours pyomo.dae ...] [--hp]
 
 (run with any Python: it re-executes itself in ``bench/peers/.venv``). Every run is a
 fresh process, timed twice:
@@ -43,7 +43,11 @@ Tools (each where its environment has it; a missing one is said so, with how to 
   mesh as section sizes), one mesh iteration, exact second derivatives; its build time
   includes its symbolic processing and compilation (``initialise``).
 
-Not raced yet (issue 9): hp runs from a coarse mesh against the peers that refine.
+``--hp``: the hp race, from 4 intervals x 4 points to mesh tolerance 1e-6, ours (the ph
+rule) against the peers that refine -- pycollo (its mesh refinement) and mpopt
+(``mpopt_h_adaptive``) -- each with its own error measure, so the table's error against
+the published optimum is what compares them; written to ``bench/results_race_hp.md``,
+``.csv`` and ``bench/race_hp.png``.
 
 All tools solve to IPOPT tol 1e-8 (SLSQP: its own 1e-8); the objectives are compared
 with the published optima of ``bench/bench_peers.py``'s ``REFERENCE``.
@@ -75,6 +79,8 @@ MPOPT_PINS = ("mpopt==1.0.2", "casadi==3.8.2", "pyomo==6.11.0")
 PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6),
             ("hypersensitive", None, 8)]
 TOOLS = ("ours", "pyomo.dae", "yapss", "mpopt", "pycollo", "rockit", "dymos+ipopt", "dymos+slsqp")
+#: the tools with mesh refinement, raced by ``--hp``
+HP_TOOLS = ("ours", "pycollo", "mpopt")
 #: bench_peers' names of the tools it runs
 PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt",
              "dymos+slsqp": "dymos+slsqp"}
@@ -120,6 +126,60 @@ def run_dae(problem, K, N):
                 build=build, solve=total - build, total=total)
 
 
+def run_hp(problem, tool, tol=1e-6):
+    """hp refinement from 4 intervals x 4 points to mesh tolerance ``tol``, each tool with its
+    own rule and error measure (ours: ``strategy='ph'``; pycollo: its mesh refinement;
+    mpopt: ``mpopt_h_adaptive``)."""
+    t0 = time.perf_counter()
+    if tool == "ours":
+        import importlib
+
+        import pyomo_ucav as pu
+
+        mod = importlib.import_module("models.benchmarks." + problem)
+        hp = pu.solve_hp(mod.build, mesh=pu.Mesh.uniform(4, 4), initialize=mod.initialize,
+                         config=pu.HPConfig(tol=tol, strategy="ph", max_iterations=20), verbose=False)
+        last = hp.history[-1]
+        return dict(ok=bool(hp.converged), status=hp.reason, objective=hp.objective,
+                    iterations=sum(h.ipopt_iterations or 0 for h in hp.history), meshes=len(hp.history),
+                    n_vars=last.n_variables, n_cons=last.n_constraints, points=last.n_collocation,
+                    build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+    if tool == "pycollo":
+        import pycollo_problems
+
+        ocp, ph, sign = pycollo_problems.PROBLEMS[problem](4, 4)
+        ph.mesh.number_mesh_sections = 4
+        ph.mesh.number_mesh_section_nodes = 4
+        st = ocp.settings
+        st.max_mesh_iterations, st.mesh_tolerance, st.nlp_tolerance = 20, tol, 1e-8
+        st.derivative_level = 2
+        st.display_mesh_result_info = st.display_mesh_result_graph = False
+        ocp.initialise()
+        ocp.solve()
+        sol = ocp.solution
+        its = getattr(ocp, "mesh_iterations", None) or []
+        return dict(ok=True, status="solved (pycollo reports no convergence flag)",
+                    objective=sign * float(sol.objective), iterations=None,
+                    meshes=len(its) or None, n_vars=int(sol.backend.nlp_solver.nnz_in("x0")), n_cons=None,
+                    points=None, build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+    if tool == "mpopt":
+        import mpopt_problems
+        from mpopt import mp
+
+        ocp, widths, sign = mpopt_problems.PROBLEMS[problem](4, 4)
+        ocp.validate()
+        opt = mp.mpopt_h_adaptive(ocp, 4, [4] * 4)
+        opt.tol_residual = [tol] * ocp.n_phases
+        sol = opt.solve(max_iter=20, nlp_solver_options={"ipopt.tol": 1e-8, "ipopt.print_level": 0,
+                                                         "print_time": False})
+        stats = opt.nlp_solver.stats()
+        return dict(ok=bool(stats.get("success")), status=str(stats.get("return_status")),
+                    objective=sign * float(sol["f"]), iterations=None, meshes=None,
+                    n_vars=int(opt.nlp_solver.nnz_in("x0")), n_cons=int(opt.nlp_solver.nnz_in("lbg")),
+                    points=None, build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+    raise ValueError("no hp refinement for %r" % tool)
+
+
 def child(problem, tool, K, N):
     """Import the tool, build + solve twice; JSON on the last stdout line."""
     import logging
@@ -132,6 +192,8 @@ def child(problem, tool, K, N):
     import bench_peers as bp
 
     def once():
+        if K == -1:  # the hp race
+            return run_hp(problem, tool)
         if tool == "pyomo.dae":
             return run_dae(problem, K, N)
         if tool == "mpopt":
@@ -252,7 +314,8 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
              "| problem | tool | runs | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
              "| script / ours | warm / ours |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for problem, K, N in problems:
-        mesh = "%dx%d" % (K, N) if K else "graded %dx%d" % (len(bp.hypersensitive_fractions()) - 1, N)
+        mesh = ("hp 4x4 -> 1e-6" if K == -1 else "%dx%d" % (K, N) if K
+                else "graded %dx%d" % (len(bp.hypersensitive_fractions()) - 1, N))
         ours = summary.get((problem, "ours"))
         for tool in tools:
             s = summary.get((problem, tool))
@@ -335,6 +398,9 @@ def main(argv=None):
     ap.add_argument("--out", default=str(HERE / "results_race.md"))
     ap.add_argument("--csv", default=str(HERE / "results_race.csv"))
     ap.add_argument("--plot", default=str(HERE / "race.png"))
+    ap.add_argument("--hp", action="store_true",
+                    help="the hp race: from 4 x 4 to mesh tolerance 1e-6, ours against the peers "
+                         "that refine (pycollo, mpopt); bench/results_race_hp.md")
     ap.add_argument("--child", nargs=4, metavar=("PROBLEM", "TOOL", "K", "N"))
     args = ap.parse_args(argv)
     if args.child:
@@ -350,6 +416,12 @@ def main(argv=None):
                                    if a != "--no-setup"]])
     sys.path[:0] = [str(ROOT), str(HERE), str(PEERS)]
     problems = [p for p in PROBLEMS if not args.only or p[0] in args.only]
+    if args.hp:
+        problems = [(p, -1, 4) for p, _, _ in problems]  # K = -1: the child runs the hp race
+        args.tools = [t for t in args.tools if t in HP_TOOLS]
+        for key, default in (("out", "results_race.md"), ("csv", "results_race.csv"), ("plot", "race.png")):
+            if getattr(args, key) == str(HERE / default):
+                setattr(args, key, str(HERE / default.replace("race", "race_hp", 1)))
     tools = []
     for tool in args.tools:
         why = available(tool)
