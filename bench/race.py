@@ -336,7 +336,10 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
     lines += ["", "Machine: %s; load average at the end %.2f. Packages: %s; %s." % (
         host, os.getloadavg()[0], vers, _more_versions()), ""]
     Path(out_md).write_text("\n".join(lines) + "\n")
-    _plot(summary, problems, tools, out_png)
+    hp = any(K == -1 for _, K, _ in problems)
+    _plot(summary, problems, tools, out_png,
+          "hp refinement from 4 x 4 to mesh tolerance 1e-6, each tool's own rule" if hp
+          else "pyomo_ucav against its peers, same K x N points, IPOPT tol 1e-8")
     return lines
 
 
@@ -358,7 +361,7 @@ def _more_versions():
     return ", ".join(out)
 
 
-def _plot(summary, problems, tools, path):
+def _plot(summary, problems, tools, path, title):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -380,7 +383,7 @@ def _plot(summary, problems, tools, path):
         ax.set_title(title)
         ax.grid(axis="y", which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle("pyomo_ucav against its peers, same K x N points, IPOPT tol 1e-8")
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
