@@ -1,6 +1,5 @@
 """pyomo_ucav.results: a set's trajectory and its polynomials (eqs 26-27)."""
 import numpy as np
-import pytest
 
 from pyomo_ucav.mesh import Mesh
 from pyomo_ucav.results import Trajectory, component_key
