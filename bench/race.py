@@ -157,11 +157,12 @@ def run_hp(problem, tool, tol=1e-6):
         ocp.initialise()
         ocp.solve()
         sol = ocp.solution
-        its = getattr(ocp, "mesh_iterations", None) or []
-        return dict(ok=True, status="solved (pycollo reports no convergence flag)",
-                    objective=sign * float(sol.objective), iterations=None,
-                    meshes=len(its) or None, n_vars=int(sol.backend.nlp_solver.nnz_in("x0")), n_cons=None,
-                    points=None, build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+        solver = sol.backend.nlp_solver  # the last mesh's NLP: its IPOPT's statistics
+        stats = solver.stats()
+        return dict(ok=bool(stats.get("success")), status=str(stats.get("return_status")),
+                    objective=sign * float(sol.objective), iterations=None, meshes=None,
+                    n_vars=int(solver.nnz_in("x0")), n_cons=int(solver.nnz_in("lbg")), points=None,
+                    build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
     if tool == "mpopt":
         import mpopt_problems
         from mpopt import mp

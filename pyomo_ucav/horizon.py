@@ -21,9 +21,9 @@ The model supplies ``trigger(t, plan) -> event or None``,
 ``rejoin`` says the window ends at the region's end, so its final state must
 meet the plan there. Optionally ``interrupt(t, plan, event) -> event or None``:
 asked before each later window of a region, at the time its computation starts
-(``t0 - budget``, not before the region's event); a new event (something else became known) ends the region
-there and is handled as a trigger's, from that time (ours: the paper's steps
-say nothing of an event during a region).
+(``t0 - budget``, not before the region's event); a new event (something else
+became known) ends the region there and is handled as a trigger's, from that
+time (ours: the paper's steps say nothing of an event during a region).
 """
 from __future__ import annotations
 

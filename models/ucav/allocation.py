@@ -68,20 +68,25 @@ def leg_costs(starts_km, ends_km, targets_km, sites, speed_m_s, threat_weight):
     return out
 
 
+def relative_threat_weight(weights):
+    """omega_2 / omega_1 of eq (12): the threat term's weight relative to the time term's (1
+    without a time term), so that a leg's cost is in seconds."""
+    return weights.threat / weights.time if weights.time > 0 else 1.0
+
+
 def cost_matrix(scenario, target_names=None, threat_weight=None, speed_m_s=None):
     """(vehicles x targets) matrix of `leg_cost_s` for ``scenario`` (default: all its targets).
 
     ``threat_weight`` defaults to omega_2 / omega_1 of eq (12) (the threat term's weight
     relative to the time term); ``speed_m_s`` to the mission's cruise-speed guess.
     """
-    w = scenario.weights
-    threat_weight = (w.threat / w.time if w.time > 0 else 1.0) if threat_weight is None else threat_weight
+    weight = relative_threat_weight(scenario.weights) if threat_weight is None else threat_weight
     speed = scenario.mission.cruise_speed_guess_m_s if speed_m_s is None else speed_m_s
     names = tuple(target_names if target_names is not None else (t.name for t in scenario.targets))
     return leg_costs([(v.start.x_km, v.start.y_km, v.start.z_km) for v in scenario.vehicles],
                      [(v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km) for v in scenario.vehicles],
                      [scenario.target(name).position_km for name in names], scenario.threat_sites(),
-                     speed, threat_weight)
+                     speed, weight)
 
 
 def assign(costs, capacity=1, partial=False):

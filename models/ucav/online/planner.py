@@ -65,7 +65,7 @@ class OnlinePlanner:
         time via the target to its withdrawal point (straight legs at the cruise-speed guess,
         plus the weighted eq (11) exposure to every threat known then). Made once per event, so
         the decision does not move with later plans. Returns the record kept in the result."""
-        from ..allocation import assign, leg_costs
+        from ..allocation import assign, leg_costs, relative_threat_weight
 
         sit = Situation.build(self.spec, self.base, ev.time_s,
                               {j: a["targets"] for j, a in self.allocations.items()})
@@ -75,10 +75,8 @@ class OnlinePlanner:
         starts = [tuple(float(at[f"{v}.{c}"][0]) for c in "xyz") for v in self.vehicles]
         ends = [(w.x_km, w.y_km, w.z_km) for w in (self.base.vehicle(v).withdrawal for v in self.vehicles)]
         sites = [self.base.threat_site(th.name, th.type, th.position_km) for th in sit.threats]
-        wts = self.base.weights
-        threat_weight = wts.threat / wts.time if wts.time > 0 else 1.0
         costs = leg_costs(starts, ends, [sit.targets[n] for n in open_targets], sites,
-                          self.base.mission.cruise_speed_guess_m_s, threat_weight)
+                          self.base.mission.cruise_speed_guess_m_s, relative_threat_weight(self.base.weights))
         per_row, total = assign(costs, partial=True) if open_targets else ([[] for _ in starts], 0.0)
         targets = {v: (open_targets[cols[0]] if cols else None) for v, cols in zip(self.vehicles, per_row)}
         left = [n for n in open_targets if n not in targets.values()]
@@ -250,8 +248,9 @@ class OnlinePlanner:
         plan = without_holds(plan)  # rejoin, track and guess the plan, not a held course
         # the window ends on the path of the plan that follows it (owner of t1), shift seconds late
         ref_traj = plan.segments[segment_owner(plan, t1)][2]
-        ctx = _Window(event, t0, t1, rejoin, x0, plan, ref_traj,
-                      self.window_releases(event.situation, plan, t0, t1, rejoin, x0), start + budget)
+        releases = self.window_releases(event.situation, plan, t0, t1, rejoin, x0)
+        wscn, spans, releases = window_scenario(self.base, event.situation, t0, t1, releases, w)
+        ctx = _Window(event, t0, t1, rejoin, x0, plan, ref_traj, wscn, spans, releases, start + budget)
         info["reference"] = ref_traj
         if w.architecture == "sequential":
             return self._replan_sequential(ctx, executing, info, start)
@@ -278,6 +277,7 @@ class OnlinePlanner:
         import pyomo_ucav
 
         from ..escort import Escort, mission_of
+        from ..objective import weighted_objective
         from ..sequential import agent_order, formation_objective, formation_terms
 
         w, sit = self.spec.window, ctx.event.situation
@@ -309,9 +309,8 @@ class OnlinePlanner:
                                          meshes=meshes)
         # the formation's window: every agent's plan, checked together (separation between them)
         traj = FormationTrajectory([a.traj for a in agents.values()], "replan@%.1f" % ctx.t0)
-        wscn, _, _ = window_scenario(self.base, sit, ctx.t0, ctx.t1, ctx.releases, w)
         t_c = time.perf_counter()
-        fly = fly_check(traj, wscn, ctx.t0, ctx.t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
+        fly = fly_check(traj, ctx.scenario, ctx.t0, ctx.t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
                         interval_times=traj.interval_times())
         info["fly_s"] = sum(a.info.get("fly_s", 0.0) for a in agents.values()) + time.perf_counter() - t_c
         info["fly_check"] = _fly_record(fly)
@@ -321,8 +320,8 @@ class OnlinePlanner:
         wts = self.base.weights
         info.update(
             objective={"J": formation_objective(terms, wts), "terms": terms, "agents": objs,
-                       "J_paper": wts.time * terms["time"] + wts.threat * terms["threat"]
-                       + wts.collision * terms["collision"] + wts.cooperative_time * terms["cooperative_time"]},
+                       "J_paper": weighted_objective(wts, terms["time"], terms["threat"], terms["collision"],
+                                                     terms["cooperative_time"], 1.0)},
             nlp_objective=sum(a.objective for a in agents.values()),
             terminal_cost=sum(a.info["terminal_cost"] for a in agents.values()),
             shift_s={v: x for a in agents.values() for v, x in a.info["shift_s"].items()},
@@ -355,7 +354,7 @@ class OnlinePlanner:
         plan, x0, rejoin = ctx.plan, ctx.x0, ctx.rejoin
         info = {}
         ref = reference_polynomials(ctx.ref_traj, t1, w.max_shift_s, members, t1 - t0 - w.min_phase_s)
-        wscn, bounds_t, releases = window_scenario(self.base, sit, t0, t1, ctx.releases, w)
+        wscn, bounds_t, releases = ctx.scenario, ctx.spans, ctx.releases
         if list(members) != list(self.vehicles):  # one agent's problem: the formation's window
             # scenario restricted to it (`Scenario.for_members`), its phases cut at its own releases
             cuts = [t0] + [bounds_t[q][1] for q, r in enumerate(releases) if r[0] in members] + [t1]
@@ -534,8 +533,9 @@ class _WindowSelection:
 @dataclass(frozen=True)
 class _Window:
     """What every agent's problem of one window shares: the event, the window, the start
-    state, the executing plan (holds cut back), the plan it rejoins, the releases it must
-    contain, the deadline."""
+    state, the executing plan (holds cut back), the plan it rejoins, the formation's window
+    scenario (`window_scenario`) with its guessed phase spans and the releases it must
+    contain in phase order, the deadline."""
 
     event: Event
     t0: float
@@ -544,6 +544,8 @@ class _Window:
     x0: dict
     plan: object
     ref_traj: object
+    scenario: object
+    spans: list
     releases: list
     deadline: float
 
