@@ -8,6 +8,7 @@ NLP size, IPOPT iterations, model build time, solve time (medians over
 
     python bench/bench_engine.py [--repeat 5] [--out bench/results_engine.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,8 +41,7 @@ def run_once(mod, method, K, N, options):
     if method == "pyomo_ucav.lgr":
         pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(K, N))
     else:
-        pe.TransformationFactory("dae.collocation").apply_to(
-            m, wrt=m.t, nfe=K, ncp=N, scheme="LAGRANGE-RADAU")
+        pe.TransformationFactory("dae.collocation").apply_to(m, wrt=m.t, nfe=K, ncp=N, scheme="LAGRANGE-RADAU")
     mod.initialize(m)
     build = time.perf_counter() - t0
     res = pu.solve(m, options={"tol": 1e-8, **options})
@@ -54,8 +54,9 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", help="problem modules to run")
     ap.add_argument("--out", default=str(Path(__file__).with_name("results_engine.md")))
     args = ap.parse_args(argv)
-    head = ("| problem | discretiser | K x N | NLP vars x cons | IPOPT iter | build s | "
-            "solve s | objective | rel. error |")
+    head = (
+        "| problem | discretiser | K x N | NLP vars x cons | IPOPT iter | build s | solve s | objective | rel. error |"
+    )
     lines = [head, "|" + "---|" * 9]
     print(head)
     for name, K, N, options in CASES:
@@ -70,15 +71,28 @@ def main(argv=None):
                 builds.append(b)
                 solves.append(res.wall_time)
             err = abs(res.objective - ref) / max(abs(ref), 1e-12)
-            row = ("| %s | %s | %dx%d | %sx%s | %s | %.3f | %.3f | %.8g | %.2e%s |" % (
-                name, method, K, N, res.n_variables, res.n_constraints, res.iterations,
-                statistics.median(builds), statistics.median(solves), res.objective, err,
-                "" if res.ok else " (%s)" % res.status))
+            row = "| %s | %s | %dx%d | %sx%s | %s | %.3f | %.3f | %.8g | %.2e%s |" % (
+                name,
+                method,
+                K,
+                N,
+                res.n_variables,
+                res.n_constraints,
+                res.iterations,
+                statistics.median(builds),
+                statistics.median(solves),
+                res.objective,
+                err,
+                "" if res.ok else " (%s)" % res.status,
+            )
             print(row, flush=True)
             lines.append(row)
     footer = "\nmedians over %d runs; %s, Python %s, %s" % (
-        args.repeat, platform.processor() or platform.machine(), platform.python_version(),
-        platform.platform())
+        args.repeat,
+        platform.processor() or platform.machine(),
+        platform.python_version(),
+        platform.platform(),
+    )
     print(footer)
     Path(args.out).write_text("\n".join(lines) + "\n" + footer + "\n")
 

@@ -13,6 +13,7 @@ so).
 
     python bench/bench_ipopt.py [--reps 3] [--only base amf]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -103,23 +104,44 @@ def main(argv=None):
             for v in names:
                 res = solve_once(spec, which, v, start)
                 rows[(which, v)].append(res)
-                print("[%d] %-12s %-30s %-10s %4s it %6.2f s  J = %.9f" % (
-                    rep + 1, which, v, res.status, res.iterations, res.timings.get("ipopt", 0),
-                    res.objective), flush=True)
-    base = {w: statistics.median(r.objective for r in rows[(w, "scenario options")])
-            for w in ("cold mesh 0", "warm mesh 1") if (w, "scenario options") in rows}
-    lines = ["# IPOPT settings on offline case 1 (`bench/bench_ipopt.py`)", "",
-             "Scenario options (models/scenarios/offline_case1.toml) plus one variant; "
-             "median of %d interleaved runs; IPOPT 3.14 with MUMPS (cyipopt-wheels)." % args.reps,
-             "", "| mesh | variant | status | IPOPT it | IPOPT s (median) | min-max | "
-             "evaluations s | objective | same optimum |", "|---|---|---|---|---|---|---|---|---|"]
+                print(
+                    "[%d] %-12s %-30s %-10s %4s it %6.2f s  J = %.9f"
+                    % (rep + 1, which, v, res.status, res.iterations, res.timings.get("ipopt", 0), res.objective),
+                    flush=True,
+                )
+    base = {
+        w: statistics.median(r.objective for r in rows[(w, "scenario options")])
+        for w in ("cold mesh 0", "warm mesh 1")
+        if (w, "scenario options") in rows
+    }
+    lines = [
+        "# IPOPT settings on offline case 1 (`bench/bench_ipopt.py`)",
+        "",
+        "Scenario options (models/scenarios/offline_case1.toml) plus one variant; "
+        "median of %d interleaved runs; IPOPT 3.14 with MUMPS (cyipopt-wheels)." % args.reps,
+        "",
+        "| mesh | variant | status | IPOPT it | IPOPT s (median) | min-max | "
+        "evaluations s | objective | same optimum |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for (which, v), rs in rows.items():
         t = [r.timings.get("ipopt", float("nan")) for r in rs]
         same = abs(rs[0].objective - base.get(which, rs[0].objective)) <= 1e-7 * abs(rs[0].objective)
-        lines.append("| %s | %s | %s | %s | %.2f | %.2f-%.2f | %.2f | %.9f | %s |" % (
-            which, v, rs[0].status, rs[0].iterations, statistics.median(t), min(t), max(t),
-            statistics.median(r.timings.get("evaluations", 0.0) for r in rs), rs[0].objective,
-            "yes" if same else "**no**"))
+        lines.append(
+            "| %s | %s | %s | %s | %.2f | %.2f-%.2f | %.2f | %.9f | %s |"
+            % (
+                which,
+                v,
+                rs[0].status,
+                rs[0].iterations,
+                statistics.median(t),
+                min(t),
+                max(t),
+                statistics.median(r.timings.get("evaluations", 0.0) for r in rs),
+                rs[0].objective,
+                "yes" if same else "**no**",
+            )
+        )
     finish(lines, args.out)
     return 0
 

@@ -18,6 +18,7 @@ alone).
 ``--variants`` compares window settings in one interleaved run (`VARIANTS`:
 the models kept or rebuilt, the first mesh the last window's or uniform).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -60,35 +61,56 @@ def child(case, variant="default"):
     import numpy as np
 
     from models.ucav.online import ensure_offline, mission_end_time, run_online
+
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)
     logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
     path = ROOT / "models" / "scenarios" / CASES[case]
     offline = ensure_offline(path, verbose=False)
     t0 = time.perf_counter()
-    out = run_online(path, offline=offline, verbose=False, figures=False,
-                     overrides={"window": VARIANTS[variant]})
+    out = run_online(path, offline=offline, verbose=False, figures=False, overrides={"window": VARIANTS[variant]})
     total = time.perf_counter() - t0
     windows = []
     for r, w in zip(out.records, out.planner.windows):
         hist = w.get("mesh_history", [])
-        windows.append({"t0": r.t0, "accepted": r.accepted, "reason": r.reason, "wall_s": r.wall_time,
-                        "meshes": len(hist), "ipopt_iterations": r.iterations,
-                        "build_s": sum(h["build_s"] for h in hist), "solve_s": sum(h["solve_s"] for h in hist),
-                        "error_s": sum(h["error_s"] for h in hist), "hp_s": w.get("hp_s"),
-                        "fly_s": w.get("fly_s")})
+        windows.append(
+            {
+                "t0": r.t0,
+                "accepted": r.accepted,
+                "reason": r.reason,
+                "wall_s": r.wall_time,
+                "meshes": len(hist),
+                "ipopt_iterations": r.iterations,
+                "build_s": sum(h["build_s"] for h in hist),
+                "solve_s": sum(h["solve_s"] for h in hist),
+                "error_s": sum(h["error_s"] for h in hist),
+                "hp_s": w.get("hp_s"),
+                "fly_s": w.get("fly_s"),
+            }
+        )
     t = np.linspace(out.plan.start, mission_end_time(out.plan), 4001)
     vals = out.plan(t)
     digest = hashlib.sha256(b"".join(np.ascontiguousarray(vals[k]).tobytes() for k in sorted(vals))).hexdigest()
-    return {"case": case, "variant": variant, "windows": windows, "total_s": total, "ok": out.ok,
-            "failures": out.failures, "digest": digest[:16],
-            "kept_models": {"hits": out.planner.models.hits, "misses": out.planner.models.misses},
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+    return {
+        "case": case,
+        "variant": variant,
+        "windows": windows,
+        "total_s": total,
+        "ok": out.ok,
+        "failures": out.failures,
+        "digest": digest[:16],
+        "kept_models": {"hits": out.planner.models.hits, "misses": out.planner.models.misses},
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
 
 
 def spawn(case, variant="default", timeout=3600):
-    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", case, variant],
-                          capture_output=True, text=True, timeout=timeout,
-                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    proc = subprocess.run(
+        [sys.executable, str(Path(__file__).resolve()), "--child", case, variant],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
     if proc.returncode != 0 or not lines:
         return {"case": case, "error": (proc.stderr or proc.stdout)[-800:]}
@@ -101,48 +123,98 @@ def _med(xs):
 
 
 def tables(results, reps):
-    lines = ["| case | runs | windows per run | used | median window s | worst window s | "
-             "median meshes | kept models: hits / misses | peak memory MB | same trajectory every run | flown mission ok | "
-             "not used, why (first run) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | runs | windows per run | used | median window s | worst window s | "
+        "median meshes | kept models: hits / misses | peak memory MB | same trajectory every run | flown mission ok | "
+        "not used, why (first run) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for case, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         if not ok:
-            lines.append("| %s | 0/%d | failed: %s | | | | | | | | | |" % (case, len(runs), runs[0]["error"].splitlines()[-1][:60]))
+            lines.append(
+                "| %s | 0/%d | failed: %s | | | | | | | | | |"
+                % (case, len(runs), runs[0]["error"].splitlines()[-1][:60])
+            )
             continue
         walls = [w["wall_s"] for r in ok for w in r["windows"]]
         why = "; ".join(sorted({w["reason"][:70] for w in ok[0]["windows"] if not w["accepted"]})) or "-"
         kept = ok[0].get("kept_models", {})
-        lines.append("| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s |" % (
-            case, len(ok), len(ok[0]["windows"]), sum(w["accepted"] for w in ok[0]["windows"]),
-            len(ok[0]["windows"]), _med(walls), max(walls), _med([w["meshes"] for r in ok for w in r["windows"]]),
-            kept.get("hits", "-"), kept.get("misses", "-"), _med([r.get("peak_rss_mb") for r in ok]),
-            "yes" if len({r["digest"] for r in ok}) == 1 else "NO (%d digests)" % len({r["digest"] for r in ok}),
-            "yes" if all(r["ok"] for r in ok) else "no", why))
-    lines += ["", "Split of a window, seconds (medians over windows and runs): the hp loop is build + "
-              "transformation + initialisation (`build`), NLP set-up and IPOPT (`solve`), error estimate "
-              "(`error`); `rest` = wall - hp loop - fly check (window set-up, extraction).", "",
-              "| case | wall | hp loop | build | solve | error | fly check | rest |", "|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            "| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s |"
+            % (
+                case,
+                len(ok),
+                len(ok[0]["windows"]),
+                sum(w["accepted"] for w in ok[0]["windows"]),
+                len(ok[0]["windows"]),
+                _med(walls),
+                max(walls),
+                _med([w["meshes"] for r in ok for w in r["windows"]]),
+                kept.get("hits", "-"),
+                kept.get("misses", "-"),
+                _med([r.get("peak_rss_mb") for r in ok]),
+                "yes" if len({r["digest"] for r in ok}) == 1 else "NO (%d digests)" % len({r["digest"] for r in ok}),
+                "yes" if all(r["ok"] for r in ok) else "no",
+                why,
+            )
+        )
+    lines += [
+        "",
+        "Split of a window, seconds (medians over windows and runs): the hp loop is build + "
+        "transformation + initialisation (`build`), NLP set-up and IPOPT (`solve`), error estimate "
+        "(`error`); `rest` = wall - hp loop - fly check (window set-up, extraction).",
+        "",
+        "| case | wall | hp loop | build | solve | error | fly check | rest |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for case, runs in results.items():
         ws = [w for r in runs if "error" not in r for w in r["windows"]]
         if not ws:
             continue
         rest = [w["wall_s"] - (w["hp_s"] or 0.0) - (w["fly_s"] or 0.0) for w in ws]
-        lines.append("| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |" % (
-            case, _med([w["wall_s"] for w in ws]), _med([w["hp_s"] for w in ws]), _med([w["build_s"] for w in ws]),
-            _med([w["solve_s"] for w in ws]), _med([w["error_s"] for w in ws]), _med([w["fly_s"] for w in ws]),
-            _med(rest)))
-    lines += ["", "Windows of the first run of each case:", "",
-              "| case | t0 s | used | wall s | meshes | IPOPT it | reason |", "|---|---|---|---|---|---|---|"]
+        lines.append(
+            "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |"
+            % (
+                case,
+                _med([w["wall_s"] for w in ws]),
+                _med([w["hp_s"] for w in ws]),
+                _med([w["build_s"] for w in ws]),
+                _med([w["solve_s"] for w in ws]),
+                _med([w["error_s"] for w in ws]),
+                _med([w["fly_s"] for w in ws]),
+                _med(rest),
+            )
+        )
+    lines += [
+        "",
+        "Windows of the first run of each case:",
+        "",
+        "| case | t0 s | used | wall s | meshes | IPOPT it | reason |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for case, runs in results.items():
         ok = [r for r in runs if "error" not in r]
-        for w in (ok[0]["windows"] if ok else []):
-            lines.append("| %s | %.2f | %s | %.2f | %d | %s | %s |" % (
-                case, w["t0"], "yes" if w["accepted"] else "no", w["wall_s"], w["meshes"], w["ipopt_iterations"],
-                w["reason"] or "-"))
+        for w in ok[0]["windows"] if ok else []:
+            lines.append(
+                "| %s | %.2f | %s | %.2f | %d | %s | %s |"
+                % (
+                    case,
+                    w["t0"],
+                    "yes" if w["accepted"] else "no",
+                    w["wall_s"],
+                    w["meshes"],
+                    w["ipopt_iterations"],
+                    w["reason"] or "-",
+                )
+            )
     load = os.getloadavg()
-    lines += ["", "%s, %d cores, Python %s, %s; load average at the end %.2f %.2f %.2f; %d runs per case, "
-              "interleaved" % (platform.machine(), os.cpu_count(), platform.python_version(), platform.platform(),
-                               *load, reps)]
+    lines += [
+        "",
+        "%s, %d cores, Python %s, %s; load average at the end %.2f %.2f %.2f; %d runs per case, "
+        "interleaved"
+        % (platform.machine(), os.cpu_count(), platform.python_version(), platform.platform(), *load, reps),
+    ]
     return lines
 
 
@@ -154,8 +226,13 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     p.add_argument("--reps", type=int, default=3)
-    p.add_argument("--variants", nargs="+", default=["default"], choices=list(VARIANTS),
-                   help="window settings to compare, interleaved (VARIANTS)")
+    p.add_argument(
+        "--variants",
+        nargs="+",
+        default=["default"],
+        choices=list(VARIANTS),
+        help="window settings to compare, interleaved (VARIANTS)",
+    )
     p.add_argument("--out", default=str(ROOT / "bench" / "results_online.md"))
     args = p.parse_args(argv)
     label = lambda c, v: c if args.variants == ["default"] else "%s %s" % (c, v)  # noqa: E731
@@ -166,10 +243,20 @@ def main(argv=None):
             t0 = time.perf_counter()
             r = spawn(case, variant)
             results[label(case, variant)].append(r)
-            print("[%d/%d] %s: %s (%.0f s wall)" % (
-                rep + 1, args.reps, label(case, variant), r["error"].splitlines()[-1][:80] if "error" in r else
-                "%d windows, %d used, %.1f s" % (len(r["windows"]), sum(w["accepted"] for w in r["windows"]),
-                                                 r["total_s"]), time.perf_counter() - t0), flush=True)
+            print(
+                "[%d/%d] %s: %s (%.0f s wall)"
+                % (
+                    rep + 1,
+                    args.reps,
+                    label(case, variant),
+                    r["error"].splitlines()[-1][:80]
+                    if "error" in r
+                    else "%d windows, %d used, %.1f s"
+                    % (len(r["windows"]), sum(w["accepted"] for w in r["windows"]), r["total_s"]),
+                    time.perf_counter() - t0,
+                ),
+                flush=True,
+            )
     text = "\n".join(["# Online replanning (`bench/bench_online.py`)", ""] + tables(results, args.reps)) + "\n"
     print(text)
     Path(args.out).write_text(text)

@@ -24,6 +24,7 @@ error against the published optimum. Tools:
 
 The results and notes are written to ``bench/results_peers.md``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -64,6 +65,7 @@ REFERENCE = {
 def hypersensitive_fractions():
     """Breakpoints graded towards both boundary layers (30 intervals, smallest 0.25 s)."""
     from models.benchmarks.hypersensitive import boundary_layer_mesh
+
     return boundary_layer_mesh(10000.0, first=0.25, ratio=2.0)
 
 
@@ -92,16 +94,20 @@ SKIP = {
 def _betts_drag(m, p, t):
     import pyomo.environ as pe
     from yapss_problems import BETTS as k
+
     return k["sigma"] * m.v[p, t] ** 2 * pe.exp(-m.h[p, t] / k["hr"])
 
 
 def _betts_rhs(m, p, t):
     """(dh, dv, dm) / d(normalised time) of phase p: the phase duration times f."""
     from yapss_problems import BETTS as k
+
     dur = m.t1[p] - m.t0[p]
-    return (dur * m.v[p, t],
-            dur * ((m.T[p, t] - _betts_drag(m, p, t)) / m.mass[p, t] - k["g"]),
-            -dur * m.T[p, t] / k["c"])
+    return (
+        dur * m.v[p, t],
+        dur * ((m.T[p, t] - _betts_drag(m, p, t)) / m.mass[p, t] - k["g"]),
+        -dur * m.T[p, t] / k["c"],
+    )
 
 
 def build_goddard_betts_pyomo():
@@ -137,13 +143,13 @@ def build_goddard_betts_pyomo():
 
     m.ode_h = pe.Constraint(m.P, m.t, rule=lambda m, p, t: m.dhdt[p, t] == _betts_rhs(m, p, t)[0])
     m.ode_v = pe.Constraint(m.P, m.t, rule=lambda m, p, t: m.dvdt[p, t] == _betts_rhs(m, p, t)[1])
-    m.ode_mass = pe.Constraint(m.P, m.t, rule=lambda m, p, t:
-                               m.dmassdt[p, t] == _betts_rhs(m, p, t)[2])
+    m.ode_mass = pe.Constraint(m.P, m.t, rule=lambda m, p, t: m.dmassdt[p, t] == _betts_rhs(m, p, t)[2])
 
     def singular(m, t):
         if t == m.t.last():  # LGR: the interval end is not a collocation point (as in yapss)
             return pe.Constraint.Skip
         return m.mass[1, t] * k["g"] - (1 + m.v[1, t] / k["c"]) * _betts_drag(m, 1, t) == 0
+
     m.singular = pe.Constraint(m.t, rule=singular)
 
     m.t0[0].fix(0.0)
@@ -170,8 +176,7 @@ def initialize_goddard_betts_pyomo(m):
             m.t0[p].set_value(t0)
         m.t1[p].set_value(t1)
         for t in m.t:
-            for var, val in ((m.h, h0 + (h1 - h0) * t), (m.v, 500.0),
-                             (m.mass, m0 + (m1 - m0) * t), (m.T, T)):
+            for var, val in ((m.h, h0 + (h1 - h0) * t), (m.v, 500.0), (m.mass, m0 + (m1 - m0) * t), (m.T, T)):
                 if not var[p, t].fixed:
                     var[p, t].set_value(val)
     for p in m.P:
@@ -199,9 +204,12 @@ def _ipopt_log(path):
     ni = re.findall(r"Total number of inequality constraints\.*:\s*(\d+)", txt)
     ban = re.findall(r"This is Ipopt version ([^\n]*)", txt)
     ls = re.findall(r"running with linear solver (.*?)\.?\n", txt)
-    return (int(it[-1]) if it else None, int(nv[-1]) if nv else None,
-            int(ne[-1]) + int(ni[-1]) if ne and ni else None,
-            (ban[-1].split(",")[0] + (" / " + ls[-1] if ls else "")) if ban else None)
+    return (
+        int(it[-1]) if it else None,
+        int(nv[-1]) if nv else None,
+        int(ne[-1]) + int(ni[-1]) if ne and ni else None,
+        (ban[-1].split(",")[0] + (" / " + ls[-1] if ls else "")) if ban else None,
+    )
 
 
 def run_ours(problem, K, N):
@@ -215,6 +223,7 @@ def run_ours(problem, K, N):
         init = initialize_goddard_betts_pyomo
     else:
         import importlib
+
         mod = importlib.import_module("models.benchmarks." + problem)
         m = mod.build()
         init = mod.initialize
@@ -224,9 +233,17 @@ def run_ours(problem, K, N):
     build = time.perf_counter() - t0
     res = pu.solve(m, options={"tol": TOL})
     total = time.perf_counter() - t0
-    return dict(ok=res.ok, status=res.status, objective=res.objective, iterations=res.iterations,
-                n_vars=res.n_variables, n_cons=res.n_constraints, build=build,
-                solve=res.wall_time, total=total)
+    return dict(
+        ok=res.ok,
+        status=res.status,
+        objective=res.objective,
+        iterations=res.iterations,
+        n_vars=res.n_variables,
+        n_cons=res.n_constraints,
+        build=build,
+        solve=res.wall_time,
+        total=total,
+    )
 
 
 def run_yapss(problem, K, N):
@@ -247,9 +264,18 @@ def run_yapss(problem, K, N):
         total = time.perf_counter() - t0
         it, nv, nc, banner = _ipopt_log(log)
     status = int(sol.nlp_info.ipopt_status)
-    return dict(ok=status in (0, 1), status={0: "optimal", 1: "acceptable"}.get(status, str(status)),
-                objective=float(sol.objective), iterations=it, n_vars=nv, n_cons=nc,
-                build=build, solve=total - build, total=total, ipopt=banner)
+    return dict(
+        ok=status in (0, 1),
+        status={0: "optimal", 1: "acceptable"}.get(status, str(status)),
+        objective=float(sol.objective),
+        iterations=it,
+        n_vars=nv,
+        n_cons=nc,
+        build=build,
+        solve=total - build,
+        total=total,
+        ipopt=banner,
+    )
 
 
 def run_dymos(problem, K, N, driver):
@@ -276,8 +302,17 @@ def run_dymos(problem, K, N, driver):
         it = int(getattr(r, "nit", 0)) if r is not None else None
         ok = bool(res.success)
         status = "optimal" if ok else (str(getattr(r, "message", "failed")) if r else "failed")
-    return dict(ok=ok, status=status, objective=obj, iterations=it, n_vars=nv, n_cons=nc,
-                build=build, solve=total - build, total=total)
+    return dict(
+        ok=ok,
+        status=status,
+        objective=obj,
+        iterations=it,
+        n_vars=nv,
+        n_cons=nc,
+        build=build,
+        solve=total - build,
+        total=total,
+    )
 
 
 def run_tool(problem, tool, K, N):
@@ -296,6 +331,7 @@ def worker(problem, tool, K, N, repeat, slow):
     """Runs in a subprocess: import the tool, run it ``repeat`` times, print JSON."""
     warnings.simplefilter("ignore")
     import logging
+
     logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
     logging.getLogger("pyomo").setLevel(logging.ERROR)
     if tool == "pyomo_ucav.lgr":
@@ -318,27 +354,35 @@ def worker(problem, tool, K, N, repeat, slow):
 
 
 def race(problem, tool, K, N, repeat, slow, timeout):
-    cmd = [sys.executable, __file__, "--worker", problem, tool, str(K), str(N),
-           "--repeat", str(repeat), "--slow", str(slow)]
+    cmd = [
+        sys.executable,
+        __file__,
+        "--worker",
+        problem,
+        tool,
+        str(K),
+        str(N),
+        "--repeat",
+        str(repeat),
+        "--slow",
+        str(slow),
+    ]
     with tempfile.TemporaryDirectory(prefix="bench_peers_") as work:
         # OpenMDAO writes <problem>_out folders into its work dir: keep them out of the repo
-        env = dict(os.environ, OPENMDAO_REPORTS="0", OPENMDAO_WORKDIR=work,
-                   PYTHONWARNINGS="ignore")
+        env = dict(os.environ, OPENMDAO_REPORTS="0", OPENMDAO_WORKDIR=work, PYTHONWARNINGS="ignore")
         try:
-            cp = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
-                                cwd=work)
+            cp = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=work)
         except subprocess.TimeoutExpired:
             return {"ok": False, "status": "timeout (%d s)" % timeout}
     for line in cp.stdout.splitlines():
         if line.startswith("@@RESULT "):
-            return json.loads(line[len("@@RESULT "):])
+            return json.loads(line[len("@@RESULT ") :])
     tail = (cp.stderr or cp.stdout).strip().splitlines()[-1:] or ["no output"]
     return {"ok": False, "status": "error: " + tail[0][:120]}
 
 
 # ---------------------------------------------------------------- table
-HEAD = ("| problem | tool | mesh K x N | NLP vars x cons | iter | build + solve s "
-        "| runs | objective | rel. error |")
+HEAD = "| problem | tool | mesh K x N | NLP vars x cons | iter | build + solve s | runs | objective | rel. error |"
 
 
 def row(problem, tool, K, N, r):
@@ -349,15 +393,26 @@ def row(problem, tool, K, N, r):
     err = abs(r["objective"] - ref) / abs(ref)
     size = "%sx%s" % (r.get("n_vars"), r.get("n_cons"))
     status = r["status"]
-    for long, short in (("Maximum number of iterations", "max_iter"),
-                        ("Iteration limit reached", "maxiter"),
-                        ("too few degrees of freedom", "too few degrees of freedom")):
+    for long, short in (
+        ("Maximum number of iterations", "max_iter"),
+        ("Iteration limit reached", "maxiter"),
+        ("too few degrees of freedom", "too few degrees of freedom"),
+    ):
         if long in status:
             status = short
     flag = "" if r["ok"] else " (%s)" % status[:60]
     return "| %s | %s | %s | %s | %s | %.3f | %d | %.10g | %.2e%s |" % (
-        problem, tool, mesh, size, r.get("iterations"), r["total"], r.get("runs", 1),
-        r["objective"], err, flag)
+        problem,
+        tool,
+        mesh,
+        size,
+        r.get("iterations"),
+        r["total"],
+        r.get("runs", 1),
+        r["objective"],
+        err,
+        flag,
+    )
 
 
 def machine():
@@ -370,6 +425,7 @@ def machine():
     except OSError:
         pass
     import importlib.metadata as md
+
     vers = []
     for p in ("pyomo", "cyipopt-wheels", "yapss", "casadi", "dymos", "openmdao", "numpy", "scipy"):
         try:
@@ -378,12 +434,21 @@ def machine():
             vers.append("%s (not installed)" % p)
     try:
         import cyipopt
+
         ipopt = "IPOPT %s (cyipopt-wheels)" % ".".join(map(str, cyipopt.IPOPT_VERSION))
     except Exception:  # noqa: BLE001
         ipopt = "IPOPT (cyipopt unavailable)"
-    return ("%s; %d cores (os.cpu_count); %s; Python %s; %s" % (
-        cpu or platform.processor() or platform.machine(), os.cpu_count() or 0,
-        platform.platform(), platform.python_version(), ipopt), ", ".join(vers))
+    return (
+        "%s; %d cores (os.cpu_count); %s; Python %s; %s"
+        % (
+            cpu or platform.processor() or platform.machine(),
+            os.cpu_count() or 0,
+            platform.platform(),
+            platform.python_version(),
+            ipopt,
+        ),
+        ", ".join(vers),
+    )
 
 
 NOTES = """
@@ -483,29 +548,36 @@ NOTES = """
 def engine_version():
     """Our package's version and git commit (with '+dirty' for uncommitted changes)."""
     import pyomo_ucav
+
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
-                             capture_output=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "pyomo_ucav"], cwd=ROOT,
-                               text=True, capture_output=True).stdout.strip()
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True, capture_output=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "pyomo_ucav"], cwd=ROOT, text=True, capture_output=True
+        ).stdout.strip()
     except OSError:
         rev, dirty = "", ""
-    return "pyomo_ucav %s (commit %s%s)" % (pyomo_ucav.__version__, rev or "?",
-                                              "+dirty" if dirty else "")
+    return "pyomo_ucav %s (commit %s%s)" % (pyomo_ucav.__version__, rev or "?", "+dirty" if dirty else "")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--slow", type=float, default=30.0,
-                    help="a pair whose first run takes longer than this many s runs once")
+    ap.add_argument(
+        "--slow", type=float, default=30.0, help="a pair whose first run takes longer than this many s runs once"
+    )
     ap.add_argument("--timeout", type=float, default=1200.0, help="per (problem, tool), s")
     ap.add_argument("--only", nargs="*", help="problems to run")
     ap.add_argument("--tools", nargs="*", default=list(TOOLS))
-    ap.add_argument("--keep", action="store_true",
-                    help="take the pairs not run now from --json (e.g. the slow dymos rows)")
-    ap.add_argument("--json", default=str(PEERS / "results_peers.json"),
-                    help="every pair's result, read by --keep, rewritten after each run")
+    ap.add_argument(
+        "--keep", action="store_true", help="take the pairs not run now from --json (e.g. the slow dymos rows)"
+    )
+    ap.add_argument(
+        "--json",
+        default=str(PEERS / "results_peers.json"),
+        help="every pair's result, read by --keep, rewritten after each run",
+    )
     ap.add_argument("--out", default=str(HERE / "results_peers.md"))
     ap.add_argument("--worker", nargs=4, metavar=("PROBLEM", "TOOL", "K", "N"))
     args = ap.parse_args(argv)
@@ -523,8 +595,7 @@ def main(argv=None):
             key = "%s|%s" % (problem, tool)
             if (problem, tool) in SKIP:
                 mesh = "%dx%d" % (K, N) if K else "graded"
-                line = "| %s | %s | %s | | | | | %s | |" % (problem, tool, mesh,
-                                                            SKIP[(problem, tool)])
+                line = "| %s | %s | %s | | | | | %s | |" % (problem, tool, mesh, SKIP[(problem, tool)])
                 if SKIP[(problem, tool)].startswith("yapss's own"):
                     continue
             elif (not args.only or problem in args.only) and tool in args.tools:
@@ -543,19 +614,22 @@ def main(argv=None):
     host, vers = machine()
     eng = sorted({r.get("engine") for r in stored.values() if r.get("engine")})
     dates = sorted({r.get("date") for r in stored.values() if r.get("date")})
-    footer = ("\nbuild + solve: median over the runs (max %d; a pair whose first run took more "
-              "than %.0f s ran once), each pair in a fresh subprocess, imports not timed.\n\n"
-              "Machine: %s.\n\nPackages: %s; %s; run %s.\n" % (
-                  args.repeat, args.slow, host, vers, ", ".join(eng) or engine_version(),
-                  ", ".join(dates)))
+    footer = (
+        "\nbuild + solve: median over the runs (max %d; a pair whose first run took more "
+        "than %.0f s ran once), each pair in a fresh subprocess, imports not timed.\n\n"
+        "Machine: %s.\n\nPackages: %s; %s; run %s.\n"
+        % (args.repeat, args.slow, host, vers, ", ".join(eng) or engine_version(), ", ".join(dates))
+    )
     ipopt_banner = next((r.get("ipopt") for r in stored.values() if r.get("ipopt")), None)
     if ipopt_banner:
         footer += "\nyapss's IPOPT (bundled with CasADi): %s.\n" % ipopt_banner
     print(footer)
-    title = ("# Peers raced: pyomo_ucav.lgr vs yapss vs dymos\n\n"
-             "`bench/peers/.venv/bin/python bench/bench_peers.py --repeat %d` "
-             "(environment: `bash bench/peers/setup.sh`). Relative error against the "
-             "published optimum (see note 5 for what each reference is).\n\n" % args.repeat)
+    title = (
+        "# Peers raced: pyomo_ucav.lgr vs yapss vs dymos\n\n"
+        "`bench/peers/.venv/bin/python bench/bench_peers.py --repeat %d` "
+        "(environment: `bash bench/peers/setup.sh`). Relative error against the "
+        "published optimum (see note 5 for what each reference is).\n\n" % args.repeat
+    )
     Path(args.out).write_text(title + "\n".join(lines) + "\n" + footer + NOTES)
     print("written to %s" % args.out)
 

@@ -4,6 +4,7 @@ interleaved A B A B, medians over ``--reps`` (issue 9: Pyomo's deferred-import h
 
     python bench/bench_startup.py [--reps 9] [--before /tmp/before] [--out bench/results_startup.md]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,15 +23,15 @@ SCRIPTS = {
         "import pyomo_ucav, pyomo.environ as pyo\n"
         "m = pyo.ConcreteModel(); m.x = pyo.Var(initialize=0.0)\n"
         "m.o = pyo.Objective(expr=(m.x - 2) ** 2)\n"
-        "assert pyomo_ucav.solve(m).ok"),
+        "assert pyomo_ucav.solve(m).ok"
+    ),
 }
 
 
 def timed(checkout, code):
     env = dict(os.environ, PYTHONPATH=str(checkout))
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], cwd=checkout, env=env, check=True,
-                   capture_output=True)
+    subprocess.run([sys.executable, "-c", code], cwd=checkout, env=env, check=True, capture_output=True)
     return time.perf_counter() - t0
 
 
@@ -46,14 +47,26 @@ def main(argv=None):
         for s, code in SCRIPTS.items():
             for c, checkout in codes.items():
                 times[s, c].append(timed(checkout, code))
-    lines = ["# Start-up (`bench/bench_startup.py`)", "",
-             "Fresh `python -c` processes, %d runs each, interleaved; seconds." % args.reps, "",
-             "| script | code | median | min-max |", "|---|---|---|---|"]
+    lines = [
+        "# Start-up (`bench/bench_startup.py`)",
+        "",
+        "Fresh `python -c` processes, %d runs each, interleaved; seconds." % args.reps,
+        "",
+        "| script | code | median | min-max |",
+        "|---|---|---|---|",
+    ]
     for (s, c), t in times.items():
         lines.append("| %s | %s | %.2f | %.2f-%.2f |" % (s, c, statistics.median(t), min(t), max(t)))
-    lines += ["", "%s, %d cores, Python %s; load average at the end %s" % (
-        platform.machine(), os.cpu_count(), platform.python_version(),
-        " ".join("%.2f" % x for x in os.getloadavg()))]
+    lines += [
+        "",
+        "%s, %d cores, Python %s; load average at the end %s"
+        % (
+            platform.machine(),
+            os.cpu_count(),
+            platform.python_version(),
+            " ".join("%.2f" % x for x in os.getloadavg()),
+        ),
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

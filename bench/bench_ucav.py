@@ -25,6 +25,7 @@ are the run's own), printed and written as Markdown (``--out``):
         [--variant LABEL='{"mesh": {"intervals": [5, 2, 5]}}']  (the first mesh)
     python bench/bench_ucav.py scaling [--plot bench/scaling_ucav.png]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,10 +41,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = {"case1": "offline_case1.toml", "case2": "offline_case2.toml",
-             "formation3": "formation3.toml"}
-STAGES = ("build", "transform", "initialize", "nlp_setup", "ipopt", "evaluations", "post",
-          "error", "refine")
+SCENARIOS = {"case1": "offline_case1.toml", "case2": "offline_case2.toml", "formation3": "formation3.toml"}
+STAGES = ("build", "transform", "initialize", "nlp_setup", "ipopt", "evaluations", "post", "error", "refine")
 FORMATIONS = (2, 3, 4, 6)
 POINTS_PER_PHASE = (48, 96, 192, 288, 480)
 
@@ -63,6 +62,7 @@ def child_plan(case, checkout, solver_update=None):
 
     from pyomo_ucav.cli import load_model_module
     from pyomo_ucav.plan import run_plan
+
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)
     path = Path(checkout) / "models" / "scenarios" / SCENARIOS[case]
     module = load_model_module(path)
@@ -83,18 +83,34 @@ def child_plan(case, checkout, solver_update=None):
     t_report = time.perf_counter() - t2
     meshes = []
     for h in hp.history:
-        row = {"iteration": h.iteration, "points": h.n_collocation, "intervals": h.n_intervals,
-               "nlp": [h.n_variables, h.n_constraints], "ipopt_iterations": h.ipopt_iterations,
-               "max_error": h.max_error, "objective": h.objective, "warm": h.warm_start,
-               "build_time": h.build_time, "solve_time": h.solve_time,
-               "error_time": h.error_time}
+        row = {
+            "iteration": h.iteration,
+            "points": h.n_collocation,
+            "intervals": h.n_intervals,
+            "nlp": [h.n_variables, h.n_constraints],
+            "ipopt_iterations": h.ipopt_iterations,
+            "max_error": h.max_error,
+            "objective": h.objective,
+            "warm": h.warm_start,
+            "build_time": h.build_time,
+            "solve_time": h.solve_time,
+            "error_time": h.error_time,
+        }
         row["timings"] = dict(getattr(h, "timings", {}) or {})
         meshes.append(row)
     violations = part.get("recheck", {}).get("violations")
-    return {"case": case, "reason": hp.reason, "objective": hp.objective, "meshes": meshes,
-            "import_s": t_import, "hp_s": t_hp, "report_s": t_report,
-            "total_s": time.perf_counter() - t0, "recheck_violations": violations,
-            "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    return {
+        "case": case,
+        "reason": hp.reason,
+        "objective": hp.objective,
+        "meshes": meshes,
+        "import_s": t_import,
+        "hp_s": t_hp,
+        "report_s": t_report,
+        "total_s": time.perf_counter() - t0,
+        "recheck_violations": violations,
+        "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
 
 
 def formation_scenario(n):
@@ -109,8 +125,7 @@ def formation_scenario(n):
         v["name"] = "follower-%d" % i
         # followers in a row behind the leader's start, 1.5 km apart; withdrawal likewise
         v["start"].update(x_km=-1.5 * (i - 1), y_km=-1.5 * (i - 1) * 0.5, z_km=2.5 - 0.1 * i)
-        v["withdrawal"].update(x_km=29.0 + 1.5 * (i - 1), y_km=30.0 - 1.5 * (i - 1) * 0.5,
-                               z_km=1.3 - 0.05 * i)
+        v["withdrawal"].update(x_km=29.0 + 1.5 * (i - 1), y_km=30.0 - 1.5 * (i - 1) * 0.5, z_km=1.3 - 0.05 * i)
         vehicles.append(v)
     doc["vehicles"] = vehicles
     doc["title"] = "%d-aircraft formation on case 1's layout (bench)" % n
@@ -127,6 +142,7 @@ def child_fixed(kind, size):
     import pyomo_ucav as pu
     from models.ucav import plan_spec
     from models.ucav.scenario import load_scenario, scenario_from_dict
+
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)
     if kind == "formation":
         scenario = scenario_from_dict(formation_scenario(size), source="<bench>")
@@ -147,22 +163,38 @@ def child_fixed(kind, size):
     t4 = time.perf_counter()
     est = pu.estimate_errors(m, trajectories=res.trajectories) if res.ok else {}
     t5 = time.perf_counter()
-    return {"kind": kind, "size": size, "status": res.status, "objective": res.objective,
-            "ipopt_iterations": res.iterations, "nlp": [res.n_variables, res.n_constraints],
-            "points": sum(mm.n_collocation for mm in meshes.values()),
-            "build": t1 - t0, "transform": t2 - t1, "initialize": t3 - t2,
-            "nlp_setup": res.timings.get("nlp_setup"), "ipopt": res.timings.get("ipopt"),
-            "evaluations": res.timings.get("evaluations"), "post": res.timings.get("post"),
-            "solve_call": t4 - t3, "error_estimate": t5 - t4,
-            "max_error": max((e.max_error for e in est.values()), default=float("nan")),
-            "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    return {
+        "kind": kind,
+        "size": size,
+        "status": res.status,
+        "objective": res.objective,
+        "ipopt_iterations": res.iterations,
+        "nlp": [res.n_variables, res.n_constraints],
+        "points": sum(mm.n_collocation for mm in meshes.values()),
+        "build": t1 - t0,
+        "transform": t2 - t1,
+        "initialize": t3 - t2,
+        "nlp_setup": res.timings.get("nlp_setup"),
+        "ipopt": res.timings.get("ipopt"),
+        "evaluations": res.timings.get("evaluations"),
+        "post": res.timings.get("post"),
+        "solve_call": t4 - t3,
+        "error_estimate": t5 - t4,
+        "max_error": max((e.max_error for e in est.values()), default=float("nan")),
+        "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
 
 
 def spawn(args, checkout=ROOT, timeout=3600):
     """Run this script as a child in a fresh process; its JSON result."""
     env = dict(os.environ, PYTHONPATH=str(checkout))
-    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child"] + args,
-                          capture_output=True, text=True, env=env, timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, str(Path(__file__).resolve()), "--child"] + args,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=timeout,
+    )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
     if proc.returncode != 0 or not lines:
         return {"error": (proc.stderr or proc.stdout)[-600:], "args": args}
@@ -172,9 +204,13 @@ def spawn(args, checkout=ROOT, timeout=3600):
 # -- summaries -----------------------------------------------------------------------------------
 def machine() -> str:
     load = os.getloadavg()
-    return ("%s, %d cores, Python %s, %s; load average at the end %.2f %.2f %.2f"
-            % (platform.machine(), os.cpu_count(), platform.python_version(), platform.platform(),
-               *load))
+    return "%s, %d cores, Python %s, %s; load average at the end %.2f %.2f %.2f" % (
+        platform.machine(),
+        os.cpu_count(),
+        platform.python_version(),
+        platform.platform(),
+        *load,
+    )
 
 
 def stage_sums(run):
@@ -191,51 +227,90 @@ def median_run(runs):
 
 
 def plan_tables(results, reps):
-    lines = ["| case | code | runs | total s (median) | min-max | hp loop s | re-check + figures s "
-             "| meshes | points | IPOPT iterations | objective | reason |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | code | runs | total s (median) | min-max | hp loop s | re-check + figures s "
+        "| meshes | points | IPOPT iterations | objective | reason |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for (case, label), runs in results.items():
         ok = [r for r in runs if "error" not in r]
         if not ok:
-            lines.append("| %s | %s | 0/%d | failed | | | | | | | | %s |" % (
-                case, label, len(runs), runs[0]["error"].splitlines()[-1][:60]))
+            lines.append(
+                "| %s | %s | 0/%d | failed | | | | | | | | %s |"
+                % (case, label, len(runs), runs[0]["error"].splitlines()[-1][:60])
+            )
             continue
         med = median_run(ok)
         tot = [r["total_s"] for r in ok]
-        lines.append("| %s | %s | %d | %.1f | %.1f-%.1f | %.1f | %.1f | %d | %d | %d | %.9f | %s |" % (
-            case, label, len(ok), statistics.median(tot), min(tot), max(tot),
-            statistics.median(r["hp_s"] for r in ok), statistics.median(r["report_s"] for r in ok),
-            len(med["meshes"]), med["meshes"][-1]["points"],
-            sum(h["ipopt_iterations"] or 0 for h in med["meshes"]), med["objective"],
-            med["reason"]))
-    lines += ["", "Split of the hp loop, seconds summed over the meshes (median over runs; "
-              "`ipopt` includes `evaluations`):", "",
-              "| case | code | " + " | ".join(STAGES) + " |",
-              "|---|---|" + "---|" * len(STAGES)]
+        lines.append(
+            "| %s | %s | %d | %.1f | %.1f-%.1f | %.1f | %.1f | %d | %d | %d | %.9f | %s |"
+            % (
+                case,
+                label,
+                len(ok),
+                statistics.median(tot),
+                min(tot),
+                max(tot),
+                statistics.median(r["hp_s"] for r in ok),
+                statistics.median(r["report_s"] for r in ok),
+                len(med["meshes"]),
+                med["meshes"][-1]["points"],
+                sum(h["ipopt_iterations"] or 0 for h in med["meshes"]),
+                med["objective"],
+                med["reason"],
+            )
+        )
+    lines += [
+        "",
+        "Split of the hp loop, seconds summed over the meshes (median over runs; `ipopt` includes `evaluations`):",
+        "",
+        "| case | code | " + " | ".join(STAGES) + " |",
+        "|---|---|" + "---|" * len(STAGES),
+    ]
     for (case, label), runs in results.items():
         ok = [r for r in runs if "error" not in r and r["meshes"][0]["timings"]]
         if not ok:
             continue
         sums = [stage_sums(r) for r in ok]
-        lines.append("| %s | %s | " % (case, label) + " | ".join(
-            "%.2f" % statistics.median(s[k] for s in sums) for k in STAGES) + " |")
+        lines.append(
+            "| %s | %s | " % (case, label)
+            + " | ".join("%.2f" % statistics.median(s[k] for s in sums) for k in STAGES)
+            + " |"
+        )
     lines += ["", "Per mesh, the median run of each case:", ""]
     for (case, label), runs in results.items():
         med = median_run(runs)
         if med is None:
             continue
-        lines += ["%s (%s): %s after %d meshes" % (case, label, med["reason"], len(med["meshes"])),
-                  "", "| mesh | K | points | NLP | IPOPT it | max error | objective | start | "
-                  + " | ".join(STAGES) + " |", "|---" * (8 + len(STAGES)) + "|"]
+        lines += [
+            "%s (%s): %s after %d meshes" % (case, label, med["reason"], len(med["meshes"])),
+            "",
+            "| mesh | K | points | NLP | IPOPT it | max error | objective | start | " + " | ".join(STAGES) + " |",
+            "|---" * (8 + len(STAGES)) + "|",
+        ]
         for h in med["meshes"]:
             t = h["timings"]
-            split = (" | ".join("%.2f" % t.get(k, 0.0) for k in STAGES) if t else
-                     "build+init %.2f, solve %.2f, error %.2f | " % (
-                         h["build_time"], h["solve_time"], h["error_time"])
-                     + " | ".join("" for _ in STAGES[1:]))
-            lines.append("| %d | %d | %d | %dx%d | %s | %.2e | %.9f | %s | %s |" % (
-                h["iteration"], h["intervals"], h["points"], h["nlp"][0] or 0, h["nlp"][1] or 0,
-                h["ipopt_iterations"], h["max_error"], h["objective"], h["warm"], split))
+            split = (
+                " | ".join("%.2f" % t.get(k, 0.0) for k in STAGES)
+                if t
+                else "build+init %.2f, solve %.2f, error %.2f | " % (h["build_time"], h["solve_time"], h["error_time"])
+                + " | ".join("" for _ in STAGES[1:])
+            )
+            lines.append(
+                "| %d | %d | %d | %dx%d | %s | %.2e | %.9f | %s | %s |"
+                % (
+                    h["iteration"],
+                    h["intervals"],
+                    h["points"],
+                    h["nlp"][0] or 0,
+                    h["nlp"][1] or 0,
+                    h["ipopt_iterations"],
+                    h["max_error"],
+                    h["objective"],
+                    h["warm"],
+                    split,
+                )
+            )
         lines.append("")
     return lines
 
@@ -254,19 +329,30 @@ def run_plan_study(args):
                 t0 = time.perf_counter()
                 r = spawn(["plan", case, str(checkout)] + ([update] if update else []), checkout)
                 results[(case, label)].append(r)
-                print("[%d/%d] %-10s %-6s %s" % (
-                    rep + 1, args.reps, case, label,
-                    r.get("error", "").splitlines()[-1][:80] if "error" in r else
-                    "%.1f s, %d meshes, J = %.9f" % (r["total_s"], len(r["meshes"]),
-                                                     r["objective"])),
-                    "(%.0f s wall)" % (time.perf_counter() - t0), flush=True)
-    lines = ["# UCAV offline planning (`bench/bench_ucav.py plan`)", "",
-             "Each run a fresh process: imports, hp loop, extraction, re-check and figures "
-             "(`pyomo-ucav plan` minus writing result.json); %d runs per case, interleaved. "
-             % args.reps + ("`before`: %s, %d run(s) per case. " % (args.before, args.before_reps)
-                            if args.before else "")
-             + "".join("`%s`: this code with %s replaced. " % (label, update)
-                       for label, _, update in checkouts if update), ""]
+                print(
+                    "[%d/%d] %-10s %-6s %s"
+                    % (
+                        rep + 1,
+                        args.reps,
+                        case,
+                        label,
+                        r.get("error", "").splitlines()[-1][:80]
+                        if "error" in r
+                        else "%.1f s, %d meshes, J = %.9f" % (r["total_s"], len(r["meshes"]), r["objective"]),
+                    ),
+                    "(%.0f s wall)" % (time.perf_counter() - t0),
+                    flush=True,
+                )
+    lines = [
+        "# UCAV offline planning (`bench/bench_ucav.py plan`)",
+        "",
+        "Each run a fresh process: imports, hp loop, extraction, re-check and figures "
+        "(`pyomo-ucav plan` minus writing result.json); %d runs per case, interleaved. "
+        % args.reps
+        + ("`before`: %s, %d run(s) per case. " % (args.before, args.before_reps) if args.before else "")
+        + "".join("`%s`: this code with %s replaced. " % (label, update) for label, _, update in checkouts if update),
+        "",
+    ]
     lines += plan_tables(results, args.reps)
     lines += ["", machine()]
     return lines, results
@@ -280,34 +366,64 @@ def run_scaling_study(args):
         r = spawn(["fixed", kind, str(size)])
         rows.append(r)
         partial.write_text(json.dumps(rows, indent=1, default=str))  # kept if the study is cut
-        print("%-9s %4d %s" % (kind, size, r.get("error", "").splitlines()[-1][:80]
-                               if "error" in r else "%s, %d it, %.1f s, %.0f MB" % (
-                                   r["status"], r["ipopt_iterations"] or 0,
-                                   r["solve_call"] + r["build"] + r["transform"], r["maxrss_mb"])),
-              flush=True)
+        print(
+            "%-9s %4d %s"
+            % (
+                kind,
+                size,
+                r.get("error", "").splitlines()[-1][:80]
+                if "error" in r
+                else "%s, %d it, %.1f s, %.0f MB"
+                % (
+                    r["status"],
+                    r["ipopt_iterations"] or 0,
+                    r["solve_call"] + r["build"] + r["transform"],
+                    r["maxrss_mb"],
+                ),
+            ),
+            flush=True,
+        )
     return scaling_table(rows, args.plot), rows
 
 
 def scaling_table(rows, plot=None):
     """The Markdown lines of the scaling study (and its figure when ``plot`` is a path)."""
-    lines = ["# How the cost grows (`bench/bench_ucav.py scaling`)", "",
-             "One fixed-mesh solve per row, each in a fresh process; formations at the "
-             "scenario's initial mesh (8 x 6 per phase), points per phase as K x 6 for case 1.", "",
-             "| study | size | points | NLP vars x cons | status | IPOPT it | build s | transform s "
-             "| NLP set-up s | IPOPT s | of which evaluations s | post s | error estimate s "
-             "| peak MB |", "|---" * 14 + "|"]
+    lines = [
+        "# How the cost grows (`bench/bench_ucav.py scaling`)",
+        "",
+        "One fixed-mesh solve per row, each in a fresh process; formations at the "
+        "scenario's initial mesh (8 x 6 per phase), points per phase as K x 6 for case 1.",
+        "",
+        "| study | size | points | NLP vars x cons | status | IPOPT it | build s | transform s "
+        "| NLP set-up s | IPOPT s | of which evaluations s | post s | error estimate s "
+        "| peak MB |",
+        "|---" * 14 + "|",
+    ]
     for r in rows:
         if "error" in r:
-            lines.append("| %s | %s | failed: %s |" % (r["args"][1], r["args"][2],
-                                                       r["error"].splitlines()[-1][:60]))
+            lines.append("| %s | %s | failed: %s |" % (r["args"][1], r["args"][2], r["error"].splitlines()[-1][:60]))
             continue
-        lines.append("| %s | %d | %d | %dx%d | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | "
-                     "%.2f | %.0f |" % (
-                         "aircraft" if r["kind"] == "formation" else "points/phase", r["size"],
-                         r["points"], r["nlp"][0] or 0, r["nlp"][1] or 0, r["status"],
-                         r["ipopt_iterations"], r["build"], r["transform"], r["nlp_setup"] or 0,
-                         r["ipopt"] or 0, r["evaluations"] or 0, r["post"] or 0, r["error_estimate"],
-                         r["maxrss_mb"]))
+        lines.append(
+            "| %s | %d | %d | %dx%d | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | "
+            "%.2f | %.0f |"
+            % (
+                "aircraft" if r["kind"] == "formation" else "points/phase",
+                r["size"],
+                r["points"],
+                r["nlp"][0] or 0,
+                r["nlp"][1] or 0,
+                r["status"],
+                r["ipopt_iterations"],
+                r["build"],
+                r["transform"],
+                r["nlp_setup"] or 0,
+                r["ipopt"] or 0,
+                r["evaluations"] or 0,
+                r["post"] or 0,
+                r["error_estimate"],
+                r["maxrss_mb"],
+            )
+        )
     lines += ["", machine()]
     if plot:
         plot_scaling(rows, plot)
@@ -317,27 +433,37 @@ def scaling_table(rows, plot=None):
 
 def plot_scaling(rows, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
-    for ax, kind, xlabel in ((axes[0], "formation", "aircraft in the formation"),
-                             (axes[1], "points", "collocation points per phase")):
+    for ax, kind, xlabel in (
+        (axes[0], "formation", "aircraft in the formation"),
+        (axes[1], "points", "collocation points per phase"),
+    ):
         rs = [r for r in rows if "error" not in r and r["kind"] == kind]
         x = [r["size"] for r in rs]
-        parts = [("model build + LGR transformation", lambda r: r["build"] + r["transform"]),
-                 ("NLP set-up (templates, or NL file + ASL)", lambda r: r["nlp_setup"] or 0),
-                 ("IPOPT (linear algebra)", lambda r: (r["ipopt"] or 0) - (r["evaluations"] or 0)),
-                 ("IPOPT's function/derivative calls", lambda r: r["evaluations"] or 0),
-                 ("post-processing + error estimate", lambda r: (r["post"] or 0) + r["error_estimate"])]
+        parts = [
+            ("model build + LGR transformation", lambda r: r["build"] + r["transform"]),
+            ("NLP set-up (templates, or NL file + ASL)", lambda r: r["nlp_setup"] or 0),
+            ("IPOPT (linear algebra)", lambda r: (r["ipopt"] or 0) - (r["evaluations"] or 0)),
+            ("IPOPT's function/derivative calls", lambda r: r["evaluations"] or 0),
+            ("post-processing + error estimate", lambda r: (r["post"] or 0) + r["error_estimate"]),
+        ]
         bottom = [0.0] * len(rs)
         for label, f in parts:
             vals = [f(r) for r in rs]
             ax.bar([str(v) for v in x], vals, bottom=bottom, label=label)
             bottom = [b + v for b, v in zip(bottom, vals)]
         for i, r in enumerate(rs):
-            ax.annotate("%s it\n%.0f MB" % (r["ipopt_iterations"], r["maxrss_mb"]),
-                        (i, bottom[i]), ha="center", va="bottom", fontsize=8)
+            ax.annotate(
+                "%s it\n%.0f MB" % (r["ipopt_iterations"], r["maxrss_mb"]),
+                (i, bottom[i]),
+                ha="center",
+                va="bottom",
+                fontsize=8,
+            )
         ax.set(xlabel=xlabel, ylabel="seconds (one fixed-mesh solve)")
         ax.set_ylim(0, max(bottom or [1]) * 1.25)
     axes[0].legend(fontsize=8, loc="upper left")
@@ -353,8 +479,11 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--child":
         what = argv[1]
-        out = (child_plan(argv[2], Path(argv[3]), json.loads(argv[4]) if len(argv) > 4 else None)
-               if what == "plan" else child_fixed(argv[2], int(argv[3])))
+        out = (
+            child_plan(argv[2], Path(argv[3]), json.loads(argv[4]) if len(argv) > 4 else None)
+            if what == "plan"
+            else child_fixed(argv[2], int(argv[3]))
+        )
         print(json.dumps(out))
         return 0
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -363,16 +492,27 @@ def main(argv=None):
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--before", default=None, help="another checkout to race (before/after)")
     p.add_argument("--before-reps", type=int, default=1)
-    p.add_argument("--variant", action="append", metavar="LABEL=JSON",
-                   help='plan: also run with [solver] fields replaced, e.g. warm=\'{"warm_options": {"mu_init": 1e-6}}\'')
+    p.add_argument(
+        "--variant",
+        action="append",
+        metavar="LABEL=JSON",
+        help='plan: also run with [solver] fields replaced, e.g. warm=\'{"warm_options": {"mu_init": 1e-6}}\'',
+    )
     p.add_argument("--out", default=None, help="Markdown file (default bench/results_ucav[_scaling].md)")
     p.add_argument("--plot", default=str(ROOT / "bench" / "scaling_ucav.png"))
-    p.add_argument("--formations", nargs="+", type=int, default=list(FORMATIONS),
-                   help="scaling: formation sizes (aircraft)")
-    p.add_argument("--points", nargs="+", type=int, default=list(POINTS_PER_PHASE),
-                   help="scaling: collocation points per phase (multiples of 6)")
-    p.add_argument("--from-json", default=None,
-                   help="scaling: only tabulate and plot the rows of a (partial) JSON file")
+    p.add_argument(
+        "--formations", nargs="+", type=int, default=list(FORMATIONS), help="scaling: formation sizes (aircraft)"
+    )
+    p.add_argument(
+        "--points",
+        nargs="+",
+        type=int,
+        default=list(POINTS_PER_PHASE),
+        help="scaling: collocation points per phase (multiples of 6)",
+    )
+    p.add_argument(
+        "--from-json", default=None, help="scaling: only tabulate and plot the rows of a (partial) JSON file"
+    )
     args = p.parse_args(argv)
     if args.study == "scaling" and args.from_json:
         raw = json.loads(Path(args.from_json).read_text())
@@ -381,8 +521,7 @@ def main(argv=None):
         lines, raw = run_plan_study(args) if args.study == "plan" else run_scaling_study(args)
     text = "\n".join(lines) + "\n"
     print(text)
-    out = Path(args.out or ROOT / "bench" / ("results_ucav.md" if args.study == "plan"
-                                              else "results_ucav_scaling.md"))
+    out = Path(args.out or ROOT / "bench" / ("results_ucav.md" if args.study == "plan" else "results_ucav_scaling.md"))
     out.write_text(text)
     raw = {"%s|%s" % k: v for k, v in raw.items()} if isinstance(raw, dict) else raw
     out.with_suffix(".json").write_text(json.dumps(raw, indent=1, default=str))

@@ -11,6 +11,7 @@ solve's. Printed and written as Markdown (``--out``).
 
     python bench/bench_window_ipopt.py [--cases case1 case2] [--reps 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -58,6 +59,7 @@ def record(case):
         if snap is not None:
             solves.append(("%s solve %d" % (case, len(solves) + 1), kept, snap, dict(options or {}), res))
         return res
+
     driver._solve = hooked
     path = ROOT / "models" / "scenarios" / CASES[case]
     try:
@@ -96,25 +98,42 @@ def main(argv=None):
             for name in args.variants:
                 res, wall = replay(kept, snap, {**options, **VARIANTS[name]})
                 rows.setdefault((label, name), []).append(
-                    (res.status, res.iterations, res.timings.get("ipopt", wall), res.objective))
+                    (res.status, res.iterations, res.timings.get("ipopt", wall), res.objective)
+                )
         print("repetition %d of %d done" % (rep + 1, args.reps), flush=True)
-    lines = ["# IPOPT settings on the online windows (`bench/bench_window_ipopt.py`)", "",
-             "Every mesh of every window of %s, re-solved from its recorded start with each variant "
-             "(interleaved, %d repetitions; time = median IPOPT seconds, summed over the NLPs)." % (
-                 ", ".join(args.cases), args.reps), "",
-             "| variant | NLPs solved | not optimal | IPOPT it (sum) | IPOPT s (sum of medians) | "
-             "largest objective change vs recorded |", "|---|---|---|---|---|---|"]
+    lines = [
+        "# IPOPT settings on the online windows (`bench/bench_window_ipopt.py`)",
+        "",
+        "Every mesh of every window of %s, re-solved from its recorded start with each variant "
+        "(interleaved, %d repetitions; time = median IPOPT seconds, summed over the NLPs)."
+        % (", ".join(args.cases), args.reps),
+        "",
+        "| variant | NLPs solved | not optimal | IPOPT it (sum) | IPOPT s (sum of medians) | "
+        "largest objective change vs recorded |",
+        "|---|---|---|---|---|---|",
+    ]
     for name in args.variants:
         runs = [(label, rows[label, name]) for label, *_ in solves]
         bad = sum(1 for _, r in runs if r[0][0] != "optimal")
         its = sum(r[0][1] or 0 for _, r in runs)
         secs = sum(statistics.median(x[2] for x in r) for _, r in runs)
         ref = {label: res.objective for label, *_, res in solves}
-        change = max((abs(r[0][3] - ref[label]) / max(abs(ref[label]), 1e-12) for label, r in runs
-                      if r[0][0] == "optimal" and ref[label] == ref[label]), default=float("nan"))
+        change = max(
+            (
+                abs(r[0][3] - ref[label]) / max(abs(ref[label]), 1e-12)
+                for label, r in runs
+                if r[0][0] == "optimal" and ref[label] == ref[label]
+            ),
+            default=float("nan"),
+        )
         lines.append("| %s | %d | %d | %d | %.2f | %.1e |" % (name, len(runs), bad, its, secs, change))
-    lines += ["", "Per NLP (iterations, status if not optimal):", "",
-              "| NLP | " + " | ".join(args.variants) + " |", "|---|" + "---|" * len(args.variants)]
+    lines += [
+        "",
+        "Per NLP (iterations, status if not optimal):",
+        "",
+        "| NLP | " + " | ".join(args.variants) + " |",
+        "|---|" + "---|" * len(args.variants),
+    ]
     for label, *_ in solves:
         cells = []
         for name in args.variants:

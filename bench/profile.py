@@ -18,6 +18,7 @@ medians. Stages:
 ``--problem`` is a module of ``models/benchmarks`` (its ``build``, ``initialize`` and
 ``REFERENCE``); the hp run starts from a 4 x 4 mesh with tolerance 1e-6.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,10 +32,19 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 BACKENDS = ("template", "asl")
-SOLVE_STAGES = ("import", "build", "transform", "initialize", "nlp_setup", "ipopt",
-                "evaluations", "post")
-HP_STAGES = ("templates", "build", "transform", "initialize", "nlp_setup", "ipopt",
-             "evaluations", "post", "error", "refine")
+SOLVE_STAGES = ("import", "build", "transform", "initialize", "nlp_setup", "ipopt", "evaluations", "post")
+HP_STAGES = (
+    "templates",
+    "build",
+    "transform",
+    "initialize",
+    "nlp_setup",
+    "ipopt",
+    "evaluations",
+    "post",
+    "error",
+    "refine",
+)
 
 
 def child(problem, mesh, backend):
@@ -46,6 +56,7 @@ def child(problem, mesh, backend):
     import pyomo.environ as pe
 
     import pyomo_ucav as pu
+
     mod = importlib.import_module("models.benchmarks." + problem)
     out = {"import": time.perf_counter() - t0}
     K, N = mesh
@@ -61,26 +72,42 @@ def child(problem, mesh, backend):
     res = pu.solve(m, options={"tol": 1e-8}, backend=backend)
     for k in ("nlp_setup", "ipopt", "evaluations", "post"):
         out[k] = res.timings.get(k, 0.0)
-    solve = {"stages": out, "status": res.status, "iterations": res.iterations,
-             "objective": res.objective, "nlp": [res.n_variables, res.n_constraints]}
+    solve = {
+        "stages": out,
+        "status": res.status,
+        "iterations": res.iterations,
+        "objective": res.objective,
+        "nlp": [res.n_variables, res.n_constraints],
+    }
 
     def build():
         return mod.build()
 
     t = time.perf_counter()
-    hp = pu.solve_hp(build, mesh={"t": pu.Mesh.uniform(4, 4)}, tol=1e-6, options={"tol": 1e-8},
-                     initialize=mod.initialize, verbose=False, nlp=backend)
+    hp = pu.solve_hp(
+        build,
+        mesh={"t": pu.Mesh.uniform(4, 4)},
+        tol=1e-6,
+        options={"tol": 1e-8},
+        initialize=mod.initialize,
+        verbose=False,
+        nlp=backend,
+    )
     wall = time.perf_counter() - t
     stages = {k: sum(h.timings.get(k, 0.0) for h in hp.history) for k in HP_STAGES}
-    hp_out = {"stages": stages, "wall": wall, "reason": hp.reason, "meshes": len(hp.history),
-              "objective": hp.objective,
-              "iterations": sum(h.ipopt_iterations or 0 for h in hp.history)}
+    hp_out = {
+        "stages": stages,
+        "wall": wall,
+        "reason": hp.reason,
+        "meshes": len(hp.history),
+        "objective": hp.objective,
+        "iterations": sum(h.ipopt_iterations or 0 for h in hp.history),
+    }
     print(json.dumps({"solve": solve, "hp": hp_out, "reference": mod.REFERENCE["objective"]}))
 
 
 def spawn(problem, mesh, backend):
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", problem,
-           "%dx%d" % mesh, backend]
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", problem, "%dx%d" % mesh, backend]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=str(ROOT))
     if proc.returncode != 0:
         return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "failed"}
@@ -118,36 +145,72 @@ def main(argv=None):
                 print("[%d/%d] %s: %s" % (rep + 1, args.reps, b, r["error"]), flush=True)
                 continue
             runs[b].append(r)
-            print("[%d/%d] %-8s solve %.3f s (%s), hp %.3f s (%d meshes, %s)" % (
-                rep + 1, args.reps, b, sum(r["solve"]["stages"].values()), r["solve"]["status"],
-                r["hp"]["wall"], r["hp"]["meshes"], r["hp"]["reason"]), flush=True)
-    lines = ["# Where the time goes (`bench/profile.py`)", "",
-             "Problem `%s`: one solve on a uniform %d x %d mesh, and one hp run from 4 x 4 to "
-             "1e-6; each in a fresh process, %d runs per backend, interleaved; medians (s). "
-             "`template`: the NLP from compiled templates; `asl`: an NL file through ASL."
-             % (args.problem, mesh[0], mesh[1], args.reps), "",
-             "## One solve", "",
-             "| backend | runs | IPOPT it | objective | total | " + " | ".join(SOLVE_STAGES) + " |",
-             "|---|---|---|---|---|" + "---|" * len(SOLVE_STAGES)]
+            print(
+                "[%d/%d] %-8s solve %.3f s (%s), hp %.3f s (%d meshes, %s)"
+                % (
+                    rep + 1,
+                    args.reps,
+                    b,
+                    sum(r["solve"]["stages"].values()),
+                    r["solve"]["status"],
+                    r["hp"]["wall"],
+                    r["hp"]["meshes"],
+                    r["hp"]["reason"],
+                ),
+                flush=True,
+            )
+    lines = [
+        "# Where the time goes (`bench/profile.py`)",
+        "",
+        "Problem `%s`: one solve on a uniform %d x %d mesh, and one hp run from 4 x 4 to "
+        "1e-6; each in a fresh process, %d runs per backend, interleaved; medians (s). "
+        "`template`: the NLP from compiled templates; `asl`: an NL file through ASL."
+        % (args.problem, mesh[0], mesh[1], args.reps),
+        "",
+        "## One solve",
+        "",
+        "| backend | runs | IPOPT it | objective | total | " + " | ".join(SOLVE_STAGES) + " |",
+        "|---|---|---|---|---|" + "---|" * len(SOLVE_STAGES),
+    ]
     for b, rows in runs.items():
         if not rows:
             continue
         total = statistics.median(sum(r["solve"]["stages"].values()) for r in rows)
-        lines.append("| %s | %d | %d | %.9g | %.3f | %s |" % (
-            b, len(rows), rows[0]["solve"]["iterations"], rows[0]["solve"]["objective"], total,
-            " | ".join("%.3f" % _median(rows, "solve", "stages", k) for k in SOLVE_STAGES)))
-    lines += ["", "## One hp run (stages summed over its meshes)", "",
-              "| backend | runs | meshes | IPOPT it | objective | rel. error | wall | "
-              + " | ".join(HP_STAGES) + " |",
-              "|---|---|---|---|---|---|---|" + "---|" * len(HP_STAGES)]
+        lines.append(
+            "| %s | %d | %d | %.9g | %.3f | %s |"
+            % (
+                b,
+                len(rows),
+                rows[0]["solve"]["iterations"],
+                rows[0]["solve"]["objective"],
+                total,
+                " | ".join("%.3f" % _median(rows, "solve", "stages", k) for k in SOLVE_STAGES),
+            )
+        )
+    lines += [
+        "",
+        "## One hp run (stages summed over its meshes)",
+        "",
+        "| backend | runs | meshes | IPOPT it | objective | rel. error | wall | " + " | ".join(HP_STAGES) + " |",
+        "|---|---|---|---|---|---|---|" + "---|" * len(HP_STAGES),
+    ]
     for b, rows in runs.items():
         if not rows:
             continue
         obj, ref = rows[0]["hp"]["objective"], rows[0]["reference"]
-        lines.append("| %s | %d | %d | %d | %.9g | %.2e | %.3f | %s |" % (
-            b, len(rows), rows[0]["hp"]["meshes"], rows[0]["hp"]["iterations"], obj,
-            abs(obj - ref) / abs(ref), _median(rows, "hp", "wall"),
-            " | ".join("%.3f" % _median(rows, "hp", "stages", k) for k in HP_STAGES)))
+        lines.append(
+            "| %s | %d | %d | %d | %.9g | %.2e | %.3f | %s |"
+            % (
+                b,
+                len(rows),
+                rows[0]["hp"]["meshes"],
+                rows[0]["hp"]["iterations"],
+                obj,
+                abs(obj - ref) / abs(ref),
+                _median(rows, "hp", "wall"),
+                " | ".join("%.3f" % _median(rows, "hp", "stages", k) for k in HP_STAGES),
+            )
+        )
     sys.path.insert(0, str(HERE))
     from report import finish
 

@@ -52,6 +52,7 @@ the published optimum is what compares them; written to ``bench/results_race_hp.
 All tools solve to IPOPT tol 1e-8 (SLSQP: its own 1e-8); the objectives are compared
 with the published optima of ``bench/bench_peers.py``'s ``REFERENCE``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -76,14 +77,12 @@ PEERS312_PY = PEERS312 / "bin" / "python"
 MPOPT_PINS = ("mpopt==1.0.2", "casadi==3.8.2", "pyomo==6.11.0")
 
 #: (problem, K intervals, N points); K None: the graded hyper-sensitive mesh (bench_peers)
-PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6),
-            ("hypersensitive", None, 8)]
+PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6), ("hypersensitive", None, 8)]
 TOOLS = ("ours", "pyomo.dae", "yapss", "mpopt", "pycollo", "rockit", "dymos+ipopt", "dymos+slsqp")
 #: the tools with mesh refinement, raced by ``--hp``
 HP_TOOLS = ("ours", "pycollo", "mpopt")
 #: bench_peers' names of the tools it runs
-PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt",
-             "dymos+slsqp": "dymos+slsqp"}
+PEER_NAME = {"ours": "pyomo_ucav.lgr", "yapss": "yapss", "dymos+ipopt": "dymos+ipopt", "dymos+slsqp": "dymos+slsqp"}
 
 
 # ---------------------------------------------------------------- in the child process
@@ -102,8 +101,7 @@ def run_dae(problem, K, N):
         m = mod.build(time_points=list(fractions))
     else:
         m = mod.build()
-    pe.TransformationFactory("dae.collocation").apply_to(m, wrt=m.t, nfe=K, ncp=N,
-                                                         scheme="LAGRANGE-RADAU")
+    pe.TransformationFactory("dae.collocation").apply_to(m, wrt=m.t, nfe=K, ncp=N, scheme="LAGRANGE-RADAU")
     mod.initialize(m)
     build = time.perf_counter() - t0
     solver = pe.SolverFactory("cyipopt")
@@ -114,6 +112,7 @@ def run_dae(problem, K, N):
     def it(*args):
         count[0] = int(args[2])
         return True
+
     solver.config.intermediate_callback = it
     res = solver.solve(m, tee=False)
     total = time.perf_counter() - t0
@@ -121,9 +120,17 @@ def run_dae(problem, K, N):
     obj = next(m.component_data_objects(pe.Objective, active=True))
     n_vars = sum(1 for v in m.component_data_objects(pe.Var) if not v.fixed)
     n_cons = sum(1 for _ in m.component_data_objects(pe.Constraint, active=True))
-    return dict(ok=ok, status="optimal" if ok else str(res.solver.termination_condition),
-                objective=float(pe.value(obj)), iterations=count[0], n_vars=n_vars, n_cons=n_cons,
-                build=build, solve=total - build, total=total)
+    return dict(
+        ok=ok,
+        status="optimal" if ok else str(res.solver.termination_condition),
+        objective=float(pe.value(obj)),
+        iterations=count[0],
+        n_vars=n_vars,
+        n_cons=n_cons,
+        build=build,
+        solve=total - build,
+        total=total,
+    )
 
 
 def run_hp(problem, tool, tol=1e-6):
@@ -137,13 +144,27 @@ def run_hp(problem, tool, tol=1e-6):
         import pyomo_ucav as pu
 
         mod = importlib.import_module("models.benchmarks." + problem)
-        hp = pu.solve_hp(mod.build, mesh=pu.Mesh.uniform(4, 4), initialize=mod.initialize,
-                         config=pu.HPConfig(tol=tol, strategy="ph", max_iterations=20), verbose=False)
+        hp = pu.solve_hp(
+            mod.build,
+            mesh=pu.Mesh.uniform(4, 4),
+            initialize=mod.initialize,
+            config=pu.HPConfig(tol=tol, strategy="ph", max_iterations=20),
+            verbose=False,
+        )
         last = hp.history[-1]
-        return dict(ok=bool(hp.converged), status=hp.reason, objective=hp.objective,
-                    iterations=sum(h.ipopt_iterations or 0 for h in hp.history), meshes=len(hp.history),
-                    n_vars=last.n_variables, n_cons=last.n_constraints, points=last.n_collocation,
-                    build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+        return dict(
+            ok=bool(hp.converged),
+            status=hp.reason,
+            objective=hp.objective,
+            iterations=sum(h.ipopt_iterations or 0 for h in hp.history),
+            meshes=len(hp.history),
+            n_vars=last.n_variables,
+            n_cons=last.n_constraints,
+            points=last.n_collocation,
+            build=0.0,
+            solve=time.perf_counter() - t0,
+            total=time.perf_counter() - t0,
+        )
     if tool == "pycollo":
         import pycollo_problems
 
@@ -159,10 +180,19 @@ def run_hp(problem, tool, tol=1e-6):
         sol = ocp.solution
         solver = sol.backend.nlp_solver  # the last mesh's NLP: its IPOPT's statistics
         stats = solver.stats()
-        return dict(ok=bool(stats.get("success")), status=str(stats.get("return_status")),
-                    objective=sign * float(sol.objective), iterations=None, meshes=None,
-                    n_vars=int(solver.nnz_in("x0")), n_cons=int(solver.nnz_in("lbg")), points=None,
-                    build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+        return dict(
+            ok=bool(stats.get("success")),
+            status=str(stats.get("return_status")),
+            objective=sign * float(sol.objective),
+            iterations=None,
+            meshes=None,
+            n_vars=int(solver.nnz_in("x0")),
+            n_cons=int(solver.nnz_in("lbg")),
+            points=None,
+            build=0.0,
+            solve=time.perf_counter() - t0,
+            total=time.perf_counter() - t0,
+        )
     if tool == "mpopt":
         import mpopt_problems
         from mpopt import mp
@@ -171,13 +201,23 @@ def run_hp(problem, tool, tol=1e-6):
         ocp.validate()
         opt = mp.mpopt_h_adaptive(ocp, 4, [4] * 4)
         opt.tol_residual = [tol] * ocp.n_phases
-        sol = opt.solve(max_iter=20, nlp_solver_options={"ipopt.tol": 1e-8, "ipopt.print_level": 0,
-                                                         "print_time": False})
+        sol = opt.solve(
+            max_iter=20, nlp_solver_options={"ipopt.tol": 1e-8, "ipopt.print_level": 0, "print_time": False}
+        )
         stats = opt.nlp_solver.stats()
-        return dict(ok=bool(stats.get("success")), status=str(stats.get("return_status")),
-                    objective=sign * float(sol["f"]), iterations=None, meshes=None,
-                    n_vars=int(opt.nlp_solver.nnz_in("x0")), n_cons=int(opt.nlp_solver.nnz_in("lbg")),
-                    points=None, build=0.0, solve=time.perf_counter() - t0, total=time.perf_counter() - t0)
+        return dict(
+            ok=bool(stats.get("success")),
+            status=str(stats.get("return_status")),
+            objective=sign * float(sol["f"]),
+            iterations=None,
+            meshes=None,
+            n_vars=int(opt.nlp_solver.nnz_in("x0")),
+            n_cons=int(opt.nlp_solver.nnz_in("lbg")),
+            points=None,
+            build=0.0,
+            solve=time.perf_counter() - t0,
+            total=time.perf_counter() - t0,
+        )
     raise ValueError("no hp refinement for %r" % tool)
 
 
@@ -199,17 +239,21 @@ def child(problem, tool, K, N):
             return run_dae(problem, K, N)
         if tool == "mpopt":
             import mpopt_problems
+
             k, n, fractions = bp._mesh_args(problem, K, N)
             return mpopt_problems.solve(problem, k, n, bp.TOL, fractions=fractions)
         if tool == "pycollo":
             import pycollo_problems
+
             k, n, fractions = bp._mesh_args(problem, K, N)
             return pycollo_problems.solve(problem, k, n, bp.TOL, fractions=fractions)
         if tool == "rockit":
             import rockit_problems
+
             k, n, fractions = bp._mesh_args(problem, K, N)  # no graded mesh: K equal intervals
             return rockit_problems.solve(problem, k, n, bp.TOL)
         return bp.run_tool(problem, PEER_NAME[tool], K, N)
+
     first = once()
     t_first = time.time()
     warm = once()
@@ -224,17 +268,21 @@ def spawn(problem, tool, K, N, timeout):
         start = time.time()
         try:
             python = PEERS312_PY if tool == "mpopt" else PEERS_PY
-            cp = subprocess.run([str(python), str(Path(__file__).resolve()), "--child", problem, tool,
-                                 str(K), str(N)], capture_output=True, text=True, timeout=timeout,
-                                env=env, cwd=work)
+            cp = subprocess.run(
+                [str(python), str(Path(__file__).resolve()), "--child", problem, tool, str(K), str(N)],
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+                env=env,
+                cwd=work,
+            )
         except subprocess.TimeoutExpired:
             return {"ok": False, "status": "timeout (%d s)" % timeout}
     for line in cp.stdout.splitlines():
         if line.startswith("@@RACE "):
-            doc = json.loads(line[len("@@RACE "):])
+            doc = json.loads(line[len("@@RACE ") :])
             first, warm = doc["first"], doc["warm"]
-            return {**first, "script": doc["first_done"] - start, "warm": warm["total"],
-                    "warm_ok": warm["ok"]}
+            return {**first, "script": doc["first_done"] - start, "warm": warm["total"], "warm_ok": warm["ok"]}
     tail = (cp.stderr or cp.stdout).strip().splitlines()[-1:] or ["no output"]
     return {"ok": False, "status": "error: " + tail[0][:160]}
 
@@ -243,12 +291,21 @@ def available(tool):
     """None if the peers' environment has ``tool``, else how to get it."""
     if tool == "mpopt":
         if not PEERS312_PY.exists():
-            return ("needs Python 3.12, none found: install one (e.g. pyenv install 3.12), then "
-                    "python3.12 -m venv %s && %s/bin/pip install %s" % (PEERS312, PEERS312, " ".join(MPOPT_PINS)))
+            return (
+                "needs Python 3.12, none found: install one (e.g. pyenv install 3.12), then "
+                "python3.12 -m venv %s && %s/bin/pip install %s" % (PEERS312, PEERS312, " ".join(MPOPT_PINS))
+            )
         cp = subprocess.run([str(PEERS312_PY), "-c", "import mpopt"], capture_output=True, text=True)
         return None if cp.returncode == 0 else "mpopt does not import in %s" % PEERS312
-    mod = {"yapss": "yapss", "dymos+ipopt": "dymos", "dymos+slsqp": "dymos", "ours": "pyomo_ucav",
-           "pyomo.dae": "pyomo", "rockit": "rockit", "pycollo": "pycollo"}[tool]
+    mod = {
+        "yapss": "yapss",
+        "dymos+ipopt": "dymos",
+        "dymos+slsqp": "dymos",
+        "ours": "pyomo_ucav",
+        "pyomo.dae": "pyomo",
+        "rockit": "rockit",
+        "pycollo": "pycollo",
+    }[tool]
     cp = subprocess.run([str(PEERS_PY), "-c", "import %s" % mod], capture_output=True, text=True)
     return None if cp.returncode == 0 else "not in bench/peers/.venv (bash bench/peers/setup.sh)"
 
@@ -262,9 +319,17 @@ def setup_mpopt():
         return
     candidates = [str(q) for q in sorted(Path.home().glob(".pyenv/versions/3.12*/bin/python3.12"))]
     candidates += [shutil.which("python3.12")] if shutil.which("python3.12") else []
-    py = next((c for c in candidates if subprocess.run(  # a pyenv shim may refuse to run
-        [c, "-c", "import sys; sys.exit(sys.version_info[:2] != (3, 12))"], capture_output=True).returncode == 0),
-        None)
+    py = next(
+        (
+            c
+            for c in candidates
+            if subprocess.run(  # a pyenv shim may refuse to run
+                [c, "-c", "import sys; sys.exit(sys.version_info[:2] != (3, 12))"], capture_output=True
+            ).returncode
+            == 0
+        ),
+        None,
+    )
     if py is None:
         return
     print("[peers] creating %s with %s for mpopt" % (PEERS312, py), flush=True)
@@ -282,12 +347,37 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
 
     with open(out_csv, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["round", "problem", "tool", "ok", "status", "objective", "iterations", "n_vars",
-                    "n_cons", "script_s", "warm_s"])
+        w.writerow(
+            [
+                "round",
+                "problem",
+                "tool",
+                "ok",
+                "status",
+                "objective",
+                "iterations",
+                "n_vars",
+                "n_cons",
+                "script_s",
+                "warm_s",
+            ]
+        )
         for r in rows:
-            w.writerow([r["round"], r["problem"], r["tool"], r["ok"], r.get("status"), r.get("objective"),
-                        r.get("iterations"), r.get("n_vars"), r.get("n_cons"), r.get("script"),
-                        r.get("warm")])
+            w.writerow(
+                [
+                    r["round"],
+                    r["problem"],
+                    r["tool"],
+                    r["ok"],
+                    r.get("status"),
+                    r.get("objective"),
+                    r.get("iterations"),
+                    r.get("n_vars"),
+                    r.get("n_cons"),
+                    r.get("script"),
+                    r.get("warm"),
+                ]
+            )
     summary = {}
     for problem, _, _ in problems:
         for tool in tools:
@@ -297,50 +387,93 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
             good = [r for r in runs if r["ok"]]
             last = (good or runs)[-1]
             summary[problem, tool] = {
-                "ok": len(good), "runs": len(runs), "status": last.get("status"),
-                "objective": last.get("objective"), "iterations": last.get("iterations"),
+                "ok": len(good),
+                "runs": len(runs),
+                "status": last.get("status"),
+                "objective": last.get("objective"),
+                "iterations": last.get("iterations"),
                 "size": "%sx%s" % (last.get("n_vars"), last.get("n_cons")),
                 "script": _median([r.get("script") for r in good]),
-                "script_range": (min((r["script"] for r in good), default=math.nan),
-                                 max((r["script"] for r in good), default=math.nan)),
-                "warm": _median([r.get("warm") for r in good if r.get("warm_ok")])}
-    lines = ["# The race (`bench/race.py`)", "",
-             "Every run a fresh process in the peers' environment (`bench/peers/.venv`), "
-             "interleaved tool by tool, %d rounds; medians over the runs that reached an optimal "
-             "status. **script**: spawning the interpreter to the answer (start-up, imports, build, "
-             "solve); **warm**: a second build + solve in that process. Ratio: the tool's time over "
-             "ours (above 1: ours is faster). Error: relative to the published optimum "
-             "(`bench/bench_peers.py` `REFERENCE`). A pair that failed or took over %.0f s in its "
-             "first round ran once (runs column)." % (rounds, slow), "",
-             "| problem | tool | runs | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
-             "| script / ours | warm / ours |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                "script_range": (
+                    min((r["script"] for r in good), default=math.nan),
+                    max((r["script"] for r in good), default=math.nan),
+                ),
+                "warm": _median([r.get("warm") for r in good if r.get("warm_ok")]),
+            }
+    lines = [
+        "# The race (`bench/race.py`)",
+        "",
+        "Every run a fresh process in the peers' environment (`bench/peers/.venv`), "
+        "interleaved tool by tool, %d rounds; medians over the runs that reached an optimal "
+        "status. **script**: spawning the interpreter to the answer (start-up, imports, build, "
+        "solve); **warm**: a second build + solve in that process. Ratio: the tool's time over "
+        "ours (above 1: ours is faster). Error: relative to the published optimum "
+        "(`bench/bench_peers.py` `REFERENCE`). A pair that failed or took over %.0f s in its "
+        "first round ran once (runs column)." % (rounds, slow),
+        "",
+        "| problem | tool | runs | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
+        "| script / ours | warm / ours |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for problem, K, N in problems:
-        mesh = ("hp 4x4 -> 1e-6" if K == -1 else "%dx%d" % (K, N) if K
-                else "graded %dx%d" % (len(bp.hypersensitive_fractions()) - 1, N))
+        mesh = (
+            "hp 4x4 -> 1e-6"
+            if K == -1
+            else "%dx%d" % (K, N)
+            if K
+            else "graded %dx%d" % (len(bp.hypersensitive_fractions()) - 1, N)
+        )
         ours = summary.get((problem, "ours"))
         for tool in tools:
             s = summary.get((problem, tool))
             if s is None:
                 continue
             if not s["ok"]:
-                lines.append("| %s %s | %s | %d | failed: %s | | | | | | | |" % (
-                    problem, mesh, tool, s["runs"], str(s["status"])[:70]))
+                lines.append(
+                    "| %s %s | %s | %d | failed: %s | | | | | | | |"
+                    % (problem, mesh, tool, s["runs"], str(s["status"])[:70])
+                )
                 continue
             ref = bp.REFERENCE[problem][0]
             err = abs(s["objective"] - ref) / abs(ref)
             rs = s["script"] / ours["script"] if ours and ours["ok"] else math.nan
             rw = s["warm"] / ours["warm"] if ours and ours["ok"] else math.nan
-            lines.append("| %s %s | %s | %d | %.10g | %.1e | %s | %s | %.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |" % (
-                problem, mesh, tool, s["runs"], s["objective"], err, s["size"], s["iterations"], s["script"],
-                *s["script_range"], s["warm"], rs, rw))
+            lines.append(
+                "| %s %s | %s | %d | %.10g | %.1e | %s | %s | %.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |"
+                % (
+                    problem,
+                    mesh,
+                    tool,
+                    s["runs"],
+                    s["objective"],
+                    err,
+                    s["size"],
+                    s["iterations"],
+                    s["script"],
+                    *s["script_range"],
+                    s["warm"],
+                    rs,
+                    rw,
+                )
+            )
     host, vers = bp.machine()
-    lines += ["", "Machine: %s; load average at the end %.2f. Packages: %s; %s." % (
-        host, os.getloadavg()[0], vers, _more_versions()), ""]
+    lines += [
+        "",
+        "Machine: %s; load average at the end %.2f. Packages: %s; %s."
+        % (host, os.getloadavg()[0], vers, _more_versions()),
+        "",
+    ]
     Path(out_md).write_text("\n".join(lines) + "\n")
     hp = any(K == -1 for _, K, _ in problems)
-    _plot(summary, problems, tools, out_png,
-          "hp refinement from 4 x 4 to mesh tolerance 1e-6, each tool's own rule" if hp
-          else "pyomo_ucav against its peers, same K x N points, IPOPT tol 1e-8")
+    _plot(
+        summary,
+        problems,
+        tools,
+        out_png,
+        "hp refinement from 4 x 4 to mesh tolerance 1e-6, each tool's own rule"
+        if hp
+        else "pyomo_ucav against its peers, same K x N points, IPOPT tol 1e-8",
+    )
     return lines
 
 
@@ -355,9 +488,17 @@ def _more_versions():
         except md.PackageNotFoundError:
             out.append("%s (not installed)" % name)
     if PEERS312_PY.exists():
-        cp = subprocess.run([str(PEERS312_PY), "-c", "import importlib.metadata as m, sys; print('mpopt %s, "
-                             "casadi %s (Python %d.%d)' % (m.version('mpopt'), m.version('casadi'), "
-                             "*sys.version_info[:2]))"], capture_output=True, text=True)
+        cp = subprocess.run(
+            [
+                str(PEERS312_PY),
+                "-c",
+                "import importlib.metadata as m, sys; print('mpopt %s, "
+                "casadi %s (Python %d.%d)' % (m.version('mpopt'), m.version('casadi'), "
+                "*sys.version_info[:2]))",
+            ],
+            capture_output=True,
+            text=True,
+        )
         out.append(cp.stdout.strip() or "mpopt (not importable)")
     return ", ".join(out)
 
@@ -372,11 +513,15 @@ def _plot(summary, problems, tools, path, title):
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
     width = 0.8 / max(len(tools), 1)
     x = np.arange(len(problems))
-    for ax, key, title in ((axes[0], "script", "as a script (start-up to answer)"),
-                           (axes[1], "warm", "warm (second build + solve in the process)")):
+    for ax, key, title in (
+        (axes[0], "script", "as a script (start-up to answer)"),
+        (axes[1], "warm", "warm (second build + solve in the process)"),
+    ):
         for j, tool in enumerate(tools):
-            vals = [summary.get((p, tool), {}).get(key, math.nan) if summary.get((p, tool), {}).get("ok")
-                    else math.nan for p, _, _ in problems]
+            vals = [
+                summary.get((p, tool), {}).get(key, math.nan) if summary.get((p, tool), {}).get("ok") else math.nan
+                for p, _, _ in problems
+            ]
             ax.bar(x + (j - (len(tools) - 1) / 2) * width, vals, width, label=tool)
         ax.set_xticks(x, [p for p, _, _ in problems], rotation=15)
         ax.set_yscale("log")
@@ -396,15 +541,22 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", help="problems")
     ap.add_argument("--tools", nargs="*", default=list(TOOLS), choices=list(TOOLS))
     ap.add_argument("--timeout", type=float, default=300.0, help="per run, s")
-    ap.add_argument("--slow", type=float, default=30.0,
-                    help="a pair whose first run fails or takes longer than this (s) is not run again")
+    ap.add_argument(
+        "--slow",
+        type=float,
+        default=30.0,
+        help="a pair whose first run fails or takes longer than this (s) is not run again",
+    )
     ap.add_argument("--no-setup", action="store_true", help="do not run bench/peers/setup.sh first")
     ap.add_argument("--out", default=str(HERE / "results_race.md"))
     ap.add_argument("--csv", default=str(HERE / "results_race.csv"))
     ap.add_argument("--plot", default=str(HERE / "race.png"))
-    ap.add_argument("--hp", action="store_true",
-                    help="the hp race: from 4 x 4 to mesh tolerance 1e-6, ours against the peers "
-                         "that refine (pycollo, mpopt); bench/results_race_hp.md")
+    ap.add_argument(
+        "--hp",
+        action="store_true",
+        help="the hp race: from 4 x 4 to mesh tolerance 1e-6, ours against the peers "
+        "that refine (pycollo, mpopt); bench/results_race_hp.md",
+    )
     ap.add_argument("--child", nargs=4, metavar=("PROBLEM", "TOOL", "K", "N"))
     args = ap.parse_args(argv)
     if args.child:
@@ -415,9 +567,15 @@ def main(argv=None):
         subprocess.run(["bash", str(PEERS / "setup.sh")], check=True)
         setup_mpopt()
     if Path(sys.prefix).resolve() != (PEERS / ".venv").resolve():  # run in the peers' environment
-        os.execv(str(PEERS_PY), [str(PEERS_PY), str(Path(__file__).resolve()), "--no-setup",
-                                 *[a for a in (argv if argv is not None else sys.argv[1:])
-                                   if a != "--no-setup"]])
+        os.execv(
+            str(PEERS_PY),
+            [
+                str(PEERS_PY),
+                str(Path(__file__).resolve()),
+                "--no-setup",
+                *[a for a in (argv if argv is not None else sys.argv[1:]) if a != "--no-setup"],
+            ],
+        )
     sys.path[:0] = [str(ROOT), str(HERE), str(PEERS)]
     problems = [p for p in PROBLEMS if not args.only or p[0] in args.only]
     if args.hp:
@@ -448,10 +606,20 @@ def main(argv=None):
                     once.add((problem, tool))
                 r.update(round=rnd + 1, problem=problem, tool=tool)
                 rows.append(r)
-                print("[%d/%d] %-16s %-12s %s" % (
-                    n, total, problem, tool, "%s, script %.2f s, warm %.3f s, J = %.8g, %s it" % (
-                        r["status"], r["script"], r["warm"], r["objective"], r["iterations"])
-                    if "script" in r else r["status"]), flush=True)
+                print(
+                    "[%d/%d] %-16s %-12s %s"
+                    % (
+                        n,
+                        total,
+                        problem,
+                        tool,
+                        "%s, script %.2f s, warm %.3f s, J = %.8g, %s it"
+                        % (r["status"], r["script"], r["warm"], r["objective"], r["iterations"])
+                        if "script" in r
+                        else r["status"],
+                    ),
+                    flush=True,
+                )
     lines = report(rows, problems, tools, args.rounds, args.out, args.csv, args.plot, args.slow)
     print("\n".join(lines))
     print("written: %s, %s, %s" % (args.out, args.csv, args.plot))

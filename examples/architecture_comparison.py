@@ -18,6 +18,7 @@ against the window plans before it). For each: windows used, window wall times
 worst separation and standoff margin (`online.executed_checks`, on the spliced
 flown trajectory).
 """
+
 import argparse
 import json
 import platform
@@ -30,8 +31,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from models.ucav import load_scenario, plan_spec, recheck  # noqa: E402
-from models.ucav.sequential import (check_separation, plan_sequential,  # noqa: E402
-                                    plot_separation_over_time)
+from models.ucav.sequential import (
+    check_separation,
+    plan_sequential,  # noqa: E402
+    plot_separation_over_time,
+)
 from models.ucav.solution import extract  # noqa: E402
 from pyomo_ucav.plan import run_plan  # noqa: E402
 
@@ -47,10 +51,17 @@ def joint(scn):
     sol = extract(hp.model, scn)
     worst = recheck(sol, scn).worst()
     obj = sol["objective"]
-    return {"architecture": "joint", "ok": True, "J": obj["J"], "meshes": len(hp.history),
-            "terms": {**obj["terms"], "smoothing": obj["smoothing"]},
-            "min_separation_km": worst["min_separation_km"], "wall_s": wall,
-            "agents": {"all": wall}, "reason": hp.reason}
+    return {
+        "architecture": "joint",
+        "ok": True,
+        "J": obj["J"],
+        "meshes": len(hp.history),
+        "terms": {**obj["terms"], "smoothing": obj["smoothing"]},
+        "min_separation_km": worst["min_separation_km"],
+        "wall_s": wall,
+        "agents": {"all": wall},
+        "reason": hp.reason,
+    }
 
 
 def sequential(scn, out):
@@ -61,11 +72,18 @@ def sequential(scn, out):
         return {"architecture": "sequential", "ok": False, "reason": plan.agents[-1].hp.reason}
     pairs, _ = check_separation(plan, scn.formation.safe_distance_km)
     fig = plot_separation_over_time(plan, scn.formation.safe_distance_km, out / "separation.png")
-    return {"architecture": "sequential", "ok": True, "J": plan.objective(scn.weights),
-            "meshes": sum(len(a.hp.history) for a in plan.agents), "terms": plan.terms(),
-            "min_separation_km": min(min(p["planned_min_km"], p["flown_min_km"]) for p in pairs.values()),
-            "wall_s": wall, "agents": {a.name: a.wall_s for a in plan.agents},
-            "reason": ", ".join(a.hp.reason for a in plan.agents), "figure": str(fig)}
+    return {
+        "architecture": "sequential",
+        "ok": True,
+        "J": plan.objective(scn.weights),
+        "meshes": sum(len(a.hp.history) for a in plan.agents),
+        "terms": plan.terms(),
+        "min_separation_km": min(min(p["planned_min_km"], p["flown_min_km"]) for p in pairs.values()),
+        "wall_s": wall,
+        "agents": {a.name: a.wall_s for a in plan.agents},
+        "reason": ", ".join(a.hp.reason for a in plan.agents),
+        "figure": str(fig),
+    }
 
 
 def online(case, architecture, out):
@@ -73,8 +91,13 @@ def online(case, architecture, out):
 
     scenario = ROOT / "models" / "scenarios" / f"{case}.toml"
     t0 = time.perf_counter()
-    res = run_online(scenario, out_dir=out / case / architecture, offline=ensure_offline(scenario, verbose=False),
-                     verbose=False, overrides={"window": {"architecture": architecture}})
+    res = run_online(
+        scenario,
+        out_dir=out / case / architecture,
+        offline=ensure_offline(scenario, verbose=False),
+        verbose=False,
+        overrides={"window": {"architecture": architecture}},
+    )
     wall = time.perf_counter() - t0
     recs, windows = res.horizon.records, res.planner.windows
     agents = {}
@@ -82,13 +105,22 @@ def online(case, architecture, out):
         for name, a in (w.get("agents") or {"all": w}).items():
             agents[name] = agents.get(name, 0.0) + (a.get("hp_s") or 0.0)
     c, mission = res.checks, res.checks["objective"]["mission"]
-    return {"architecture": architecture, "ok": True, "case": case, "J_paper": mission["J_paper"],
-            "J": mission["J"], "terms": mission["terms"], "windows": len(recs),
-            "used": sum(r.accepted for r in recs), "window_wall_s": [r.wall_time for r in recs],
-            "min_separation_km": c["min_separation_km"],
-            "standoff_margin_km": min(c["standoff_margin_km"].values(), default=float("nan")),
-            "agents": agents, "wall_s": wall,
-            "refused": [r.reason for r in recs if not r.accepted]}
+    return {
+        "architecture": architecture,
+        "ok": True,
+        "case": case,
+        "J_paper": mission["J_paper"],
+        "J": mission["J"],
+        "terms": mission["terms"],
+        "windows": len(recs),
+        "used": sum(r.accepted for r in recs),
+        "window_wall_s": [r.wall_time for r in recs],
+        "min_separation_km": c["min_separation_km"],
+        "standoff_margin_km": min(c["standoff_margin_km"].values(), default=float("nan")),
+        "agents": agents,
+        "wall_s": wall,
+        "refused": [r.reason for r in recs if not r.accepted],
+    }
 
 
 def main(argv=None):
@@ -106,54 +138,80 @@ def main(argv=None):
             r = run(scn) if run is joint else run(scn, out / case)
             r["case"] = case
             rows.append(r)
-            print("   ", "failed: " + r["reason"] if not r["ok"] else
-                  f"J = {r['J']:.7f}, min separation {r['min_separation_km']:.3f} km, "
-                  f"{r['wall_s']:.1f} s ({', '.join(f'{k} {v:.1f} s' for k, v in r['agents'].items())})",
-                  flush=True)
-    lines = ["# Joint against sequential planning (`examples/architecture_comparison.py`)", "",
-             "J = eq (12) / T_ref plus the smoothing term (the joint model's objective formula; "
-             "sequential: the agents' terms combined, `SequentialPlan.objective`). Terms in s. "
-             "Separation: worst over the plan, flown (re-integrated) and planned. Wall time of "
-             "the hp runs, per agent.", "",
-             "| case | architecture | J | " + " | ".join(TERMS) + " | min separation km | meshes | wall s | per agent s |",
-             "|---|---|---|" + "---|" * len(TERMS) + "---|---|---|---|"]
+            print(
+                "   ",
+                "failed: " + r["reason"]
+                if not r["ok"]
+                else f"J = {r['J']:.7f}, min separation {r['min_separation_km']:.3f} km, "
+                f"{r['wall_s']:.1f} s ({', '.join(f'{k} {v:.1f} s' for k, v in r['agents'].items())})",
+                flush=True,
+            )
+    lines = [
+        "# Joint against sequential planning (`examples/architecture_comparison.py`)",
+        "",
+        "J = eq (12) / T_ref plus the smoothing term (the joint model's objective formula; "
+        "sequential: the agents' terms combined, `SequentialPlan.objective`). Terms in s. "
+        "Separation: worst over the plan, flown (re-integrated) and planned. Wall time of "
+        "the hp runs, per agent.",
+        "",
+        "| case | architecture | J | " + " | ".join(TERMS) + " | min separation km | meshes | wall s | per agent s |",
+        "|---|---|---|" + "---|" * len(TERMS) + "---|---|---|---|",
+    ]
     for r in rows:
         if not r["ok"]:
             lines.append(f"| {r['case']} | {r['architecture']} | failed ({r['reason']}) |" + " |" * (len(TERMS) + 4))
             continue
-        lines.append(f"| {r['case']} | {r['architecture']} | {r['J']:.7f} | "
-                     + " | ".join(f"{r['terms'][k]:.4g}" for k in TERMS)
-                     + f" | {r['min_separation_km']:.3f} | {r['meshes']} | {r['wall_s']:.1f} | "
-                     + ", ".join(f"{k} {v:.1f}" for k, v in r["agents"].items()) + " |")
+        lines.append(
+            f"| {r['case']} | {r['architecture']} | {r['J']:.7f} | "
+            + " | ".join(f"{r['terms'][k]:.4g}" for k in TERMS)
+            + f" | {r['min_separation_km']:.3f} | {r['meshes']} | {r['wall_s']:.1f} | "
+            + ", ".join(f"{k} {v:.1f}" for k, v in r["agents"].items())
+            + " |"
+        )
     online_rows = []
     for case in args.online:
         for arch in ("joint", "sequential"):
             print(f"{case}: {arch} ...", flush=True)
             r = online(case, arch, out)
             online_rows.append(r)
-            print(f"    {r['used']} of {r['windows']} windows used, executed J_paper {r['J_paper']:.3f}, "
-                  f"min separation {r['min_separation_km']:.3f} km, windows "
-                  + ", ".join(f"{x:.2f}" for x in r["window_wall_s"]) + " s", flush=True)
+            print(
+                f"    {r['used']} of {r['windows']} windows used, executed J_paper {r['J_paper']:.3f}, "
+                f"min separation {r['min_separation_km']:.3f} km, windows "
+                + ", ".join(f"{x:.2f}" for x in r["window_wall_s"])
+                + " s",
+                flush=True,
+            )
     if online_rows:
         terms = ("time", "threat", "collision", "cooperative_time")
-        lines += ["", "Online (`pyomo-ucav online --architecture ...`): the executed mission (the spliced flown "
-                  "trajectory, `executed_checks`); window wall times; hp time per agent summed over the windows.",
-                  "", "| case | architecture | windows used | J_paper (T_ref = 1 s) | " + " | ".join(terms)
-                  + " | min separation km | min standoff margin km | window wall s (median, max) | per agent s |",
-                  "|---|---|---|---|" + "---|" * len(terms) + "---|---|---|---|"]
+        lines += [
+            "",
+            "Online (`pyomo-ucav online --architecture ...`): the executed mission (the spliced flown "
+            "trajectory, `executed_checks`); window wall times; hp time per agent summed over the windows.",
+            "",
+            "| case | architecture | windows used | J_paper (T_ref = 1 s) | "
+            + " | ".join(terms)
+            + " | min separation km | min standoff margin km | window wall s (median, max) | per agent s |",
+            "|---|---|---|---|" + "---|" * len(terms) + "---|---|---|---|",
+        ]
         for r in online_rows:
             ws = sorted(r["window_wall_s"])
             med = ws[len(ws) // 2] if len(ws) % 2 else 0.5 * (ws[len(ws) // 2 - 1] + ws[len(ws) // 2])
-            lines.append(f"| {r['case']} | {r['architecture']} | {r['used']} of {r['windows']} | {r['J_paper']:.3f} | "
-                         + " | ".join(f"{r['terms'][k]:.4g}" for k in terms)
-                         + f" | {r['min_separation_km']:.3f} | {r['standoff_margin_km']:.3f} | {med:.2f}, {ws[-1]:.2f} | "
-                         + ", ".join(f"{k} {v:.1f}" for k, v in r["agents"].items()) + " |")
+            lines.append(
+                f"| {r['case']} | {r['architecture']} | {r['used']} of {r['windows']} | {r['J_paper']:.3f} | "
+                + " | ".join(f"{r['terms'][k]:.4g}" for k in terms)
+                + f" | {r['min_separation_km']:.3f} | {r['standoff_margin_km']:.3f} | {med:.2f}, {ws[-1]:.2f} | "
+                + ", ".join(f"{k} {v:.1f}" for k, v in r["agents"].items())
+                + " |"
+            )
         for r in online_rows:
             for why in r["refused"]:
                 lines.append(f"\n{r['case']} {r['architecture']}: a window not used: {why}")
     rows += online_rows
-    lines += ["", "%s, %d cores, Python %s; load average at the end %.2f" % (
-        platform.machine(), os.cpu_count(), platform.python_version(), os.getloadavg()[0])]
+    lines += [
+        "",
+        "%s, %d cores, Python %s; load average at the end %.2f"
+        % (platform.machine(), os.cpu_count(), platform.python_version(), os.getloadavg()[0]),
+    ]
     out.mkdir(parents=True, exist_ok=True)
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
     (out / "comparison.json").write_text(json.dumps(rows, indent=1, default=float))

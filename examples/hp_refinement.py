@@ -10,6 +10,7 @@ boundary layers zoomed) to ``runs/hp_refinement/``.
 
     python examples/hp_refinement.py [--strategy ph] [--tol 1e-6]
 """
+
 import argparse
 import sys
 from pathlib import Path
@@ -29,17 +30,25 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     # one builder call per mesh; the analytic boundary-layer guess on the first
-    hp = solve_hp(problem.build, mesh=pu.Mesh.uniform(4, 4), tol=args.tol,
-                  degree_range=(3, 10), strategy=args.strategy,
-                  initialize=problem.initialize)
+    hp = solve_hp(
+        problem.build,
+        mesh=pu.Mesh.uniform(4, 4),
+        tol=args.tol,
+        degree_range=(3, 10),
+        strategy=args.strategy,
+        initialize=problem.initialize,
+    )
 
     J_star = problem.REFERENCE["objective"]
-    print("\nobjective %.8f, published %.5f (relative difference %.1e)"
-          % (hp.objective, J_star, abs(hp.objective - J_star) / J_star))
+    print(
+        "\nobjective %.8f, published %.5f (relative difference %.1e)"
+        % (hp.objective, J_star, abs(hp.objective - J_star) / J_star)
+    )
     mesh = hp.mesh
-    print("final mesh: %d intervals, %d collocation points; narrowest interval %.2e of the "
-          "horizon (%.3g time units)" % (mesh.intervals, mesh.n_collocation, min(mesh.widths),
-                                         min(mesh.widths) * 10000.0))
+    print(
+        "final mesh: %d intervals, %d collocation points; narrowest interval %.2e of the "
+        "horizon (%.3g time units)" % (mesh.intervals, mesh.n_collocation, min(mesh.widths), min(mesh.widths) * 10000.0)
+    )
 
     out = Path(args.out)
     paths = [hp.plot(out / ("mesh_%s.png" % args.strategy))]

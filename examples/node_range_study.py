@@ -12,6 +12,7 @@ with the formation trajectory of every node range.
 
 A long study (about 2 to 10 minutes per run on 2 cores); ``make node-range``.
 """
+
 import argparse
 import platform
 import sys
@@ -33,10 +34,8 @@ from models.ucav.solution import extract  # noqa: E402
 
 #: paper Tables 5 and 6: node range -> (planning runtime s, objective)
 PAPER = {
-    1: {(2, 3): (48.50, 194.22), (3, 5): (73.00, 193.72), (5, 8): (120.63, 193.50),
-        (8, 12): (173.11, 193.26)},
-    2: {(2, 3): (194.34, 218.34), (3, 5): (456.34, 217.74), (5, 8): (540.00, 216.25),
-        (8, 12): (981.75, 215.47)},
+    1: {(2, 3): (48.50, 194.22), (3, 5): (73.00, 193.72), (5, 8): (120.63, 193.50), (8, 12): (173.11, 193.26)},
+    2: {(2, 3): (194.34, 218.34), (3, 5): (456.34, 217.74), (5, 8): (540.00, 216.25), (8, 12): (981.75, 215.47)},
 }
 
 
@@ -52,10 +51,18 @@ def run(case, lo, hi):
     start = time.perf_counter()
     hp = run_plan(plan_spec(scn), verbose=True)
     runtime = time.perf_counter() - start
-    row = {"case": case, "range": (lo, hi), "runtime": runtime, "reason": hp.reason,
-           "status": hp.result.status if hp.result else "none", "meshes": len(hp.history),
-           "points": hp.history[hp.selected].n_collocation if hp.selected is not None else 0,
-           "J": float("nan"), "J_paper": float("nan"), "solution": None}
+    row = {
+        "case": case,
+        "range": (lo, hi),
+        "runtime": runtime,
+        "reason": hp.reason,
+        "status": hp.result.status if hp.result else "none",
+        "meshes": len(hp.history),
+        "points": hp.history[hp.selected].n_collocation if hp.selected is not None else 0,
+        "J": float("nan"),
+        "J_paper": float("nan"),
+        "solution": None,
+    }
     if hp.result is not None and hp.result.ok:
         sol = extract(hp.model, scn)
         row.update(J=sol["objective"]["J"], J_paper=sol["objective"]["J_paper"], solution=sol)
@@ -70,8 +77,9 @@ def figure(case, scn, rows, path):
         ax = fig.add_subplot(2, 2, i + 1, projection="3d")
         for t in scn.threats:
             tt = scn.threat_types[t.type]
-            hemisphere(ax, t.position_km, tt.zone_radius_km, THREAT_COLOURS[tt.kind],
-                        "--" if tt.kind == "radar" else "-")
+            hemisphere(
+                ax, t.position_km, tt.zone_radius_km, THREAT_COLOURS[tt.kind], "--" if tt.kind == "radar" else "-"
+            )
         if row["solution"] is not None:
             for name in scn.vehicle_names:
                 xyz = [series(row["solution"], name, k)[1] for k in "xyz"]
@@ -79,8 +87,12 @@ def figure(case, scn, rows, path):
         for tg in scn.targets:
             ax.scatter(*tg.position_km, color="k", s=20)
         lo, hi = row["range"]
-        ax.set(xlabel="x [km]", ylabel="y [km]", zlabel="z [km]",
-               title=f"[{lo}-{hi}]: J = {row['J']:.5g}, {row['runtime']:.0f} s ({row['reason']})")
+        ax.set(
+            xlabel="x [km]",
+            ylabel="y [km]",
+            zlabel="z [km]",
+            title=f"[{lo}-{hi}]: J = {row['J']:.5g}, {row['runtime']:.0f} s ({row['reason']})",
+        )
         ax.view_init(elev=28, azim=-125)
         ax.legend(fontsize=7)
     fig.suptitle(f"Offline case {case}: 3-D trajectories under different node ranges (paper Fig {14 + case})")
@@ -98,22 +110,39 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     ranges = [tuple(int(v) for v in r.split("-")) for r in args.ranges]
-    lines = ["| case | node range | runtime s (ours) | J (ours, normalised) | eq 12 sum (ours) | "
-             "meshes | points | mesh tol met | runtime s (paper) | objective (paper) |",
-             "|" + "---|" * 10]
+    lines = [
+        "| case | node range | runtime s (ours) | J (ours, normalised) | eq 12 sum (ours) | "
+        "meshes | points | mesh tol met | runtime s (paper) | objective (paper) |",
+        "|" + "---|" * 10,
+    ]
     for case in args.cases:
         rows, scn = [], None
         for lo, hi in ranges:
             scn, row = run(case, lo, hi)
             rows.append(row)
             paper = PAPER[case].get((lo, hi), (float("nan"), float("nan")))
-            lines.append("| %d | [%d-%d] | %.1f | %.6g | %.5g | %d | %d | %s | %.2f | %.2f |" % (
-                case, lo, hi, row["runtime"], row["J"], row["J_paper"], row["meshes"],
-                row["points"], "yes" if row["reason"] == "converged" else row["reason"], *paper))
+            lines.append(
+                "| %d | [%d-%d] | %.1f | %.6g | %.5g | %d | %d | %s | %.2f | %.2f |"
+                % (
+                    case,
+                    lo,
+                    hi,
+                    row["runtime"],
+                    row["J"],
+                    row["J_paper"],
+                    row["meshes"],
+                    row["points"],
+                    "yes" if row["reason"] == "converged" else row["reason"],
+                    *paper,
+                )
+            )
             print(lines[-1], flush=True)
         figure(case, scn, rows, out / f"node_ranges_case{case}.png")
     footer = "\n%s, Python %s, %s; paper: machine not stated." % (
-        platform.machine(), platform.python_version(), platform.platform())
+        platform.machine(),
+        platform.python_version(),
+        platform.platform(),
+    )
     (out / "table.md").write_text("\n".join(lines) + "\n" + footer + "\n")
     print("\n".join(lines) + footer)
 

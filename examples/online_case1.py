@@ -8,6 +8,7 @@ planner (``pyomo-ucav plan``, about 2 minutes); then runs the rolling horizon
 (T = 15 s, l = 10 s, node range [3, 5]; one line per replanned window) and writes
 the figures and result.json into runs/online_case1/.
 """
+
 import sys
 from pathlib import Path
 

@@ -12,6 +12,7 @@ sin(beta)) / (m g) and the turn rate, and the text prints the objectives and the
 re-check's worst figures: a coordinated turn has n_y = 0 (the ball centred), the
 free plan turns partly by skidding.
 """
+
 import argparse
 import sys
 from pathlib import Path
@@ -35,8 +36,13 @@ def leader_series(res):
         u = {c: ph[c][mask] * si_scale(c) for c in CONTROLS}
         r, f = specified.rates(s, u, a)
         n_y = (f["side"] - f["thrust"] * np.cos(s["alpha"]) * np.sin(s["beta"])) / (s["m"] * specified.STANDARD_GRAVITY)
-        for k, v in (("t", ph["t"][mask]), ("mu", np.degrees(s["mu"])), ("beta", np.degrees(s["beta"])),
-                     ("n_y", n_y), ("psi_dot", np.degrees(r["psi"]))):
+        for k, v in (
+            ("t", ph["t"][mask]),
+            ("mu", np.degrees(s["mu"])),
+            ("beta", np.degrees(s["beta"])),
+            ("n_y", n_y),
+            ("psi_dot", np.degrees(r["psi"])),
+        ):
             out[k].append(v)
     return {k: np.concatenate(v) for k, v in out.items()}
 
@@ -46,6 +52,7 @@ def main(argv=None):
     p.add_argument("--out", default=str(ROOT / "runs" / "sideslip"))
     args = p.parse_args(argv)
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -59,14 +66,22 @@ def main(argv=None):
             print(f"  {mode}: solve failed ({res.summary.termination}); nothing plotted")
             return 1
         w = res.check.worst()
-        print(f"  J = {res.solution['objective']['J']:.6f}, t_f = {res.solution['objective']['terms']['time']:.2f} s, "
-              f"re-check position error {w['position_error_m']:.2f} m, violations: {res.check.violations() or 'none'}")
+        print(
+            f"  J = {res.solution['objective']['J']:.6f}, t_f = {res.solution['objective']['terms']['time']:.2f} s, "
+            f"re-check position error {w['position_error_m']:.2f} m, violations: {res.check.violations() or 'none'}"
+        )
         print(f"  model terms: { {k: v for k, v in res.check.model_terms.items() if k != 'added'} }")
         runs[mode] = leader_series(res)
     fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
-    for ax, (key, label) in zip(axes.flat, (("mu", "bank mu [deg]"), ("beta", "sideslip beta [deg]"),
-                                            ("n_y", "lateral load factor n_y [g]"),
-                                            ("psi_dot", "turn rate psi_dot [deg/s]"))):
+    for ax, (key, label) in zip(
+        axes.flat,
+        (
+            ("mu", "bank mu [deg]"),
+            ("beta", "sideslip beta [deg]"),
+            ("n_y", "lateral load factor n_y [g]"),
+            ("psi_dot", "turn rate psi_dot [deg/s]"),
+        ),
+    ):
         for mode, style in (("coordinated", "-"), ("free", "--")):
             ax.plot(runs[mode]["t"], runs[mode][key], style, label=mode)
         ax.set_ylabel(label)

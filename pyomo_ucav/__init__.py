@@ -9,6 +9,7 @@ exposes the public API:
 * :class:`Reuse`, :class:`ModelCache`, :class:`ReusableNLP` -- build once and
   solve with other data (:mod:`pyomo_ucav.reuse`).
 """
+
 from .startup import defer_eager_imports
 
 defer_eager_imports()  # before anything imports scipy or matplotlib (pyomo_ucav.startup)
@@ -33,10 +34,38 @@ from .horizon import Plan, RollingHorizon, WindowPlan
 __version__ = "0.1.0"
 
 __all__ = [
-    "Mesh", "Grid", "LGRTransformation", "get_grid", "lgr_sets", "solve",
-    "solver_available", "SolveResult", "SolverUnavailable", "Trajectory",
-    "estimate_costates", "HPConfig", "MissionTrajectory", "MissionPhase", "Message", "MessageError", "Inbox", "PlanSpec", "run_plan", "solve_hp", "HPResult", "MeshIteration",
-    "Reuse", "ModelCache", "ReusableNLP", "ErrorEstimate",
-    "estimate_errors", "RefineConfig", "refine", "load_trajectories", "Plan",
-    "RollingHorizon", "WindowPlan", "__version__",
+    "Mesh",
+    "Grid",
+    "LGRTransformation",
+    "get_grid",
+    "lgr_sets",
+    "solve",
+    "solver_available",
+    "SolveResult",
+    "SolverUnavailable",
+    "Trajectory",
+    "estimate_costates",
+    "HPConfig",
+    "MissionTrajectory",
+    "MissionPhase",
+    "Message",
+    "MessageError",
+    "Inbox",
+    "PlanSpec",
+    "run_plan",
+    "solve_hp",
+    "HPResult",
+    "MeshIteration",
+    "Reuse",
+    "ModelCache",
+    "ReusableNLP",
+    "ErrorEstimate",
+    "estimate_errors",
+    "RefineConfig",
+    "refine",
+    "load_trajectories",
+    "Plan",
+    "RollingHorizon",
+    "WindowPlan",
+    "__version__",
 ]

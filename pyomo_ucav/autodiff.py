@@ -26,6 +26,7 @@ evaluates the same expression once per point. ``min``/``max``, ``abs`` and
 ``Expr_if`` are differentiated on the branch taken (one-sided at a kink, as
 ASL does); ``floor``/``ceil`` have zero derivatives.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -137,7 +138,7 @@ class _Writer:
         if not coef:
             return const
         if len(coef) == 1 and const == 0.0:
-            (n, c), = coef.items()
+            ((n, c),) = coef.items()
             return n if c == 1.0 else (c, n)
         parts = [n if c == 1.0 else "%r * %s" % (c, n) for n, c in coef.items()]
         if const != 0.0:
@@ -157,7 +158,7 @@ def code(term) -> str:
 def _pairs(*grads):
     """Lower-triangle pairs ``(i, j)``, ``i >= j``, of the union of the supports."""
     support = sorted(set().union(*grads))
-    return [(i, j) for a, i in enumerate(support) for j in support[:a + 1]]
+    return [(i, j) for a, i in enumerate(support) for j in support[: a + 1]]
 
 
 def _unary_partials(w, name, u, v):
@@ -211,22 +212,25 @@ def _chain_unary(w, d1, d2, g, h):
     grad = {i: w.mul(d1, gi) for i, gi in g.items()}
     hess = {}
     for i, j in _pairs(g):
-        hess[(i, j)] = w.add(w.mul(d1, h.get((i, j), 0.0)),
-                             w.mul(d2, g.get(i, 0.0), g.get(j, 0.0)))
+        hess[(i, j)] = w.add(w.mul(d1, h.get((i, j), 0.0)), w.mul(d2, g.get(i, 0.0), g.get(j, 0.0)))
     return _clean(grad), _clean(hess)
 
 
 def _chain_binary(w, p, ga, ha, gb, hb):
     """``p = (f_a, f_b, f_aa, f_ab, f_bb)``: gradient and Hessian of ``f(a, b)``."""
     fa, fb, faa, fab, fbb = p
-    grad = {i: w.add(w.mul(fa, ga.get(i, 0.0)), w.mul(fb, gb.get(i, 0.0)))
-            for i in set(ga) | set(gb)}
+    grad = {i: w.add(w.mul(fa, ga.get(i, 0.0)), w.mul(fb, gb.get(i, 0.0))) for i in set(ga) | set(gb)}
     hess = {}
     for i, j in _pairs(ga, gb):
         ai, aj, bi, bj = ga.get(i, 0.0), ga.get(j, 0.0), gb.get(i, 0.0), gb.get(j, 0.0)
         cross = w.add(w.mul(ai, bj), w.mul(aj, bi)) if fab != 0.0 else 0.0
-        hess[(i, j)] = w.add(w.mul(fa, ha.get((i, j), 0.0)), w.mul(fb, hb.get((i, j), 0.0)),
-                             w.mul(faa, ai, aj), w.mul(fbb, bi, bj), w.mul(fab, cross))
+        hess[(i, j)] = w.add(
+            w.mul(fa, ha.get((i, j), 0.0)),
+            w.mul(fb, hb.get((i, j), 0.0)),
+            w.mul(faa, ai, aj),
+            w.mul(fbb, bi, bj),
+            w.mul(fab, cross),
+        )
     return _clean(grad), _clean(hess)
 
 
@@ -257,24 +261,22 @@ def _derivatives(w, node, refs, value, args_d):
                 grad.setdefault(k, []).append(v)
             for k, v in hi.items():
                 hess.setdefault(k, []).append(v)
-        return (_clean({k: w.add(*v) for k, v in grad.items()}),
-                _clean({k: w.add(*v) for k, v in hess.items()}))
+        return (_clean({k: w.add(*v) for k, v in grad.items()}), _clean({k: w.add(*v) for k, v in hess.items()}))
     if isinstance(node, (ne.ProductExpression, ne.MonomialTermExpression)):
         if not g[0]:
             return _chain_unary(w, _term(refs[0]), 0.0, g[1], h[1])
         if not g[1]:
             return _chain_unary(w, _term(refs[1]), 0.0, g[0], h[0])
-        return _chain_binary(w, (_term(refs[1]), _term(refs[0]), 0.0, 1.0, 0.0),
-                             g[0], h[0], g[1], h[1])
+        return _chain_binary(w, (_term(refs[1]), _term(refs[0]), 0.0, 1.0, 0.0), g[0], h[0], g[1], h[1])
     if isinstance(node, ne.DivisionExpression):
         a, b = refs
         if not g[1]:  # a / constant
             inv = 1.0 / _term(b) if isinstance(_term(b), float) else w.emit("1.0 / %s" % b)
             return _chain_unary(w, inv, 0.0, g[0], h[0])
         r = w.emit("1.0 / %s" % b)
-        fb = w.emit("-%s * %s" % (value, r))        # -a / b^2
-        fbb = w.emit("-2.0 * %s * %s" % (fb, r))    # 2 a / b^3
-        fab = w.emit("-%s * %s" % (r, r))           # -1 / b^2
+        fb = w.emit("-%s * %s" % (value, r))  # -a / b^2
+        fbb = w.emit("-2.0 * %s * %s" % (fb, r))  # 2 a / b^3
+        fab = w.emit("-%s * %s" % (r, r))  # -1 / b^2
         return _chain_binary(w, (r, fb, 0.0, fab if g[0] else 0.0, fbb), g[0], h[0], g[1], h[1])
     if isinstance(node, ne.PowExpression):
         a, b = refs
@@ -387,19 +389,18 @@ def _signature(exprs, leaf_key, extra, with_tags=True):
                 stack.append((node, True))
                 stack.extend((a, False) for a in node.args)
                 continue
-            extra_attr = (node.getname() if isinstance(node, ne.UnaryFunctionExpression) else
-                          getattr(node, "strict", None))
+            extra_attr = (
+                node.getname() if isinstance(node, ne.UnaryFunctionExpression) else getattr(node, "strict", None)
+            )
             tokens.append((type(node).__name__, extra_attr, tuple(ref(a) for a in node.args)))
             index[id(node)] = ("n", len(tokens) - 1)
             if with_tags:
-                tagset[id(node)] = frozenset().union(*(tagset.get(id(a), frozenset())
-                                                       for a in node.args))
+                tagset[id(node)] = frozenset().union(*(tagset.get(id(a), frozenset()) for a in node.args))
 
     for e in exprs:
         visit(e)
     key = (tuple(tokens), tuple(ref(e) for e in exprs))
-    leaf_times = [set(tagset.get(id(e), frozenset())) if hasattr(e, "is_expression_type")
-                  else set() for e in exprs]
+    leaf_times = [set(tagset.get(id(e), frozenset())) if hasattr(e, "is_expression_type") else set() for e in exprs]
     return key, inputs, leaves, leaf_times
 
 
@@ -438,8 +439,7 @@ def compile_derivatives(exprs, leaf_key, extra_leaves=None) -> CompiledDerivativ
     if hit is not None:
         _CACHE.move_to_end(key)
         compiled, perm = hit
-        return dataclasses.replace(compiled, inputs=[sig_inputs[k] for k in perm],
-                                   leaf_times=leaf_times)
+        return dataclasses.replace(compiled, inputs=[sig_inputs[k] for k in perm], leaf_times=leaf_times)
     compiled = _generate(exprs, lambda leaf: leaves[id(leaf)], extra)
     position = {k: i for i, k in enumerate(sig_inputs)}
     _CACHE[key] = (compiled, [position[k] for k in compiled.inputs])
@@ -497,11 +497,9 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
             args = node.args
             if not ready:
                 stack.append((node, True))
-                stack.extend((a, False) for a in args
-                             if hasattr(a, "is_expression_type") and id(a) not in names)
+                stack.extend((a, False) for a in args if hasattr(a, "is_expression_type") and id(a) not in names)
                 continue
-            refs = [names[id(a)] if hasattr(a, "is_expression_type") else native_code(a)
-                    for a in args]
+            refs = [names[id(a)] if hasattr(a, "is_expression_type") else native_code(a) for a in args]
             args_d = [ders[id(a)] if hasattr(a, "is_expression_type") else ({}, {}) for a in args]
             if node.is_named_expression_type():
                 name, d = refs[0], args_d[0]
@@ -510,10 +508,10 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
                 name = w.emit("%s * %s" % (refs[0], refs[0]) if square else node_code(node, refs))
                 d = _derivatives(w, node, refs, name, args_d)
             names[id(node)], ders[id(node)] = name, d
-            deps[id(node)] = frozenset().union(
-                *(deps[id(a)] for a in args if hasattr(a, "is_expression_type")))
+            deps[id(node)] = frozenset().union(*(deps[id(a)] for a in args if hasattr(a, "is_expression_type")))
             tags[id(node)] = frozenset().union(
-                *(tags.get(id(a), frozenset()) for a in args if hasattr(a, "is_expression_type")))
+                *(tags.get(id(a), frozenset()) for a in args if hasattr(a, "is_expression_type"))
+            )
             keep.append(node)
 
     outputs, values, gradients, hessians, leaf_times, depends = [], [], [], [], [], []
@@ -533,16 +531,29 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
         hessians.append([(i, j, _out(outputs, v)) for (i, j), v in sorted(h.items())])
     head = "    (%s,) = _in" % ", ".join(input_name[k] for k in inputs) if inputs else ""
     body = "\n".join(w.lines)
-    source = "def _compiled(_in):\n%s\n%s\n    return [%s]\n" % (
-        head, body, ", ".join(str(o) for o in outputs))
+    source = "def _compiled(_in):\n%s\n%s\n    return [%s]\n" % (head, body, ", ".join(str(o) for o in outputs))
     # the same, writing every output into a row of a given (n_outputs, ...) array
     source += "\n\ndef _into(_in, _out):\n%s\n%s\n%s\n" % (
-        head, body, "\n".join("    _out[%d] = %s" % (k, o) for k, o in enumerate(outputs)))
+        head,
+        body,
+        "\n".join("    _out[%d] = %s" % (k, o) for k, o in enumerate(outputs)),
+    )
     namespace = dict(NAMESPACE)
     exec(compile(source, "<pyomo_ucav.autodiff>", "exec"), namespace)
-    return CompiledDerivatives(inputs, differentiable, values, gradients, hessians, leaf_times,
-                               depends, source, len(outputs), len(w.lines), namespace["_compiled"],
-                               namespace["_into"])
+    return CompiledDerivatives(
+        inputs,
+        differentiable,
+        values,
+        gradients,
+        hessians,
+        leaf_times,
+        depends,
+        source,
+        len(outputs),
+        len(w.lines),
+        namespace["_compiled"],
+        namespace["_into"],
+    )
 
 
 def _out(outputs, term) -> int:

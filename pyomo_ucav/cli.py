@@ -31,6 +31,7 @@ of the offline scenario its ``offline`` key names.  The module provides (the
     window), write ``DIR/result.json`` and the figures; ``result.ok`` says
     whether the flown mission broke no check, ``result.failures`` what it broke.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -81,15 +82,18 @@ def load_model_module(scenario_path: Path, protocol=PLAN_PROTOCOL, follow: str |
     if not name and follow and isinstance(doc.get(follow), str):
         other = scenario_path.parent / doc[follow]
         if not other.is_file():
-            raise CLIError("%s: %s: scenario file %r not found (looked for %s)"
-                           % (scenario_path, follow, doc[follow], other))
+            raise CLIError(
+                "%s: %s: scenario file %r not found (looked for %s)" % (scenario_path, follow, doc[follow], other)
+            )
         model = _read(other).get("model", {})
         name = model.get("module") if isinstance(model, dict) else None
         if isinstance(name, str) and name.endswith(".py"):
             name = str((other.parent / name).resolve())
     if not isinstance(name, str) or not name:
-        raise CLIError("%s: field 'model.module' is missing (a module such as "
-                       "'models.ucav' or a path to a .py file)" % scenario_path)
+        raise CLIError(
+            "%s: field 'model.module' is missing (a module such as "
+            "'models.ucav' or a path to a .py file)" % scenario_path
+        )
     if name.endswith(".py"):
         for base in (scenario_path.parent, Path.cwd()):
             path = (base / name).resolve()
@@ -143,13 +147,18 @@ def cmd_plan(args) -> int:
     t0 = time.perf_counter()
     hp = run_plan(spec, verbose=not args.quiet)
     if hp.result is None or not hp.result.ok:
-        print("pyomo-ucav: planning FAILED (%s); solver status %r: %s. No result written."
-              % (hp.reason, hp.result.status if hp.result else None,
-                 hp.result.message if hp.result else ""), file=sys.stderr)
+        print(
+            "pyomo-ucav: planning FAILED (%s); solver status %r: %s. No result written."
+            % (hp.reason, hp.result.status if hp.result else None, hp.result.message if hp.result else ""),
+            file=sys.stderr,
+        )
         return 1
     if not hp.converged:
-        print("pyomo-ucav: warning: mesh tolerance %g not met (%s); the result (mesh iteration "
-              "%s, the most accurate) says so" % (hp.tol, hp.reason, hp.selected), file=sys.stderr)
+        print(
+            "pyomo-ucav: warning: mesh tolerance %g not met (%s); the result (mesh iteration "
+            "%s, the most accurate) says so" % (hp.tol, hp.reason, hp.selected),
+            file=sys.stderr,
+        )
     out.mkdir(parents=True, exist_ok=True)
     model_part = module.report(hp, scenario, out)
     doc = {
@@ -180,8 +189,9 @@ def _plan_sequential(module, scenario, scenario_path, out, args) -> int:
 
     runner = getattr(module, "run_sequential", None)
     if runner is None:
-        raise CLIError("%s: model module %s has no sequential planner (run_sequential)"
-                       % (scenario_path, module.__name__))
+        raise CLIError(
+            "%s: model module %s has no sequential planner (run_sequential)" % (scenario_path, module.__name__)
+        )
     try:
         HPConfig().with_assignments(args.set)  # refuse a bad --set before any solve
     except (TypeError, ValueError) as err:
@@ -191,10 +201,16 @@ def _plan_sequential(module, scenario, scenario_path, out, args) -> int:
     if not ok:
         print("pyomo-ucav: planning FAILED: %s. No result written." % message, file=sys.stderr)
         return 1
-    doc = {"scenario_file": str(scenario_path), "scenario": scenario_path.read_text(),
-           "architecture": "sequential", "status": "optimal",
-           "objective": model_part["objective"], "hp_config_overrides": list(args.set),
-           "wall_time_s": time.perf_counter() - t0, "model": model_part}
+    doc = {
+        "scenario_file": str(scenario_path),
+        "scenario": scenario_path.read_text(),
+        "architecture": "sequential",
+        "status": "optimal",
+        "objective": model_part["objective"],
+        "hp_config_overrides": list(args.set),
+        "wall_time_s": time.perf_counter() - t0,
+        "model": model_part,
+    }
     path = write_json(out / "result.json", doc)
     print("wrote %s and figures in %s" % (path, out))
     return 0
@@ -209,14 +225,17 @@ def cmd_sweep(args) -> int:
         raise CLIError(str(err)) from None
     out = Path(args.out or Path("runs") / study.name)
     try:
-        sweep.run_study(study, out, scheduler=args.scheduler, workers=args.workers,
-                        limit=args.limit, progress=not args.quiet)
+        sweep.run_study(
+            study, out, scheduler=args.scheduler, workers=args.workers, limit=args.limit, progress=not args.quiet
+        )
     except sweep.StudyError as err:  # dask missing
         raise CLIError(str(err)) from None
     summary = sweep.summarise(study, out)
     c = summary["counts"]
-    print("study %s: %d ok, %d failed, %d error, %d timeout, %d pending; %s"
-          % (study.name, c["ok"], c["failed"], c["error"], c["timeout"], c["pending"], out / "summary.md"))
+    print(
+        "study %s: %d ok, %d failed, %d error, %d timeout, %d pending; %s"
+        % (study.name, c["ok"], c["failed"], c["error"], c["timeout"], c["pending"], out / "summary.md")
+    )
     return 1 if (c["pending"] and not args.limit) else 0  # failed runs are results too
 
 
@@ -232,36 +251,54 @@ def cmd_online(args) -> int:
     out = module.run_online(path, out_dir=Path(args.out), verbose=not args.quiet, **kwargs)
     if out.ok:
         return 0
-    print("pyomo-ucav: the flown mission breaks %d check(s): %s (written to %s)"
-          % (len(out.failures), "; ".join(out.failures), Path(args.out) / "result.json"), file=sys.stderr)
+    print(
+        "pyomo-ucav: the flown mission breaks %d check(s): %s (written to %s)"
+        % (len(out.failures), "; ".join(out.failures), Path(args.out) / "result.json"),
+        file=sys.stderr,
+    )
     return 1
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="pyomo-ucav", description="Plan trajectories for a scenario file with the hp-adaptive LGR "
-        "planner, offline (plan) or online (online).")
+        prog="pyomo-ucav",
+        description="Plan trajectories for a scenario file with the hp-adaptive LGR "
+        "planner, offline (plan) or online (online).",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("plan", help="plan trajectories for a scenario file")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--out", default="runs/plan", help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress table")
-    p.add_argument("--architecture", choices=("joint", "sequential"), default="joint",
-                   help="joint: every aircraft in one NLP (default); sequential: the leader "
-                        "plans first, each follower against the plans before it (paper "
-                        "section 2; the model module's run_sequential)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="replace an hp setting of the scenario (pyomo_ucav.HPConfig: "
-                        "tol, degree_range, strategy, max_iterations, solver, options, ...), "
-                        "value in TOML: --set tol=1e-5 --set 'degree_range=[6, 12]'")
+    p.add_argument(
+        "--architecture",
+        choices=("joint", "sequential"),
+        default="joint",
+        help="joint: every aircraft in one NLP (default); sequential: the leader "
+        "plans first, each follower against the plans before it (paper "
+        "section 2; the model module's run_sequential)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="replace an hp setting of the scenario (pyomo_ucav.HPConfig: "
+        "tol, degree_range, strategy, max_iterations, solver, options, ...), "
+        "value in TOML: --set tol=1e-5 --set 'degree_range=[6, 12]'",
+    )
     p.set_defaults(func=cmd_plan)
     w = sub.add_parser("sweep", help="a study: many runs of plan or online on Dask (pyomo_ucav.sweep)")
     w.add_argument("study", help="study TOML file")
     w.add_argument("--out", default=None, help="output directory (default runs/<study name>)")
-    w.add_argument("--scheduler", default=None, help="address of a running Dask scheduler "
-                                                        "(default: a LocalCluster on this machine)")
-    w.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes "
-                                                              "(default: the machine's cores)")
+    w.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a running Dask scheduler (default: a LocalCluster on this machine)",
+    )
+    w.add_argument(
+        "--workers", type=int, default=None, help="LocalCluster worker processes (default: the machine's cores)"
+    )
     w.add_argument("--limit", type=int, default=None, help="run at most this many pending runs")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_sweep)
@@ -269,10 +306,14 @@ def main(argv=None) -> int:
     o.add_argument("scenario", help="online scenario TOML file (names its offline scenario)")
     o.add_argument("--out", default="runs/online", help="output directory")
     o.add_argument("--quiet", action="store_true", help="no progress lines")
-    o.add_argument("--architecture", choices=("joint", "sequential"), default=None,
-                   help="who plans a window: joint, every aircraft in one NLP; sequential, the "
-                        "leader first, each follower against the window plans before it (paper "
-                        "section 2); default: the file's [window] architecture")
+    o.add_argument(
+        "--architecture",
+        choices=("joint", "sequential"),
+        default=None,
+        help="who plans a window: joint, every aircraft in one NLP; sequential, the "
+        "leader first, each follower against the window plans before it (paper "
+        "section 2); default: the file's [window] architecture",
+    )
     o.set_defaults(func=cmd_online)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")

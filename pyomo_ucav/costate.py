@@ -10,6 +10,7 @@ of interval k is ``lambda_i = -Lambda_i / w_i`` (``w_i`` the LGR weight on
 (``../shared/reference/algorithms.md`` §2.1). The sign convention is that of
 Pontryagin's ``H = g + lambda^T f``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,7 +38,7 @@ def estimate_costates(model) -> dict:
             rows = {}
             for idx, con in eq.items():
                 idx = idx if isinstance(idx, tuple) else (idx,)
-                rest = idx[:loc] + idx[loc + 1:]
+                rest = idx[:loc] + idx[loc + 1 :]
                 rows.setdefault(rest, {})[idx[loc]] = dual.get(con, np.nan)
             for rest, lam_by_t in rows.items():
                 times, lam = [], []

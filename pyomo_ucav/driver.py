@@ -7,6 +7,7 @@ the first mesh, a warm start from the previous solution afterwards) -> solve
 refine (:mod:`pyomo_ucav.refine`) -> repeat until every interval meets the
 tolerance, the iteration limit is reached, or a solve fails.
 """
+
 from __future__ import annotations
 
 import logging
@@ -147,8 +148,11 @@ class HPResult:
 
     def __str__(self) -> str:
         return "HPResult(reason=%s, iterations=%d, objective=%.10g, points=%s)" % (
-            self.reason, len(self.history), self.objective,
-            self.history[self.selected].n_collocation if self.selected is not None else None)
+            self.reason,
+            len(self.history),
+            self.objective,
+            self.history[self.selected].n_collocation if self.selected is not None else None,
+        )
 
     def plot(self, path, xlim=None):
         """Write a figure: mesh density against time and error per interval, per iteration.
@@ -160,19 +164,43 @@ class HPResult:
         return _plot_history(self, path, xlim)
 
 
-_HEADER = ("%4s %5s %6s %13s %11s %11s %11s %16s %6s %6s %8s %8s %8s"
-           % ("iter", "K", "points", "NLP var x con", "max error", "dynamics", "path",
-              "objective", "start", "ipopt", "build s", "solve s", "error s"))
+_HEADER = "%4s %5s %6s %13s %11s %11s %11s %16s %6s %6s %8s %8s %8s" % (
+    "iter",
+    "K",
+    "points",
+    "NLP var x con",
+    "max error",
+    "dynamics",
+    "path",
+    "objective",
+    "start",
+    "ipopt",
+    "build s",
+    "solve s",
+    "error s",
+)
 _RULE = "-" * len(_HEADER)
 
 
 def _row(h: MeshIteration) -> str:
     nlp = "%sx%s" % (h.n_variables, h.n_constraints)
     start = "retry" if h.warm_start.endswith("(retry)") else h.warm_start
-    return ("%4d %5d %6d %13s %11.3e %11.3e %11.3e %16.10g %6s %6s %8.3f %8.3f %8.3f%s"
-            % (h.iteration, h.n_intervals, h.n_collocation, nlp, h.max_error, h.max_dynamics,
-               h.max_path, h.objective, start, h.ipopt_iterations, h.build_time, h.solve_time,
-               h.error_time, "" if h.status == "optimal" else "  " + h.status))
+    return "%4d %5d %6d %13s %11.3e %11.3e %11.3e %16.10g %6s %6s %8.3f %8.3f %8.3f%s" % (
+        h.iteration,
+        h.n_intervals,
+        h.n_collocation,
+        nlp,
+        h.max_error,
+        h.max_dynamics,
+        h.max_path,
+        h.objective,
+        start,
+        h.ipopt_iterations,
+        h.build_time,
+        h.solve_time,
+        h.error_time,
+        "" if h.status == "optimal" else "  " + h.status,
+    )
 
 
 # -- pieces of one iteration --------------------------------------------------------------
@@ -185,15 +213,16 @@ def _initial_meshes(model, mesh) -> dict:
         raise ValueError("solve_hp: the model has no ContinuousSet")
     if isinstance(mesh, Mesh):
         if len(names) > 1:
-            raise ValueError("solve_hp: the model has %d ContinuousSets (%s); pass mesh as "
-                             "{set name: Mesh}" % (len(names), ", ".join(names)))
+            raise ValueError(
+                "solve_hp: the model has %d ContinuousSets (%s); pass mesh as "
+                "{set name: Mesh}" % (len(names), ", ".join(names))
+            )
         return {names[0]: mesh}
     out = {}
     for key, m in dict(mesh).items():
         name = key if isinstance(key, str) else key.name
         if name not in names:
-            raise ValueError("solve_hp: mesh key %r is not a ContinuousSet of the model (%s)"
-                             % (key, ", ".join(names)))
+            raise ValueError("solve_hp: mesh key %r is not a ContinuousSet of the model (%s)" % (key, ", ".join(names)))
         if not isinstance(m, Mesh):
             raise TypeError("solve_hp: mesh for %r must be a Mesh, got %r" % (name, m))
         out[name] = m
@@ -217,8 +246,11 @@ def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=(), ke
     clock = {} if clock is None else clock
     t0 = time.perf_counter()
     if reuse is not None and keep:
-        if meshes is None and isinstance(mesh, dict) and all(
-                isinstance(k, str) and isinstance(m, Mesh) for k, m in mesh.items()):
+        if (
+            meshes is None
+            and isinstance(mesh, dict)
+            and all(isinstance(k, str) and isinstance(m, Mesh) for k, m in mesh.items())
+        ):
             meshes = dict(mesh)  # names given: no model needed to resolve them
         kept = reuse.cache.get(reuse.key, meshes) if meshes is not None else None
         if kept is not None and not any(kept.model is b for b in busy):
@@ -277,8 +309,11 @@ def _plot_history(hp, path, xlim=None):
                 err = np.maximum(h.errors[name], 1e-17)
                 bottom.stairs(err, t, color=colour)
         bottom.axhline(hp.tol, color="k", ls="--", lw=1, label="tol %.0e" % hp.tol)
-        top.set(yscale="log", ylabel="collocation points per unit %s" % name,
-                title="%s: %s after %d meshes" % (name, hp.reason, len(hp.history)))
+        top.set(
+            yscale="log",
+            ylabel="collocation points per unit %s" % name,
+            title="%s: %s after %d meshes" % (name, hp.reason, len(hp.history)),
+        )
         bottom.set(yscale="log", ylabel="interval error", xlabel=name)
         if xlim is not None:
             bottom.set_xlim(*xlim)
@@ -297,18 +332,24 @@ def _span(hp, name):
     return (traj.grid.lower, traj.grid.upper) if traj is not None else (0.0, 1.0)
 
 
-def _solve(model, solver, options, scaling, warm, kept=None, backend="auto",
-           templates=None) -> SolveResult:
+def _solve(model, solver, options, scaling, warm, kept=None, backend="auto", templates=None) -> SolveResult:
     """:func:`pyomo_ucav.solve`; an exception (e.g. an evaluation error at the
     starting point) becomes a failed result so the loop keeps its last solution."""
     t0 = time.perf_counter()
     try:
         # built on first use, then refreshed
-        nlp = kept.nlp(templates=templates if backend != "asl" else None) \
-            if kept is not None else None
+        nlp = kept.nlp(templates=templates if backend != "asl" else None) if kept is not None else None
         setup = time.perf_counter() - t0
-        res = solve(model, solver=solver, options=options, scaling=scaling, warm_start=warm, nlp=nlp,
-                    backend=backend, templates=templates)
+        res = solve(
+            model,
+            solver=solver,
+            options=options,
+            scaling=scaling,
+            warm_start=warm,
+            nlp=nlp,
+            backend=backend,
+            templates=templates,
+        )
         if nlp is not None:
             res.timings["nlp_setup"] = res.timings.get("nlp_setup", 0.0) + setup
         return res
@@ -316,10 +357,16 @@ def _solve(model, solver, options, scaling, warm, kept=None, backend="auto",
         raise
     except Exception as err:
         logger.warning("solve_hp: solve raised %s: %s", type(err).__name__, err)
-        return SolveResult(status="error", message="%s: %s" % (type(err).__name__, err),
-                           solver=solver, objective=float("nan"), iterations=None,
-                           wall_time=time.perf_counter() - t0, n_variables=None,
-                           n_constraints=None)
+        return SolveResult(
+            status="error",
+            message="%s: %s" % (type(err).__name__, err),
+            solver=solver,
+            objective=float("nan"),
+            iterations=None,
+            wall_time=time.perf_counter() - t0,
+            n_variables=None,
+            n_constraints=None,
+        )
 
 
 def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
@@ -330,17 +377,36 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
         iteration=it,
         meshes={n: (m.breakpoints, m.degrees) for n, m in meshes.items()},
         n_collocation=sum(m.n_collocation for m in meshes.values()),
-        n_variables=res.n_variables, n_constraints=res.n_constraints, status=res.status,
+        n_variables=res.n_variables,
+        n_constraints=res.n_constraints,
+        status=res.status,
         objective=res.objective,
-        max_error=max(dyn, pth) if errors else float("nan"), max_dynamics=dyn,
-        max_path=pth, errors=err, ipopt_iterations=res.iterations, build_time=times[0],
-        solve_time=times[1], error_time=times[2], warm_start=warm)
+        max_error=max(dyn, pth) if errors else float("nan"),
+        max_dynamics=dyn,
+        max_path=pth,
+        errors=err,
+        ipopt_iterations=res.iterations,
+        build_time=times[0],
+        solve_time=times[1],
+        error_time=times[2],
+        warm_start=warm,
+    )
 
 
 # -- the loop ---------------------------------------------------------------------------------
-def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
-             initialize=None, callback=None, accept=None, deadline: float | None = None,
-             verbose: bool = True, reuse: Reuse | None = None, **settings) -> HPResult:
+def solve_hp(
+    build,
+    mesh=Mesh.uniform(4, 4),
+    config: HPConfig | None = None,
+    *,
+    initialize=None,
+    callback=None,
+    accept=None,
+    deadline: float | None = None,
+    verbose: bool = True,
+    reuse: Reuse | None = None,
+    **settings,
+) -> HPResult:
     """Solve a pyomo.dae model on an hp-adaptive LGR mesh.
 
     Parameters
@@ -411,8 +477,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             break
         clock = {}
         t0 = time.perf_counter()
-        model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse,
-                                          solved, keep)
+        model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
         t_init = time.perf_counter()
         warm = _initialise(model, prev, warm_start, initialize)
         clock["initialize"] = time.perf_counter() - t_init
@@ -423,8 +488,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             opts = {**(opts or {}), "max_wall_time": min(float((opts or {}).get("max_wall_time", left)), left)}
         if templates is None and solver == "cyipopt" and hp.nlp != "asl":
             templates = _templates(model, clock)
-        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept,
-                     hp.nlp, templates)
+        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept, hp.nlp, templates)
         _add(clock, res.timings)
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
@@ -440,8 +504,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
         if keep and templates is not None:
             reuse.cache.templates[reuse.key] = templates
         clock["error"] = time.perf_counter() - t2
-        row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2),
-                      warm)
+        row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2), warm)
         row.timings = clock
         history.append(row)
         if verbose:
@@ -465,8 +528,7 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
             reason = "callback"
             break
         t3 = time.perf_counter()
-        new = {name: refine(meshes[name], _for_refine(errors[name], tol, path_tol), cfg)
-               for name in meshes}
+        new = {name: refine(meshes[name], _for_refine(errors[name], tol, path_tol), cfg) for name in meshes}
         clock["refine"] = time.perf_counter() - t3
         if new == meshes:
             reason = "stalled"
@@ -479,17 +541,28 @@ def solve_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *,
     else:
         selected = len(history) - 1
     res, model, final_meshes, errors = good
-    out = HPResult(reason=reason, result=res, model=model, meshes=dict(final_meshes),
-                   errors=errors, history=history,
-                   total_time=time.perf_counter() - t_start, config=hp,
-                   selected=selected)
+    out = HPResult(
+        reason=reason,
+        result=res,
+        model=model,
+        meshes=dict(final_meshes),
+        errors=errors,
+        history=history,
+        total_time=time.perf_counter() - t_start,
+        config=hp,
+        selected=selected,
+    )
     if verbose:
-        print("%s after %d mesh iteration(s): objective %.10g, %d collocation points, "
-              "%.2f s" % (reason, len(history), out.objective,
-                          sum(m.n_collocation for m in final_meshes.values()), out.total_time))
+        print(
+            "%s after %d mesh iteration(s): objective %.10g, %d collocation points, "
+            "%.2f s"
+            % (reason, len(history), out.objective, sum(m.n_collocation for m in final_meshes.values()), out.total_time)
+        )
         if selected is not None and selected != len(history) - 1:
-            print("returned mesh iteration %d (select=%r; max error %.3e)"
-                  % (selected, hp.select, history[selected].max_error))
+            print(
+                "returned mesh iteration %d (select=%r; max error %.3e)"
+                % (selected, hp.select, history[selected].max_error)
+            )
     return out
 
 
@@ -500,8 +573,9 @@ def _templates(model, clock):
     try:
         return ConstraintTemplates(model)
     except NotCompilable as err:
-        logger.info("solve_hp: constraint templates unavailable (%s); NL files and the error "
-                    "estimate's fine copy are used", err)
+        logger.info(
+            "solve_hp: constraint templates unavailable (%s); NL files and the error estimate's fine copy are used", err
+        )
         return False
     finally:
         clock["templates"] = time.perf_counter() - t0
@@ -517,13 +591,21 @@ def _estimate(model, build, res, templates, measure, bounds, path_points=0):
         try:
             templates = ConstraintTemplates(model)
         except NotCompilable as err:
-            logger.info("solve_hp: constraint templates unavailable (%s); the error estimate "
-                        "builds a fine copy per mesh", err)
+            logger.info(
+                "solve_hp: constraint templates unavailable (%s); the error estimate builds a fine copy per mesh", err
+            )
             templates = False
     method = "template" if templates else "copy"
-    errors = estimate_errors(model, build, measure=measure, bounds=bounds,
-                             trajectories=res.trajectories, method=method,
-                             templates=templates or None, path_points=path_points)
+    errors = estimate_errors(
+        model,
+        build,
+        measure=measure,
+        bounds=bounds,
+        trajectories=res.trajectories,
+        method=method,
+        templates=templates or None,
+        path_points=path_points,
+    )
     return errors, templates
 
 
@@ -547,8 +629,7 @@ def _add(clock, timings):
 
 
 def _met(errors, tol, path_tol) -> bool:
-    return all(np.all(e.dynamics <= tol) and np.all(e.path <= path_tol)
-               for e in errors.values())
+    return all(np.all(e.dynamics <= tol) and np.all(e.path <= path_tol) for e in errors.values())
 
 
 class _Scaled:

@@ -32,6 +32,7 @@ A variable is eliminated only if it is free (no bounds) and its defining row
 is an equality whose Jacobian entry for it is non-zero; the other variables
 of that row must not be eliminated themselves.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -95,13 +96,18 @@ class EliminatedNLP:
         pairs = np.array([(int(r), int(e)) for r, e in pairs], dtype=np.int64).reshape(-1, 2)
         r_all, e_all = pairs[:, 0], pairs[:, 1]
         coefs = np.asarray(J[r_all, e_all]).ravel() if len(pairs) else np.zeros(0)
-        ok = (np.isneginf(lb[e_all]) & np.isposinf(ub[e_all]) & (glb[r_all] == gub[r_all])
-              & (coefs != 0) & ~is_fixed[e_all])
+        ok = (
+            np.isneginf(lb[e_all])
+            & np.isposinf(ub[e_all])
+            & (glb[r_all] == gub[r_all])
+            & (coefs != 0)
+            & ~is_fixed[e_all]
+        )
         is_elim = np.zeros(n, bool)
         is_elim[e_all[ok]] = True
         rows, evars = [], []
         for r, e in zip(r_all[ok], e_all[ok]):
-            others = J.indices[J.indptr[r]:J.indptr[r + 1]]
+            others = J.indices[J.indptr[r] : J.indptr[r + 1]]
             if np.count_nonzero(is_elim[others]) > 1:  # another eliminated variable in the row
                 continue
             rows.append(r)
@@ -143,16 +149,12 @@ class EliminatedNLP:
         self._jrow, self._jcol = jac.row.astype(np.int64), jac.col.astype(np.int64)
         newrow = np.full(m, -1, dtype=np.int64)
         newrow[self._kg] = np.arange(self._kg.size)
-        sel_g = sp.csr_matrix((np.ones(self._kg.size), (self._kg, np.arange(self._kg.size))),
-                              shape=(m, self._kg.size))
+        sel_g = sp.csr_matrix((np.ones(self._kg.size), (self._kg, np.arange(self._kg.size))), shape=(m, self._kg.size))
         self._MJ, jr, jc = _product_map(self._jrow, self._jcol, sel_g, self._P)
-        self._jac = sp.coo_matrix((np.zeros(jr.size), (jr, jc)),
-                                  shape=(self._kg.size, self._kx.size))
+        self._jac = sp.coo_matrix((np.zeros(jr.size), (jr, jc)), shape=(self._kg.size, self._kx.size))
         hess = nlp.evaluate_hessian_lag()
-        self._MH, hr, hc = _product_map(hess.row.astype(np.int64), hess.col.astype(np.int64),
-                                        self._P, self._P)
-        self._hess = sp.coo_matrix((np.zeros(hr.size), (hr, hc)),
-                                   shape=(self._kx.size, self._kx.size))
+        self._MH, hr, hc = _product_map(hess.row.astype(np.int64), hess.col.astype(np.int64), self._P, self._P)
+        self._hess = sp.coo_matrix((np.zeros(hr.size), (hr, hc)), shape=(self._kx.size, self._kx.size))
         self._jac_full, self._hess_full = jac, hess
         self._y = np.zeros(m)
         self._z = x0[self._kx].copy()

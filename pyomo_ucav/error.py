@@ -41,6 +41,7 @@ the same points; the violation beyond the bounds is divided by
 path violation is largest (:attr:`ErrorEstimate.path_where`), which the
 path-aware refinement (:mod:`pyomo_ucav.refine`) splits at.
 """
+
 from __future__ import annotations
 
 import functools
@@ -63,8 +64,7 @@ from .warmstart import interpolation_operator, load_trajectories, time_location,
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["ErrorEstimate", "estimate_errors", "curvature_ratio", "fine_grid", "MEASURES",
-           "METHODS"]
+__all__ = ["ErrorEstimate", "estimate_errors", "curvature_ratio", "fine_grid", "MEASURES", "METHODS"]
 
 MEASURES = ("integrated", "defect")
 METHODS = ("auto", "template", "copy")
@@ -150,8 +150,9 @@ def fresh_model(build):
     if hasattr(build, "component"):  # a Pyomo model
         return build.clone()
     if not callable(build):
-        raise TypeError("build must be a callable returning a pyomo.dae model, or a model; "
-                        "got %r" % (type(build).__name__,))
+        raise TypeError(
+            "build must be a callable returning a pyomo.dae model, or a model; got %r" % (type(build).__name__,)
+        )
     return build()
 
 
@@ -227,8 +228,13 @@ def _rows_numeric(copy, rows, dvars):
         i = row_of[cd]
         sl = slice(jac.indptr[i], jac.indptr[i + 1])
         coefs = [(dcol[j], float(v)) for j, v in zip(jac.indices[sl], jac.data[sl]) if j in dcol]
-        out[cd] = _Row(float(g[i]), float(lb[i]) if np.isfinite(lb[i]) else None,
-                       float(ub[i]) if np.isfinite(ub[i]) else None, cd.equality, coefs)
+        out[cd] = _Row(
+            float(g[i]),
+            float(lb[i]) if np.isfinite(lb[i]) else None,
+            float(ub[i]) if np.isfinite(ub[i]) else None,
+            cd.equality,
+            coefs,
+        )
     return out
 
 
@@ -243,9 +249,7 @@ def _rows_symbolic(rows, dvars):
         found = [v for v in identify_variables(cd.body, include_fixed=False) if v in dvars]
         try:
             body = float(value(cd.body))
-            coefs = [(v, float(differentiate(cd.body, wrt=v,
-                                             mode=differentiate.Modes.reverse_numeric)))
-                     for v in found]
+            coefs = [(v, float(differentiate(cd.body, wrt=v, mode=differentiate.Modes.reverse_numeric))) for v in found]
         except (ArithmeticError, ValueError):
             body, coefs = float("nan"), [(v, float("nan")) for v in found]
         out[cd] = _Row(body, value(cd.lower), value(cd.upper), cd.equality, coefs)
@@ -323,7 +327,7 @@ def curvature_ratio(tau, values, samples: int = CURVATURE_SAMPLES) -> float:
     d_sup = d_tau @ values  # x' at the support
     x1 = d_s @ values
     x2 = d_s @ d_sup
-    kappa = np.abs(x2) / (1.0 + x1 ** 2) ** 1.5
+    kappa = np.abs(x2) / (1.0 + x1**2) ** 1.5
     mean = kappa.mean()
     scale = np.abs(values).max() + 1.0
     if mean <= 1e-14 * scale:  # a straight line: no curvature to concentrate
@@ -346,8 +350,11 @@ def _residuals(copy, ds, odes, colloc_map) -> dict:
             res = states.setdefault(component_key(state.name, rest), {})
             res[t] = float("nan") if hit is None else _residual(hit[1], hit[1].coefs[0][1])
     for key in [k for k, r in states.items() if all(np.isnan(v) for v in r.values())]:
-        logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
-                       "its error is not estimated", key, ds.name)
+        logger.warning(
+            "estimate_errors: no ODE constraint found for state '%s' of set '%s'; its error is not estimated",
+            key,
+            ds.name,
+        )
         del states[key]
     return states
 
@@ -396,8 +403,7 @@ def _estimate_set(model_ds, copy_ds, copy, traj, measure, bounds):
     path = _path_errors(path_rows, copy_ds, interval_of, K)
     if bounds != "none":
         _bound_violations(copy, copy_ds, interval_of, bounds, traj, path)
-    return _assemble(model_ds.name, g_old, g, traj, measure, integrated, defect, path, scale,
-                     method="copy")
+    return _assemble(model_ds.name, g_old, g, traj, measure, integrated, defect, path, scale, method="copy")
 
 
 def _assemble(set_name, g_old, g, traj, measure, integrated, defect, path, scale, **extra):
@@ -406,17 +412,25 @@ def _assemble(set_name, g_old, g, traj, measure, integrated, defect, path, scale
     chosen = integrated if measure == "integrated" else defect
     worst = [max(chosen, key=lambda s: chosen[s][k]) if chosen else None for k in range(K)]
     index = traj.column
-    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k, index)
-                      for k, w in enumerate(worst)])
+    ratio = np.array([1.0 if w is None else _interval_curvature(traj, w, g_old, k, index) for k, w in enumerate(worst)])
 
     def stack(d):
         return np.max(np.vstack(list(d.values())), axis=0) if d else np.zeros(K)
 
     return ErrorEstimate(
-        set_name=set_name, mesh=g_old.mesh, measure=measure,
-        integrated=stack(integrated), defect=stack(defect), path=path, per_state=chosen,
-        worst_state=worst, curvature_ratio=ratio,
-        points=[g.support[k][1:] for k in range(K)], scale=scale, **extra)
+        set_name=set_name,
+        mesh=g_old.mesh,
+        measure=measure,
+        integrated=stack(integrated),
+        defect=stack(defect),
+        path=path,
+        per_state=chosen,
+        worst_state=worst,
+        curvature_ratio=ratio,
+        points=[g.support[k][1:] for k in range(K)],
+        scale=scale,
+        **extra,
+    )
 
 
 def _bound_violations(copy, ds, interval_of, bounds, traj, path):
@@ -445,7 +459,8 @@ def _interval_curvature(traj, key, grid, k, index) -> float:
 def fine_grid(grid):
     """The grid with ``N_k + 1`` points on the same breakpoints (exactly the same floats)."""
     return Mesh(grid.mesh.breakpoints, [n + 1 for n in grid.mesh.degrees]).grid(
-        grid.lower, grid.upper, grid.scheme, snap=[float(b) for b in grid.breaks[1:-1]])
+        grid.lower, grid.upper, grid.scheme, snap=[float(b) for b in grid.breaks[1:-1]]
+    )
 
 
 def _estimate_set_template(ds, templates, model, trajectories, measure, bounds, path_points=0):
@@ -465,8 +480,11 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds, 
         r = np.where(vals.exists[i], vals.residual(i), np.nan)
         states[key] = dict(zip(times.tolist(), r.tolist()))
     for key in sorted(traj.states - set(states)):
-        logger.warning("estimate_errors: no ODE constraint found for state '%s' of set '%s'; "
-                       "its error is not estimated", key, ds.name)
+        logger.warning(
+            "estimate_errors: no ODE constraint found for state '%s' of set '%s'; its error is not estimated",
+            key,
+            ds.name,
+        )
     scale = {key: 1.0 + float(np.nanmax(np.abs(traj.values[key]))) for key in states}
     integrated, defect = _dynamics_errors(g, colloc, states, scale)
     # eq 35: path rows and variable bounds at the same points (and, with path_points, between them)
@@ -475,8 +493,9 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds, 
         b = np.asarray(g.breaks, dtype=float)
         frac = np.arange(1, path_points + 1) / (path_points + 1.0)
         extra = (b[:-1, None] + np.diff(b)[:, None] * frac[None, :]).ravel()
-        w2, h2 = _path_worst(templates.evaluate(model, trajectories, ds.name, extra, {}), model, ds, traj,
-                             bounds, extra, {})
+        w2, h2 = _path_worst(
+            templates.evaluate(model, trajectories, ds.name, extra, {}), model, ds, traj, bounds, extra, {}
+        )
         times, worst, which = (np.concatenate(a) for a in ((times, extra), (worst, w2), (which, h2)))
         k_of = np.concatenate([k_of, np.repeat(np.arange(K), path_points)])
     path = np.zeros(K)
@@ -489,8 +508,20 @@ def _estimate_set_template(ds, templates, model, trajectories, measure, bounds, 
         if worst[j] > 0:
             path_where[k] = (times[j] - g.lower) / (g.upper - g.lower)
             path_rows[k] = which[j]
-    return _assemble(ds.name, g_old, g, traj, measure, integrated, defect, path, scale,
-                     path_where=path_where, path_rows=path_rows, method="template")
+    return _assemble(
+        ds.name,
+        g_old,
+        g,
+        traj,
+        measure,
+        integrated,
+        defect,
+        path,
+        scale,
+        path_where=path_where,
+        path_rows=path_rows,
+        method="template",
+    )
 
 
 def _path_worst(vals, model, ds, traj, bounds, times, ops):
@@ -505,8 +536,11 @@ def _path_worst(vals, model, ds, traj, bounds, times, ops):
         worst, which = np.where(better, v, worst), np.where(better, row.name, which)
     if bounds != "none":
         derivs = [d.name for d in derivative_vars(model, ds)]
-        keys = set(traj.states) if bounds == "states" else {
-            k for k in traj.values if not any(k == d or k.startswith(d + "[") for d in derivs)}
+        keys = (
+            set(traj.states)
+            if bounds == "states"
+            else {k for k in traj.values if not any(k == d or k.startswith(d + "[") for d in derivs)}
+        )
         limits = variable_bounds(model, ds, keys, times)
         for key, (lb, ub) in limits.items():
             kind = "state" if key in traj.states else "control"
@@ -518,9 +552,16 @@ def _path_worst(vals, model, ds, traj, bounds, times, ops):
     return worst, which
 
 
-def estimate_errors(model, build=None, measure: str = "integrated", bounds: str = "states",
-                    trajectories=None, method: str = "auto", templates=None,
-                    path_points: int = 0) -> dict:
+def estimate_errors(
+    model,
+    build=None,
+    measure: str = "integrated",
+    bounds: str = "states",
+    trajectories=None,
+    method: str = "auto",
+    templates=None,
+    path_points: int = 0,
+) -> dict:
     """Per-interval error estimate of a solved model, ``{set name: ErrorEstimate}``.
 
     Parameters
@@ -573,12 +614,15 @@ def estimate_errors(model, build=None, measure: str = "integrated", bounds: str 
         if build is None:
             raise ValueError("estimate_errors(method='copy') needs the model's builder")
         if path_points:
-            logger.warning("estimate_errors: path_points needs the templates; the fine copy "
-                           "checks the N_k + 1 points only")
+            logger.warning(
+                "estimate_errors: path_points needs the templates; the fine copy checks the N_k + 1 points only"
+            )
         out = _estimate_copy(model, build, measure, bounds, trajectories)
     else:
-        out = {ds.name: _estimate_set_template(ds, templates, model, trajectories, measure,
-                                               bounds, int(path_points)) for ds in lgr_sets(model)}
+        out = {
+            ds.name: _estimate_set_template(ds, templates, model, trajectories, measure, bounds, int(path_points))
+            for ds in lgr_sets(model)
+        }
     elapsed = time.perf_counter() - t0
     for est in out.values():
         est.elapsed = elapsed

@@ -25,6 +25,7 @@ asked before each later window of a region, at the time its computation starts
 became known) ends the region there and is handled as a trigger's, from that
 time (ours: the paper's steps say nothing of an event during a region).
 """
+
 from __future__ import annotations
 
 import logging
@@ -145,9 +146,19 @@ class RollingHorizon:
         windows then all belong to the event that started it.
     """
 
-    def __init__(self, plan: Plan, trigger, region, replan, horizon: float = 15.0,
-                 execution: float = 10.0, budget: float | None = None,
-                 check_every: float = 1.0, verbose: bool = True, interrupt=None):
+    def __init__(
+        self,
+        plan: Plan,
+        trigger,
+        region,
+        replan,
+        horizon: float = 15.0,
+        execution: float = 10.0,
+        budget: float | None = None,
+        check_every: float = 1.0,
+        verbose: bool = True,
+        interrupt=None,
+    ):
         if not 0 < execution <= horizon:
             raise ValueError("need 0 < execution (%g) <= horizon (%g)" % (execution, horizon))
         self.plan, self.trigger, self.region, self.replan = plan, trigger, region, replan
@@ -163,9 +174,10 @@ class RollingHorizon:
         records, events = [], []
         t = self.plan.start
         if self.verbose:
-            print("%8s %8s %8s %-22s %-12s %6s %6s %8s %8s %s" % (
-                "t0 [s]", "t1 [s]", "exec to", "trigger", "status", "meshes", "iter", "wall s",
-                "budget", "used"))
+            print(
+                "%8s %8s %8s %-22s %-12s %6s %6s %8s %8s %s"
+                % ("t0 [s]", "t1 [s]", "exec to", "trigger", "status", "meshes", "iter", "wall s", "budget", "used")
+            )
         pending = None  # an event that ended the region before it
         while t < t_end:
             event, pending = (pending, None) if pending is not None else (self.trigger(t, self.plan), None)
@@ -220,19 +232,42 @@ class RollingHorizon:
             end = t1 if out.valid_until is None else min(max(t1, out.valid_until), self.plan.end)
             self.plan.splice(t0, end, out.evaluate, "replan@%.1f" % t0)
         else:
-            logger.warning("replan [%.2f, %.2f] not used (%s): previous plan continues",
-                           t0, t1, reason)
-        rec = ReplanRecord(event, t0, t1, executed_until, out.status, accepted, wall,
-                           budget, out.iterations, out.objective, reason, out.meshes)
+            logger.warning("replan [%.2f, %.2f] not used (%s): previous plan continues", t0, t1, reason)
+        rec = ReplanRecord(
+            event,
+            t0,
+            t1,
+            executed_until,
+            out.status,
+            accepted,
+            wall,
+            budget,
+            out.iterations,
+            out.objective,
+            reason,
+            out.meshes,
+        )
         if self.verbose:
-            print("%8.2f %8.2f %8.2f %-22s %-12s %6s %6s %8.3f %8.2f %s" % (
-                t0, t1, executed_until, _short(event), out.status,
-                "-" if out.meshes is None else out.meshes, out.iterations, wall, budget,
-                "yes" if accepted else "NO: " + reason), flush=True)
+            print(
+                "%8.2f %8.2f %8.2f %-22s %-12s %6s %6s %8.3f %8.2f %s"
+                % (
+                    t0,
+                    t1,
+                    executed_until,
+                    _short(event),
+                    out.status,
+                    "-" if out.meshes is None else out.meshes,
+                    out.iterations,
+                    wall,
+                    budget,
+                    "yes" if accepted else "NO: " + reason,
+                ),
+                flush=True,
+            )
         return rec
 
 
 def _short(event, width=22) -> str:
     """The trigger of a window, as one short column."""
     text = str(event)
-    return text if len(text) <= width else text[:width - 1] + "~"
+    return text if len(text) <= width else text[: width - 1] + "~"

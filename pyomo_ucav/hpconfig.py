@@ -6,6 +6,7 @@ One set of defaults for :func:`pyomo_ucav.solve_hp`, :class:`pyomo_ucav.PlanSpec
 when the object is made, with its name and the allowed values, before any
 solve.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -98,26 +99,31 @@ class HPConfig:
         try:
             lo, hi = (int(v) for v in self.degree_range)
         except (TypeError, ValueError):
-            raise ValueError("hp setting 'degree_range' must be two integers (N_min, N_max), "
-                             "got %r" % (self.degree_range,)) from None
+            raise ValueError(
+                "hp setting 'degree_range' must be two integers (N_min, N_max), got %r" % (self.degree_range,)
+            ) from None
         if not 1 <= lo <= hi:
-            raise ValueError("hp setting 'degree_range' must have 1 <= N_min <= N_max, got %r"
-                             % (self.degree_range,))
+            raise ValueError("hp setting 'degree_range' must have 1 <= N_min <= N_max, got %r" % (self.degree_range,))
         set_("degree_range", (lo, hi))
-        for name, allowed in (("strategy", STRATEGIES), ("warm_start", WARM_STARTS),
-                              ("error_measure", ERROR_MEASURES), ("bounds", BOUND_MODES),
-                              ("scheme", SCHEMES), ("select", SELECTIONS),
-                              ("nlp", NLP_BACKENDS)):
+        for name, allowed in (
+            ("strategy", STRATEGIES),
+            ("warm_start", WARM_STARTS),
+            ("error_measure", ERROR_MEASURES),
+            ("bounds", BOUND_MODES),
+            ("scheme", SCHEMES),
+            ("select", SELECTIONS),
+            ("nlp", NLP_BACKENDS),
+        ):
             if name == "select" and callable(self.select):
                 continue
             if getattr(self, name) not in allowed:
-                raise ValueError("hp setting %r must be one of %s, got %r"
-                                 % (name, ", ".join(allowed), getattr(self, name)))
+                raise ValueError(
+                    "hp setting %r must be one of %s, got %r" % (name, ", ".join(allowed), getattr(self, name))
+                )
         for name, lower in (("max_iterations", 1), ("path_points", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < lower:
-                raise ValueError("hp setting %r must be an integer >= %d, got %r"
-                                 % (name, lower, value))
+                raise ValueError("hp setting %r must be an integer >= %d, got %r" % (name, lower, value))
         if not isinstance(self.solver, str) or not self.solver:
             raise ValueError("hp setting 'solver' must be a solver name, got %r" % (self.solver,))
         for name in ("options", "warm_options", "refine_options"):
@@ -127,12 +133,13 @@ class HPConfig:
             if not isinstance(value, Mapping):
                 raise ValueError("hp setting %r must be a table of options, got %r" % (name, value))
             set_(name, dict(value))
-        known = {f.name for f in dataclasses.fields(RefineConfig)} - {"tol", "degree_range",
-                                                                     "strategy"}
+        known = {f.name for f in dataclasses.fields(RefineConfig)} - {"tol", "degree_range", "strategy"}
         unknown = sorted(set(self.refine_options) - known)
         if unknown:
-            raise ValueError("hp setting 'refine_options' has unknown field(s) %s; allowed: %s"
-                             % (", ".join(unknown), ", ".join(sorted(known))))
+            raise ValueError(
+                "hp setting 'refine_options' has unknown field(s) %s; allowed: %s"
+                % (", ".join(unknown), ", ".join(sorted(known)))
+            )
 
     # -- building ---------------------------------------------------------------------
     @classmethod
@@ -144,8 +151,9 @@ class HPConfig:
         """A copy with ``settings`` changed; an unknown name is refused with the list."""
         unknown = sorted(set(settings) - set(self.names()))
         if unknown:
-            raise TypeError("unknown hp setting(s) %s; the settings are: %s"
-                            % (", ".join(unknown), ", ".join(self.names())))
+            raise TypeError(
+                "unknown hp setting(s) %s; the settings are: %s" % (", ".join(unknown), ", ".join(self.names()))
+            )
         return dataclasses.replace(self, **settings) if settings else self
 
     def with_assignments(self, assignments) -> "HPConfig":
@@ -171,14 +179,14 @@ class HPConfig:
 
     def refine_config(self) -> RefineConfig:
         """The :class:`~pyomo_ucav.refine.RefineConfig` of these settings."""
-        return RefineConfig(tol=self.tol, degree_range=self.degree_range, strategy=self.strategy,
-                            **self.refine_options)
+        return RefineConfig(tol=self.tol, degree_range=self.degree_range, strategy=self.strategy, **self.refine_options)
 
     def as_dict(self) -> dict:
         """Plain values, for result files."""
-        return {name: (dict(v) if isinstance(v, Mapping) else
-                       getattr(v, "__qualname__", repr(v)) if callable(v) else v)
-                for name, v in ((n, getattr(self, n)) for n in self.names())}
+        return {
+            name: (dict(v) if isinstance(v, Mapping) else getattr(v, "__qualname__", repr(v)) if callable(v) else v)
+            for name, v in ((n, getattr(self, n)) for n in self.names())
+        }
 
 
 def _number(name, value, lower):

@@ -5,6 +5,7 @@ finite number as null: JSON has no NaN), writes to a
 temporary file in the same directory and renames it over ``path``, so a
 reader sees the whole file or none of it.
 """
+
 from __future__ import annotations
 
 import dataclasses

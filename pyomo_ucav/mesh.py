@@ -7,6 +7,7 @@ time set ``[0, 1]`` with a free final time as well as a set in seconds.
 :class:`Grid` is what the transformation writes into the set and what
 interpolation, error estimation and warm starts read back.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -50,8 +51,7 @@ class Mesh:
             raise ValueError("Mesh needs at least two breakpoints, got %r" % (bp,))
         if bp[0] != 0.0 or bp[-1] != 1.0:
             raise ValueError(
-                "Mesh breakpoints are fractions of the span: they must start at 0 "
-                "and end at 1, got %r" % (bp,)
+                "Mesh breakpoints are fractions of the span: they must start at 0 and end at 1, got %r" % (bp,)
             )
         widths = np.diff(bp)
         bad = np.flatnonzero(widths < MIN_WIDTH)
@@ -61,9 +61,7 @@ class Mesh:
                 "least %g" % (bad[0], widths[bad[0]], MIN_WIDTH)
             )
         if len(deg) != len(bp) - 1:
-            raise ValueError(
-                "Mesh has %d intervals but %d degrees" % (len(bp) - 1, len(deg))
-            )
+            raise ValueError("Mesh has %d intervals but %d degrees" % (len(bp) - 1, len(deg)))
         for k, d in enumerate(deg):
             if d < 1:
                 raise ValueError("Mesh interval %d has degree %d; need >= 1" % (k, d))
@@ -110,15 +108,13 @@ class Mesh:
         return Grid.build(self, float(lower), float(upper), scheme, snap)
 
     def __str__(self) -> str:
-        return "Mesh(K=%d, N=%s, points=%d)" % (
-            self.intervals, list(self.degrees), self.n_collocation)
+        return "Mesh(K=%d, N=%s, points=%d)" % (self.intervals, list(self.degrees), self.n_collocation)
 
 
 def _reference_interval(degree: int, scheme: str):
     """Support points, collocation indices, D rows and weights on [-1, 1]."""
     if scheme == "LGR":
-        return (q.lgr_support(degree), np.arange(degree),
-                q.differentiation_matrix(degree), q.lgr_weights(degree))
+        return (q.lgr_support(degree), np.arange(degree), q.differentiation_matrix(degree), q.lgr_weights(degree))
     if scheme == "LGR-flipped":
         # reflect tau -> -tau: collocate on (-1, 1], support -1 is not collocated
         support = -q.lgr_support(degree)[::-1]
@@ -167,8 +163,7 @@ class Grid:
     colloc_map: dict = field(repr=False)
 
     @classmethod
-    def build(cls, mesh: Mesh, lower: float, upper: float, scheme: str,
-              snap=()) -> "Grid":
+    def build(cls, mesh: Mesh, lower: float, upper: float, scheme: str, snap=()) -> "Grid":
         if not upper > lower:
             raise ValueError("Grid span must have upper > lower, got [%r, %r]" % (lower, upper))
         span = upper - lower
@@ -179,7 +174,8 @@ class Grid:
             if abs(breaks[k] - p) > 1e-12 * span:
                 raise ValueError(
                     "point %r is not a mesh breakpoint (nearest %r); add its fraction "
-                    "%r of the span to the Mesh breakpoints" % (p, breaks[k], (p - lower) / span))
+                    "%r of the span to the Mesh breakpoints" % (p, breaks[k], (p - lower) / span)
+                )
             breaks[k] = p
         support, taus, colloc, diffs, weights = [], [], [], [], []
         cmap = {}
@@ -190,8 +186,8 @@ class Grid:
             t[0], t[-1] = a, b  # shared boundaries are the same float (eq 32)
             if np.any(np.diff(t) <= 0):
                 raise ValueError(
-                    "Mesh interval %d ([%r, %r]) is too narrow for degree %d in "
-                    "floating point" % (k, a, b, n))
+                    "Mesh interval %d ([%r, %r]) is too narrow for degree %d in floating point" % (k, a, b, n)
+                )
             support.append(t)
             taus.append(tau)
             colloc.append(ci)
@@ -200,8 +196,7 @@ class Grid:
             for row, j in enumerate(ci):
                 cmap[float(t[j])] = (k, row)
         points = np.unique(np.concatenate(support))
-        return cls(mesh, scheme, lower, upper, breaks, support, taus, colloc, diffs,
-                   weights, points, cmap)
+        return cls(mesh, scheme, lower, upper, breaks, support, taus, colloc, diffs, weights, points, cmap)
 
     @property
     def column(self) -> dict:

@@ -13,6 +13,7 @@ this version (malformed), a sequence number not above the last accepted from
 that sender (out of order or repeated), and a message older than ``max_age_s``
 at the receiver's clock (stale). A refusal never replaces what was kept.
 """
+
 from __future__ import annotations
 
 import json
@@ -45,9 +46,17 @@ class Message:
     version: int = VERSION
 
     def to_json(self) -> str:
-        return json.dumps({"version": self.version, "kind": self.kind, "sender": self.sender,
-                           "seq": self.seq, "sent_at": self.sent_at, "body": self.body},
-                          allow_nan=False)
+        return json.dumps(
+            {
+                "version": self.version,
+                "kind": self.kind,
+                "sender": self.sender,
+                "seq": self.seq,
+                "sent_at": self.sent_at,
+                "body": self.body,
+            },
+            allow_nan=False,
+        )
 
     @classmethod
     def from_json(cls, text) -> "Message":
@@ -62,14 +71,15 @@ class Message:
             if name not in doc:
                 raise MessageError("field %r missing" % name)
             value = doc[name]
-            ok = (isinstance(value, (int, float)) and not isinstance(value, bool)
-                  and math.isfinite(value)) if kind is float else (
-                isinstance(value, kind) and not (kind is int and isinstance(value, bool)))
+            ok = (
+                (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value))
+                if kind is float
+                else (isinstance(value, kind) and not (kind is int and isinstance(value, bool)))
+            )
             if not ok:
                 raise MessageError("field %r must be %s, got %r" % (name, kind.__name__, value))
         if doc["version"] != VERSION:
-            raise MessageError("field 'version' is %r; this receiver reads version %d"
-                               % (doc["version"], VERSION))
+            raise MessageError("field 'version' is %r; this receiver reads version %d" % (doc["version"], VERSION))
         unknown = sorted(set(doc) - set(_FIELDS))
         if unknown:
             raise MessageError("unknown field(s) %s" % ", ".join(unknown))
@@ -92,12 +102,13 @@ class Inbox:
             return self._refuse("malformed: %s" % err, text)
         last = self._last.get(msg.sender)
         if last is not None and msg.seq <= last.seq:
-            return self._refuse("out of order: %s seq %d after seq %d"
-                                % (msg.sender, msg.seq, last.seq), text)
+            return self._refuse("out of order: %s seq %d after seq %d" % (msg.sender, msg.seq, last.seq), text)
         if self.max_age_s is not None and now is not None and now - msg.sent_at > self.max_age_s:
-            return self._refuse("stale: %s seq %d sent at %.2f s, %.2f s old (max %.2f s)"
-                                % (msg.sender, msg.seq, msg.sent_at, now - msg.sent_at,
-                                   self.max_age_s), text)
+            return self._refuse(
+                "stale: %s seq %d sent at %.2f s, %.2f s old (max %.2f s)"
+                % (msg.sender, msg.seq, msg.sent_at, now - msg.sent_at, self.max_age_s),
+                text,
+            )
         self._last[msg.sender] = msg
         return msg
 

@@ -9,6 +9,7 @@ interpolating polynomials (eqs 26-27) at any real time. It is serialisable
 (:meth:`to_dict` / :meth:`from_dict`: mesh, scheme, node values; the nodes are
 rebuilt from the mesh, exactly) for result files and the agents' messages.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,10 +70,12 @@ class MissionTrajectory:
 
     def keys(self):
         """Component keys (without block prefix) present in every phase."""
-        sets = [{k[len(ph.prefix):] for k in ph.trajectory.keys() if k.startswith(ph.prefix)}
-                for ph in self.phases]
-        first = [k[len(self.phases[0].prefix):] for k in self.phases[0].trajectory.keys()
-                 if k.startswith(self.phases[0].prefix)]
+        sets = [{k[len(ph.prefix) :] for k in ph.trajectory.keys() if k.startswith(ph.prefix)} for ph in self.phases]
+        first = [
+            k[len(self.phases[0].prefix) :]
+            for k in self.phases[0].trajectory.keys()
+            if k.startswith(self.phases[0].prefix)
+        ]
         return [k for k in first if all(k in s for s in sets)]
 
     def evaluate(self, key, t):
@@ -99,13 +102,22 @@ class MissionTrajectory:
         out = []
         for ph in self.phases:
             tr, g = ph.trajectory, ph.trajectory.grid
-            names = [k for k in tr.keys() if k[len(ph.prefix):] in keys]
-            out.append({"set": tr.set_name, "t0": ph.t0, "duration": ph.duration,
-                        "prefix": ph.prefix, "scheme": g.scheme, "lower": g.lower,
-                        "upper": g.upper, "breakpoints": list(g.mesh.breakpoints),
-                        "degrees": list(g.mesh.degrees),
-                        "values": {k[len(ph.prefix):]: [float(v) for v in tr.values[k]] for k in names},
-                        "states": sorted(k[len(ph.prefix):] for k in names if k in tr.states)})
+            names = [k for k in tr.keys() if k[len(ph.prefix) :] in keys]
+            out.append(
+                {
+                    "set": tr.set_name,
+                    "t0": ph.t0,
+                    "duration": ph.duration,
+                    "prefix": ph.prefix,
+                    "scheme": g.scheme,
+                    "lower": g.lower,
+                    "upper": g.upper,
+                    "breakpoints": list(g.mesh.breakpoints),
+                    "degrees": list(g.mesh.degrees),
+                    "values": {k[len(ph.prefix) :]: [float(v) for v in tr.values[k]] for k in names},
+                    "states": sorted(k[len(ph.prefix) :] for k in names if k in tr.states),
+                }
+            )
         return {"phases": out}
 
     @classmethod
@@ -114,16 +126,14 @@ class MissionTrajectory:
         try:
             phases = []
             for ph in doc["phases"]:
-                grid = Mesh(ph["breakpoints"], ph["degrees"]).grid(ph["lower"], ph["upper"],
-                                                                   ph["scheme"])
-                values = {ph["prefix"] + k: np.asarray(v, dtype=float)
-                          for k, v in ph["values"].items()}
+                grid = Mesh(ph["breakpoints"], ph["degrees"]).grid(ph["lower"], ph["upper"], ph["scheme"])
+                values = {ph["prefix"] + k: np.asarray(v, dtype=float) for k, v in ph["values"].items()}
                 for k, v in values.items():
                     if v.shape != grid.points.shape:
-                        raise ValueError("phase %r, %r: %d values for %d nodes"
-                                         % (ph["set"], k, v.size, grid.points.size))
-                tr = Trajectory(ph["set"], grid, grid.points, values,
-                                {ph["prefix"] + k for k in ph["states"]})
+                        raise ValueError(
+                            "phase %r, %r: %d values for %d nodes" % (ph["set"], k, v.size, grid.points.size)
+                        )
+                tr = Trajectory(ph["set"], grid, grid.points, values, {ph["prefix"] + k for k in ph["states"]})
                 phases.append(MissionPhase(tr, float(ph["t0"]), float(ph["duration"]), ph["prefix"]))
         except (KeyError, TypeError) as err:
             raise ValueError("malformed mission trajectory: %s %s" % (type(err).__name__, err)) from None

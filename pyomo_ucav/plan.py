@@ -3,6 +3,7 @@
 A model module returns a ``PlanSpec`` from its scenario (see
 :mod:`pyomo_ucav.cli`); :func:`run_plan` hands it to the hp-adaptive driver.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -37,5 +38,6 @@ def run_plan(spec: PlanSpec, verbose: bool = True, **settings):
     replacing the spec's; returns its HPResult."""
     from .driver import solve_hp
 
-    return solve_hp(spec.build, mesh=spec.mesh, config=spec.config.replace(**settings),
-                    initialize=spec.initialize, verbose=verbose)
+    return solve_hp(
+        spec.build, mesh=spec.mesh, config=spec.config.replace(**settings), initialize=spec.initialize, verbose=verbose
+    )

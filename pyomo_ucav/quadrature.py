@@ -14,6 +14,7 @@ the non-collocated support point is ``tau_{N+1} = +1``.
 Every function is memoised on the degree and returns fresh copies, so callers
 may modify the arrays they get.
 """
+
 from __future__ import annotations
 
 import functools

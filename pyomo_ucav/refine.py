@@ -39,6 +39,7 @@ Hager & Rao's discontinuity detection, 2018, and Zhao & Shang's
 switching-point detection); the exact rule here is ours. ``s*`` is clipped
 to ``[path_edge, 1 - path_edge]`` of the interval.
 """
+
 from __future__ import annotations
 
 import logging
@@ -51,8 +52,7 @@ from .mesh import Mesh
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["RefineConfig", "Decision", "STRATEGIES", "plan", "apply_plan", "refine",
-           "refine_curvature", "refine_ph"]
+__all__ = ["RefineConfig", "Decision", "STRATEGIES", "plan", "apply_plan", "refine", "refine_curvature", "refine_ph"]
 
 STRATEGIES = ("curvature", "ph")
 
@@ -93,8 +93,9 @@ class RefineConfig:
     def __post_init__(self):
         lo, hi = self.degree_range
         if not (1 <= int(lo) <= int(hi)):
-            raise ValueError("degree_range must be (N_min, N_max) with 1 <= N_min <= N_max, "
-                             "got %r" % (self.degree_range,))
+            raise ValueError(
+                "degree_range must be (N_min, N_max) with 1 <= N_min <= N_max, got %r" % (self.degree_range,)
+            )
         object.__setattr__(self, "degree_range", (int(lo), int(hi)))
         if self.strategy not in STRATEGIES:
             raise ValueError("strategy must be one of %s, got %r" % (STRATEGIES, self.strategy))
@@ -163,12 +164,10 @@ def _path_decision(where, e, cfg) -> Decision:
     rules' splits do.
     """
     s = min(max(where, cfg.path_edge), 1.0 - cfg.path_edge)
-    pieces = min(cfg.path_max_pieces,
-                 max(2, math.ceil(cfg.split_multiplier * max(1, _digits(e, cfg.tol)))))
+    pieces = min(cfg.path_max_pieces, max(2, math.ceil(cfg.split_multiplier * max(1, _digits(e, cfg.tol)))))
     left = min(max(1, round(pieces * s)), pieces - 1)
     right = pieces - left
-    at = [s * (i + 1) / left for i in range(left)] + \
-         [s + (1.0 - s) * (i + 1) / right for i in range(right - 1)]
+    at = [s * (i + 1) / left for i in range(left)] + [s + (1.0 - s) * (i + 1) / right for i in range(right - 1)]
     return Decision("split", cfg.degree_range[0], pieces, tuple(at))
 
 
@@ -198,8 +197,7 @@ def _as_arrays(mesh, errors, curvature):
         errors = errors.interval_error
     e = np.asarray(errors, dtype=float).ravel()
     if e.shape != (mesh.intervals,):
-        raise ValueError("errors has %d entries but the mesh has %d intervals"
-                         % (e.size, mesh.intervals))
+        raise ValueError("errors has %d entries but the mesh has %d intervals" % (e.size, mesh.intervals))
     e = np.where(np.isfinite(e), e, np.inf)  # an unknown error is refined
     ratio = None if curvature is None else np.asarray(curvature, dtype=float).ravel()
     if ratio is not None and ratio.shape != e.shape:
@@ -228,8 +226,7 @@ def plan(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> list:
             out.append(_reduce_decision(n, ek, config) if config.reduce else Decision("keep", n))
             continue
         if where is not None and np.isfinite(where[k]):
-            out.append(_guard_width(_path_decision(where[k], ek, config), mesh.widths[k], n,
-                                    config))
+            out.append(_guard_width(_path_decision(where[k], ek, config), mesh.widths[k], n, config))
             continue
         if config.strategy == "curvature":
             dec = _curvature_decision(n, min(ek, 1e300), ratio[k], config)
@@ -254,8 +251,7 @@ def _path_locations(mesh, errors):
 
 def _guard_width(dec, width, n, cfg) -> Decision:
     """Replace a split below ``min_width`` by the largest allowed degree raise."""
-    smallest = width * min(np.diff((0.0,) + tuple(dec.at) + (1.0,))) if dec.at else \
-        width / dec.pieces
+    smallest = width * min(np.diff((0.0,) + tuple(dec.at) + (1.0,))) if dec.at else width / dec.pieces
     if dec.action != "split" or smallest >= cfg.min_width:
         return dec
     if dec.at:
@@ -266,8 +262,7 @@ def _guard_width(dec, width, n, cfg) -> Decision:
     if pieces >= 2:
         return Decision("split", dec.degree, pieces)
     n_max = cfg.degree_range[1]
-    logger.warning("refine: interval of width %.3g cannot be split below min_width %.3g",
-                   width, cfg.min_width)
+    logger.warning("refine: interval of width %.3g cannot be split below min_width %.3g", width, cfg.min_width)
     return Decision("raise", n_max) if n < n_max else Decision("keep", n)
 
 
@@ -291,8 +286,7 @@ def refine(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> Mesh:
     return apply_plan(mesh, plan(mesh, errors, config, curvature))
 
 
-def refine_curvature(mesh: Mesh, errors, curvature, tol: float = 1e-6,
-                     degree_range=(3, 10), **options) -> Mesh:
+def refine_curvature(mesh: Mesh, errors, curvature, tol: float = 1e-6, degree_range=(3, 10), **options) -> Mesh:
     """Darby, Hager & Rao (2011) curvature-based hp refinement (algorithms.md §1.1).
 
     Where ``e_k > eps``, with ``L = ceil(log10(e_k/eps))`` and the curvature

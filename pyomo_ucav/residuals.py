@@ -30,6 +30,7 @@ Which rows exist at a time that is not a node: the rows that exist (and are
 active) at a node strictly inside the same interval, else at the interval's
 start -- so a rule that skips ``t = t_0`` or ``t = t_f`` skips only there.
 """
+
 from __future__ import annotations
 
 import logging
@@ -42,15 +43,29 @@ from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
 from .results import component_key, state_keys
-from .transformation import (index_subsets, collocation_rows, derivative_vars, get_grid, integrands,
-                             lgr_sets, time_position)
+from .transformation import (
+    index_subsets,
+    collocation_rows,
+    derivative_vars,
+    get_grid,
+    integrands,
+    lgr_sets,
+    time_position,
+)
 from .vectorize import NotCompilable, compile_expressions
 from .warmstart import interpolation_operator, join_time, rows_by_rest, split_time
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["ConstraintTemplates", "SetTemplate", "Row", "RowValues", "NotCompilable",
-           "relative_violation", "variable_bounds"]
+__all__ = [
+    "ConstraintTemplates",
+    "SetTemplate",
+    "Row",
+    "RowValues",
+    "NotCompilable",
+    "relative_violation",
+    "variable_bounds",
+]
 
 #: relative step of the central difference giving an ODE row's derivative coefficient
 DERIVATIVE_STEP = 1e-4
@@ -82,11 +97,11 @@ class Row:
 class _Slot:
     """An input of the compiled function: a series of the set, or a scalar by name."""
 
-    key: str                 # series key ('phase[1].x[leader]') or component data name
-    component: str = ""      # the Var's name (series only)
+    key: str  # series key ('phase[1].x[leader]') or component data name
+    component: str = ""  # the Var's name (series only)
     rest: tuple = ()
-    kind: str = "scalar"     # 'state' | 'control' | 'derivative' | 'scalar'
-    state_key: str = ""      # for 'derivative': the key of its state series
+    kind: str = "scalar"  # 'state' | 'control' | 'derivative' | 'scalar'
+    state_key: str = ""  # for 'derivative': the key of its state series
 
 
 @dataclass
@@ -165,8 +180,9 @@ class SetTemplate:
             self.signatures = [k for k, _ in keys]
             for e in range(len(self.rows), len(exprs)):
                 if {tag[0] for tag in keys[e][1][0]} - {t_rep}:
-                    raise NotCompilable("the integrand of %s uses variables at other times"
-                                        % (self.integrals[e - len(self.rows)][0],))
+                    raise NotCompilable(
+                        "the integrand of %s uses variables at other times" % (self.integrals[e - len(self.rows)][0],)
+                    )
             self._nlp = (exprs, leaf_key, {})
         return self._nlp[0], self._nlp[1]
 
@@ -182,8 +198,7 @@ class SetTemplate:
             from .autodiff import compile_derivatives
 
             chosen = [exprs[i] for i in indices]
-            cache[indices] = (compile_derivatives(chosen, leaf_key),
-                              compile_expressions(chosen, leaf_key))
+            cache[indices] = (compile_derivatives(chosen, leaf_key), compile_expressions(chosen, leaf_key))
         return cache[indices]
 
     @property
@@ -217,8 +232,10 @@ class SetTemplate:
                         v = v + sign * DERIVATIVE_STEP * (1.0 + np.abs(v))
                     args.append(v)
                 moved[sign] = self.coefficients(args)
-            steps = {k: 2.0 * DERIVATIVE_STEP * (1.0 + np.abs(np.asarray(inputs[k], dtype=float)))
-                     for k in self.derivative_keys}
+            steps = {
+                k: 2.0 * DERIVATIVE_STEP * (1.0 + np.abs(np.asarray(inputs[k], dtype=float)))
+                for k in self.derivative_keys
+            }
             for j, i in enumerate(self.coefficient_rows):
                 coefs[i] = (moved[1.0][j] - moved[-1.0][j]) / steps[self.derivative_of[i]]
         return bodies, coefs
@@ -239,9 +256,11 @@ class ConstraintTemplates:
         for ds in lgr_sets(model):
             self.sets[ds.name] = _build_set(model, ds)
         self.build_time = time.perf_counter() - t0
-        logger.debug("ConstraintTemplates: %s in %.3f s", {
-            n: "%d rows, %d ops" % (len(s.rows), s.bodies.n_operations)
-            for n, s in self.sets.items()}, self.build_time)
+        logger.debug(
+            "ConstraintTemplates: %s in %.3f s",
+            {n: "%d rows, %d ops" % (len(s.rows), s.bodies.n_operations) for n, s in self.sets.items()},
+            self.build_time,
+        )
 
     def evaluate(self, model, trajectories, set_name: str, times, ops=None) -> RowValues:
         """Every row of ``set_name`` at ``times`` (set units) from the polynomials of
@@ -282,8 +301,7 @@ def _scalar(model, name):
 
 
 def _indexed_by_continuous_set(component) -> bool:
-    return component.is_indexed() and any(
-        isinstance(s, ContinuousSet) for s in index_subsets(component))
+    return component.is_indexed() and any(isinstance(s, ContinuousSet) for s in index_subsets(component))
 
 
 def _representative(items, grid, breaks):
@@ -340,8 +358,7 @@ def _build_set(model, ds) -> SetTemplate:
         tags = bodies.leaf_times[i]
         times = {tag[0] for tag in tags}
         if times - {t}:
-            raise NotCompilable("%s uses variables at other times (%s)" % (
-                cd.name, sorted(times - {t})[:3]))
+            raise NotCompilable("%s uses variables at other times (%s)" % (cd.name, sorted(times - {t})[:3]))
         dkeys = {tag[1] for tag in tags if tag[1] is not None}
         lower, upper = value(cd.lower), value(cd.upper)
         ode_of = None
@@ -353,17 +370,26 @@ def _build_set(model, ds) -> SetTemplate:
                 claimed.add(ode_of)
                 coef_rows.append(i)
                 derivative_of[i] = dkey
-        rows.append(Row(con.name, rest, bool(cd.equality),
-                        None if lower is None else float(lower),
-                        None if upper is None else float(upper), ode_of))
+        rows.append(
+            Row(
+                con.name,
+                rest,
+                bool(cd.equality),
+                None if lower is None else float(lower),
+                None if upper is None else float(upper),
+                ode_of,
+            )
+        )
     # the ODE rows alone, for d body / d (dx/dt) by central differences
     coefficients = compile_expressions([reps[i][3].body for i in coef_rows], leaf_key)
     t_rep = _representative_time(grid, breaks)
     integrals = []
     for name, rule, loc in integrands(ds):
         comp = model.find_component(name)
-        integrals.extend((name, rest, rule, loc, comp.parent_block())
-                         for rest in (() if idx is None else _tuple(idx) for idx in comp.keys()))
+        integrals.extend(
+            (name, rest, rule, loc, comp.parent_block())
+            for rest in (() if idx is None else _tuple(idx) for idx in comp.keys())
+        )
 
     def nlp_source():
         exprs = [cd.body for _, _, _, cd in reps]
@@ -371,8 +397,17 @@ def _build_set(model, ds) -> SetTemplate:
             exprs.append(rule(block, *(rest[:loc] + (t_rep,) + rest[loc:])))
         return exprs, leaf_key, t_rep
 
-    tpl = SetTemplate(ds.name, rows, slots, bodies, coefficients, coef_rows, derivative_of,
-                      [(name, rest) for name, rest, *_ in integrals], nlp_source)
+    tpl = SetTemplate(
+        ds.name,
+        rows,
+        slots,
+        bodies,
+        coefficients,
+        coef_rows,
+        derivative_of,
+        [(name, rest) for name, rest, *_ in integrals],
+        nlp_source,
+    )
     _check(model, ds, tpl, reps, leaf_key)
     return tpl
 
@@ -414,11 +449,11 @@ def _check(model, ds, tpl, reps, leaf_key):
                 continue
             cd = con[idx]
             key, tags = structure_key([cd.body], leaf_key)
-            if key != signature[i] or {tag[0] for tag in tags[0]} - {t} \
-                    or len(tpl.slots) != n_slots:
+            if key != signature[i] or {tag[0] for tag in tags[0]} - {t} or len(tpl.slots) != n_slots:
                 raise NotCompilable(
                     "%s: row %s at t=%r is not the function of its template (an explicit "
-                    "time dependence?)" % (ds.name, tpl.rows[i].name, t))
+                    "time dependence?)" % (ds.name, tpl.rows[i].name, t)
+                )
             lo, hi = value(cd.lower), value(cd.upper)
             if (lo, hi) != (tpl.rows[i].lower, tpl.rows[i].upper):
                 raise NotCompilable("%s: bounds of %s change with time" % (ds.name, cd.name))
@@ -443,8 +478,9 @@ def _existence(model, ds, rows, times) -> list:
     for name, rws in by_component.items():
         con = model.find_component(name)
         loc = time_position(con, ds)
-        active = {rest: [column[t] for t, cd in items if cd.active]
-                  for rest, items in rows_by_rest(con, ds, loc).items()}
+        active = {
+            rest: [column[t] for t, cd in items if cd.active] for rest, items in rows_by_rest(con, ds, loc).items()
+        }
         for row in rws:
             on = np.zeros(pts.size, bool)
             on[active.get(row.rest, [])] = True
@@ -479,8 +515,9 @@ def variable_bounds(model, ds, keys, times):
             key = component_key(name, rest)
             if key not in keys:
                 continue
-            lb, ub, fx = series.setdefault(key, (np.full(pts.size, np.nan), np.full(pts.size, np.nan),
-                                                 np.zeros(pts.size, bool)))
+            lb, ub, fx = series.setdefault(
+                key, (np.full(pts.size, np.nan), np.full(pts.size, np.nan), np.zeros(pts.size, bool))
+            )
             j = column[t]
             lb[j] = np.nan if vd.lb is None else vd.lb
             ub[j] = np.nan if vd.ub is None else vd.ub

@@ -6,6 +6,7 @@ polynomials at any time (eqs 26-27): a state through its ``N_k + 1`` support
 values, every other variable (controls, algebraic variables) through its
 ``N_k`` collocation values.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -21,11 +22,9 @@ from pyomo.dae import DerivativeVar
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .transformation import (GRID_KEY, index_tuple, derivative_vars, get_grid, lgr_sets,
-                             time_position)
+from .transformation import GRID_KEY, index_tuple, derivative_vars, get_grid, lgr_sets, time_position
 
-__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories",
-           "scalar_values"]
+__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories", "scalar_values"]
 
 
 class SolverUnavailable(RuntimeError):
@@ -150,20 +149,23 @@ class SolveResult:
     def trajectory(self) -> "Trajectory":
         """The single trajectory of a one-phase model."""
         if len(self.trajectories) != 1:
-            raise KeyError("model has %d trajectories: use .trajectories[name]"
-                           % len(self.trajectories))
+            raise KeyError("model has %d trajectories: use .trajectories[name]" % len(self.trajectories))
         return next(iter(self.trajectories.values()))
 
     def __str__(self) -> str:
-        return ("SolveResult(status=%s, objective=%.10g, iterations=%s, wall=%.3fs, "
-                "nlp=%sx%s)" % (self.status, self.objective, self.iterations,
-                                self.wall_time, self.n_variables, self.n_constraints))
+        return "SolveResult(status=%s, objective=%.10g, iterations=%s, wall=%.3fs, nlp=%sx%s)" % (
+            self.status,
+            self.objective,
+            self.iterations,
+            self.wall_time,
+            self.n_variables,
+            self.n_constraints,
+        )
 
 
 def scalar_values(model) -> dict:
     """``{name: value}`` of every non-indexed Var of ``model``."""
-    return {v.name: v.value for v in model.component_objects(Var, descend_into=True)
-            if not v.is_indexed()}
+    return {v.name: v.value for v in model.component_objects(Var, descend_into=True) if not v.is_indexed()}
 
 
 def extract_trajectories(model) -> dict:
@@ -206,12 +208,13 @@ def _series(var, ds, times) -> dict:
     rows = {}
     for idx, vd in var.items():
         idx = idx if isinstance(idx, tuple) else (idx,)
-        rest = idx[:loc] + idx[loc + 1:]
+        rest = idx[:loc] + idx[loc + 1 :]
         rows.setdefault(rest, {})[idx[loc]] = vd.value
     out = {}
     for rest, d in rows.items():
         out[component_key(var.name, rest)] = np.array(
-            [np.nan if d.get(float(t)) is None else d[float(t)] for t in times], dtype=float)
+            [np.nan if d.get(float(t)) is None else d[float(t)] for t in times], dtype=float
+        )
     return out
 
 
@@ -262,14 +265,13 @@ def fill_noncollocated(model, trajectories, used=None) -> int:
                 t = it[loc]
                 if t not in loose or vd.fixed or vd in used:
                     continue
-                rest = it[:loc] + it[loc + 1:]
+                rest = it[:loc] + it[loc + 1 :]
                 if state_of is not None:
                     key = component_key(state_of.name, rest)
                     k = int(grid.locate(t))
                     ys = traj.values[key][[column[float(p)] for p in grid.support[k]]]
                     s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
-                    val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys
-                                / grid.half_widths[k])
+                    val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys / grid.half_widths[k])
                 else:
                     key = component_key(var.name, rest)
                     if key in traj.states:

@@ -31,6 +31,7 @@ variable to its value after the build and transformation, then calls
 would give. The error estimate's constraint templates
 (:mod:`pyomo_ucav.residuals`) are kept by ``key``.
 """
+
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -44,8 +45,7 @@ from pyomo.core import Constraint, Objective, Param, Var
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["ReusableNLP", "ReusableTemplateNLP", "ModelCache", "Reuse", "StaleNLP",
-           "mesh_signature"]
+__all__ = ["ReusableNLP", "ReusableTemplateNLP", "ModelCache", "Reuse", "StaleNLP", "mesh_signature"]
 
 
 class StaleNLP(RuntimeError):
@@ -109,19 +109,25 @@ class ReusableNLP:
         """Read bounds (fixed: ``lb = ub = value``) and start values of every NLP variable
         from the model; :class:`StaleNLP` if the model's structure changed since the build."""
         if not self.objective.active or any(not c.active for c in self.constraints):
-            raise StaleNLP("ReusableNLP: a constraint or the objective of %r was deactivated "
-                           "after its NLP was written; build a new one" % self.model.name)
-        n_active = sum(1 for _ in self.model.component_data_objects(
-            Constraint, active=True, descend_into=True))
-        if n_active != len(self.constraints) or sum(1 for _ in self.model.component_data_objects(
-                Objective, active=True, descend_into=True)) != 1:
-            raise StaleNLP("ReusableNLP: %r has %d active constraints, its NLP %d; build a new "
-                           "one" % (self.model.name, n_active, len(self.constraints)))
+            raise StaleNLP(
+                "ReusableNLP: a constraint or the objective of %r was deactivated "
+                "after its NLP was written; build a new one" % self.model.name
+            )
+        n_active = sum(1 for _ in self.model.component_data_objects(Constraint, active=True, descend_into=True))
+        if (
+            n_active != len(self.constraints)
+            or sum(1 for _ in self.model.component_data_objects(Objective, active=True, descend_into=True)) != 1
+        ):
+            raise StaleNLP(
+                "ReusableNLP: %r has %d active constraints, its NLP %d; build a new "
+                "one" % (self.model.name, n_active, len(self.constraints))
+            )
         for p, v in self._params:
             if p.value != v:
-                raise StaleNLP("ReusableNLP: mutable Param %s changed (%r -> %r): it was written "
-                               "into the NL file as a number; write data as fixed Vars"
-                               % (p.name, v, p.value))
+                raise StaleNLP(
+                    "ReusableNLP: mutable Param %s changed (%r -> %r): it was written "
+                    "into the NL file as a number; write data as fixed Vars" % (p.name, v, p.value)
+                )
         rows = [(v.value, v.fixed, v.lb, v.ub) for v in self.variables]
         if any(r[0] is None and r[1] for r in rows):
             bad = next(v.name for v, r in zip(self.variables, rows) if r[0] is None and r[1])
@@ -214,8 +220,12 @@ class ReusableTemplateNLP:
 
 def mesh_signature(meshes) -> tuple:
     """A hashable form of ``{set name: Mesh}``: names, breakpoints and degrees."""
-    return tuple(sorted((name, tuple(float(b) for b in m.breakpoints), tuple(int(d) for d in m.degrees))
-                        for name, m in dict(meshes).items()))
+    return tuple(
+        sorted(
+            (name, tuple(float(b) for b in m.breakpoints), tuple(int(d) for d in m.degrees))
+            for name, m in dict(meshes).items()
+        )
+    )
 
 
 class _Entry:
@@ -244,8 +254,9 @@ class _Entry:
                 try:
                     self._nlp = ReusableTemplateNLP(self.model, templates, eliminate)
                 except NotCompilable as err:
-                    logger.info("kept model %r: no template NLP (%s); its NL file is written "
-                                "once", self.model.name, err)
+                    logger.info(
+                        "kept model %r: no template NLP (%s); its NL file is written once", self.model.name, err
+                    )
             if self._nlp is None:
                 self._nlp = ReusableNLP(self.model, eliminate=eliminate)
         return self._nlp  # pyomo_ucav.solve refreshes it from the model

@@ -15,6 +15,7 @@ user-scaling``:
 Derivative variables take the scale of their state divided by the span of
 the ContinuousSet unless given by name.
 """
+
 from __future__ import annotations
 
 import numpy as np

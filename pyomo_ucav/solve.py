@@ -12,6 +12,7 @@ Two back ends behind one call:
 A non-optimal termination is returned with ``ok = False``, its status and the
 solver's message; it is never reported as a solution.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -40,22 +41,35 @@ BACKENDS = ("auto", "template", "asl")
 
 SETUP_HINT = {
     "cyipopt": "run `bash scripts/setup.sh` (installs cyipopt-wheels and builds "
-               "PyNumero's ASL library against Debian's libamplsolver-dev)",
+    "PyNumero's ASL library against Debian's libamplsolver-dev)",
     "ripopt": "run `.venv/bin/pip install pyomo-ripopt` (or `bash scripts/setup.sh`)",
 }
 
 _STATUS = {
-    TC.optimal: "optimal", TC.locallyOptimal: "optimal", TC.globallyOptimal: "optimal",
+    TC.optimal: "optimal",
+    TC.locallyOptimal: "optimal",
+    TC.globallyOptimal: "optimal",
     TC.feasible: "acceptable",
-    TC.maxIterations: "max_iterations", TC.maxTimeLimit: "max_time",
-    TC.infeasible: "infeasible", TC.invalidProblem: "invalid_problem",
-    TC.unbounded: "unbounded", TC.userInterrupt: "interrupted",
+    TC.maxIterations: "max_iterations",
+    TC.maxTimeLimit: "max_time",
+    TC.infeasible: "infeasible",
+    TC.invalidProblem: "invalid_problem",
+    TC.unbounded: "unbounded",
+    TC.userInterrupt: "interrupted",
 }
 
 _IPOPT_STATUS = {
-    0: "optimal", 1: "acceptable", 2: "infeasible", 3: "step_too_small",
-    4: "unbounded", 5: "interrupted", 6: "feasible_point", -1: "max_iterations",
-    -2: "restoration_failed", -3: "error", -4: "max_time",
+    0: "optimal",
+    1: "acceptable",
+    2: "infeasible",
+    3: "step_too_small",
+    4: "unbounded",
+    5: "interrupted",
+    6: "feasible_point",
+    -1: "max_iterations",
+    -2: "restoration_failed",
+    -3: "error",
+    -4: "max_time",
 }
 
 
@@ -85,15 +99,24 @@ def solver_available(name: str) -> bool:
 
 def _require(name: str):
     if not solver_available(name):
-        hint = SETUP_HINT.get(name, "install it so that pyomo.environ.SolverFactory(%r)"
-                                    ".available() is True" % name)
+        hint = SETUP_HINT.get(name, "install it so that pyomo.environ.SolverFactory(%r).available() is True" % name)
         raise SolverUnavailable("solver %r is not available: %s" % (name, hint))
 
 
-def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool = False,
-          scaling=None, warm_start: bool = False, time_limit: float | None = None,
-          progress=None, eliminate: bool = True, nlp=None, backend: str = "auto",
-          templates=None) -> SolveResult:
+def solve(
+    model,
+    solver: str = "cyipopt",
+    options: dict | None = None,
+    tee: bool = False,
+    scaling=None,
+    warm_start: bool = False,
+    time_limit: float | None = None,
+    progress=None,
+    eliminate: bool = True,
+    nlp=None,
+    backend: str = "auto",
+    templates=None,
+) -> SolveResult:
     """Solve ``model`` and return a :class:`SolveResult`.
 
     Parameters
@@ -141,8 +164,9 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     t0 = time.perf_counter()
     timings = {}
     if solver == "cyipopt":
-        out = _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings,
-                             eliminate, nlp, backend, templates)
+        out = _solve_cyipopt(
+            model, options, tee, warm_start, time_limit, progress, timings, eliminate, nlp, backend, templates
+        )
     else:
         if nlp is not None:
             raise ValueError("solve: a ReusableNLP (nlp=) needs solver 'cyipopt', not %r" % solver)
@@ -163,10 +187,19 @@ def solve(model, solver: str = "cyipopt", options: dict | None = None, tee: bool
     costates = estimate_costates(model) if status in ("optimal", "acceptable") else {}
     timings["post"] = time.perf_counter() - t1
     result = SolveResult(
-        status=status, message=message, solver=solver, objective=objective,
-        iterations=iterations, wall_time=wall, n_variables=nx, n_constraints=ng,
-        trajectories=trajectories, scalars=scalar_values(model), costates=costates,
-        timings=timings)
+        status=status,
+        message=message,
+        solver=solver,
+        objective=objective,
+        iterations=iterations,
+        wall_time=wall,
+        n_variables=nx,
+        n_constraints=ng,
+        trajectories=trajectories,
+        scalars=scalar_values(model),
+        costates=costates,
+        timings=timings,
+    )
     if not result.ok:
         logger.warning("solve ended with status %r: %s", status, message)
     return result
@@ -184,6 +217,7 @@ def _timed_problem(base, clock):
                 return method(self, *args)
             finally:
                 clock["evaluations"] += time.perf_counter() - t0
+
         return call
 
     names = ("objective", "gradient", "constraints", "jacobian", "hessian")
@@ -224,13 +258,23 @@ def full_nlp(model, backend="auto", templates=None):
         except NotCompilable as err:
             if backend == "template":
                 raise
-            logger.info("solve: the NLP from templates is not available (%s); writing an "
-                        "NL file", err)
+            logger.info("solve: the NLP from templates is not available (%s); writing an NL file", err)
     return PyomoNLP(model)
 
 
-def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timings=None,
-                   eliminate=True, reusable=None, backend="auto", templates=None):
+def _solve_cyipopt(
+    model,
+    options,
+    tee,
+    warm_start,
+    time_limit,
+    progress,
+    timings=None,
+    eliminate=True,
+    reusable=None,
+    backend="auto",
+    templates=None,
+):
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
     timings = {} if timings is None else timings
@@ -246,14 +290,26 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
             full = full_nlp(model, backend, templates)
             nlp = eliminated_nlp(full, model) if eliminate else full
     except Exception as err:  # e.g. PyNumeroEvaluationError at the initial point
-        return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0,
-                None, None, None, None)
+        return ("error", "building the NLP failed: %s: %s" % (type(err).__name__, err), 0, None, None, None, None)
     timings["nlp_setup"] = time.perf_counter() - t0
     counter = {"iter": 0}
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
-    def intermediate(_nlp, _iface, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu,
-                     d_norm, regularization_size, alpha_du, alpha_pr, ls_trials):
+    def intermediate(
+        _nlp,
+        _iface,
+        alg_mod,
+        iter_count,
+        obj_value,
+        inf_pr,
+        inf_du,
+        mu,
+        d_norm,
+        regularization_size,
+        alpha_du,
+        alpha_pr,
+        ls_trials,
+    ):
         counter["iter"] = iter_count
         if _INTERRUPTED.is_set():
             counter["signal"] = True
@@ -265,14 +321,22 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
     try:
         problem = _timed_problem(CyIpoptNLP, timings)(nlp, intermediate_callback=intermediate)
     except Exception as err:
-        return "error", "evaluation at the initial point failed: %s: %s" % (
-            type(err).__name__, err), 0, nlp.n_primals(), nlp.n_constraints(), None, None
+        return (
+            "error",
+            "evaluation at the initial point failed: %s: %s" % (type(err).__name__, err),
+            0,
+            nlp.n_primals(),
+            nlp.n_constraints(),
+            None,
+            None,
+        )
     obj_s, x_s, g_s = problem.scaling_factors()
     if any(s is not None for s in (obj_s, x_s, g_s)):
         problem.set_problem_scaling(
             1.0 if obj_s is None else obj_s,
             np.ones(nlp.n_primals()) if x_s is None else x_s,
-            np.ones(nlp.n_constraints()) if g_s is None else g_s)
+            np.ones(nlp.n_constraints()) if g_s is None else g_s,
+        )
     opts = {"print_level": 5 if tee else 0, "sb": "yes"}
     opts.update(options)
     if warm_start:
@@ -282,7 +346,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         opts.setdefault("mu_init", 1e-6)
     for k, v in opts.items():
         problem.add_option(k, v)
-    lagrange, zl, zu = (_initial_multipliers(model, full) if warm_start else ([], [], []))
+    lagrange, zl, zu = _initial_multipliers(model, full) if warm_start else ([], [], [])
     if warm_start and nlp is not full:
         lagrange, zl, zu = nlp.restrict_duals(lagrange), nlp.restrict(zl), nlp.restrict(zu)
     buf = io.StringIO()
@@ -295,8 +359,15 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
                 with redirect_stdout(buf):
                     x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
     except Exception as err:  # evaluation errors, bad options
-        return "error", "cyipopt raised %s: %s" % (type(err).__name__, err), \
-            counter["iter"], nlp.n_primals(), nlp.n_constraints(), None, None
+        return (
+            "error",
+            "cyipopt raised %s: %s" % (type(err).__name__, err),
+            counter["iter"],
+            nlp.n_primals(),
+            nlp.n_constraints(),
+            None,
+            None,
+        )
     finally:
         problem.close()
         timings["ipopt"] = time.perf_counter() - t1
@@ -317,8 +388,7 @@ def _solve_cyipopt(model, options, tee, warm_start, time_limit, progress, timing
         raise KeyboardInterrupt("interrupted during IPOPT")
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
-    return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(),
-            full.get_pyomo_variables(), objective)
+    return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(), full.get_pyomo_variables(), objective)
 
 
 def eliminated_nlp(nlp, model, fixed=(), collocation=True):
@@ -372,8 +442,7 @@ def _solve_factory(model, solver, options, tee):
         with redirect_stdout(buf):
             res = opt.solve(model, tee=True, options=options, load_solutions=False)
     except Exception as err:
-        return ("error", "%s raised %s: %s" % (solver, type(err).__name__, err), None, None,
-                None, None, None)
+        return ("error", "%s raised %s: %s" % (solver, type(err).__name__, err), None, None, None, None, None)
     log = buf.getvalue()
     if tee:
         print(log)
@@ -386,5 +455,4 @@ def _solve_factory(model, solver, options, tee):
     iters = re.findall(r"Number of Iterations\.*:\s*(\d+)", log)
     nx = getattr(res.problem, "number_of_variables", None)
     ng = getattr(res.problem, "number_of_constraints", None)
-    return (status, str(res.solver.message or tc), (int(iters[-1]) if iters else None), nx, ng,
-            None, None)
+    return (status, str(res.solver.message or tc), (int(iters[-1]) if iters else None), nx, ng, None, None)

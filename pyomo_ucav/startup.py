@@ -19,6 +19,7 @@ It must run before scipy and matplotlib are imported: :mod:`pyomo_ucav` calls
 it first. A module already loaded, or Pyomo internals other than expected
 here, are left alone (the cost is then Pyomo's usual one).
 """
+
 from __future__ import annotations
 
 import sys

@@ -33,6 +33,7 @@ Each run is a fresh process (``python -m pyomo_ucav.cli``), so a crash or a
 time limit never takes a worker down. ``dask[distributed]`` is the optional
 extra ``studies`` (``pip install -e .[studies]``).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -48,12 +49,13 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Study", "Run", "load_study", "expand", "run_study", "summarise", "StudyError",
-           "INSTALL_HINT"]
+__all__ = ["Study", "Run", "load_study", "expand", "run_study", "summarise", "StudyError", "INSTALL_HINT"]
 
-INSTALL_HINT = ("the study runner needs the optional extra 'studies' "
-                "(dask[distributed], tomli-w, tqdm): run `.venv/bin/pip install -e .[studies]` "
-                "(bash scripts/setup.sh installs it)")
+INSTALL_HINT = (
+    "the study runner needs the optional extra 'studies' "
+    "(dask[distributed], tomli-w, tqdm): run `.venv/bin/pip install -e .[studies]` "
+    "(bash scripts/setup.sh installs it)"
+)
 COMMANDS = ("plan", "online")
 STATUS_FILE = "status.json"
 
@@ -149,8 +151,16 @@ def load_study(path) -> Study:
             _fail(path, where + "." + kinds[0], "a non-empty array")
     if any("values" not in v for v in vary) and st.get("draws", 0) < 1:
         _fail(path, "study.draws", "random [[vary]] fields need draws >= 1")
-    return Study(path, str(st.get("name", path.stem)), base_path, command, int(st.get("seed", 0)),
-                 int(st.get("draws", 0)), float(limit), vary)
+    return Study(
+        path,
+        str(st.get("name", path.stem)),
+        base_path,
+        command,
+        int(st.get("seed", 0)),
+        int(st.get("draws", 0)),
+        float(limit),
+        vary,
+    )
 
 
 # -- dotted paths --------------------------------------------------------------------------
@@ -186,10 +196,11 @@ def expand(study: Study) -> list:
     fields (the same draws for the same seed)."""
     grid = [v for v in study.vary if "values" in v]
     rand = [v for v in study.vary if "values" not in v]
+
     def settings(v, x):  # one grid value as (field, value) pairs
         return tuple(zip(v["fields"], x)) if "fields" in v else ((v["field"], x),)
-    points = [sum(p, ()) for p in itertools.product(*[[settings(v, x) for x in v["values"]]
-                                                       for v in grid])] or [()]
+
+    points = [sum(p, ()) for p in itertools.product(*[[settings(v, x) for x in v["values"]] for v in grid])] or [()]
     rng = np.random.default_rng(study.seed)
     runs = []
     for point in points:
@@ -223,11 +234,11 @@ def run_one(run_dir, scenario_text, command, time_limit_s, values, pythonpath=No
     if pythonpath:
         env["PYTHONPATH"] = os.pathsep.join([pythonpath] + [p for p in [env.get("PYTHONPATH")] if p])
     t0 = time.perf_counter()
-    cmd = [sys.executable, "-m", "pyomo_ucav.cli", command, str(scenario), "--out", str(run_dir / "out"),
-           "--quiet"]
+    cmd = [sys.executable, "-m", "pyomo_ucav.cli", command, str(scenario), "--out", str(run_dir / "out"), "--quiet"]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=time_limit_s, env=env,
-                              cwd=pythonpath or None)
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=time_limit_s, env=env, cwd=pythonpath or None
+        )
         rc = proc.returncode
         tail = (proc.stderr.strip().splitlines() or [""])[-1]
         status = {0: "ok", 1: "failed", 2: "failed"}.get(rc, "error")
@@ -235,9 +246,14 @@ def run_one(run_dir, scenario_text, command, time_limit_s, values, pythonpath=No
     except subprocess.TimeoutExpired:
         rc, status, message = None, "timeout", "passed its time limit of %g s" % time_limit_s
     result = run_dir / "out" / "result.json"
-    doc = {"status": status, "returncode": rc, "message": message, "values": values,
-           "wall_time_s": time.perf_counter() - t0,
-           "result": str(result) if result.exists() else None}
+    doc = {
+        "status": status,
+        "returncode": rc,
+        "message": message,
+        "values": values,
+        "wall_time_s": time.perf_counter() - t0,
+        "result": str(result) if result.exists() else None,
+    }
     if result.exists():
         try:
             res = json.loads(result.read_text())
@@ -278,8 +294,7 @@ def _worst_margins(res):
     re-check of a plan (``model.recheck.worst``), the checks of a flown online mission
     (``checks``); {} when it reports neither."""
     out = {}
-    worst = (res.get("model") or {}).get("recheck", {}).get("worst", {}) \
-        if isinstance(res.get("model"), dict) else {}
+    worst = (res.get("model") or {}).get("recheck", {}).get("worst", {}) if isinstance(res.get("model"), dict) else {}
     if "min_zone_clearance_km" in worst:
         out["min_zone_clearance_km"] = worst["min_zone_clearance_km"]
     if "min_separation_km" in worst:
@@ -326,24 +341,38 @@ def run_study(study: Study, out_dir, scheduler=None, workers=None, limit=None, p
     root = str(Path(__file__).resolve().parents[1])
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=":0")
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=":0"
+        )
         client = Client(cluster)
     else:
         client = Client(scheduler)
     try:
         if progress:
-            print("study %s: %d runs, %d done before (skipped), %d to run; Dask dashboard %s"
-                  % (study.name, len(runs), len(runs) - len(todo), len(pending),
-                     client.dashboard_link), flush=True)
+            print(
+                "study %s: %d runs, %d done before (skipped), %d to run; Dask dashboard %s"
+                % (study.name, len(runs), len(runs) - len(todo), len(pending), client.dashboard_link),
+                flush=True,
+            )
         # the base scenario's folder on the path of a run: relative paths in it (offline plans)
-        futures = {client.submit(run_one, str(out / r.id), _scenario_text(study, r.values),
-                                 study.command, study.time_limit_s, r.values, root,
-                                 key="run-%s-%s" % (study.name, r.id), pure=False): r
-                   for r in pending}
+        futures = {
+            client.submit(
+                run_one,
+                str(out / r.id),
+                _scenario_text(study, r.values),
+                study.command,
+                study.time_limit_s,
+                r.values,
+                root,
+                key="run-%s-%s" % (study.name, r.id),
+                pure=False,
+            ): r
+            for r in pending
+        }
         bar = None
         if progress:
             from tqdm import tqdm
+
             bar = tqdm(total=len(futures), unit="run", desc=study.name)
         failed = 0
         t0 = time.perf_counter()
@@ -352,8 +381,7 @@ def run_study(study: Study, out_dir, scheduler=None, workers=None, limit=None, p
             try:
                 doc = fut.result()
             except Exception as err:  # the worker itself failed: recorded, not lost
-                doc = {"status": "error", "message": "%s: %s" % (type(err).__name__, err),
-                       "values": r.values}
+                doc = {"status": "error", "message": "%s: %s" % (type(err).__name__, err), "values": r.values}
                 (out / r.id).mkdir(parents=True, exist_ok=True)
                 _write_atomic(out / r.id / STATUS_FILE, json.dumps(doc, indent=1, default=str))
             failed += doc["status"] != "ok"
@@ -398,56 +426,87 @@ def summarise(study: Study, out_dir) -> dict:
     ok = [d for d in docs.values() if d["status"] == "ok"]
     obj = np.array([d["objective"] for d in ok if isinstance(d.get("objective"), (int, float))])
     wall = np.array([d["wall_time_s"] for d in docs.values() if "wall_time_s" in d])
-    lines = [f"# Study {study.name} (`pyomo-ucav sweep {study.path.name}`)", "",
-             f"base {study.base.name}, command {study.command}, seed {study.seed}; {len(runs)} runs", "",
-             "| ok | failed | error | timeout | pending |", "|---|---|---|---|---|",
-             "| " + " | ".join(str(counts[k]) for k in ("ok", "failed", "error", "timeout", "pending")) + " |", ""]
+    lines = [
+        f"# Study {study.name} (`pyomo-ucav sweep {study.path.name}`)",
+        "",
+        f"base {study.base.name}, command {study.command}, seed {study.seed}; {len(runs)} runs",
+        "",
+        "| ok | failed | error | timeout | pending |",
+        "|---|---|---|---|---|",
+        "| " + " | ".join(str(counts[k]) for k in ("ok", "failed", "error", "timeout", "pending")) + " |",
+        "",
+    ]
     if obj.size:
-        lines.append("objective: median %.7g, min %.7g, max %.7g (%d runs)" % (
-            np.median(obj), obj.min(), obj.max(), obj.size))
+        lines.append(
+            "objective: median %.7g, min %.7g, max %.7g (%d runs)" % (np.median(obj), obj.min(), obj.max(), obj.size)
+        )
     if wall.size:
-        lines.append("wall time per run: median %.1f s, 90th percentile %.1f s, max %.1f s" % (
-            np.median(wall), np.percentile(wall, 90), wall.max()))
-    replan = np.array([w for d in docs.values() for w in d.get("replan_wall_s", []) or []
-                       if isinstance(w, (int, float))])
+        lines.append(
+            "wall time per run: median %.1f s, 90th percentile %.1f s, max %.1f s"
+            % (np.median(wall), np.percentile(wall, 90), wall.max())
+        )
+    replan = np.array(
+        [w for d in docs.values() for w in d.get("replan_wall_s", []) or [] if isinstance(w, (int, float))]
+    )
     budget = np.zeros(0)
     if replan.size:
-        budget = np.array([b for d in docs.values() for b in d.get("replan_budget_s", []) or []
-                           if isinstance(b, (int, float))])
-        lines.append("replanning windows: %d; wall time per window: median %.2f s, 90th %.2f s, "
-                     "99th %.2f s, max %.2f s%s" % (
-                         replan.size, np.median(replan), np.percentile(replan, 90),
-                         np.percentile(replan, 99), replan.max(),
-                         "; within the window's budget: %.1f %%" % (100 * np.mean(replan <= budget))
-                         if budget.size == replan.size else ""))
+        budget = np.array(
+            [b for d in docs.values() for b in d.get("replan_budget_s", []) or [] if isinstance(b, (int, float))]
+        )
+        lines.append(
+            "replanning windows: %d; wall time per window: median %.2f s, 90th %.2f s, "
+            "99th %.2f s, max %.2f s%s"
+            % (
+                replan.size,
+                np.median(replan),
+                np.percentile(replan, 90),
+                np.percentile(replan, 99),
+                replan.max(),
+                "; within the window's budget: %.1f %%" % (100 * np.mean(replan <= budget))
+                if budget.size == replan.size
+                else "",
+            )
+        )
     per_value = {}
     fmt = lambda x, f: "-" if x is None else format(x, f)  # noqa: E731
     for label, groups in _parameter_groups(study, docs):
         rows = [{"value": value, **_group_row(sel)} for value, sel in groups]
         per_value[label] = rows
-        lines += ["", f"| {label} | runs | ok | success rate | objective (median) | wall s "
-                      "(median) | worst zone clearance km | worst separation km |",
-                  "|---|---|---|---|---|---|---|---|"]
-        lines += [f"| {r['value']} | {r['runs']} | {r['ok']} | "
-                  f"{(r['ok'] / r['runs'] if r['runs'] else float('nan')):.0%} | "
-                  f"{fmt(r['objective_median'], '.7f')} | {fmt(r['wall_median_s'], '.1f')} | "
-                  f"{fmt(r['min_zone_clearance_km'], '.3f')} | {fmt(r['min_separation_km'], '.3f')} |"
-                  for r in rows]
-    clear = [d["min_zone_clearance_km"] for d in docs.values()
-             if isinstance(d.get("min_zone_clearance_km"), (int, float))]
-    sep = [d["min_separation_km"] for d in docs.values()
-           if isinstance(d.get("min_separation_km"), (int, float))]
+        lines += [
+            "",
+            f"| {label} | runs | ok | success rate | objective (median) | wall s "
+            "(median) | worst zone clearance km | worst separation km |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r['value']} | {r['runs']} | {r['ok']} | "
+            f"{(r['ok'] / r['runs'] if r['runs'] else float('nan')):.0%} | "
+            f"{fmt(r['objective_median'], '.7f')} | {fmt(r['wall_median_s'], '.1f')} | "
+            f"{fmt(r['min_zone_clearance_km'], '.3f')} | {fmt(r['min_separation_km'], '.3f')} |"
+            for r in rows
+        ]
+    clear = [
+        d["min_zone_clearance_km"] for d in docs.values() if isinstance(d.get("min_zone_clearance_km"), (int, float))
+    ]
+    sep = [d["min_separation_km"] for d in docs.values() if isinstance(d.get("min_separation_km"), (int, float))]
     if clear or sep:
         lines.append("")
-        lines.append("worst over the runs: zone clearance %s km, separation %s km" % (
-            "%.3f" % min(clear) if clear else "-", "%.3f" % min(sep) if sep else "-"))
+        lines.append(
+            "worst over the runs: zone clearance %s km, separation %s km"
+            % ("%.3f" % min(clear) if clear else "-", "%.3f" % min(sep) if sep else "-")
+        )
     failures = [(k, d["status"], d.get("message", "")) for k, d in docs.items() if d["status"] != "ok"]
     if failures:
         lines += ["", "| run | status | message |", "|---|---|---|"]
         lines += [f"| {k} | {s} | {m[:120]} |" for k, s, m in failures]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
-    summary = {"counts": counts, "per_value": per_value, "objective": obj.tolist(),
-               "wall_time_s": wall.tolist(), "replan_wall_s": replan.tolist()}
+    summary = {
+        "counts": counts,
+        "per_value": per_value,
+        "objective": obj.tolist(),
+        "wall_time_s": wall.tolist(),
+        "replan_wall_s": replan.tolist(),
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     if wall.size:
         from matplotlib.figure import Figure
@@ -461,8 +520,11 @@ def summarise(study: Study, out_dir) -> dict:
             if budget.size:
                 ax2.axvline(float(np.median(budget)), color="k", ls="--", label="budget (median)")
                 ax2.legend()
-            ax2.set(xlabel="wall time per replanning window [s]", ylabel="windows",
-                    title=f"{replan.size} windows: median {np.median(replan):.2f} s")
+            ax2.set(
+                xlabel="wall time per replanning window [s]",
+                ylabel="windows",
+                title=f"{replan.size} windows: median {np.median(replan):.2f} s",
+            )
         else:
             if obj.size:
                 ax2.hist(obj, bins=min(30, max(5, obj.size // 3)))
@@ -499,8 +561,11 @@ def _parameter_groups(study, docs):
                 groups.append((x, [d for d in docs.values() if _values_of(v, d) == want]))
             out.append((v["field"], groups))
             continue
-        draws = [(np.atleast_1d(np.asarray(_values_of(v, d), dtype=float)), d) for d in docs.values()
-                 if _values_of(v, d) is not None]
+        draws = [
+            (np.atleast_1d(np.asarray(_values_of(v, d), dtype=float)), d)
+            for d in docs.values()
+            if _values_of(v, d) is not None
+        ]
         if not draws:
             continue
         width = draws[0][0].size
@@ -509,24 +574,34 @@ def _parameter_groups(study, docs):
             edges = np.unique(np.quantile(x, np.linspace(0.0, 1.0, RANDOM_BINS + 1)))
             k = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, max(len(edges) - 2, 0))
             label = v["field"] if width == 1 else f"{v['field']}[{i}]"
-            groups = [("[%.4g, %.4g%s" % (edges[j], edges[j + 1], "]" if j == len(edges) - 2 else ")"),
-                       [d for (_, d), kj in zip(draws, k) if kj == j]) for j in range(len(edges) - 1)]
+            groups = [
+                (
+                    "[%.4g, %.4g%s" % (edges[j], edges[j + 1], "]" if j == len(edges) - 2 else ")"),
+                    [d for (_, d), kj in zip(draws, k) if kj == j],
+                )
+                for j in range(len(edges) - 1)
+            ]
             out.append((label, groups))
     return out
 
 
 def _group_row(sel) -> dict:
     """Counts, medians and worst margins of a group of runs (one row of a per-parameter table)."""
+
     def worst(key):
         vals = [d[key] for d in sel if isinstance(d.get(key), (int, float))]
         return min(vals) if vals else None
+
     objs = [d["objective"] for d in sel if d["status"] == "ok" and isinstance(d.get("objective"), (int, float))]
     walls = [d["wall_time_s"] for d in sel if "wall_time_s" in d]
-    return {"runs": len(sel), "ok": sum(d["status"] == "ok" for d in sel),
-            "objective_median": float(np.median(objs)) if objs else None,
-            "wall_median_s": float(np.median(walls)) if walls else None,
-            "min_zone_clearance_km": worst("min_zone_clearance_km"),
-            "min_separation_km": worst("min_separation_km")}
+    return {
+        "runs": len(sel),
+        "ok": sum(d["status"] == "ok" for d in sel),
+        "objective_median": float(np.median(objs)) if objs else None,
+        "wall_median_s": float(np.median(walls)) if walls else None,
+        "min_zone_clearance_km": worst("min_zone_clearance_km"),
+        "min_separation_km": worst("min_separation_km"),
+    }
 
 
 def _plot_parameters(study, docs, path):
@@ -557,8 +632,9 @@ def _plot_parameters(study, docs, path):
             ax.set(ylabel="runs", title=v["field"])
             ax.legend(fontsize=8)
             continue
-        pts = [(np.atleast_1d(np.asarray(_values_of(v, d), dtype=float)), d) for d in runs
-               if _values_of(v, d) is not None]
+        pts = [
+            (np.atleast_1d(np.asarray(_values_of(v, d), dtype=float)), d) for d in runs if _values_of(v, d) is not None
+        ]
         if not pts:
             ax.set_visible(False)
             continue
@@ -566,16 +642,24 @@ def _plot_parameters(study, docs, path):
             for status, c in colour.items():
                 sel = [(a, d) for a, d in pts if d["status"] == status]
                 if sel:
-                    ax.scatter([a[0] for a, _ in sel], [a[1] for a, _ in sel], s=18, color=c,
-                               label=f"{status} ({len(sel)})", alpha=0.8)
+                    ax.scatter(
+                        [a[0] for a, _ in sel],
+                        [a[1] for a, _ in sel],
+                        s=18,
+                        color=c,
+                        label=f"{status} ({len(sel)})",
+                        alpha=0.8,
+                    )
             ax.set(xlabel=f"{v['field']}[0]", ylabel=f"{v['field']}[1]", title=v["field"])
             ax.set_aspect("equal", adjustable="datalim")
         else:
-            key = "min_zone_clearance_km" if any(isinstance(d.get("min_zone_clearance_km"), (int, float))
-                                                 for _, d in pts) else "objective"
+            key = (
+                "min_zone_clearance_km"
+                if any(isinstance(d.get("min_zone_clearance_km"), (int, float)) for _, d in pts)
+                else "objective"
+            )
             for status, c in colour.items():
-                sel = [(a[0], d[key]) for a, d in pts if d["status"] == status
-                       and isinstance(d.get(key), (int, float))]
+                sel = [(a[0], d[key]) for a, d in pts if d["status"] == status and isinstance(d.get(key), (int, float))]
                 if sel:
                     ax.scatter(*zip(*sel), s=18, color=c, label=f"{status} ({len(sel)})", alpha=0.8)
             if key == "min_zone_clearance_km":

@@ -41,6 +41,7 @@ variables of that node as leaves; the templates were checked so at three
 times when built); the objective and the scalar rows are linear in the
 integrals; the variables are continuous.
 """
+
 from __future__ import annotations
 
 import logging
@@ -106,8 +107,10 @@ def _blocks(tpl, exprs, leaf_key):
         if len(values) < 2:
             continue
         members = set(values)
-        blocks = [sorted((r for r in holding[v] if len(members & set(rows[r].rest)) == 1),
-                         key=lambda r, v=v: label(r, v)) for v in values]
+        blocks = [
+            sorted((r for r in holding[v] if len(members & set(rows[r].rest)) == 1), key=lambda r, v=v: label(r, v))
+            for v in values
+        ]
         labels = [[label(r, v) for r in b] for b, v in zip(blocks, values)]
         if not blocks[0] or any(lb != labels[0] for lb in labels[1:]):
             continue
@@ -142,8 +145,7 @@ def _spread(nodes):
     """:data:`CHECK_NODES` of ``nodes`` (node indices): the first, the last, evenly between."""
     if not len(nodes):
         return []
-    return sorted({int(nodes[k]) for k in np.linspace(0, len(nodes) - 1, CHECK_NODES)
-                   .round().astype(int)})
+    return sorted({int(nodes[k]) for k in np.linspace(0, len(nodes) - 1, CHECK_NODES).round().astype(int)})
 
 
 def _with_data(pattern, data, out=None):
@@ -202,8 +204,7 @@ class TemplateNLP:
         self.templates = ConstraintTemplates(model) if templates is None else templates
         objs = list(model.component_data_objects(Objective, active=True))
         if len(objs) != 1:
-            raise NotCompilable("TemplateNLP needs exactly one active objective, found %d"
-                                % len(objs))
+            raise NotCompilable("TemplateNLP needs exactly one active objective, found %d" % len(objs))
         self._objective = objs[0]
         self._sign = -1.0 if self._objective.sense == maximize else 1.0
         self._vars, self._col = [], {}
@@ -214,9 +215,9 @@ class TemplateNLP:
         # Hessian entries: lower-triangle row and column, output, multiplier kind and
         # index (a row, OBJECTIVE, or an integral), weight
         self._hr, self._hc, self._hs, self._hk, self._hm, self._hw = [], [], [], [], [], []
-        self._objgrad = []            # (column, output) of the objective's direct gradient
-        self._data_vars = {}          # the fixed variables the NLP reads as constants
-        self._src_offset = 0          # where the next part's outputs start
+        self._objgrad = []  # (column, output) of the objective's direct gradient
+        self._data_vars = {}  # the fixed variables the NLP reads as constants
+        self._src_offset = 0  # where the next part's outputs start
         self._n_integrals = 0
         covered = set()
         self._sets = [part for ds in lgr_sets(model) for part in self._set_parts(model, ds, covered)]
@@ -224,8 +225,7 @@ class TemplateNLP:
         self._scalar = self._scalar_part(model, covered)
         self._finish()
         self.build_time = time.perf_counter() - t0
-        logger.debug("TemplateNLP: %d x %d in %.3f s", self.n_primals(), self.n_constraints(),
-                     self.build_time)
+        logger.debug("TemplateNLP: %d x %d in %.3f s", self.n_primals(), self.n_constraints(), self.build_time)
 
     # -- numbering ---------------------------------------------------------------------
     def _column(self, var) -> int:
@@ -289,10 +289,16 @@ class TemplateNLP:
         if tpl.blocks is None:
             tpl.blocks = _blocks(tpl, exprs, leaf_key) if FUSE else ([], list(range(nrow)))
         groups, rest_rows = tpl.blocks
-        setinfo = {"ds": ds, "tpl": tpl, "pts": pts, "exists": exists, "row_cds": row_cds,
-                   "wq": wq, "slots": {s.key: s for s in tpl.slots}}
-        parts = [self._part(model, setinfo, blocks, maps, False, covered)
-                 for blocks, maps in groups]
+        setinfo = {
+            "ds": ds,
+            "tpl": tpl,
+            "pts": pts,
+            "exists": exists,
+            "row_cds": row_cds,
+            "wq": wq,
+            "slots": {s.key: s for s in tpl.slots},
+        }
+        parts = [self._part(model, setinfo, blocks, maps, False, covered) for blocks, maps in groups]
         if rest_rows or tpl.integrals:
             parts.append(self._part(model, setinfo, [rest_rows], [{}], True, covered))
         return parts
@@ -331,8 +337,8 @@ class TemplateNLP:
         row_cds = [[None] * PP for _ in range(nrow)]
         for j, block in enumerate(blocks):
             for n, r in enumerate(block):
-                exists[n, j * P:(j + 1) * P] = info["exists"][r]
-                row_cds[n][j * P:(j + 1) * P] = info["row_cds"][r]
+                exists[n, j * P : (j + 1) * P] = info["exists"][r]
+                row_cds[n][j * P : (j + 1) * P] = info["row_cds"][r]
         wq = np.concatenate([info["wq"]] + [np.zeros(P)] * (k - 1)) if integrals else np.zeros(PP)
         # which inputs are used where: by rows that exist there, by the integrands' nodes
         used = np.zeros(objs.shape, bool)
@@ -361,10 +367,22 @@ class TemplateNLP:
             covered.update(id(cd) for cd in cds)
             base = self._add_rows(cds)
             rows_of[n, ps] = base + np.arange(ps.size)
-        part = {"ds": ds, "derivs": derivs, "values": values, "data": data, "P": PP,
-                "nrow": nrow, "integrals": integrals, "exists": exists, "rows_of": rows_of,
-                "wq": wq, "quad": np.flatnonzero(wq != 0), "row_cds": row_cds,
-                "signatures": [tpl.signatures[e] for e in indices], "pts": pts}
+        part = {
+            "ds": ds,
+            "derivs": derivs,
+            "values": values,
+            "data": data,
+            "P": PP,
+            "nrow": nrow,
+            "integrals": integrals,
+            "exists": exists,
+            "rows_of": rows_of,
+            "wq": wq,
+            "quad": np.flatnonzero(wq != 0),
+            "row_cds": row_cds,
+            "signatures": [tpl.signatures[e] for e in indices],
+            "pts": pts,
+        }
         self._template_entries(part)
         self._check_set(part)
         return part
@@ -386,8 +404,7 @@ class TemplateNLP:
                 self._jc.append(c[k])
                 self._js.append(src0 + o * P + ps[k])
             for i, j, o in derivs.hessians[r]:
-                self._hess_entries(cols[i, ps], cols[j, ps], i != j, src0 + o * P + ps,
-                                   _ROW, rr)
+                self._hess_entries(cols[i, ps], cols[j, ps], i != j, src0 + o * P + ps, _ROW, rr)
         # the integrals: the pattern of their gradients, their Hessians times their multiplier
         wq = part["wq"]
         on = np.flatnonzero(wq != 0)
@@ -405,8 +422,9 @@ class TemplateNLP:
             part["integral_grads"].append((ucols, inv, np.concatenate(g_src), np.concatenate(g_w)))
             number = np.full(on.size, self._n_integrals + n)
             for i, j, o in derivs.hessians[e]:
-                self._hess_entries(cols[i, on], cols[j, on], i != j, src0 + o * P + on,
-                                   _INTEGRAL, number, weight=wq[on])
+                self._hess_entries(
+                    cols[i, on], cols[j, on], i != j, src0 + o * P + on, _INTEGRAL, number, weight=wq[on]
+                )
         self._n_integrals += len(part["integrals"])
         self._src_offset += derivs.n_outputs * P
 
@@ -443,13 +461,14 @@ class TemplateNLP:
 
             def leaf_key(leaf):
                 if id(leaf) not in names:
-                    raise NotCompilable("%s uses %s, which its template does not read there"
-                                        % (what, leaf.name))
+                    raise NotCompilable("%s uses %s, which its template does not read there" % (what, leaf.name))
                 return names[id(leaf)], None
 
             if structure_key([expr], leaf_key, tags=False)[0] != part["signatures"][e]:
-                raise NotCompilable("%s is not its template's function there (a time written "
-                                    "into it, or a rule that branches on t?)" % what)
+                raise NotCompilable(
+                    "%s is not its template's function there (a time written "
+                    "into it, or a rule that branches on t?)" % what
+                )
 
         for r in range(nrow):
             for p in _spread(np.flatnonzero(part["exists"][r])):
@@ -466,8 +485,11 @@ class TemplateNLP:
 
     # -- linear rows ------------------------------------------------------------------------
     def _linear_part(self, model, covered):
-        cds = [cd for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
-               if id(cd) not in covered and type(cd.body) is LinearExpression]
+        cds = [
+            cd
+            for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
+            if id(cd) not in covered and type(cd.body) is LinearExpression
+        ]
         base = self._add_rows(cds)
         rows, cols, coefs = [], [], []
         for n, cd in enumerate(cds):
@@ -480,8 +502,11 @@ class TemplateNLP:
                     rows.append(n)
                     cols.append(self._column(v))
                     coefs.append(float(value(c)))
-        return {"cds": cds, "rows": np.arange(base, base + len(cds), dtype=np.int64),
-                "jac": (np.array(rows, np.int64), np.array(cols, np.int64), np.array(coefs))}
+        return {
+            "cds": cds,
+            "rows": np.arange(base, base + len(cds), dtype=np.int64),
+            "jac": (np.array(rows, np.int64), np.array(cols, np.int64), np.array(coefs)),
+        }
 
     def _linear_constants(self):
         """Per linear row, its constant plus the terms of its fixed variables."""
@@ -497,9 +522,11 @@ class TemplateNLP:
 
     # -- everything else: the objective and the scalar rows ------------------------------
     def _scalar_part(self, model, covered):
-        cds = [cd for cd in model.component_data_objects(Constraint, active=True,
-                                                         descend_into=True)
-               if id(cd) not in covered]
+        cds = [
+            cd
+            for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
+            if id(cd) not in covered
+        ]
         integrals, n = {}, 0
         for part in self._sets:
             for name, rest in part["integrals"]:
@@ -516,8 +543,12 @@ class TemplateNLP:
         if logger.isEnabledFor(logging.DEBUG):
             from collections import Counter
 
-            logger.debug("TemplateNLP: %d scalar rows (%s), %d operations", len(cds), dict(
-                Counter(cd.parent_component().name for cd in cds)), derivs.n_operations)
+            logger.debug(
+                "TemplateNLP: %d scalar rows (%s), %d operations",
+                len(cds),
+                dict(Counter(cd.parent_component().name for cd in cds)),
+                derivs.n_operations,
+            )
         base = self._add_rows(cds)
         covered.update(id(cd) for cd in cds)
         n_in = len(derivs.inputs)
@@ -558,12 +589,22 @@ class TemplateNLP:
             for i, j, o in derivs.hessians[e]:
                 if integral_of[i] >= 0 or integral_of[j] >= 0:
                     raise NotCompilable("the objective is not linear in the integrals")
-                self._hess_entries(data.cols[i, :1], data.cols[j, :1], i != j,
-                                   np.array([src0 + o]), _OBJECTIVE if e == 0 else _ROW,
-                                   np.array([row]))
+                self._hess_entries(
+                    data.cols[i, :1],
+                    data.cols[j, :1],
+                    i != j,
+                    np.array([src0 + o]),
+                    _OBJECTIVE if e == 0 else _ROW,
+                    np.array([row]),
+                )
         self._src_offset += derivs.n_outputs
-        return {"derivs": derivs, "data": data, "coef": coef, "integral_of": integral_of,
-                "rows": np.arange(base, base + len(cds), dtype=np.int64)}
+        return {
+            "derivs": derivs,
+            "data": data,
+            "coef": coef,
+            "integral_of": integral_of,
+            "rows": np.arange(base, base + len(cds), dtype=np.int64),
+        }
 
     # -- the fixed structure -----------------------------------------------------------------
     def _finish(self):
@@ -587,9 +628,12 @@ class TemplateNLP:
         self._hlow = keys.size
         self._hoff = np.flatnonzero(lr != lc)
         self._hess = sp.coo_matrix(
-            (np.zeros(keys.size + self._hoff.size),
-             (np.concatenate([lr, lc[self._hoff]]), np.concatenate([lc, lr[self._hoff]]))),
-            shape=(n, n))
+            (
+                np.zeros(keys.size + self._hoff.size),
+                (np.concatenate([lr, lc[self._hoff]]), np.concatenate([lc, lr[self._hoff]])),
+            ),
+            shape=(n, n),
+        )
         og = np.array(self._objgrad, dtype=np.int64).reshape(-1, 2)
         self._og_cols, self._og_src = og[:, 0], og[:, 1]
         self._int_grads = [g for part in self._sets for g in part["integral_grads"]]
@@ -608,8 +652,7 @@ class TemplateNLP:
             return "a datum (fixed variable) was freed after the build"
         if not self._objective.active or any(not c.active for c in self._cons):
             return "a row or the objective was deactivated after the build"
-        n = sum(1 for _ in self.model.component_data_objects(Constraint, active=True,
-                                                             descend_into=True))
+        n = sum(1 for _ in self.model.component_data_objects(Constraint, active=True, descend_into=True))
         if n != self._m:
             return "the model has %d active rows, its NLP %d" % (n, self._m)
         return None
@@ -661,8 +704,7 @@ class TemplateNLP:
                 pos = parts[0].get("value_pos")
                 if pos is None:
                     pos = parts[0]["value_pos"] = [derivs.inputs.index(k) for k in values.inputs]
-                vals = np.stack(values([inputs[i] for i in pos])) if pos else \
-                    np.zeros((len(derivs.values), ends[-1]))
+                vals = np.stack(values([inputs[i] for i in pos])) if pos else np.zeros((len(derivs.values), ends[-1]))
             for i, a, b in zip(group, ends[:-1], ends[1:]):
                 set_vals[i] = vals[:, a:b]
         for part, vals in zip(self._sets, set_vals):
@@ -679,12 +721,13 @@ class TemplateNLP:
         for part, vals in zip(self._sets, set_vals):
             ro = part["rows_of"]
             on = ro >= 0
-            g[ro[on]] = vals[:ro.shape[0]][on]
+            g[ro[on]] = vals[: ro.shape[0]][on]
         lin = self._linear
         if lin["rows"].size:
             r, c, v = lin["jac"]
-            g[lin["rows"]] = np.bincount(r, weights=v * x[c], minlength=lin["rows"].size) \
-                .astype(float) + self._lin_const
+            g[lin["rows"]] = (
+                np.bincount(r, weights=v * x[c], minlength=lin["rows"].size).astype(float) + self._lin_const
+            )
         dv = sc["derivs"].values
         g[sc["rows"]] = s_out[dv[1:]]
         res = {"g": g, "f": self._sign * s_out[dv[0]], "I": I}
@@ -697,6 +740,7 @@ class TemplateNLP:
     def _checked(self, arr, what):
         if not np.all(np.isfinite(arr)):
             from pyomo.contrib.pynumero.exceptions import PyNumeroEvaluationError
+
             raise PyNumeroEvaluationError("TemplateNLP: %s not finite at the point" % what)
         return arr
 
@@ -777,8 +821,9 @@ class TemplateNLP:
     def evaluate_jacobian(self, out=None):
         src = self._evaluate(True)["src"]
         raw = np.concatenate([src[self._jsrc], self._lin_jac])
-        data = self._checked(np.bincount(self._jtarget, weights=raw, minlength=self._jac.nnz)
-                             .astype(float), "the Jacobian")
+        data = self._checked(
+            np.bincount(self._jtarget, weights=raw, minlength=self._jac.nnz).astype(float), "the Jacobian"
+        )
         return _with_data(self._jac, data, out)
 
     def evaluate_hessian_lag(self, out=None):
@@ -788,11 +833,14 @@ class TemplateNLP:
         for n, o in self._scalar["coef"]:
             mu[n] += obj * src[o]
         y = np.concatenate([self._y, [0.0]])  # (a row index is never the padding)
-        mult = np.select([self._hkind == _ROW, self._hkind == _INTEGRAL],
-                         [y[np.where(self._hkind == _ROW, self._hidx, -1)],
-                          mu[np.where(self._hkind == _INTEGRAL, self._hidx, 0)]], obj)
-        low = np.bincount(self._htarget, weights=mult * self._hweight * src[self._hsrc],
-                          minlength=self._hlow).astype(float)
+        mult = np.select(
+            [self._hkind == _ROW, self._hkind == _INTEGRAL],
+            [y[np.where(self._hkind == _ROW, self._hidx, -1)], mu[np.where(self._hkind == _INTEGRAL, self._hidx, 0)]],
+            obj,
+        )
+        low = np.bincount(self._htarget, weights=mult * self._hweight * src[self._hsrc], minlength=self._hlow).astype(
+            float
+        )
         data = np.concatenate([low, low[self._hoff]])
         return _with_data(self._hess, self._checked(data, "the Hessian"), out)
 

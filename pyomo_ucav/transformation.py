@@ -28,6 +28,7 @@ there a free NLP variable; it is not part of any interpolating polynomial
 (an interval's control polynomial passes through its ``N_k`` collocation
 values).
 """
+
 from __future__ import annotations
 
 import logging
@@ -61,8 +62,7 @@ def get_grid(ds) -> Grid:
     """The :class:`Grid` that ``pyomo_ucav.lgr`` recorded on ContinuousSet ``ds``."""
     info = ds.get_discretization_info()
     if GRID_KEY not in info:
-        raise DAE_Error(
-            "ContinuousSet '%s' was not discretised by pyomo_ucav.lgr" % ds.name)
+        raise DAE_Error("ContinuousSet '%s' was not discretised by pyomo_ucav.lgr" % ds.name)
     return info[GRID_KEY]
 
 
@@ -74,8 +74,11 @@ def integrands(ds):
 
 def lgr_sets(model):
     """All ContinuousSets of ``model`` discretised by ``pyomo_ucav.lgr``."""
-    return [ds for ds in model.component_objects(ContinuousSet, descend_into=True)
-            if GRID_KEY in ds.get_discretization_info()]
+    return [
+        ds
+        for ds in model.component_objects(ContinuousSet, descend_into=True)
+        if GRID_KEY in ds.get_discretization_info()
+    ]
 
 
 def index_tuple(idx):
@@ -83,8 +86,8 @@ def index_tuple(idx):
 
 
 @TransformationFactory.register(
-    "pyomo_ucav.lgr",
-    doc="Legendre-Gauss-Radau collocation with a degree per mesh interval")
+    "pyomo_ucav.lgr", doc="Legendre-Gauss-Radau collocation with a degree per mesh interval"
+)
 class LGRTransformation(Transformation):
     """Discretise a pyomo.dae model by LGR collocation on a :class:`Mesh`.
 
@@ -101,8 +104,7 @@ class LGRTransformation(Transformation):
     CONFIG = ConfigDict("pyomo_ucav.lgr")
     CONFIG.declare("wrt", ConfigValue(default=None, description="ContinuousSet to discretise"))
     CONFIG.declare("mesh", ConfigValue(default=None, description="Mesh or {set: Mesh}"))
-    CONFIG.declare("scheme", ConfigValue(default="LGR", domain=In(SCHEMES),
-                                         description="collocation orientation"))
+    CONFIG.declare("scheme", ConfigValue(default="LGR", domain=In(SCHEMES), description="collocation orientation"))
 
     def _apply_to(self, model, **kwds):
         config = self.CONFIG(kwds)
@@ -130,7 +132,8 @@ class LGRTransformation(Transformation):
                 if len(sets) > 1:
                     raise DAE_Error(
                         "Model has %d ContinuousSets (%s): pass wrt=<set> or a mesh "
-                        "dict {set: Mesh}" % (len(sets), ", ".join(s.name for s in sets)))
+                        "dict {set: Mesh}" % (len(sets), ", ".join(s.name for s in sets))
+                    )
                 wrt = sets[0]
             if getattr(wrt, "ctype", None) is not ContinuousSet:
                 raise DAE_Error("wrt must be a ContinuousSet, got %r" % (wrt,))
@@ -146,7 +149,8 @@ class LGRTransformation(Transformation):
         if "scheme" in info:
             raise DAE_Error(
                 "ContinuousSet '%s' is already discretised (scheme %r); build a fresh "
-                "model for each mesh" % (ds.name, info["scheme"]))
+                "model for each mesh" % (ds.name, info["scheme"])
+            )
         lo, hi = ds.first(), ds.last()
         try:
             grid = mesh.grid(lo, hi, scheme, snap=[p for p in ds if p not in (lo, hi)])
@@ -156,14 +160,16 @@ class LGRTransformation(Transformation):
             ds.add(float(p))
         ds.set_changed(True)
         ds._fe = [float(b) for b in grid.breaks]  # as pyomo.dae does (misc.py)
-        info.update({
-            # 'LAGRANGE-RADAU' keeps pyomo.dae's element-boundary semantics for
-            # the flipped scheme; 'ncp' is an int only for a uniform degree
-            "scheme": "LAGRANGE-RADAU" if scheme == "LGR-flipped" else "LGR",
-            "nfe": mesh.intervals,
-            "ncp": mesh.degrees[0] if mesh.is_uniform_degree else None,
-            GRID_KEY: grid,
-        })
+        info.update(
+            {
+                # 'LAGRANGE-RADAU' keeps pyomo.dae's element-boundary semantics for
+                # the flipped scheme; 'ncp' is an int only for a uniform degree
+                "scheme": "LAGRANGE-RADAU" if scheme == "LGR-flipped" else "LGR",
+                "nfe": mesh.intervals,
+                "ncp": mesh.degrees[0] if mesh.is_uniform_degree else None,
+                GRID_KEY: grid,
+            }
+        )
         expand_components(model)
         derivs = []
         for d in list(model.component_objects(DerivativeVar, descend_into=True)):
@@ -173,7 +179,8 @@ class LGRTransformation(Transformation):
             if sum(1 for s in wrts if s is ds) > 1:
                 raise DAE_Error(
                     "DerivativeVar '%s' is a higher-order derivative; pyomo_ucav.lgr "
-                    "supports first-order systems only: introduce an extra state" % d.name)
+                    "supports first-order systems only: introduce an extra state" % d.name
+                )
             self._add_collocation_equations(d, ds, grid)
             derivs.append(d)
             if d.is_fully_discretized():
@@ -211,8 +218,11 @@ class LGRTransformation(Transformation):
             if loc is None:
                 continue
             for idx, cd in con.items():
-                if index_tuple(idx)[loc] in loose and cd.active and any(
-                        v in dvars for v in identify_variables(cd.body, include_fixed=True)):
+                if (
+                    index_tuple(idx)[loc] in loose
+                    and cd.active
+                    and any(v in dvars for v in identify_variables(cd.body, include_fixed=True))
+                ):
                     cd.deactivate()
                     names.append(cd.name)
         return names
@@ -232,11 +242,10 @@ class LGRTransformation(Transformation):
                 return Constraint.Skip
             k, row = hit
             coefs = [float(c) for c in grid.diff[k][row]] + [-float(half[k])]
-            xs = [state[idx[:loc] + (float(p),) + idx[loc + 1:]] for p in grid.support[k]]
+            xs = [state[idx[:loc] + (float(p),) + idx[loc + 1 :]] for p in grid.support[k]]
             # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt), built directly: a sum
             # of products would create N + 1 intermediate expressions per row
-            return LinearExpression(constant=0.0, linear_coefs=coefs,
-                                    linear_vars=xs + [d[idx]]) == 0.0
+            return LinearExpression(constant=0.0, linear_coefs=coefs, linear_vars=xs + [d[idx]]) == 0.0
 
         block = d.parent_block()
         name = d.local_name + COLLOCATION_SUFFIX
@@ -268,8 +277,7 @@ class LGRTransformation(Transformation):
             info.setdefault(INTEGRANDS_KEY, []).append((integral.name, rule, loc))
             for idx in list(integral.keys()):
                 rest = () if idx is None else index_tuple(idx)
-                expr = sum(float(w) * rule(block, *(rest[:loc] + (float(t),) + rest[loc:]))
-                           for t, w in zip(times, wts))
+                expr = sum(float(w) * rule(block, *(rest[:loc] + (float(t),) + rest[loc:])) for t, w in zip(times, wts))
                 integral[idx].set_value(expr)
 
 
@@ -284,14 +292,18 @@ def _integrand(integral):
     if not callable(rule):
         raise DAE_Error(
             "Cannot recover the integrand of Integral '%s' (pyomo %s changed "
-            "rule_wrapper); please report" % (integral.name, __import__("pyomo").__version__))
+            "rule_wrapper); please report" % (integral.name, __import__("pyomo").__version__)
+        )
     return rule
 
 
 def derivative_vars(model, ds):
     """DerivativeVars of ``model`` taken with respect to ``ds`` (also after reclassification)."""
-    return [v for v in model.component_objects(Var, descend_into=True)
-            if isinstance(v, DerivativeVar) and any(s is ds for s in v.get_continuousset_list())]
+    return [
+        v
+        for v in model.component_objects(Var, descend_into=True)
+        if isinstance(v, DerivativeVar) and any(s is ds for s in v.get_continuousset_list())
+    ]
 
 
 #: the name of a derivative's collocation rows: ``<d>_disc_eq``, as pyomo.dae names them

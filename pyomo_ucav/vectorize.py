@@ -22,6 +22,7 @@ zero) the compiled function gives NaN at that point, and the NaN propagates
 -- except in the branch an ``Expr_if`` does not take, which Pyomo evaluates
 (and fails on) and the compiled ``np.where`` discards.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -30,8 +31,7 @@ import numpy as np
 from pyomo.core.expr import numeric_expr as ne
 from pyomo.core.expr import relational_expr as rel
 
-__all__ = ["NotCompilable", "CompiledExpressions", "compile_expressions", "node_code",
-           "native_code", "NAMESPACE"]
+__all__ = ["NotCompilable", "CompiledExpressions", "compile_expressions", "node_code", "native_code", "NAMESPACE"]
 
 
 class NotCompilable(ValueError):
@@ -40,11 +40,24 @@ class NotCompilable(ValueError):
 
 #: Pyomo's unary function names -> numpy
 _UNARY = {
-    "exp": "np.exp", "log": "_log", "log10": "_log10", "sqrt": "np.sqrt",
-    "sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "asin": "np.arcsin",
-    "acos": "np.arccos", "atan": "np.arctan", "sinh": "np.sinh", "cosh": "np.cosh",
-    "tanh": "np.tanh", "asinh": "np.arcsinh", "acosh": "np.arccosh",
-    "atanh": "np.arctanh", "floor": "np.floor", "ceil": "np.ceil",
+    "exp": "np.exp",
+    "log": "_log",
+    "log10": "_log10",
+    "sqrt": "np.sqrt",
+    "sin": "np.sin",
+    "cos": "np.cos",
+    "tan": "np.tan",
+    "asin": "np.arcsin",
+    "acos": "np.arccos",
+    "atan": "np.arctan",
+    "sinh": "np.sinh",
+    "cosh": "np.cosh",
+    "tanh": "np.tanh",
+    "asinh": "np.arcsinh",
+    "acosh": "np.arccosh",
+    "atanh": "np.arctanh",
+    "floor": "np.floor",
+    "ceil": "np.ceil",
 }
 
 
@@ -138,8 +151,7 @@ def compile_expressions(exprs, leaf_key) -> CompiledExpressions:
         results.append(_ref(e, names))
         leaf_times.append(set(tags.get(id(e), frozenset())))
     head = "    (%s,) = _in" % ", ".join(input_name[k] for k in inputs) if inputs else ""
-    source = "def _compiled(_in):\n%s\n%s\n    return [%s]\n" % (
-        head, "\n".join(lines), ", ".join(results))
+    source = "def _compiled(_in):\n%s\n%s\n    return [%s]\n" % (head, "\n".join(lines), ", ".join(results))
     namespace = dict(NAMESPACE)
     exec(compile(source, "<pyomo_ucav.vectorize>", "exec"), namespace)
     return CompiledExpressions(inputs, leaf_times, source, len(lines), namespace["_compiled"])
@@ -214,6 +226,5 @@ def node_code(node, a) -> str:
         return "(%s %s %s)" % (a[0], "<" if node.strict else "<=", a[1])
     if isinstance(node, rel.RangedExpression):
         s1, s2 = node.strict
-        return "((%s %s %s) & (%s %s %s))" % (a[0], "<" if s1 else "<=", a[1],
-                                              a[1], "<" if s2 else "<=", a[2])
+        return "((%s %s %s) & (%s %s %s))" % (a[0], "<" if s1 else "<=", a[1], a[1], "<" if s2 else "<=", a[2])
     raise NotCompilable("expression node %s" % type(node).__name__)

@@ -28,6 +28,7 @@ a previous solution:
 Sources: a :class:`~pyomo_ucav.results.SolveResult`, its ``trajectories`` dict,
 a single :class:`~pyomo_ucav.results.Trajectory`, or a solved model.
 """
+
 from __future__ import annotations
 
 import logging
@@ -46,8 +47,16 @@ from .transformation import collocation_rows, derivative_vars, get_grid, lgr_set
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["load_trajectories", "WarmStartReport", "interpolation_operator",
-           "time_location", "split_time", "join_time", "rows_by_rest", "MULTIPLIER_SUFFIXES"]
+__all__ = [
+    "load_trajectories",
+    "WarmStartReport",
+    "interpolation_operator",
+    "time_location",
+    "split_time",
+    "join_time",
+    "rows_by_rest",
+    "MULTIPLIER_SUFFIXES",
+]
 
 #: suffixes that :func:`pyomo_ucav.solve` reads with ``warm_start=True``
 MULTIPLIER_SUFFIXES = ("dual", "ipopt_zL_out", "ipopt_zU_out")
@@ -80,7 +89,7 @@ def time_location(component, ds):
 def split_time(idx, loc):
     """``(rest, t)`` of an index tuple, ``t`` at position ``loc``."""
     idx = idx if isinstance(idx, tuple) else (idx,)
-    return idx[:loc] + idx[loc + 1:], float(idx[loc])
+    return idx[:loc] + idx[loc + 1 :], float(idx[loc])
 
 
 def join_time(rest, loc, t):
@@ -118,12 +127,13 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
         sel = np.flatnonzero(k_of == k)
         a, b = grid.breaks[k], grid.breaks[k + 1]
         s = 2.0 * (times[sel] - a) / (b - a) - 1.0
-        pick = (slice(None) if kind in ("state", "derivative") else grid.collocated[k])
+        pick = slice(None) if kind in ("state", "derivative") else grid.collocated[k]
         pts, tau = grid.support[k][pick], grid.tau[k][pick]
         key = (tau.tobytes(), np.round(s, 13).tobytes())
         if key not in memo:
-            memo[key] = (interpolation_derivative_matrix(tau, s) if kind == "derivative"
-                         else interpolation_matrix(tau, s))
+            memo[key] = (
+                interpolation_derivative_matrix(tau, s) if kind == "derivative" else interpolation_matrix(tau, s)
+            )
         mat = memo[key] * (2.0 / (b - a)) if kind == "derivative" else memo[key]
         idx = [column[float(p)] for p in pts]
         rows.append(np.repeat(sel, len(idx)))
@@ -132,8 +142,7 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
     shape = (len(times), len(grid.points))
     if not rows:
         return sparse.csr_matrix(shape)
-    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=shape)
+    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape)
 
 
 def _weights(grid: Grid, composite: bool) -> np.ndarray:
@@ -165,8 +174,7 @@ class _SetMap:
             return self.state @ series
         return self.control @ np.where(self.old_colloc, np.nan_to_num(series), 0.0)
 
-    def move_multipliers(self, old_vals: np.ndarray, composite: bool,
-                         linear: bool) -> np.ndarray:
+    def move_multipliers(self, old_vals: np.ndarray, composite: bool, linear: bool) -> np.ndarray:
         """Multipliers over the old points -> new points, as quadrature densities.
 
         ``linear``: piecewise-linear instead of polynomial interpolation of the
@@ -211,8 +219,10 @@ def _as_trajectories(source):
         return source, None
     if isinstance(source, Block):
         return extract_trajectories(source), source
-    raise TypeError("load_trajectories: source must be a SolveResult, a Trajectory, a "
-                    "dict of them or a solved model, got %r" % (type(source).__name__,))
+    raise TypeError(
+        "load_trajectories: source must be a SolveResult, a Trajectory, a "
+        "dict of them or a solved model, got %r" % (type(source).__name__,)
+    )
 
 
 def _assign(vd, val, clip=True) -> bool:
@@ -305,8 +315,7 @@ def _load_multipliers(model, previous, maps, report):
     new_sfx = _ensure_suffixes(model)
     new_sets = {ds.name: ds for ds in lgr_sets(model) if ds.name in maps}
     old_sets = {ds.name: ds for ds in lgr_sets(previous)}
-    disc = ComponentSet(collocation_rows(d) for ds in new_sets.values()
-                        for d in derivative_vars(model, ds))
+    disc = ComponentSet(collocation_rows(d) for ds in new_sets.values() for d in derivative_vars(model, ds))
     for con in model.component_objects(Constraint, active=True, descend_into=True):
         old = previous.find_component(con.name)
         if old is None:
@@ -314,9 +323,16 @@ def _load_multipliers(model, previous, maps, report):
         ds = _set_of(con, new_sets)
         if ds is not None:
             equality = all(cd.equality for cd in con.values())
-            report.duals += _move_rows(con, old, ds, old_sets[ds.name], maps[ds.name],
-                                       [(old_sfx[0], new_sfx[0])], con not in disc,
-                                       not equality)
+            report.duals += _move_rows(
+                con,
+                old,
+                ds,
+                old_sets[ds.name],
+                maps[ds.name],
+                [(old_sfx[0], new_sfx[0])],
+                con not in disc,
+                not equality,
+            )
             continue
         for idx, cd in con.items():
             if old.is_indexed() and idx not in old:
@@ -330,13 +346,11 @@ def _load_multipliers(model, previous, maps, report):
         ds = _set_of(var, new_sets)
         old = previous.find_component(var.name) if ds is not None else None
         if old is not None:
-            report.bound_multipliers += _move_rows(var, old, ds, old_sets[ds.name],
-                                                   maps[ds.name], pairs, True, True)
+            report.bound_multipliers += _move_rows(var, old, ds, old_sets[ds.name], maps[ds.name], pairs, True, True)
 
 
 # -- public entry -------------------------------------------------------------------
-def load_trajectories(model, source, previous=None, multipliers: bool = True,
-                      clip: bool = True) -> WarmStartReport:
+def load_trajectories(model, source, previous=None, multipliers: bool = True, clip: bool = True) -> WarmStartReport:
     """Initialise the freshly discretised ``model`` from a previous solution.
 
     Parameters

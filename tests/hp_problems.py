@@ -4,6 +4,7 @@ Builders return an undiscretised pyomo.dae model on a normalised ContinuousSet
 in [0, 1]. :func:`benchmark` prefers ``models.benchmarks.<name>`` (the
 project's benchmark modules) and falls back to the minimal builders here.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -17,8 +18,8 @@ from scipy.linalg import expm
 __all__ = ["benchmark", "lq", "lq_optimum", "bryson_denham_indexed", "two_sets"]
 
 #: published / analytic optima (algorithms.md §3.1, §3.4)
-HYPERSENSITIVE_J = 3.36206   # GPOPS-II value in pycollo's test, rtol 1e-5; 3.3620569 asymptotic
-BRYSON_DENHAM_J = 4.0        # 4 / (9 l) for l = 1/9 (Bryson & Ho 1975)
+HYPERSENSITIVE_J = 3.36206  # GPOPS-II value in pycollo's test, rtol 1e-5; 3.3620569 asymptotic
+BRYSON_DENHAM_J = 4.0  # 4 / (9 l) for l = 1/9 (Bryson & Ho 1975)
 
 
 # -- fallbacks for models.benchmarks ------------------------------------------------------
@@ -29,7 +30,7 @@ def _hypersensitive(tf: float = 10000.0, x0: float = 1.0, xf: float = 1.5):
     m.x = pyo.Var(m.t, initialize=1.0)
     m.u = pyo.Var(m.t, initialize=0.0)
     m.dxdt = DerivativeVar(m.x, wrt=m.t)
-    m.ode = pyo.Constraint(m.t, rule=lambda m, t: m.dxdt[t] == tf * (-m.x[t] ** 3 + m.u[t]))
+    m.ode = pyo.Constraint(m.t, rule=lambda m, t: m.dxdt[t] == tf * (-(m.x[t] ** 3) + m.u[t]))
     m.x[0.0].fix(x0)
     m.x[1.0].fix(xf)
     m.cost = Integral(m.t, wrt=m.t, rule=lambda m, t: 0.5 * tf * (m.x[t] ** 2 + m.u[t] ** 2))
@@ -57,8 +58,7 @@ def _bryson_denham(ell: float = 1.0 / 9.0):
     return m
 
 
-_FALLBACK = {"hypersensitive": (_hypersensitive, HYPERSENSITIVE_J),
-             "bryson_denham": (_bryson_denham, BRYSON_DENHAM_J)}
+_FALLBACK = {"hypersensitive": (_hypersensitive, HYPERSENSITIVE_J), "bryson_denham": (_bryson_denham, BRYSON_DENHAM_J)}
 
 
 def benchmark(name: str) -> SimpleNamespace:
@@ -68,8 +68,9 @@ def benchmark(name: str) -> SimpleNamespace:
     except ImportError:
         build, objective = _FALLBACK[name]
         return SimpleNamespace(build=build, initialize=None, objective=objective)
-    return SimpleNamespace(build=mod.build, initialize=getattr(mod, "initialize", None),
-                           objective=mod.REFERENCE["objective"])
+    return SimpleNamespace(
+        build=mod.build, initialize=getattr(mod, "initialize", None), objective=mod.REFERENCE["objective"]
+    )
 
 
 # -- problems of our own --------------------------------------------------------------------
@@ -112,12 +113,10 @@ def bryson_denham_indexed(ell: float = 1.0 / 9.0):
     m = pyo.ConcreteModel(name="bryson_denham_indexed")
     m.t = ContinuousSet(bounds=(0.0, 1.0))
     m.i = pyo.Set(initialize=[1, 2])
-    m.s = pyo.Var(m.i, m.t, initialize=0.0,
-                  bounds=lambda m, i, t: (None, ell) if i == 1 else (None, None))
+    m.s = pyo.Var(m.i, m.t, initialize=0.0, bounds=lambda m, i, t: (None, ell) if i == 1 else (None, None))
     m.u = pyo.Var(m.t, initialize=0.0)
     m.ds = DerivativeVar(m.s, wrt=m.t)
-    m.ode = pyo.Constraint(m.i, m.t, rule=lambda m, i, t:
-                           m.ds[i, t] == (m.s[2, t] if i == 1 else m.u[t]))
+    m.ode = pyo.Constraint(m.i, m.t, rule=lambda m, i, t: m.ds[i, t] == (m.s[2, t] if i == 1 else m.u[t]))
     m.s[1, 0.0].fix(0.0)
     m.s[1, 1.0].fix(0.0)
     m.s[2, 0.0].fix(1.0)
@@ -143,10 +142,10 @@ def two_sets(a1: float = 1.0, a2: float = -1.0):
         m.add_component("u" + name, u)
         dx = DerivativeVar(x, wrt=ts)
         m.add_component("dx" + name, dx)
-        m.add_component("ode" + name, pyo.Constraint(
-            ts, rule=lambda m, t, x=x, u=u, dx=dx, a=a: dx[t] == T * (a * x[t] + u[t])))
+        m.add_component(
+            "ode" + name, pyo.Constraint(ts, rule=lambda m, t, x=x, u=u, dx=dx, a=a: dx[t] == T * (a * x[t] + u[t]))
+        )
         x[0.0].fix(1.0)
-        m.add_component("L" + name, Integral(
-            ts, wrt=ts, rule=lambda m, t, x=x, u=u: 0.5 * T * (x[t] ** 2 + u[t] ** 2)))
+        m.add_component("L" + name, Integral(ts, wrt=ts, rule=lambda m, t, x=x, u=u: 0.5 * T * (x[t] ** 2 + u[t] ** 2)))
     m.obj = pyo.Objective(expr=m.x1[1.0] ** 2 + m.x2[1.0] ** 2 + m.L1 + m.L2)
     return m

@@ -4,6 +4,7 @@ Checked against Pyomo's own values, central differences of them (the gradient) a
 central differences of the checked gradient (the Hessian), on expressions using every
 unary function the compiler knows, a named sub-expression and a mutable parameter.
 """
+
 import numpy as np
 import pyomo.environ as pe
 import pytest
@@ -13,14 +14,14 @@ from pyomo_ucav.autodiff import compile_derivatives
 
 
 def _expressions(m):
-    m.e = pe.Expression(expr=pe.sin(m.x * m.y) + m.x ** 3)  # a shared, named sub-expression
+    m.e = pe.Expression(expr=pe.sin(m.x * m.y) + m.x**3)  # a shared, named sub-expression
     return [
-        m.e * m.y / (1 + m.x ** 2),
+        m.e * m.y / (1 + m.x**2),
         pe.exp(m.p * m.x) - pe.log(m.y) * pe.sqrt(m.x),
-        m.x ** m.y + 2.0 ** m.x,
+        m.x**m.y + 2.0**m.x,
         pe.atan(m.x - m.y) ** 2 + pe.tanh(m.x * m.y) - pe.cos(m.y) / m.x,
         pe.asin(m.x / 3) * pe.acos(m.y / 3) + pe.asinh(m.x) + pe.log10(m.x + m.y),
-        m.e ** 2 - m.p * m.x * m.y,
+        m.e**2 - m.p * m.x * m.y,
     ]
 
 
@@ -60,8 +61,7 @@ def test_autodiff_gradient_and_hessian_are_exact(x, y):
     np.testing.assert_allclose(vals, pyomo_values((x, y)), rtol=1e-12, atol=1e-14)
     h = 1e-6
     steps = [np.array([h, 0.0]), np.array([0.0, h])]
-    fd = np.column_stack([(pyomo_values((x, y) + d) - pyomo_values((x, y) - d)) / (2 * h)
-                          for d in steps])
+    fd = np.column_stack([(pyomo_values((x, y) + d) - pyomo_values((x, y) - d)) / (2 * h) for d in steps])
     np.testing.assert_allclose(grads, fd, rtol=1e-6, atol=1e-7)
     fd2 = np.stack([(run((x, y) + d)[1] - run((x, y) - d)[1]) / (2 * h) for d in steps], axis=2)
     np.testing.assert_allclose(hess, fd2, rtol=1e-6, atol=1e-6)
@@ -73,7 +73,7 @@ def test_autodiff_pattern_is_structural():
     m.y = pe.Var(initialize=0.0)
     m.z = pe.Var(initialize=1.0)
     # zero values do not remove entries; linear terms leave no Hessian entry
-    c = compile_derivatives([m.x * m.y + 3 * m.z, m.z ** 2], lambda v: (v.name, None))
+    c = compile_derivatives([m.x * m.y + 3 * m.z, m.z**2], lambda v: (v.name, None))
     names = lambda e: sorted((c.inputs[i], c.inputs[j]) for i, j, _ in c.hessians[e])
     assert names(0) == [("y", "x")] or names(0) == [("x", "y")]
     assert sorted(c.inputs[i] for i, _ in c.gradients[0]) == ["x", "y", "z"]
@@ -95,6 +95,6 @@ def test_autodiff_reuses_the_code_of_a_structure_seen_before():
     assert sorted(again.inputs) == ["x[1]", "y[1]"]
     vals = {"x[1]": 0.3, "y[1]": 0.8}
     out = again([vals[k] for k in again.inputs])
-    assert out[again.values[0]] == pytest.approx(np.sin(0.3) * 0.8 ** 2, rel=1e-14)
+    assert out[again.values[0]] == pytest.approx(np.sin(0.3) * 0.8**2, rel=1e-14)
     grad_y = dict((again.inputs[i], out[o]) for i, o in again.gradients[0])["y[1]"]
     assert grad_y == pytest.approx(2 * np.sin(0.3) * 0.8, rel=1e-14)

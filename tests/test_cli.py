@@ -32,13 +32,16 @@ def test_plan_writes_one_complete_result_file(tmp_path, monkeypatch):
     assert not list(out.glob(".*.tmp"))  # atomic write leaves no temporary file
 
 
-@pytest.mark.parametrize("body, message", [
-    ("[model\n", "not valid TOML"),
-    ("[problem]\nT = 1\n", "model.module' is missing"),
-    ('[model]\nmodule = "no_such_module_xyz"\n', "cannot import model.module"),
-    ('[model]\nmodule = "json"\n', "lacks the plan protocol"),
-    ('[model]\nmodule = "%s"\n[problem]\nT = 99\n' % TOY, "problem.T' must be a number in (0, 10]"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("[model\n", "not valid TOML"),
+        ("[problem]\nT = 1\n", "model.module' is missing"),
+        ('[model]\nmodule = "no_such_module_xyz"\n', "cannot import model.module"),
+        ('[model]\nmodule = "json"\n', "lacks the plan protocol"),
+        ('[model]\nmodule = "%s"\n[problem]\nT = 99\n' % TOY, "problem.T' must be a number in (0, 10]"),
+    ],
+)
 def test_bad_scenarios_get_one_clear_line(tmp_path, monkeypatch, capsys, body, message):
     monkeypatch.chdir(cli.Path(__file__).resolve().parents[1])
     s = scenario(tmp_path, body)
@@ -48,19 +51,31 @@ def test_bad_scenarios_get_one_clear_line(tmp_path, monkeypatch, capsys, body, m
     assert not (tmp_path / "run" / "result.json").exists()
 
 
-@pytest.mark.parametrize("edit, message", [
-    (("horizon_s = 15.0", "horizon_s = -1.0"), "horizon.horizon_s: value -1.0 is out of range"),
-    (("time_s = 10.0 ", "time_s = 500.0 "), "events[0].time_s: value 500.0 is out of range; allowed: inside the mission"),
-    (("[window]", "[window]\nnodes = 4"), "window.nodes: unknown key 'nodes'"),
-    (("min_phase_s = 1.0 ", "min_phase_s = 8.0 "), "window.min_phase_s: value 8.0 is out of range"),
-    (('offline = "offline_case1.toml"', 'offline = "nowhere.toml"'), "offline: scenario file 'nowhere.toml' not found"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("horizon_s = 15.0", "horizon_s = -1.0"), "horizon.horizon_s: value -1.0 is out of range"),
+        (
+            ("time_s = 10.0 ", "time_s = 500.0 "),
+            "events[0].time_s: value 500.0 is out of range; allowed: inside the mission",
+        ),
+        (("[window]", "[window]\nnodes = 4"), "window.nodes: unknown key 'nodes'"),
+        (("min_phase_s = 1.0 ", "min_phase_s = 8.0 "), "window.min_phase_s: value 8.0 is out of range"),
+        (
+            ('offline = "offline_case1.toml"', 'offline = "nowhere.toml"'),
+            "offline: scenario file 'nowhere.toml' not found",
+        ),
+    ],
+)
 def test_bad_online_scenarios_get_one_clear_line(tmp_path, capsys, edit, message):
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1] / "models" / "scenarios"
-    text = (root / "online_case1.toml").read_text().replace(
-        'offline = "offline_case1.toml"', 'offline = "%s"' % (root / "offline_case1.toml"))
+    text = (
+        (root / "online_case1.toml")
+        .read_text()
+        .replace('offline = "offline_case1.toml"', 'offline = "%s"' % (root / "offline_case1.toml"))
+    )
     if edit[0].startswith("offline"):
         text = (root / "online_case1.toml").read_text()
     assert edit[0] in text
@@ -87,10 +102,13 @@ def test_model_module_is_found_from_any_directory(tmp_path):
     root = Path(__file__).resolve().parents[1]
     scenario = root / "models" / "scenarios" / "offline_case1.toml"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # the engine as installed
-    code = ("from pathlib import Path; from pyomo_ucav.cli import load_model_module; "
-            "m = load_model_module(Path(%r)); print(m.__name__, m.__file__)" % str(scenario))
-    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=120)
+    code = (
+        "from pathlib import Path; from pyomo_ucav.cli import load_model_module; "
+        "m = load_model_module(Path(%r)); print(m.__name__, m.__file__)" % str(scenario)
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     name, path = proc.stdout.split()
     assert name == "models.ucav" and Path(path).resolve().is_relative_to(root)
@@ -108,10 +126,21 @@ def test_interrupted_plan_leaves_no_result_and_says_so(tmp_path, sig):
     root = Path(__file__).resolve().parents[1]
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pyomo_ucav.cli", "plan",
-         str(root / "models" / "scenarios" / "offline_case1.toml"), "--out", str(out)],
-        cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=dict(os.environ, PYTHONPATH=str(root)))
+        [
+            sys.executable,
+            "-m",
+            "pyomo_ucav.cli",
+            "plan",
+            str(root / "models" / "scenarios" / "offline_case1.toml"),
+            "--out",
+            str(out),
+        ],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, PYTHONPATH=str(root)),
+    )
     header = proc.stdout.readline()  # the mesh report's header: inside the hp loop
     assert header.startswith("iter"), header
     time.sleep(1.0)

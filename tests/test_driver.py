@@ -4,6 +4,7 @@ Problems: the hyper-sensitive problem (J* = 3.36206, algorithms.md §3.1), Bryso
 with x <= 1/9 (J* = 4, §3.4), and a smooth LQ problem x' = a x + u whose J* = ½ λ(0)
 follows from the Hamiltonian system (tests/hp_problems.py, §2.1).
 """
+
 import numpy as np
 import pyomo.environ as pyo
 import pytest
@@ -42,8 +43,7 @@ def solved(build, mesh, initialize=None, **opts):
 # -- the driver on the three problems ----------------------------------------------------------
 @pytest.fixture(scope="module", params=["curvature", "ph"])
 def hypersensitive_hp(request):
-    return solve_hp(HS.build, tol=1e-6, strategy=request.param, initialize=HS.initialize,
-                    verbose=False)
+    return solve_hp(HS.build, tol=1e-6, strategy=request.param, initialize=HS.initialize, verbose=False)
 
 
 def test_hypersensitive_converges_to_published_optimum(hypersensitive_hp):
@@ -114,8 +114,15 @@ def test_smooth_problem_curvature_from_three_points():
 def test_paper_node_ranges(node_range):
     """The paper's node ranges (section 5.2.2) on Bryson-Denham."""
     lo, hi = node_range
-    hp = solve_hp(BD.build, mesh=pu.Mesh.uniform(4, lo), tol=1e-5, degree_range=node_range,
-                  initialize=BD.initialize, verbose=False, max_iterations=12)
+    hp = solve_hp(
+        BD.build,
+        mesh=pu.Mesh.uniform(4, lo),
+        tol=1e-5,
+        degree_range=node_range,
+        initialize=BD.initialize,
+        verbose=False,
+        max_iterations=12,
+    )
     assert hp.converged, hp.table()
     for h in hp.history:
         assert all(lo <= n <= hi for _, degrees in h.meshes.values() for n in degrees)
@@ -225,8 +232,7 @@ def test_what_an_unconverged_run_returns_is_a_setting(monkeypatch, select):
         return errors, templates
 
     monkeypatch.setattr(driver, "_estimate", estimate)
-    hp = solve_hp(HS.build, tol=1e-12, max_iterations=3, initialize=HS.initialize, verbose=False,
-                  select=select)
+    hp = solve_hp(HS.build, tol=1e-12, max_iterations=3, initialize=HS.initialize, verbose=False, select=select)
     assert hp.selected == {"dynamics": 1, "last": 2}[select]
     assert hp.objective == pytest.approx(hp.history[hp.selected].objective, rel=1e-12)
     with pytest.raises(ValueError, match="'select' must be one of error, dynamics, last"):
@@ -237,14 +243,23 @@ def test_converged_run_returns_its_last_mesh():
     hp = solve_hp(HS.build, tol=1e-5, initialize=HS.initialize, verbose=False)
     assert hp.converged and hp.selected == len(hp.history) - 1
 
+
 def test_warm_options_apply_to_warm_meshes_only():
     """max_iter = 0 for warm meshes: the cold first mesh solves, the second stops at once."""
-    hp = solve_hp(HS.build, tol=1e-9, max_iterations=3, initialize=HS.initialize, verbose=False,
-                  warm_options={"max_iter": 0})
+    hp = solve_hp(
+        HS.build, tol=1e-9, max_iterations=3, initialize=HS.initialize, verbose=False, warm_options={"max_iter": 0}
+    )
     assert hp.history[0].status == "optimal" and hp.history[0].ipopt_iterations > 0
     assert hp.reason == "solve_failed" and hp.history[1].ipopt_iterations == 0
-    cold = solve_hp(HS.build, tol=1e-9, max_iterations=2, initialize=HS.initialize, verbose=False,
-                    warm_start="cold", warm_options={"max_iter": 0})
+    cold = solve_hp(
+        HS.build,
+        tol=1e-9,
+        max_iterations=2,
+        initialize=HS.initialize,
+        verbose=False,
+        warm_start="cold",
+        warm_options={"max_iter": 0},
+    )
     assert all(h.status == "optimal" for h in cold.history)  # no warm mesh: the options never apply
 
 
@@ -252,14 +267,20 @@ def test_no_mesh_starts_after_the_deadline():
     import time
 
     deadline = time.perf_counter() + 3.0  # the first mesh takes well under a second
-    hp = solve_hp(HS.build, tol=1e-12, max_iterations=4, initialize=HS.initialize, verbose=False,
-                  deadline=deadline, callback=lambda row: time.sleep(max(deadline - time.perf_counter(), 0) + 0.01))
+    hp = solve_hp(
+        HS.build,
+        tol=1e-12,
+        max_iterations=4,
+        initialize=HS.initialize,
+        verbose=False,
+        deadline=deadline,
+        callback=lambda row: time.sleep(max(deadline - time.perf_counter(), 0) + 0.01),
+    )
     assert hp.reason == "deadline" and len(hp.history) == 1 and hp.history[0].status == "optimal"
 
 
 def test_callback_stops():
-    hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False,
-                  callback=lambda row: True)
+    hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False, callback=lambda row: True)
     assert hp.reason == "callback" and len(hp.history) == 1
 
 
@@ -270,8 +291,16 @@ def test_accept_returns_the_mesh_it_took():
     def accept(model, row):
         seen.append((row.iteration, pyo.value(model.obj)))
         return row.iteration == 1
-    hp = solve_hp(HS.build, mesh=pu.Mesh.uniform(4, 4), tol=1e-12, max_iterations=6,
-                  initialize=HS.initialize, verbose=False, accept=accept)
+
+    hp = solve_hp(
+        HS.build,
+        mesh=pu.Mesh.uniform(4, 4),
+        tol=1e-12,
+        max_iterations=6,
+        initialize=HS.initialize,
+        verbose=False,
+        accept=accept,
+    )
     assert hp.reason == "accepted" and len(hp.history) == 2 and hp.selected == 1
     assert [it for it, _ in seen] == [0, 1]
     assert hp.objective == pytest.approx(hp.history[1].objective, rel=1e-12) == seen[1][1]
@@ -305,12 +334,10 @@ def test_interpolation_operator_is_exact_on_the_grid():
     op = interpolation_operator(grid, grid.points, "state").toarray()
     np.testing.assert_allclose(op, np.eye(len(grid.points)), atol=1e-14)
     # a cubic is reproduced exactly by the degree-4/6 polynomials, derivative too
-    f = grid.points ** 3 - grid.points
+    f = grid.points**3 - grid.points
     t = np.linspace(0, 1, 37)
-    np.testing.assert_allclose(interpolation_operator(grid, t, "state") @ f, t ** 3 - t,
-                               atol=1e-13)
-    np.testing.assert_allclose(interpolation_operator(grid, t, "derivative") @ f, 3 * t ** 2 - 1,
-                               atol=1e-11)
+    np.testing.assert_allclose(interpolation_operator(grid, t, "state") @ f, t**3 - t, atol=1e-13)
+    np.testing.assert_allclose(interpolation_operator(grid, t, "derivative") @ f, 3 * t**2 - 1, atol=1e-11)
 
 
 def test_reload_on_the_same_mesh_is_exact():
@@ -327,8 +354,7 @@ def test_reload_on_the_same_mesh_is_exact():
     assert res.ok and res.iterations <= 2
 
 
-@pytest.mark.parametrize("problem, warm", [("goddard", "full"), ("brachistochrone", "full"),
-                                           ("bryson_denham", "full")])
+@pytest.mark.parametrize("problem, warm", [("goddard", "full"), ("brachistochrone", "full"), ("bryson_denham", "full")])
 def test_warm_start_beats_cold_start_on_the_same_mesh(problem, warm):
     """Measured (16x4 -> 16x6): Goddard 24 -> 16, brachistochrone 22 -> 15,
     Bryson-Denham 14 -> 9 IPOPT iterations. A primal-only warm start gains little
@@ -437,11 +463,11 @@ def test_error_is_zero_when_the_dynamics_are_polynomial():
 
 def test_error_uses_the_constraint_as_written():
     """Scaling the ODE row (2 x' == 2 f) leaves the errors unchanged: r = body / coefficient."""
+
     def scaled():
         m = lq()
         m.ode.deactivate()
-        m.ode2 = pyo.Constraint(
-            m.t, rule=lambda m, t: 2 * m.dxdt[t] == 2 * 2.0 * (m.x[t] + m.u[t]))
+        m.ode2 = pyo.Constraint(m.t, rule=lambda m, t: 2 * m.dxdt[t] == 2 * 2.0 * (m.x[t] + m.u[t]))
         return m
 
     m1, _ = solved(lq, pu.Mesh.uniform(2, 4), tol=1e-12)
@@ -462,8 +488,9 @@ def test_numeric_and_symbolic_evaluation_agree(monkeypatch):
     monkeypatch.setattr(error_mod, "_rows_numeric", unavailable)
     symbolic = estimate_errors(m, BD.build)["t"]
     for field in ("integrated", "defect", "path", "curvature_ratio"):
-        np.testing.assert_allclose(getattr(symbolic, field), getattr(numeric, field),
-                                   rtol=1e-8, atol=1e-15, err_msg=field)
+        np.testing.assert_allclose(
+            getattr(symbolic, field), getattr(numeric, field), rtol=1e-8, atol=1e-15, err_msg=field
+        )
 
 
 def test_bryson_denham_path_violation_where_the_corners_are():

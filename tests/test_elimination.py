@@ -6,6 +6,7 @@ right, including a derivative that enters a constraint nonlinearly); solving
 with and without elimination gives the same optimum, trajectories, costates
 and collocation multipliers; a derivative variable that is bounded stays.
 """
+
 import numpy as np
 import pyomo.dae as dae
 import pyomo.environ as pe
@@ -30,8 +31,7 @@ def free_time(dv_bounds=(None, None)):
     m.dx = dae.DerivativeVar(m.x, wrt=m.t)
     m.dv = dae.DerivativeVar(m.v, wrt=m.t, bounds=dv_bounds)
     m.ode_x = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.T * m.v[t])
-    m.ode_v = pe.Constraint(m.t, rule=lambda m, t: (1 + 0.1 * m.x[t] ** 2) * m.dv[t]
-                            == m.T * (m.u[t] - pe.sin(m.x[t])))
+    m.ode_v = pe.Constraint(m.t, rule=lambda m, t: (1 + 0.1 * m.x[t] ** 2) * m.dv[t] == m.T * (m.u[t] - pe.sin(m.x[t])))
     m.x[0].fix(0.0)
     m.v[0].fix(0.0)
     m.x[1].fix(1.0)

@@ -1,4 +1,5 @@
 """Rolling horizon: windows, splicing, and never leaving the formation without a plan."""
+
 import logging
 import time
 
@@ -22,8 +23,9 @@ def make(replan, **kw):
             return "threat"
         return None
 
-    rh = RollingHorizon(plan, trigger, lambda ev, t, p: (25.0, 45.0), replan,
-                        horizon=15.0, execution=10.0, verbose=False, **kw)
+    rh = RollingHorizon(
+        plan, trigger, lambda ev, t, p: (25.0, 45.0), replan, horizon=15.0, execution=10.0, verbose=False, **kw
+    )
     return rh, plan
 
 
@@ -33,6 +35,7 @@ def detour(event, t0, t1, state0, plan, budget, rejoin):
         t = np.asarray(t, float)
         fade = (t1 - t) / (t1 - t0) if rejoin else 1.0
         return {"x": t, "y": state0["y"][0] * fade + np.sin(np.pi * (t - t0) / (t1 - t0)) ** 2}
+
     return WindowPlan(True, ev, status="optimal", objective=1.0, iterations=7)
 
 
@@ -73,8 +76,16 @@ def test_a_new_event_during_a_region_starts_a_region_of_its_own():
 
     plan = Plan(0.0, 60.0, offline)
     fired = []
-    rh = RollingHorizon(plan, lambda t, p: None if fired or t < 10 else fired.append(t) or "threat",
-                        region, rec, horizon=15.0, execution=10.0, verbose=False, interrupt=interrupt)
+    rh = RollingHorizon(
+        plan,
+        lambda t, p: None if fired or t < 10 else fired.append(t) or "threat",
+        region,
+        rec,
+        horizon=15.0,
+        execution=10.0,
+        verbose=False,
+        interrupt=interrupt,
+    )
     res = rh.run()
     # the second window of the first region (computed from 35 - l = 25 s) is not started: the
     # new event's region starts tau_0 = 10 s after it was seen, where the first window's
@@ -94,8 +105,15 @@ def test_a_short_remainder_is_folded_into_the_last_window():
         return detour(event, t0, t1, state0, plan, budget, rejoin)
 
     plan = Plan(0.0, 60.0, offline)
-    rh = RollingHorizon(plan, lambda t, p: "threat" if 10 <= t < 11 else None, lambda ev, t, p: (25.0, 41.5),
-                        rec, horizon=15.0, execution=10.0, verbose=False)
+    rh = RollingHorizon(
+        plan,
+        lambda t, p: "threat" if 10 <= t < 11 else None,
+        lambda ev, t, p: (25.0, 41.5),
+        rec,
+        horizon=15.0,
+        execution=10.0,
+        verbose=False,
+    )
     rh.run()
     # 25 + 15 = 40 leaves 1.5 s < T - l = 5 s: the first window runs to the region's end and rejoins
     assert seen == [(25.0, 41.5, True)]

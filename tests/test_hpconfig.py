@@ -1,5 +1,6 @@
 """HPConfig: one typed set of hp settings, refused with its name when out of range,
 carried whole from a PlanSpec and the command line to the driver."""
+
 import pytest
 
 import pyomo_ucav as pu
@@ -13,19 +14,22 @@ from .hp_problems import lq
 TOY = "tests/data/toy_plan_model.py"
 
 
-@pytest.mark.parametrize("settings, message", [
-    ({"tol": 0.0}, "'tol' must be a finite number > 0"),
-    ({"tol": "small"}, "'tol' must be a number"),
-    ({"degree_range": (5, 3)}, "'degree_range' must have 1 <= N_min <= N_max"),
-    ({"degree_range": 4}, "'degree_range' must be two integers"),
-    ({"strategy": "h"}, "'strategy' must be one of curvature, ph"),
-    ({"warm_start": "hot"}, "'warm_start' must be one of auto, cold, primal, full"),
-    ({"max_iterations": 0}, "'max_iterations' must be an integer >= 1"),
-    ({"path_points": -1}, "'path_points' must be an integer >= 0"),
-    ({"scheme": "LGL"}, "'scheme' must be one of"),
-    ({"options": [1, 2]}, "'options' must be a table"),
-    ({"refine_options": {"split": 3}}, "unknown field(s) split"),
-])
+@pytest.mark.parametrize(
+    "settings, message",
+    [
+        ({"tol": 0.0}, "'tol' must be a finite number > 0"),
+        ({"tol": "small"}, "'tol' must be a number"),
+        ({"degree_range": (5, 3)}, "'degree_range' must have 1 <= N_min <= N_max"),
+        ({"degree_range": 4}, "'degree_range' must be two integers"),
+        ({"strategy": "h"}, "'strategy' must be one of curvature, ph"),
+        ({"warm_start": "hot"}, "'warm_start' must be one of auto, cold, primal, full"),
+        ({"max_iterations": 0}, "'max_iterations' must be an integer >= 1"),
+        ({"path_points": -1}, "'path_points' must be an integer >= 0"),
+        ({"scheme": "LGL"}, "'scheme' must be one of"),
+        ({"options": [1, 2]}, "'options' must be a table"),
+        ({"refine_options": {"split": 3}}, "unknown field(s) split"),
+    ],
+)
 def test_out_of_range_settings_are_refused_by_name(settings, message):
     with pytest.raises(ValueError, match=None) as err:
         HPConfig(**settings)
@@ -42,8 +46,9 @@ def test_unknown_setting_names_the_settings():
 
 def test_assignments_are_toml_values_and_merge_option_tables():
     base = HPConfig(options={"tol": 1e-8, "max_iter": 100})
-    cfg = base.with_assignments(["tol=1e-5", "degree_range=[6, 12]", "strategy=ph",
-                                 "options={max_iter = 50}", "path_tol = 2e-4"])
+    cfg = base.with_assignments(
+        ["tol=1e-5", "degree_range=[6, 12]", "strategy=ph", "options={max_iter = 50}", "path_tol = 2e-4"]
+    )
     assert cfg.tol == 1e-5 and cfg.degree_range == (6, 12) and cfg.strategy == "ph"
     assert cfg.options == {"tol": 1e-8, "max_iter": 50} and cfg.path_tol == 2e-4
     assert base.options["max_iter"] == 100  # the original is not changed
@@ -55,9 +60,11 @@ def test_assignments_are_toml_values_and_merge_option_tables():
 def test_the_driver_runs_with_every_setting_of_the_plan():
     """run_plan hands the whole config over: the run's config is the spec's, and two
     settings whose effect is visible (max_iterations, path_tol) take effect."""
-    spec = pu.PlanSpec(build=lq, mesh=pu.Mesh.uniform(2, 3),
-                       config=HPConfig(tol=1e-12, max_iterations=2, strategy="ph",
-                                       warm_start="primal", options={"tol": 1e-10}))
+    spec = pu.PlanSpec(
+        build=lq,
+        mesh=pu.Mesh.uniform(2, 3),
+        config=HPConfig(tol=1e-12, max_iterations=2, strategy="ph", warm_start="primal", options={"tol": 1e-10}),
+    )
     hp = pu.run_plan(spec, verbose=False)
     assert hp.config == spec.config
     assert len(hp.history) == 2 and hp.reason == "max_iterations"
@@ -73,8 +80,10 @@ def test_plan_command_line_set_overrides_and_records_them(tmp_path, monkeypatch,
     s = tmp_path / "s.toml"
     s.write_text('[model]\nmodule = "%s"\n[problem]\nT = 1.0\n' % TOY)
     out = tmp_path / "run"
-    assert cli.main(["plan", str(s), "--out", str(out), "--quiet", "--set", "max_iterations=1",
-                     "--set", "strategy=ph"]) == 0
+    assert (
+        cli.main(["plan", str(s), "--out", str(out), "--quiet", "--set", "max_iterations=1", "--set", "strategy=ph"])
+        == 0
+    )
     doc = read_json(out / "result.json")
     assert doc["hp_config"]["max_iterations"] == 1 and doc["hp_config"]["strategy"] == "ph"
     assert doc["hp_config_overrides"] == ["max_iterations=1", "strategy=ph"]

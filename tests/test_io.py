@@ -1,4 +1,5 @@
 """pyomo_ucav.io: result files written whole or not at all, in JSON types."""
+
 import json
 import math
 import os

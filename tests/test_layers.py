@@ -1,4 +1,5 @@
 """The layers hold: import-linter's contracts (setup.cfg) and ruff's error rules pass on the tree."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -18,8 +19,17 @@ def test_import_contracts_are_kept():
     assert "3 kept, 0 broken" in proc.stdout
 
 
+SOURCES = ["pyomo_ucav", "models", "tests", "bench", "examples", "scripts"]
+
+
 def test_ruff_finds_no_errors():
-    """Pyflakes-class errors (unused or undefined names) and syntax errors, everywhere."""
-    proc = run([sys.executable, "-m", "ruff", "check", "--select", "F,E9", "--output-format", "concise",
-                "pyomo_ucav", "models", "tests", "bench", "examples", "scripts"])
+    """Pyflakes-class errors (unused or undefined names) and syntax errors, everywhere
+    (the rules are pyproject.toml's ``[tool.ruff.lint]``)."""
+    proc = run([sys.executable, "-m", "ruff", "check", "--output-format", "concise", *SOURCES])
     assert proc.returncode == 0, proc.stdout[-3000:]
+
+
+def test_ruff_format_is_kept():
+    """Every source file is as ``ruff format`` writes it (pyproject.toml's ``[tool.ruff]``)."""
+    proc = run([sys.executable, "-m", "ruff", "format", "--check", *SOURCES])
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]

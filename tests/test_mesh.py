@@ -1,4 +1,5 @@
 """pyomo_ucav.mesh: the node grid a mesh places on a span (what the transformation writes)."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -42,7 +43,7 @@ def test_quadrature_is_exact_to_degree_2n_minus_2(degrees):
     assert 2.0 * g.half_widths.sum() == pytest.approx(g.upper - g.lower)
     for m in range(2 * min(degrees) - 1):
         exact = (g.upper ** (m + 1) - g.lower ** (m + 1)) / (m + 1)
-        assert w @ t ** m == pytest.approx(exact, rel=1e-12, abs=1e-12)
+        assert w @ t**m == pytest.approx(exact, rel=1e-12, abs=1e-12)
 
 
 def test_lgr_leaves_only_the_span_end_without_collocation():

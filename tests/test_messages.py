@@ -1,4 +1,5 @@
 """Messages between agents: round trip, and the inbox's refusals (malformed, out of order, stale)."""
+
 import json
 
 import pytest
@@ -12,13 +13,21 @@ def msg(seq, sender="leader", sent_at=100.0, kind="plan", **body):
 
 def test_round_trip_and_field_errors():
     m = Message.from_json(msg(3, x=[1.0, 2.0]))
-    assert (m.kind, m.sender, m.seq, m.sent_at, m.body, m.version) == ("plan", "leader", 3, 100.0,
-                                                                        {"x": [1.0, 2.0]}, VERSION)
+    assert (m.kind, m.sender, m.seq, m.sent_at, m.body, m.version) == (
+        "plan",
+        "leader",
+        3,
+        100.0,
+        {"x": [1.0, 2.0]},
+        VERSION,
+    )
     doc = json.loads(msg(1))
-    for field, bad, text in [("seq", "1", "field 'seq' must be int"),
-                             ("sent_at", None, "field 'sent_at' must be float"),
-                             ("version", VERSION + 1, "this receiver reads version"),
-                             ("body", [], "field 'body' must be dict")]:
+    for field, bad, text in [
+        ("seq", "1", "field 'seq' must be int"),
+        ("sent_at", None, "field 'sent_at' must be float"),
+        ("version", VERSION + 1, "this receiver reads version"),
+        ("body", [], "field 'body' must be dict"),
+    ]:
         with pytest.raises(MessageError, match=text):
             Message.from_json(json.dumps({**doc, field: bad}))
     with pytest.raises(MessageError, match="field 'kind' missing"):

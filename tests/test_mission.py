@@ -1,4 +1,5 @@
 """MissionTrajectory: phases joined in real time, by component, serialisable."""
+
 import numpy as np
 import pyomo.dae as dae
 import pyomo.environ as pe
@@ -22,6 +23,7 @@ def two_phase(durations=(0.7, 1.3)):
         T = durations[p - 1]
         b.ode = pe.Constraint(b.t, rule=lambda b, t: b.dx[t] == T * (b.x[t] + b.u[t]))
         b.L = dae.Integral(b.t, wrt=b.t, rule=lambda b, t: T * b.u[t] ** 2)
+
     m.phase = pe.Block([1, 2], rule=phase)
     m.link = pe.Constraint(expr=m.phase[2].x[0] == m.phase[1].x[1])
     m.phase[1].x[0].fix(1.0)
@@ -43,8 +45,11 @@ def test_joined_phases_evaluate_round_trip_and_refuse_malformed_data():
     t = np.linspace(0.0, 2.0, 37)
     x = mission.evaluate("x", t)
     # the same as each phase's own trajectory at its own time
-    own = np.where(t <= 0.7, res.trajectories["phase[1].t"].evaluate("phase[1].x", t / 0.7),
-                   res.trajectories["phase[2].t"].evaluate("phase[2].x", (t - 0.7) / 1.3))
+    own = np.where(
+        t <= 0.7,
+        res.trajectories["phase[1].t"].evaluate("phase[1].x", t / 0.7),
+        res.trajectories["phase[2].t"].evaluate("phase[2].x", (t - 0.7) / 1.3),
+    )
     np.testing.assert_allclose(x, own, atol=1e-12)
     # continuous across the phase boundary (the link), and the final value
     assert mission.evaluate("x", [0.7 - 1e-9])[0] == pytest.approx(mission.evaluate("x", [0.7 + 1e-9])[0], abs=1e-7)

@@ -1,4 +1,5 @@
 """The README's Python blocks run as written (in one namespace, in order)."""
+
 import re
 from pathlib import Path
 

@@ -1,4 +1,5 @@
 """Unit tests of pyomo_ucav.refine on synthetic error arrays (no solver, no Pyomo)."""
+
 import math
 import subprocess
 import sys
@@ -8,8 +9,7 @@ import numpy as np
 import pytest
 
 from pyomo_ucav.mesh import Mesh
-from pyomo_ucav.refine import (STRATEGIES, Decision, RefineConfig, apply_plan, plan, refine,
-                               refine_curvature, refine_ph)
+from pyomo_ucav.refine import STRATEGIES, Decision, RefineConfig, apply_plan, plan, refine, refine_curvature, refine_ph
 
 TOL = 1e-6
 #: the paper's node ranges (section 5.2.2) and the GPOPS-II default
@@ -32,8 +32,7 @@ def check_mesh(new, old, cfg, errors):
     lo, hi = cfg.degree_range
     for k, e in enumerate(errors):
         a, b = old.breakpoints[k], old.breakpoints[k + 1]
-        inside = [j for j in range(new.intervals)
-                  if new.breakpoints[j] >= a and new.breakpoints[j + 1] <= b]
+        inside = [j for j in range(new.intervals) if new.breakpoints[j] >= a and new.breakpoints[j + 1] <= b]
         degs = [new.degrees[j] for j in inside]
         if e > cfg.tol:
             assert all(lo <= d <= hi for d in degs), (k, degs)
@@ -77,13 +76,11 @@ def test_curvature_splits_when_degree_would_pass_upper_bound():
     decisions = plan(Mesh.uniform(1, 8), [1e-1 * 0.9], curv(overflow="cap"), curvature=[1.0])
     assert decisions == [Decision("raise", 10)]
     # at N_max already: split in both variants
-    assert plan(Mesh.uniform(1, 10), [1e-4], curv(overflow="cap"),
-                curvature=[1.0])[0].action == "split"
+    assert plan(Mesh.uniform(1, 10), [1e-4], curv(overflow="cap"), curvature=[1.0])[0].action == "split"
 
 
 def test_curvature_raises_to_at_least_n_min():
-    assert plan(Mesh.uniform(1, 2), [2e-6], curv(degree_range=(5, 8)),
-                curvature=[1.0]) == [Decision("raise", 5)]
+    assert plan(Mesh.uniform(1, 2), [2e-6], curv(degree_range=(5, 8)), curvature=[1.0]) == [Decision("raise", 5)]
 
 
 def test_curvature_needs_ratios():
@@ -196,11 +193,13 @@ def test_config_validation():
 def test_refine_imports_no_pyomo():
     """refine, mesh and quadrature stay free of Pyomo (design.md §4 'forbidden' contract)."""
     pkg = Path(__file__).resolve().parents[1] / "pyomo_ucav"
-    code = ("import sys, types; pkg = types.ModuleType('pyomo_ucav'); "
-            "pkg.__path__ = [%r]; sys.modules['pyomo_ucav'] = pkg; "
-            "import pyomo_ucav.refine; "
-            "bad = [m for m in sys.modules if m == 'pyomo' or m.startswith('pyomo.')]; "
-            "assert not bad, bad" % str(pkg))
+    code = (
+        "import sys, types; pkg = types.ModuleType('pyomo_ucav'); "
+        "pkg.__path__ = [%r]; sys.modules['pyomo_ucav'] = pkg; "
+        "import pyomo_ucav.refine; "
+        "bad = [m for m in sys.modules if m == 'pyomo' or m.startswith('pyomo.')]; "
+        "assert not bad, bad" % str(pkg)
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -211,8 +210,9 @@ class _PathErrors:
     def __init__(self, interval_error, path_location, curvature_ratio=None):
         self.interval_error = np.asarray(interval_error, dtype=float)
         self.path_location = np.asarray(path_location, dtype=float)
-        self.curvature_ratio = (np.ones(len(interval_error)) if curvature_ratio is None
-                                else np.asarray(curvature_ratio, dtype=float))
+        self.curvature_ratio = (
+            np.ones(len(interval_error)) if curvature_ratio is None else np.asarray(curvature_ratio, dtype=float)
+        )
 
 
 @pytest.mark.parametrize("strategy", STRATEGIES)
@@ -226,8 +226,7 @@ def test_path_violation_splits_at_its_location(strategy):
     assert new.degrees[-2:] == (6, 6)  # both pieces get N_min = 6 points
     first = [d for b, d in zip(new.breakpoints, new.degrees) if b < 0.5]
     assert sum(first) > 6  # raised or split by the dynamics rule
-    off = refine(mesh, errors, RefineConfig(tol=1e-4, degree_range=(6, 12), strategy=strategy,
-                                            path_split=False))
+    off = refine(mesh, errors, RefineConfig(tol=1e-4, degree_range=(6, 12), strategy=strategy, path_split=False))
     assert 0.62 not in off.breakpoints
 
 

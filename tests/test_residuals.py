@@ -4,6 +4,7 @@ The templates' estimate must equal the original estimate (a second model with
 N_k + 1 points per interval, evaluated through PyNumero) on every problem and
 field; the explicit-time check must catch a model the templates cannot serve.
 """
+
 import numpy as np
 import pyomo.environ as pyo
 import pytest
@@ -39,8 +40,9 @@ def assert_same_estimate(m, build, res=None, bounds="states"):
     for name in copy:
         assert tpl[name].method == "template" and copy[name].method == "copy"
         for f in FIELDS:
-            np.testing.assert_allclose(getattr(tpl[name], f), getattr(copy[name], f),
-                                       rtol=1e-9, atol=1e-14, err_msg="%s %s" % (name, f))
+            np.testing.assert_allclose(
+                getattr(tpl[name], f), getattr(copy[name], f), rtol=1e-9, atol=1e-14, err_msg="%s %s" % (name, f)
+            )
         assert tpl[name].worst_state == copy[name].worst_state
     return tpl
 
@@ -49,14 +51,11 @@ BD = benchmark("bryson_denham")
 HS = benchmark("hypersensitive")
 CASES = {
     "bryson_denham": (BD.build, {"t": pu.Mesh.uniform(4, 4)}, "LGR", BD.initialize),
-    "bryson_denham_flipped": (BD.build, {"t": pu.Mesh.uniform(4, 4)}, "LGR-flipped",
-                              BD.initialize),
-    "hypersensitive": (HS.build, {"t": pu.Mesh([0, 0.01, 0.5, 0.99, 1], [4, 6, 3, 5])}, "LGR",
-                       HS.initialize),
+    "bryson_denham_flipped": (BD.build, {"t": pu.Mesh.uniform(4, 4)}, "LGR-flipped", BD.initialize),
+    "hypersensitive": (HS.build, {"t": pu.Mesh([0, 0.01, 0.5, 0.99, 1], [4, 6, 3, 5])}, "LGR", HS.initialize),
     "indexed": (bryson_denham_indexed, {"t": pu.Mesh.uniform(4, 4)}, "LGR", None),
     "lq_mixed_degrees": (lq, {"t": pu.Mesh([0, 0.3, 1], [2, 5])}, "LGR", None),
-    "two_sets": (two_sets, {"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh.uniform(3, 4)}, "LGR",
-                 None),
+    "two_sets": (two_sets, {"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh.uniform(3, 4)}, "LGR", None),
 }
 
 
@@ -108,10 +107,8 @@ def test_path_points_find_the_violation_between_the_nodes():
 def test_templates_are_reused_on_another_mesh():
     m1, r1 = solved(BD.build, {"t": pu.Mesh.uniform(4, 4)}, initialize=BD.initialize)
     templates = ConstraintTemplates(m1)
-    m2, r2 = solved(BD.build, {"t": pu.Mesh([0, 0.3, 0.4, 1], [5, 3, 6])},
-                    initialize=BD.initialize)
-    reused = estimate_errors(m2, method="template", templates=templates,
-                             trajectories=r2.trajectories)["t"]
+    m2, r2 = solved(BD.build, {"t": pu.Mesh([0, 0.3, 0.4, 1], [5, 3, 6])}, initialize=BD.initialize)
+    reused = estimate_errors(m2, method="template", templates=templates, trajectories=r2.trajectories)["t"]
     copy = estimate_errors(m2, BD.build, method="copy", trajectories=r2.trajectories)["t"]
     for f in FIELDS:
         np.testing.assert_allclose(getattr(reused, f), getattr(copy, f), rtol=1e-9, atol=1e-14)
@@ -143,8 +140,7 @@ def test_explicit_time_dependence_is_detected_and_the_copy_used():
 def _skips_the_start():
     """A path constraint skipped at t = 0 only: it must be skipped at t = 0 only."""
     m = lq()
-    m.floor = pyo.Constraint(m.t, rule=lambda m, t: pyo.Constraint.Skip if t == 0 else
-                             m.x[t] >= 0.2)
+    m.floor = pyo.Constraint(m.t, rule=lambda m, t: pyo.Constraint.Skip if t == 0 else m.x[t] >= 0.2)
     return m
 
 

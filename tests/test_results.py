@@ -1,4 +1,5 @@
 """pyomo_ucav.results: a set's trajectory and its polynomials (eqs 26-27)."""
+
 import numpy as np
 
 from pyomo_ucav.mesh import Mesh
@@ -21,8 +22,7 @@ def test_polynomials_are_exact_to_their_degree_between_the_nodes():
     t = np.linspace(1.0, 3.0, 97)
     np.testing.assert_allclose(tr.evaluate("x", t), np.polyval(state, t), rtol=1e-11, atol=1e-11)
     inside = t < 3.0  # the control's last interval ends at the non-collocated t_f: extrapolated
-    np.testing.assert_allclose(tr.evaluate("u", t[inside]), np.polyval(control, t[inside]),
-                               rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(tr.evaluate("u", t[inside]), np.polyval(control, t[inside]), rtol=1e-10, atol=1e-10)
     # a state of too high a degree for the first interval (N = 3) is not reproduced there
     high = rng.normal(size=6)
     _, tr_high = _trajectory(high, control)

@@ -6,6 +6,7 @@ and the initial state ``x0`` as data (fixed Vars) and a control bound
 x0² J*(T) (tests/hp_problems.lq_optimum, the Riccati value); a solve on a kept
 NLP must equal a fresh build's solve with the same data.
 """
+
 import pyomo.environ as pyo
 import pytest
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
@@ -130,7 +131,7 @@ def test_hp_runs_on_kept_models_match_fresh_runs():
         fresh = pu.solve_hp(lambda: build(T, x0), **kw)
         assert kept.reason == fresh.reason == "converged"
         assert kept.objective == pytest.approx(fresh.objective, rel=1e-9)
-        assert kept.objective == pytest.approx(x0 ** 2 * lq_optimum(T, C, A), rel=1e-7)
+        assert kept.objective == pytest.approx(x0**2 * lq_optimum(T, C, A), rel=1e-7)
         assert [h.meshes for h in kept.history] == [h.meshes for h in fresh.history]
         runs.append(kept)
     # the second run found every mesh of the first kept: no build, no transformation

@@ -1,4 +1,5 @@
 """solve(): honest statuses, solver swap, scaling, costates, trajectories."""
+
 import numpy as np
 import pyomo.dae as dae
 import pyomo.environ as pe
@@ -35,7 +36,8 @@ def lq(umax=None, x_final=None):
 def discretised(scheme="LGR", mesh=None, **kw):
     m = lq(**kw)
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(
-        m, wrt=m.t, mesh=mesh or pu.Mesh([0, 0.4, 1], [6, 9]), scheme=scheme)
+        m, wrt=m.t, mesh=mesh or pu.Mesh([0, 0.4, 1], [6, 9]), scheme=scheme
+    )
     return m
 
 
@@ -129,7 +131,8 @@ def test_noncollocated_controls_get_their_polynomial_value():
 
     m = two_sets()
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(
-        m, mesh={"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh([0, 0.4, 1], [2, 4])})
+        m, mesh={"t1": pu.Mesh.uniform(2, 3), "t2": pu.Mesh([0, 0.4, 1], [2, 4])}
+    )
     res = pu.solve(m, options={"tol": 1e-10})
     assert res.ok
     for name in ("u1", "u2"):
@@ -144,4 +147,5 @@ def test_noncollocated_controls_get_their_polynomial_value():
     for name in ("u1", "u2"):
         comp, ds = m.component(name), m.component("t" + name[1])
         assert comp[ds.last()].value == pytest.approx(
-            res.trajectories[ds.name].evaluate(name, [ds.last()])[0], rel=1e-12)
+            res.trajectories[ds.name].evaluate(name, [ds.last()])[0], rel=1e-12
+        )

@@ -3,6 +3,7 @@
 The tracked files are copied into an empty directory (nothing beside the copy,
 no reading material next to it), and the tests that read data files run there.
 """
+
 import os
 import shutil
 import subprocess
@@ -19,8 +20,7 @@ DATA_TESTS = ["tests/ucav/test_vehicle.py", "tests/models/test_benchmark_fits.py
 
 def _tracked_files():
     try:
-        out = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True,
-                             check=True).stdout
+        out = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout")
     return [f for f in out.decode().split("\0") if f]
@@ -37,8 +37,13 @@ def test_data_tests_pass_in_a_copy_with_nothing_beside_it(tmp_path):
     assert list(clone.parent.iterdir()) == [clone]  # nothing beside the copy
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = str(clone)
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs",
-                           *DATA_TESTS], cwd=clone, env=env, capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs", *DATA_TESTS],
+        cwd=clone,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     assert "skipped" not in proc.stdout.splitlines()[-1], proc.stdout[-2000:]

@@ -1,5 +1,6 @@
 """pyomo_ucav.startup: Pyomo's eager scipy and matplotlib submodules are not loaded, and nothing
 misses them."""
+
 import subprocess
 import sys
 
@@ -37,7 +38,8 @@ def test_import_and_solve_without_scipy_stats():
 
 
 def test_scipy_imported_first_is_left_alone():
-    proc = run("import scipy.special, matplotlib\nfrom pyomo_ucav.startup import defer_eager_imports\n"
-               "print(defer_eager_imports())")
+    proc = run(
+        "import scipy.special, matplotlib\nfrom pyomo_ucav.startup import defer_eager_imports\n"
+        "print(defer_eager_imports())"
+    )
     assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stderr[-2000:]
-

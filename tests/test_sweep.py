@@ -1,4 +1,5 @@
 """pyomo-ucav sweep: studies on a Dask LocalCluster, reproducible, resumable, nothing lost."""
+
 import json
 import shutil
 from pathlib import Path
@@ -29,18 +30,22 @@ def test_expansion_is_the_grid_times_the_draws_and_reproducible_from_the_seed(tm
     assert {r.values["mesh.intervals"] for r in runs} <= {2, 3}
     assert [r.values for r in sweep.expand(study)] == [r.values for r in runs]
     study.seed = 12
-    draws = [[r.values["mesh.intervals"] for r in sweep.expand(s)]
-             for s in (study, sweep.load_study(study_file(tmp_path)))]
+    draws = [
+        [r.values["mesh.intervals"] for r in sweep.expand(s)] for s in (study, sweep.load_study(study_file(tmp_path)))
+    ]
     assert draws[0] != draws[1] or len(set(draws[1])) == 1
 
 
-@pytest.mark.parametrize("edit, message", [
-    (("command = \"plan\"", "command = \"fly\""), "field 'study.command': must be one of plan, online"),
-    (("base = \"toy_scenario.toml\"", "base = \"nowhere.toml\""), "field 'study.base': scenario file"),
-    (("field = \"problem.T\"", "field = \"problem.Tf\""), "field 'vary[0].field': 'problem.Tf' is not a field"),
-    (("draws = 2\n", ""), "field 'study.draws': random [[vary]] fields need draws >= 1"),
-    (("seed = 11", "seed = 11\nworkers = 3"), "field 'study.workers': unknown key"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (('command = "plan"', 'command = "fly"'), "field 'study.command': must be one of plan, online"),
+        (('base = "toy_scenario.toml"', 'base = "nowhere.toml"'), "field 'study.base': scenario file"),
+        (('field = "problem.T"', 'field = "problem.Tf"'), "field 'vary[0].field': 'problem.Tf' is not a field"),
+        (("draws = 2\n", ""), "field 'study.draws': random [[vary]] fields need draws >= 1"),
+        (("seed = 11", "seed = 11\nworkers = 3"), "field 'study.workers': unknown key"),
+    ],
+)
 def test_bad_study_files_name_the_field(tmp_path, edit, message):
     text = (DATA / "toy_study.toml").read_text().replace(*edit)
     with pytest.raises(sweep.StudyError) as err:
@@ -76,9 +81,12 @@ def test_interrupted_study_resumes_without_losing_or_redoing_runs(tmp_path, caps
     assert rates == {0.5: (2, 2), 1.0: (2, 2), 99.0: (0, 2)}
     by_mesh = {r["value"]: (r["ok"], r["runs"]) for r in summary["per_value"]["mesh.intervals"]}
     assert {k: v for k, v in by_mesh.items() if v[1]} == {
-        n: (sum(d["status"] == "ok" and d["values"]["mesh.intervals"] == n for d in docs.values()),
-            sum(d["values"]["mesh.intervals"] == n for d in docs.values()))
-        for n in {d["values"]["mesh.intervals"] for d in docs.values()}}
+        n: (
+            sum(d["status"] == "ok" and d["values"]["mesh.intervals"] == n for d in docs.values()),
+            sum(d["values"]["mesh.intervals"] == n for d in docs.values()),
+        )
+        for n in {d["values"]["mesh.intervals"] for d in docs.values()}
+    }
     assert sum(v[1] for v in by_mesh.values()) == 6
     for name in ("summary.md", "summary.png", "summary_parameters.png"):
         assert (out / name).stat().st_size > 0, name
@@ -90,14 +98,24 @@ def test_random_fields_are_summarised_in_quantile_bins(tmp_path):
     import numpy as np
 
     rng = np.random.default_rng(3)
-    study = sweep.Study(path=tmp_path / "s.toml", name="s", base=tmp_path / "b.toml", command="online",
-                        seed=1, draws=40, vary=[{"field": "a.t", "uniform": [0.0, 10.0]},
-                                                {"field": "a.xy", "uniform": [[0, 0], [5, 5]]}])
+    study = sweep.Study(
+        path=tmp_path / "s.toml",
+        name="s",
+        base=tmp_path / "b.toml",
+        command="online",
+        seed=1,
+        draws=40,
+        vary=[{"field": "a.t", "uniform": [0.0, 10.0]}, {"field": "a.xy", "uniform": [[0, 0], [5, 5]]}],
+    )
     docs = {}
     for i in range(40):
         t, xy = float(rng.uniform(0, 10)), [float(v) for v in rng.uniform(0, 5, 2)]
-        docs["r%04d" % i] = {"status": "ok" if t < 5 else "failed", "values": {"a.t": t, "a.xy": xy},
-                             "wall_time_s": 1.0, "min_zone_clearance_km": 5.0 - t}
+        docs["r%04d" % i] = {
+            "status": "ok" if t < 5 else "failed",
+            "values": {"a.t": t, "a.xy": xy},
+            "wall_time_s": 1.0,
+            "min_zone_clearance_km": 5.0 - t,
+        }
     groups = dict(sweep._parameter_groups(study, docs))
     assert sorted(groups) == ["a.t", "a.xy[0]", "a.xy[1]"]
     for label, bins in groups.items():
@@ -129,4 +147,8 @@ def test_the_example_studies_load_and_expand():
     assert all(2.0 <= r.values["events[0].threats[0].position_km"][0] <= 27.0 for r in runs)
     node = sweep.expand(sweep.load_study(root / "node_ranges_case1.toml"))
     assert [(r.values["mesh.node_range"], r.values["mesh.degree"]) for r in node] == [
-        ([2, 3], 2), ([3, 5], 3), ([5, 8], 5), ([8, 12], 8)]
+        ([2, 3], 2),
+        ([3, 5], 3),
+        ([5, 8], 5),
+        ([8, 12], 8),
+    ]

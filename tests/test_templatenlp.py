@@ -8,6 +8,7 @@ backend gives the same optimum; a model the templates cannot serve falls back
 to ASL (``backend='auto'``) or is refused (``'template'``); new data are read
 by ``refresh``.
 """
+
 import numpy as np
 import pyomo.dae as dae
 import pyomo.environ as pe
@@ -32,8 +33,9 @@ def _compare(m, seed=0, tn=None):
     assert sorted(pv) == list(range(tn.n_primals()))
     assert sorted(pc) == list(range(tn.n_constraints()))
     rng = np.random.default_rng(seed)
-    x = pn.init_primals() * (1 + 0.01 * rng.standard_normal(pn.n_primals())) \
-        + 0.01 * rng.standard_normal(pn.n_primals())
+    x = pn.init_primals() * (1 + 0.01 * rng.standard_normal(pn.n_primals())) + 0.01 * rng.standard_normal(
+        pn.n_primals()
+    )
     y = rng.standard_normal(pn.n_constraints())
     xt, yt = np.empty_like(x), np.empty_like(y)
     xt[pv], yt[pc] = x, y
@@ -45,12 +47,10 @@ def _compare(m, seed=0, tn=None):
     up_p, up_t = pn.constraints_ub(), tn.constraints_ub()[pc]
     with np.errstate(invalid="ignore"):
         shift = np.where(np.isfinite(lo_p), lo_p - lo_t, np.where(np.isfinite(up_p), up_p - up_t, 0))
-    np.testing.assert_allclose(tn.evaluate_constraints()[pc] + shift, pn.evaluate_constraints(),
-                               rtol=1e-11, atol=1e-11)
+    np.testing.assert_allclose(tn.evaluate_constraints()[pc] + shift, pn.evaluate_constraints(), rtol=1e-11, atol=1e-11)
     np.testing.assert_array_equal(tn.primals_lb()[pv], pn.primals_lb())
     np.testing.assert_array_equal(tn.primals_ub()[pv], pn.primals_ub())
-    np.testing.assert_allclose(tn.evaluate_grad_objective()[pv], pn.evaluate_grad_objective(),
-                               rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(tn.evaluate_grad_objective()[pv], pn.evaluate_grad_objective(), rtol=1e-11, atol=1e-12)
     J = tn.evaluate_jacobian().toarray()[np.ix_(pc, pv)]
     Jp = pn.evaluate_jacobian().toarray()
     np.testing.assert_allclose(J, Jp, rtol=1e-11, atol=1e-11 * np.abs(Jp).max())
@@ -109,8 +109,10 @@ def test_both_backends_reach_the_same_optimum(name):
         assert res.ok, res
         out[backend] = res
     assert out["template"].objective == pytest.approx(out["asl"].objective, rel=1e-9)
-    assert (out["template"].n_variables, out["template"].n_constraints) == \
-        (out["asl"].n_variables, out["asl"].n_constraints)
+    assert (out["template"].n_variables, out["template"].n_constraints) == (
+        out["asl"].n_variables,
+        out["asl"].n_constraints,
+    )
     assert out["template"].objective == pytest.approx(mod.REFERENCE["objective"], rel=2e-3)
 
 

@@ -1,4 +1,5 @@
 """The pyomo_ucav.lgr transformation on pyomo.dae models."""
+
 import numpy as np
 import pyomo.dae as dae
 import pyomo.environ as pe
@@ -69,8 +70,7 @@ def test_flipped_scheme_equals_dae_collocation_radau():
     """Same NLP as pyomo.dae's LAGRANGE-RADAU on a uniform mesh: same optimum."""
     a, b = van_der_pol(), van_der_pol()
     LGR.apply_to(a, wrt=a.t, mesh=pu.Mesh.uniform(5, 3), scheme="LGR-flipped")
-    pe.TransformationFactory("dae.collocation").apply_to(b, wrt=b.t, nfe=5, ncp=3,
-                                                          scheme="LAGRANGE-RADAU")
+    pe.TransformationFactory("dae.collocation").apply_to(b, wrt=b.t, nfe=5, ncp=3, scheme="LAGRANGE-RADAU")
     ra = pu.solve(a, options={"tol": 1e-10})
     rb = pu.solve(b, options={"tol": 1e-10})
     assert ra.ok and rb.ok
@@ -197,13 +197,14 @@ def test_integrals_on_sub_block_sets_transformed_one_at_a_time():
     LGR.apply_to(m, wrt=m.phase[2].t, mesh=pu.Mesh.uniform(1, 4))
     for p in m.P:
         for t in m.phase[p].t:
-            m.phase[p].q[t].fix(t ** 3)  # exact for LGR here; the trapezoid rule is not
+            m.phase[p].q[t].fix(t**3)  # exact for LGR here; the trapezoid rule is not
         assert pe.value(m.phase[p].J) == pytest.approx(0.25, rel=1e-13)
 
 
 @requires_cyipopt
 def test_two_dimensional_set_before_time():
     """A 2-D index set before t: trajectories and hp error estimates find t's position."""
+
     def build():
         m = pe.ConcreteModel()
         m.PAIR = pe.Set(initialize=[("a", "b"), ("c", "d")], dimen=2)
@@ -215,8 +216,9 @@ def test_two_dimensional_set_before_time():
         # cost as a state (pyomo.dae's Integral itself cannot take a 2-D set)
         m.q = pe.Var(m.PAIR, m.t, initialize=0.0)
         m.dq = dae.DerivativeVar(m.q, wrt=m.t)
-        m.cost = pe.Constraint(m.PAIR, m.t, rule=lambda m, i, j, t:
-                               m.dq[i, j, t] == m.x[i, j, t] ** 2 + m.u[i, j, t] ** 2)
+        m.cost = pe.Constraint(
+            m.PAIR, m.t, rule=lambda m, i, j, t: m.dq[i, j, t] == m.x[i, j, t] ** 2 + m.u[i, j, t] ** 2
+        )
         for p in m.PAIR:
             m.x[p + (0,)].fix(1.0)
             m.q[p + (0,)].fix(0.0)

@@ -1,4 +1,5 @@
 """pyomo_ucav.vectorize: compiled numpy functions against Pyomo's own evaluation."""
+
 import math
 
 import numpy as np
@@ -34,8 +35,7 @@ def pyomo_values(m, expr):
 
 def compiled_values(m, exprs):
     fn = compile_expressions(exprs, lambda leaf: (leaf.name, None))
-    arrays = {"x": np.array([p[0] for p in POINTS]), "y": np.array([p[1] for p in POINTS]),
-              "p": pyo.value(m.p)}
+    arrays = {"x": np.array([p[0] for p in POINTS]), "y": np.array([p[1] for p in POINTS]), "p": pyo.value(m.p)}
     return fn([arrays[k] for k in fn.inputs]), fn
 
 
@@ -69,8 +69,7 @@ def _to_pyomo(m, tree):
     op, a, b = tree[0], _to_pyomo(m, tree[1]), _to_pyomo(m, tree[2])
     if op == "**":
         b = 2 if not isinstance(b, (int, float)) else b  # keep powers real where Pyomo's are
-    return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b, "/": lambda: a / b,
-            "**": lambda: a ** b}[op]()
+    return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b, "/": lambda: a / b, "**": lambda: a**b}[op]()
 
 
 @settings(max_examples=150, deadline=None, derandomize=True)  # the same examples in every CI run
@@ -118,8 +117,7 @@ def test_named_expressions_are_evaluated_once():
 def test_leaf_tags_are_collected_per_expression():
     m = pyo.ConcreteModel()
     m.v = pyo.Var([0, 1, 2], initialize=1.0)
-    fn = compile_expressions([m.v[0] + m.v[1], 2 * m.v[2]],
-                             lambda leaf: (leaf.name, leaf.index()))
+    fn = compile_expressions([m.v[0] + m.v[1], 2 * m.v[2]], lambda leaf: (leaf.name, leaf.index()))
     assert fn.leaf_times == [{0, 1}, {2}]
     assert len(fn.inputs) == 3
 

@@ -20,6 +20,7 @@ controls at the N collocation nodes), ready for ``problem.run_driver()``.
 
 Written for this bench from dymos's and OpenMDAO's documented APIs; no example code copied.
 """
+
 from __future__ import annotations
 
 import math
@@ -53,6 +54,7 @@ def make_ode(rhs, inputs, outputs):
     ``inputs`` and ``outputs`` are names of per-node vectors (no units); partials by
     complex step, with partial coloring so that a Jacobian costs a few evaluations.
     """
+
     class ODE(om.ExplicitComponent):
         def initialize(self):
             self.options.declare("num_nodes", types=int)
@@ -90,8 +92,9 @@ def _radau(K, N, breakpoints=None):
     """K equal segments of order N, or the segments between ``breakpoints`` (in [0, 1])."""
     if breakpoints is None:
         return dm.Radau(num_segments=K, order=N, compressed=True)
-    return dm.Radau(num_segments=len(breakpoints) - 1, order=N, compressed=True,
-                    segment_ends=np.asarray(breakpoints, float))
+    return dm.Radau(
+        num_segments=len(breakpoints) - 1, order=N, compressed=True, segment_ends=np.asarray(breakpoints, float)
+    )
 
 
 def _finish(p, traj):
@@ -106,16 +109,18 @@ def _ctrl(phase, name, lower=None, upper=None):
 
 # ----------------------------------------------------------------- brachistochrone
 def build_brachistochrone(K, N, driver="ipopt", tol=1e-8, g=32.174, xf=1.0):
-    ode = make_ode(lambda a: {"xdot": a["v"] * np.cos(a["u"]), "ydot": a["v"] * np.sin(a["u"]),
-                              "vdot": g * np.sin(a["u"])}, ["v", "u"], ["xdot", "ydot", "vdot"])
+    ode = make_ode(
+        lambda a: {"xdot": a["v"] * np.cos(a["u"]), "ydot": a["v"] * np.sin(a["u"]), "vdot": g * np.sin(a["u"])},
+        ["v", "u"],
+        ["xdot", "ydot", "vdot"],
+    )
     p = _problem(driver, tol)
     traj = dm.Trajectory()
     ph = traj.add_phase("phase0", dm.Phase(ode_class=ode, transcription=_radau(K, N)))
     opt = math.sqrt(math.pi * xf / g)
     ph.set_time_options(fix_initial=True, duration_bounds=(1e-3 * opt, 100.0 * opt))
     for s in ("x", "y", "v"):
-        ph.add_state(s, fix_initial=True, rate_source=s + "dot",
-                     targets=["v"] if s == "v" else [])
+        ph.add_state(s, fix_initial=True, rate_source=s + "dot", targets=["v"] if s == "v" else [])
     ph.add_boundary_constraint("x", loc="final", equals=xf)
     _ctrl(ph, "u", 0.0, math.pi / 2)
     ph.add_objective("time", loc="final")
@@ -133,8 +138,9 @@ def build_brachistochrone(K, N, driver="ipopt", tol=1e-8, g=32.174, xf=1.0):
 
 # ----------------------------------------------------------------- Bryson-Denham
 def build_bryson_denham(K, N, driver="ipopt", tol=1e-8, ell=1.0 / 9.0):
-    ode = make_ode(lambda a: {"xdot": a["v"], "vdot": a["u"], "Jdot": 0.5 * a["u"] ** 2},
-                   ["v", "u"], ["xdot", "vdot", "Jdot"])
+    ode = make_ode(
+        lambda a: {"xdot": a["v"], "vdot": a["u"], "Jdot": 0.5 * a["u"] ** 2}, ["v", "u"], ["xdot", "vdot", "Jdot"]
+    )
     p = _problem(driver, tol)
     traj = dm.Trajectory()
     ph = traj.add_phase("phase0", dm.Phase(ode_class=ode, transcription=_radau(K, N)))
@@ -157,11 +163,12 @@ def build_bryson_denham(K, N, driver="ipopt", tol=1e-8, ell=1.0 / 9.0):
 
 
 # ----------------------------------------------------------------- hyper-sensitive
-def build_hypersensitive(K, N, driver="ipopt", tol=1e-8, tf=10000.0, x0=1.0, xf=1.5,
-                         breakpoints=None):
-    ode = make_ode(lambda a: {"xdot": -a["x"] ** 3 + a["u"],
-                              "Jdot": 0.5 * (a["x"] ** 2 + a["u"] ** 2)},
-                   ["x", "u"], ["xdot", "Jdot"])
+def build_hypersensitive(K, N, driver="ipopt", tol=1e-8, tf=10000.0, x0=1.0, xf=1.5, breakpoints=None):
+    ode = make_ode(
+        lambda a: {"xdot": -(a["x"] ** 3) + a["u"], "Jdot": 0.5 * (a["x"] ** 2 + a["u"] ** 2)},
+        ["x", "u"],
+        ["xdot", "Jdot"],
+    )
     p = _problem(driver, tol)
     traj = dm.Trajectory()
     ph = traj.add_phase("phase0", dm.Phase(ode_class=ode, transcription=_radau(K, N, breakpoints)))
@@ -172,8 +179,7 @@ def build_hypersensitive(K, N, driver="ipopt", tol=1e-8, tf=10000.0, x0=1.0, xf=
     _ctrl(ph, "u")
     ph.add_objective("J", loc="final")
     _finish(p, traj)
-    t = np.concatenate([np.linspace(0, 40, 81), np.linspace(40, tf - 40, 3)[1:-1],
-                        tf - np.linspace(40, 0, 81)])
+    t = np.concatenate([np.linspace(0, 40, 81), np.linspace(40, tf - 40, 3)[1:-1], tf - np.linspace(40, 0, 81)])
     left, right = x0 * np.exp(-t), xf * np.exp(-(tf - t))
     x = left + right
     ph.set_time_val(initial=0.0, duration=tf)
@@ -184,14 +190,12 @@ def build_hypersensitive(K, N, driver="ipopt", tol=1e-8, tf=10000.0, x0=1.0, xf=
 
 
 # ----------------------------------------------------------------- Goddard (COPS)
-def build_goddard(K, N, driver="ipopt", tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5,
-                  hc=500.0, vc=620.0, mc=0.6):
+def build_goddard(K, N, driver="ipopt", tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0, mc=0.6):
     c, mf, Dc = 0.5 * math.sqrt(g0 * h0), mc * m0, 0.5 * vc * m0 / g0
 
     def rhs(a):
         drag = Dc * a["v"] ** 2 * np.exp(-hc * (a["h"] - h0) / h0)
-        return {"hdot": a["v"], "vdot": (a["T"] - drag) / a["m"] - g0 * (h0 / a["h"]) ** 2,
-                "mdot": -a["T"] / c}
+        return {"hdot": a["v"], "vdot": (a["T"] - drag) / a["m"] - g0 * (h0 / a["h"]) ** 2, "mdot": -a["T"] / c}
 
     ode = make_ode(rhs, ["h", "v", "m", "T"], ["hdot", "vdot", "mdot"])
     p = _problem(driver, tol)
@@ -220,9 +224,12 @@ def build_goddard_betts(K, N, driver="ipopt", tol=1e-8):
 
     def rhs(a):
         drag = k["sigma"] * a["v"] ** 2 * np.exp(-a["h"] / k["hr"])
-        return {"hdot": a["v"], "vdot": (a["T"] - drag) / a["m"] - k["g"],
-                "mdot": -a["T"] / k["c"],
-                "sing": a["m"] * k["g"] - (1 + a["v"] / k["c"]) * drag}
+        return {
+            "hdot": a["v"],
+            "vdot": (a["T"] - drag) / a["m"] - k["g"],
+            "mdot": -a["T"] / k["c"],
+            "sing": a["m"] * k["g"] - (1 + a["v"] / k["c"]) * drag,
+        }
 
     ode = make_ode(rhs, ["h", "v", "m", "T"], ["hdot", "vdot", "mdot", "sing"])
     p = _problem(driver, tol)
@@ -234,12 +241,9 @@ def build_goddard_betts(K, N, driver="ipopt", tol=1e-8):
             ph.set_time_options(fix_initial=True, duration_bounds=(0.0, 100.0))
         else:
             ph.set_time_options(initial_bounds=(0.0, 100.0), duration_bounds=(0.0, 100.0))
-        ph.add_state("h", fix_initial=(i == 0), lower=0.0, upper=20000.0, rate_source="hdot",
-                     targets=["h"])
-        ph.add_state("v", fix_initial=(i == 0), lower=0.0, upper=10000.0, rate_source="vdot",
-                     targets=["v"])
-        ph.add_state("m", fix_initial=(i == 0), lower=k["mf"], upper=k["m0"], rate_source="mdot",
-                     targets=["m"])
+        ph.add_state("h", fix_initial=(i == 0), lower=0.0, upper=20000.0, rate_source="hdot", targets=["h"])
+        ph.add_state("v", fix_initial=(i == 0), lower=0.0, upper=10000.0, rate_source="vdot", targets=["v"])
+        ph.add_state("m", fix_initial=(i == 0), lower=k["mf"], upper=k["m0"], rate_source="mdot", targets=["m"])
         if i == 1:
             _ctrl(ph, "T", 0.01 * k["Tm"], 0.99 * k["Tm"])
             ph.add_path_constraint("sing", equals=0.0)
@@ -275,25 +279,26 @@ def build_min_time_climb(K, N, driver="ipopt", tol=1e-8):
         lift = qs * cla * alpha
         drag = qs * (f.cd0(mach) + f.eta(mach) * cla * alpha**2)
         thrust = 1000.0 * f.thrust(mach, h) / w0
-        return {"hdot": v * np.sin(gamma),
-                "vdot": g * ((thrust * np.cos(alpha) - drag) / mass - np.sin(gamma)),
-                "gammadot": g / v * ((thrust * np.sin(alpha) + lift) / mass - np.cos(gamma)),
-                "massdot": -thrust / isp}
+        return {
+            "hdot": v * np.sin(gamma),
+            "vdot": g * ((thrust * np.cos(alpha) - drag) / mass - np.sin(gamma)),
+            "gammadot": g / v * ((thrust * np.sin(alpha) + lift) / mass - np.cos(gamma)),
+            "massdot": -thrust / isp,
+        }
 
-    ode = make_ode(rhs, ["h", "v", "gamma", "mass", "alpha"],
-                   ["hdot", "vdot", "gammadot", "massdot"])
+    ode = make_ode(rhs, ["h", "v", "gamma", "mass", "alpha"], ["hdot", "vdot", "gammadot", "massdot"])
     p = _problem(driver, tol)
     traj = dm.Trajectory()
     ph = traj.add_phase("phase0", dm.Phase(ode_class=ode, transcription=_radau(K, N)))
     ph.set_time_options(fix_initial=True, duration_bounds=mtc.TF_BOUNDS)
-    ph.add_state("h", fix_initial=True, lower=0.0, upper=mtc.H_MAX, rate_source="hdot",
-                 targets=["h"])
-    ph.add_state("v", fix_initial=True, lower=mtc.V_MIN, upper=mtc.V_MAX, rate_source="vdot",
-                 targets=["v"])
-    ph.add_state("gamma", fix_initial=True, lower=-mtc.GAMMA_MAX, upper=mtc.GAMMA_MAX,
-                 rate_source="gammadot", targets=["gamma"])
-    ph.add_state("mass", fix_initial=True, lower=10.0 * f.g0 / w0, upper=45000.0 / w0,
-                 rate_source="massdot", targets=["mass"])
+    ph.add_state("h", fix_initial=True, lower=0.0, upper=mtc.H_MAX, rate_source="hdot", targets=["h"])
+    ph.add_state("v", fix_initial=True, lower=mtc.V_MIN, upper=mtc.V_MAX, rate_source="vdot", targets=["v"])
+    ph.add_state(
+        "gamma", fix_initial=True, lower=-mtc.GAMMA_MAX, upper=mtc.GAMMA_MAX, rate_source="gammadot", targets=["gamma"]
+    )
+    ph.add_state(
+        "mass", fix_initial=True, lower=10.0 * f.g0 / w0, upper=45000.0 / w0, rate_source="massdot", targets=["mass"]
+    )
     for s, val in (("h", mtc.HF), ("v", mtc.VF), ("gamma", 0.0)):
         ph.add_boundary_constraint(s, loc="final", equals=val)
     _ctrl(ph, "alpha", -mtc.ALPHA_MAX, mtc.ALPHA_MAX)

@@ -15,6 +15,7 @@ mpopt's initial guess is its own: states linear from ``x00`` to ``xf0``, control
 ``u00``, final time ``tf0`` (the guesses below are those values of the other tools'
 guesses), not the other tools' time series.
 """
+
 from __future__ import annotations
 
 import math
@@ -67,6 +68,7 @@ def build_goddard(K, N, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620
         h, v, m = x[0], x[1], x[2]
         drag = Dc * v * v * ca.exp(-hc * (h - h0) / h0)
         return [v, (u[0] - drag) / m - g0 * (h0 / h) ** 2, -u[0] / c]
+
     ocp.dynamics[0] = dynamics
     ocp.terminal_costs[0] = lambda xf, tf, x0, t0: -xf[0]  # maximise h(tf)
     ocp.terminal_constraints[0] = lambda xf, tf, x0, t0: [xf[2] - mf]
@@ -82,7 +84,7 @@ def build_goddard(K, N, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620
 
 def build_hypersensitive(K, N, tf=10000.0, x0=1.0, xf=1.5, fractions=None):
     ocp = mp.OCP(n_states=1, n_controls=1, n_phases=1)
-    ocp.dynamics[0] = lambda x, u, t: [-x[0] ** 3 + u[0]]
+    ocp.dynamics[0] = lambda x, u, t: [-(x[0] ** 3) + u[0]]
     ocp.running_costs[0] = lambda x, u, t: 0.5 * (x[0] * x[0] + u[0] * u[0])
     ocp.terminal_constraints[0] = lambda xf_, tf_, x0_, t0: [xf_[0] - xf]
     ocp.x00[0] = [x0]
@@ -94,8 +96,12 @@ def build_hypersensitive(K, N, tf=10000.0, x0=1.0, xf=1.5, fractions=None):
     return ocp, widths, 1.0
 
 
-PROBLEMS = {"brachistochrone": build_brachistochrone, "bryson_denham": build_bryson_denham,
-            "goddard": build_goddard, "hypersensitive": build_hypersensitive}
+PROBLEMS = {
+    "brachistochrone": build_brachistochrone,
+    "bryson_denham": build_bryson_denham,
+    "goddard": build_goddard,
+    "hypersensitive": build_hypersensitive,
+}
 
 
 def solve(problem, K, N, tol=1e-8, fractions=None):
@@ -112,7 +118,14 @@ def solve(problem, K, N, tol=1e-8, fractions=None):
     total = time.perf_counter() - t0
     stats = opt.nlp_solver.stats()
     ok = bool(stats.get("success"))
-    return dict(ok=ok, status="optimal" if ok else str(stats.get("return_status")),
-                objective=sign * float(sol["f"]), iterations=stats.get("iter_count"),
-                n_vars=int(opt.nlp_solver.nnz_in("x0")), n_cons=int(opt.nlp_solver.nnz_in("lbg")),
-                build=build, solve=total - build, total=total)
+    return dict(
+        ok=ok,
+        status="optimal" if ok else str(stats.get("return_status")),
+        objective=sign * float(sol["f"]),
+        iterations=stats.get("iter_count"),
+        n_vars=int(opt.nlp_solver.nnz_in("x0")),
+        n_cons=int(opt.nlp_solver.nnz_in("lbg")),
+        build=build,
+        solve=total - build,
+        total=total,
+    )

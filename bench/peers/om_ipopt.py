@@ -14,6 +14,7 @@ coloring), following the way ``ScipyOptimizeDriver`` uses it.
     p.run_driver()
     p.driver.ipopt_iterations, p.driver.ipopt_status
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,8 +59,9 @@ class IpoptDriver(Driver):
         self.options.declare("tol", 1e-8, desc="IPOPT tol")
         self.options.declare("max_iter", 3000, desc="IPOPT max_iter")
         self.options.declare("print_level", 0, desc="IPOPT print_level")
-        self.options.declare("hessian_approximation", "limited-memory",
-                             values=("limited-memory",), desc="no exact Hessian in OpenMDAO")
+        self.options.declare(
+            "hessian_approximation", "limited-memory", values=("limited-memory",), desc="no exact Hessian in OpenMDAO"
+        )
 
     def _get_name(self):
         return "IpoptDriver"
@@ -79,15 +81,17 @@ class IpoptDriver(Driver):
         self._x_last = np.array(x, copy=True)
         self._f = float(np.sum(next(iter(self.get_objective_values().values()))))
         cons = self.get_constraint_values()
-        self._g = (np.concatenate([np.atleast_1d(cons[n]).ravel() for n in self._con_names])
-                   if self._con_names else np.zeros(0))
+        self._g = (
+            np.concatenate([np.atleast_1d(cons[n]).ravel() for n in self._con_names])
+            if self._con_names
+            else np.zeros(0)
+        )
         self._jac_x = None
 
     def _totals(self, x):
         self._evaluate(x)
         if self._jac_x is None:
-            J = self._compute_totals(of=self._obj_names + self._con_names, wrt=self._dv_names,
-                                     return_format="array")
+            J = self._compute_totals(of=self._obj_names + self._con_names, wrt=self._dv_names, return_format="array")
             self._grad = np.asarray(J[0, :], dtype=float).ravel()
             self._jac_vals = np.asarray(J[1:, :])[self._jrows, self._jcols]
             self._jac_x = True
@@ -192,9 +196,13 @@ class IpoptDriver(Driver):
         self.n_variables, self.n_constraints = self._n, self._m
 
         nlp = cyipopt.Problem(n=self._n, m=self._m, problem_obj=self, lb=xl, ub=xu, cl=gl, cu=gu)
-        opts = {"tol": self.options["tol"], "max_iter": self.options["max_iter"],
-                "print_level": self.options["print_level"], "sb": "yes",
-                "hessian_approximation": self.options["hessian_approximation"]}
+        opts = {
+            "tol": self.options["tol"],
+            "max_iter": self.options["max_iter"],
+            "print_level": self.options["print_level"],
+            "sb": "yes",
+            "hessian_approximation": self.options["hessian_approximation"],
+        }
         opts.update(self.opt_settings)
         for k, v in opts.items():
             nlp.add_option(k, v)

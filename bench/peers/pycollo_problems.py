@@ -9,6 +9,7 @@ exact second derivatives (``derivative_level = 2``), NLP tolerance 1e-8. Its gue
 pycollo's: straight lines between the end values given. Written for this bench from
 pycollo's documented interface.
 """
+
 from __future__ import annotations
 
 import math
@@ -56,7 +57,7 @@ def build_bryson_denham(K, N, ell=1.0 / 9.0):
     ph.state_variables = [x, v]
     ph.control_variables = [u]
     ph.state_equations = [v, u]
-    ph.integrand_functions = [0.5 * u ** 2]
+    ph.integrand_functions = [0.5 * u**2]
     ph.auxiliary_data = {}
     b = ph.bounds
     b.initial_time = 0.0
@@ -80,7 +81,7 @@ def build_goddard(K, N, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620
     ocp, ph = _new("goddard")
     ph.state_variables = [h, v, m]
     ph.control_variables = [T]
-    drag = Dc * v ** 2 * sym.exp(-hc * (h - h0) / h0)
+    drag = Dc * v**2 * sym.exp(-hc * (h - h0) / h0)
     ph.state_equations = [v, (T - drag) / m - g0 * (h0 / h) ** 2, -T / c]
     ph.auxiliary_data = {}
     b = ph.bounds
@@ -102,8 +103,8 @@ def build_hypersensitive(K, N, tf=10000.0, x0=1.0, xf=1.5):
     ocp, ph = _new("hypersensitive")
     ph.state_variables = [y]
     ph.control_variables = [u]
-    ph.state_equations = [-y ** 3 + u]
-    ph.integrand_functions = [0.5 * (y ** 2 + u ** 2)]
+    ph.state_equations = [-(y**3) + u]
+    ph.integrand_functions = [0.5 * (y**2 + u**2)]
     ph.auxiliary_data = {}
     b = ph.bounds
     b.initial_time = 0.0
@@ -121,8 +122,12 @@ def build_hypersensitive(K, N, tf=10000.0, x0=1.0, xf=1.5):
     return ocp, ph, 1.0
 
 
-PROBLEMS = {"brachistochrone": build_brachistochrone, "bryson_denham": build_bryson_denham,
-            "goddard": build_goddard, "hypersensitive": build_hypersensitive}
+PROBLEMS = {
+    "brachistochrone": build_brachistochrone,
+    "bryson_denham": build_bryson_denham,
+    "goddard": build_goddard,
+    "hypersensitive": build_hypersensitive,
+}
 
 
 def solve(problem, K, N, tol=1e-8, fractions=None):
@@ -151,7 +156,14 @@ def solve(problem, K, N, tol=1e-8, fractions=None):
     solver = sol.backend.nlp_solver  # a CasADi nlpsol: its IPOPT's statistics
     stats = solver.stats()
     ok = bool(stats.get("success"))
-    return dict(ok=ok, status="optimal" if ok else str(stats.get("return_status")),
-                objective=sign * float(sol.objective), iterations=stats.get("iter_count"),
-                n_vars=int(solver.nnz_in("x0")), n_cons=int(solver.nnz_in("lbg")), build=build,
-                solve=total - build, total=total)
+    return dict(
+        ok=ok,
+        status="optimal" if ok else str(stats.get("return_status")),
+        objective=sign * float(sol.objective),
+        iterations=stats.get("iter_count"),
+        n_vars=int(solver.nnz_in("x0")),
+        n_cons=int(solver.nnz_in("lbg")),
+        build=build,
+        solve=total - build,
+        total=total,
+    )

@@ -15,6 +15,7 @@ race's error column shows. The graded hyper-sensitive mesh has no counterpart (r
 ``DirectCollocation`` takes K equal intervals, or a ``grid`` of its own): it is run on K
 equal intervals, and said so.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,7 @@ __all__ = ["PROBLEMS", "build", "solve"]
 
 
 def _finish(ocp, K, N, tol):
-    ocp.solver("ipopt", {"ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.print_level": 0,
-                         "print_time": False})
+    ocp.solver("ipopt", {"ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.print_level": 0, "print_time": False})
     ocp.method(DirectCollocation(N=K, M=1, degree=N, scheme="radau"))
 
 
@@ -71,19 +71,18 @@ def build_bryson_denham(K, N, tol=1e-8, ell=1.0 / 9.0):
     ocp.set_initial(x, ca.fmin(s * (1 - s), ell))
     ocp.set_initial(v, 1 - 2 * s)
     ocp.set_initial(u, -2.0)
-    cost = ocp.integral(0.5 * u ** 2)
+    cost = ocp.integral(0.5 * u**2)
     ocp.add_objective(cost)
     _finish(ocp, K, N, tol)
     return ocp, cost
 
 
-def build_goddard(K, N, tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0,
-                  mc=0.6):
+def build_goddard(K, N, tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0, mc=0.6):
     c, mf, Dc = 0.5 * math.sqrt(g0 * h0), mc * m0, 0.5 * vc * m0 / g0
     ocp = Ocp(T=FreeTime(0.2))
     h, v, m = ocp.state(), ocp.state(), ocp.state()
     T = ocp.control()
-    drag = Dc * v ** 2 * ca.exp(-hc * (h - h0) / h0)
+    drag = Dc * v**2 * ca.exp(-hc * (h - h0) / h0)
     ocp.set_der(h, v)
     ocp.set_der(v, (T - drag) / m - g0 * (h0 / h) ** 2)
     ocp.set_der(m, -T / c)
@@ -110,20 +109,24 @@ def build_hypersensitive(K, N, tol=1e-8, tf=10000.0, x0=1.0, xf=1.5):
     ocp = Ocp(T=tf)
     x = ocp.state()
     u = ocp.control()
-    ocp.set_der(x, -x ** 3 + u)
+    ocp.set_der(x, -(x**3) + u)
     ocp.subject_to(ocp.at_t0(x) == x0)
     ocp.subject_to(ocp.at_tf(x) == xf)
     left, right = x0 * ca.exp(-ocp.t), xf * ca.exp(-(tf - ocp.t))  # two boundary layers
     ocp.set_initial(x, left + right)
     ocp.set_initial(u, -left + right + (left + right) ** 3)
-    cost = ocp.integral(0.5 * (x ** 2 + u ** 2))
+    cost = ocp.integral(0.5 * (x**2 + u**2))
     ocp.add_objective(cost)
     _finish(ocp, K, N, tol)
     return ocp, cost
 
 
-PROBLEMS = {"brachistochrone": build_brachistochrone, "bryson_denham": build_bryson_denham,
-            "goddard": build_goddard, "hypersensitive": build_hypersensitive}
+PROBLEMS = {
+    "brachistochrone": build_brachistochrone,
+    "bryson_denham": build_bryson_denham,
+    "goddard": build_goddard,
+    "hypersensitive": build_hypersensitive,
+}
 
 
 def build(problem, K, N, tol=1e-8):
@@ -143,12 +146,24 @@ def solve(problem, K, N, tol=1e-8):
         value = float(sol.value(cost))
     except Exception as err:  # rockit raises when IPOPT does not succeed
         stats = ocp._method.opti.stats() if hasattr(ocp._method, "opti") else {}
-        return dict(ok=False, status="%s: %s" % (type(err).__name__, str(err)[:80]),
-                    iterations=stats.get("iter_count"), build=build_s,
-                    solve=time.perf_counter() - t0 - build_s, total=time.perf_counter() - t0)
+        return dict(
+            ok=False,
+            status="%s: %s" % (type(err).__name__, str(err)[:80]),
+            iterations=stats.get("iter_count"),
+            build=build_s,
+            solve=time.perf_counter() - t0 - build_s,
+            total=time.perf_counter() - t0,
+        )
     total = time.perf_counter() - t0
     opti = ocp._method.opti
-    return dict(ok=bool(stats.get("success")), status="optimal" if stats.get("success") else
-                str(stats.get("return_status")), objective=value, iterations=stats.get("iter_count"),
-                n_vars=int(opti.nx), n_cons=int(opti.ng), build=build_s, solve=total - build_s,
-                total=total)
+    return dict(
+        ok=bool(stats.get("success")),
+        status="optimal" if stats.get("success") else str(stats.get("return_status")),
+        objective=value,
+        iterations=stats.get("iter_count"),
+        n_vars=int(opti.nx),
+        n_cons=int(opti.ng),
+        build=build_s,
+        solve=total - build_s,
+        total=total,
+    )

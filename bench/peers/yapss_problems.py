@@ -12,6 +12,7 @@ no yapss example code is copied.
 example (``yapss.examples.minimum_time_to_climb.setup()``, its data, fits, scaling and
 central-difference derivatives) with only the mesh, the method and the tolerance changed.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,7 @@ __all__ = ["PROBLEMS", "build"]
 def _mesh(ocp, K, N, phases=1, breakpoints=None):
     """K equal intervals of N points, or the intervals between ``breakpoints`` (in [0, 1])."""
     for p in range(phases):
-        frac = ([float(w) for w in np.diff(breakpoints)] if breakpoints is not None
-                else [1.0 / K] * K)
+        frac = [float(w) for w in np.diff(breakpoints)] if breakpoints is not None else [1.0 / K] * K
         ocp.mesh.phase[p].fraction = list(frac)
         ocp.mesh.phase[p].collocation_points = [N] * len(frac)
 
@@ -105,7 +105,7 @@ def build_bryson_denham(K, N, tol=1e-8, ell=1.0 / 9.0):
     b.final_time.lower = b.final_time.upper = 1.0
     b.initial_state.lower[:] = b.initial_state.upper[:] = (0.0, 1.0)
     b.final_state.lower[:] = b.final_state.upper[:] = (0.0, -1.0)
-    b.state.upper[0] = ell        # the pyomo model's path constraint x <= ell
+    b.state.upper[0] = ell  # the pyomo model's path constraint x <= ell
     s = np.linspace(0.0, 1.0, 21)
     guess = ocp.guess.phase[0]
     guess.time = s
@@ -128,7 +128,7 @@ def build_hypersensitive(K, N, tol=1e-8, tf=10000.0, x0=1.0, xf=1.5, breakpoints
     def continuous(arg):
         (x,) = arg.phase[0].state
         (u,) = arg.phase[0].control
-        arg.phase[0].dynamics[:] = (-x**3 + u,)
+        arg.phase[0].dynamics[:] = (-(x**3) + u,)
         arg.phase[0].integrand[:] = (0.5 * (x**2 + u**2),)
 
     ocp.functions.objective = objective
@@ -139,8 +139,7 @@ def build_hypersensitive(K, N, tol=1e-8, tf=10000.0, x0=1.0, xf=1.5, breakpoints
     b.initial_state.lower[:] = b.initial_state.upper[:] = (x0,)
     b.final_state.lower[:] = b.final_state.upper[:] = (xf,)
     # the pyomo model's guess: two decoupled boundary layers, sampled densely near the ends
-    layer = np.concatenate([np.linspace(0, 40, 81), np.linspace(40, tf - 40, 3)[1:-1],
-                            tf - np.linspace(40, 0, 81)])
+    layer = np.concatenate([np.linspace(0, 40, 81), np.linspace(40, tf - 40, 3)[1:-1], tf - np.linspace(40, 0, 81)])
     left, right = x0 * np.exp(-layer), xf * np.exp(-(tf - layer))
     x = left + right
     guess = ocp.guess.phase[0]
@@ -154,8 +153,7 @@ def build_hypersensitive(K, N, tol=1e-8, tf=10000.0, x0=1.0, xf=1.5, breakpoints
 
 
 # ----------------------------------------------------------------- Goddard (COPS)
-def build_goddard(K, N, tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0,
-                  vc=620.0, mc=0.6):
+def build_goddard(K, N, tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0, mc=0.6):
     """COPS normalised Goddard rocket: max h(tf), tf free (models/benchmarks/goddard.py)."""
     ocp = yapss.Problem(name="goddard_cops", nx=[3], nu=[1])
     c, mf, Dc = 0.5 * math.sqrt(g0 * h0), mc * m0, 0.5 * vc * m0 / g0
@@ -193,8 +191,7 @@ def build_goddard(K, N, tol=1e-8, h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500
 
 # ----------------------------------------------------------------- Goddard (Betts, 3 phases)
 #: constants of Betts' Goddard rocket (ft, lb, s), as in yapss's 3-phase example
-BETTS = dict(Tm=193.044, g=32.174, sigma=5.49153484923381010e-05, c=1580.9425279876559,
-             hr=23800.0, m0=3.0, mf=1.0)
+BETTS = dict(Tm=193.044, g=32.174, sigma=5.49153484923381010e-05, c=1580.9425279876559, hr=23800.0, m0=3.0, mf=1.0)
 
 
 def build_goddard_betts(K, N, tol=1e-8):
@@ -205,8 +202,7 @@ def build_goddard_betts(K, N, tol=1e-8):
     J* = 18550.8718638 ft (yapss tests, rel 1e-8).
     """
     k = BETTS
-    ocp = yapss.Problem(name="goddard_betts", nx=[3, 3, 3], nu=[1, 1, 1], nh=[0, 1, 0],
-                        nq=[0, 0, 0], nd=8)
+    ocp = yapss.Problem(name="goddard_betts", nx=[3, 3, 3], nu=[1, 1, 1], nh=[0, 1, 0], nq=[0, 0, 0], nd=8)
 
     def objective(arg):
         arg.objective = arg.phase[2].final_state[0]
@@ -222,10 +218,12 @@ def build_goddard_betts(K, N, tol=1e-8):
 
     def discrete(arg):
         ph = arg.phase
-        arg.discrete = [ph[0].final_time - ph[1].initial_time,
-                        *(ph[0].final_state - ph[1].initial_state),
-                        ph[1].final_time - ph[2].initial_time,
-                        *(ph[1].final_state - ph[2].initial_state)]
+        arg.discrete = [
+            ph[0].final_time - ph[1].initial_time,
+            *(ph[0].final_state - ph[1].initial_state),
+            ph[1].final_time - ph[2].initial_time,
+            *(ph[1].final_state - ph[2].initial_state),
+        ]
 
     ocp.functions.objective = objective
     ocp.functions.continuous = continuous
@@ -260,8 +258,17 @@ def build_goddard_betts(K, N, tol=1e-8):
 
 #: per phase (t0, t1, h0, h1, m0, m1, T): linear guess shared with the pyomo model
 GODDARD_BETTS_GUESS = [
-    (15.0 * p, 15.0 * (p + 1), 6000.0 * p, 6000.0 * (p + 1), 3.0 - 2.0 / 3.0 * p,
-     3.0 - 2.0 / 3.0 * (p + 1), BETTS["Tm"] * (2 - p) / 2) for p in range(3)]
+    (
+        15.0 * p,
+        15.0 * (p + 1),
+        6000.0 * p,
+        6000.0 * (p + 1),
+        3.0 - 2.0 / 3.0 * p,
+        3.0 - 2.0 / 3.0 * (p + 1),
+        BETTS["Tm"] * (2 - p) / 2,
+    )
+    for p in range(3)
+]
 
 
 # ----------------------------------------------------------------- minimum time to climb
@@ -290,7 +297,8 @@ def build_min_time_climb(K, N, tol=1e-8):
             v * sin(gamma),
             g * ((thrust * cos(alpha) - drag) / mass - sin(gamma)),
             g / v * ((thrust * sin(alpha) + lift) / mass - cos(gamma)),
-            -thrust / isp)
+            -thrust / isp,
+        )
 
     ocp.functions.objective = objective
     ocp.functions.continuous = continuous

@@ -18,6 +18,7 @@ puts it in a table of outcome against warning:
   in principle). The zone entry is read from the offline plan's nodes, the
   hemisphere of the threat's type (``models.ucav.parameters.THREAT_TYPES``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,23 +32,38 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-OUTCOMES = ("refused", "clean, no replanning", "clean after replanning", "assignment not met",
-            "standoff cut", "envelope or bound exceeded", "separation lost", "inside the zone")
-WARNINGS = ("nothing to avoid", "zone entered before a window can fly",
-            "standoff entered before a window can fly", "warning >= budget")
+OUTCOMES = (
+    "refused",
+    "clean, no replanning",
+    "clean after replanning",
+    "assignment not met",
+    "standoff cut",
+    "envelope or bound exceeded",
+    "separation lost",
+    "inside the zone",
+)
+WARNINGS = (
+    "nothing to avoid",
+    "zone entered before a window can fly",
+    "standoff entered before a window can fly",
+    "warning >= budget",
+)
 
 
 def outcome(status: dict) -> str:
     """The run's outcome (module doc); the worst broken check decides."""
     if status["status"] == "ok":
-        return "clean after replanning" if (status.get("summary") or {}).get("windows") else \
-            "clean, no replanning"
+        return "clean after replanning" if (status.get("summary") or {}).get("windows") else "clean, no replanning"
     msg = status.get("message", "")
     if "scenario.toml" in msg.split("breaks")[0]:
         return "refused"
-    for key, name in (("inside the zone", "inside the zone"), ("separation", "separation lost"),
-                      ("exceeded", "envelope or bound exceeded"), ("standoff", "standoff cut"),
-                      ("assignment", "assignment not met")):
+    for key, name in (
+        ("inside the zone", "inside the zone"),
+        ("separation", "separation lost"),
+        ("exceeded", "envelope or bound exceeded"),
+        ("standoff", "standoff cut"),
+        ("assignment", "assignment not met"),
+    ):
         if key in msg:
             return name
     return "other: " + msg[:60]
@@ -58,8 +74,11 @@ def zone_entry(result: dict, centre_km, radius_km) -> float:
     first = np.inf
     for phases in result["offline_solution"]["vehicles"].values():
         for ph in phases:
-            d = np.sqrt((np.asarray(ph["x"]) - centre_km[0]) ** 2 + (np.asarray(ph["y"]) - centre_km[1]) ** 2
-                        + np.asarray(ph["z"]) ** 2)
+            d = np.sqrt(
+                (np.asarray(ph["x"]) - centre_km[0]) ** 2
+                + (np.asarray(ph["y"]) - centre_km[1]) ** 2
+                + np.asarray(ph["z"]) ** 2
+            )
             inside = np.nonzero(d < radius_km)[0]
             if inside.size:
                 first = min(first, float(np.asarray(ph["t"])[inside[0]]))
@@ -90,12 +109,16 @@ def table(folder: Path) -> str:
         result_file = status_file.parent / "out" / "result.json"
         warn = warning(json.loads(result_file.read_text())) if result_file.exists() else "-"
         counts[out, warn] += 1
-    warns = [w for w in WARNINGS if any(k[1] == w for k in counts)] + \
-        (["-"] if any(k[1] == "-" for k in counts) else [])
-    outs = [o for o in OUTCOMES if any(k[0] == o for k in counts)] + \
-        sorted({k[0] for k in counts} - set(OUTCOMES))
-    lines = [f"# Pop-up threat study: outcome by warning ({runs} runs, `{folder}`)", "",
-             "| outcome | " + " | ".join(warns) + " | all |", "|---" * (len(warns) + 2) + "|"]
+    warns = [w for w in WARNINGS if any(k[1] == w for k in counts)] + (
+        ["-"] if any(k[1] == "-" for k in counts) else []
+    )
+    outs = [o for o in OUTCOMES if any(k[0] == o for k in counts)] + sorted({k[0] for k in counts} - set(OUTCOMES))
+    lines = [
+        f"# Pop-up threat study: outcome by warning ({runs} runs, `{folder}`)",
+        "",
+        "| outcome | " + " | ".join(warns) + " | all |",
+        "|---" * (len(warns) + 2) + "|",
+    ]
     for o in outs:
         row = [counts[o, w] for w in warns]
         lines.append(f"| {o} | " + " | ".join(str(n) for n in row) + f" | {sum(row)} |")

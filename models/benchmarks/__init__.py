@@ -25,6 +25,7 @@ Conventions of the models:
   points are collocated;
 * the objective is ``m.obj``; its value is in the units of ``REFERENCE['objective']``.
 """
+
 import importlib
 
 __all__ = ["PROBLEMS", "load"]

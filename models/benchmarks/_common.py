@@ -1,4 +1,5 @@
 """Helpers shared by the benchmark modules (not part of their public interface)."""
+
 from pyomo.environ import value
 
 

@@ -18,6 +18,7 @@ the functions are then numerically the C2 spline / RBF (what yapss and GPOPS-II 
 with a third derivative that changes over a width delta at the knots.
 For ``delta -> 0`` they are scipy's ``CubicSpline`` and ``RBFInterpolator(kernel='cubic')``.
 """
+
 import numpy as np
 from numpy.polynomial import Polynomial
 from scipy.interpolate import CubicSpline
@@ -38,8 +39,7 @@ class SmoothSpline:
         spline = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type=bc_type)
         self.spline = spline
         bp, c = spline.x, spline.c  # c[j, i]: coefficient of (x - bp[i])**(3 - j) on piece i
-        pieces = [sum(c[j, i] * Polynomial([-bp[i], 1.0]) ** (3 - j) for j in range(4))
-                  for i in range(len(bp) - 1)]
+        pieces = [sum(c[j, i] * Polynomial([-bp[i], 1.0]) ** (3 - j) for j in range(4)) for i in range(len(bp) - 1)]
         poly, self.terms = pieces[0], []
         i = 1
         while i < len(bp) - 1:  # interior breakpoints, grouped when closer than merge

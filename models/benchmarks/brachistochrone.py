@@ -14,6 +14,7 @@ the cycloid that ends horizontally, with :math:`y_f = 2x_f/\pi` and
 
 Units: ft, ft/s, s, rad. Time is normalised, ``t = time / tf``, with ``m.tf`` a free Var.
 """
+
 import math
 
 from pyomo.dae import ContinuousSet, DerivativeVar
@@ -38,9 +39,7 @@ REFERENCE = {
 
 
 def _rhs(m, t):
-    return {"x": m.tf * m.v[t] * cos(m.u[t]),
-            "y": m.tf * m.v[t] * sin(m.u[t]),
-            "v": m.tf * m.g * sin(m.u[t])}
+    return {"x": m.tf * m.v[t] * cos(m.u[t]), "y": m.tf * m.v[t] * sin(m.u[t]), "v": m.tf * m.g * sin(m.u[t])}
 
 
 def build(g=32.174, xf=1.0):

@@ -16,6 +16,7 @@ time is the normalised ``t in [0, 1]``, so every right-hand side carries ``m.tf`
 Components: states ``x, v``, control ``u``, path constraint ``x_max``,
 Lagrange cost ``m.J`` (rule :func:`running_cost`), objective ``m.obj = m.J``.
 """
+
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.environ import ConcreteModel, Constraint, Objective, Param, Var
 
@@ -36,8 +37,8 @@ REFERENCE = {
     "rtol": 1e-4,
     "source": "Bryson & Ho 1975 §3.11, J* = 4/(9 l) (algorithms.md §3.4; PSOPT run 3.999539)",
     "notes": "x = l on [1/3, 2/3]; u is continuous with corners at t = 1/3 and 2/3, so "
-             "meshes with breakpoints there converge much faster (8e-8 with "
-             "dae.collocation nfe=30, ncp=3)",
+    "meshes with breakpoints there converge much faster (8e-8 with "
+    "dae.collocation nfe=30, ncp=3)",
 }
 
 

@@ -21,11 +21,11 @@ The optimal thrust is bang-singular-bang (T_max, singular arc, T = 0); t_f* ≈ 
 Model: dimensionless (all quantities normalised by h_0, m_0, g_0); normalised time
 ``t = time / tf`` with ``m.tf`` free. Simple bounds are Var bounds; ``m.obj`` maximises ``h[1]``.
 """
+
 import math
 
 from pyomo.dae import ContinuousSet, DerivativeVar
-from pyomo.environ import (ConcreteModel, Constraint, Expression, Objective, Param, Var, exp,
-                           maximize)
+from pyomo.environ import ConcreteModel, Constraint, Expression, Objective, Param, Var, exp, maximize
 
 from ._common import lerp, set_derivatives
 
@@ -35,17 +35,19 @@ REFERENCE = {
     "objective": 1.0128,
     "rtol": 1e-4,
     "source": "OptimalControlProblems.jl list_of_problems.md, h_f = 1.0128 (COPS 3.0 "
-              "value 1.01283 unconfirmed; algorithms.md §3.3)",
+    "value 1.01283 unconfirmed; algorithms.md §3.3)",
     "notes": "published to 5 digits only (COPS: 1.01283); the singular arc makes T "
-             "oscillate on collocation meshes and h(tf) converge slowly from above "
-             "(1.012843 at nfe=100, 1.012838 at nfe=200, ncp=3)",
+    "oscillate on collocation meshes and h(tf) converge slowly from above "
+    "(1.012843 at nfe=100, 1.012838 at nfe=200, ncp=3)",
 }
 
 
 def _rhs(m, t):
-    return {"h": m.tf * m.v[t],
-            "v": m.tf * ((m.thrust[t] - m.drag[t]) / m.mass[t] - m.g0 * (m.h0 / m.h[t]) ** 2),
-            "mass": -m.tf * m.thrust[t] / m.c}
+    return {
+        "h": m.tf * m.v[t],
+        "v": m.tf * ((m.thrust[t] - m.drag[t]) / m.mass[t] - m.g0 * (m.h0 / m.h[t]) ** 2),
+        "mass": -m.tf * m.thrust[t] / m.c,
+    }
 
 
 def build(h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0, mc=0.6):
@@ -66,8 +68,7 @@ def build(h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0, mc=0.6):
     for name in ("h", "v", "mass"):
         m.add_component("d%sdt" % name, DerivativeVar(getattr(m, name), wrt=m.t))
 
-    m.drag = Expression(m.t, rule=lambda m, t: m.Dc * m.v[t] ** 2
-                        * exp(-m.hc * (m.h[t] - m.h0) / m.h0))
+    m.drag = Expression(m.t, rule=lambda m, t: m.Dc * m.v[t] ** 2 * exp(-m.hc * (m.h[t] - m.h0) / m.h0))
     m.ode_h = Constraint(m.t, rule=lambda m, t: m.dhdt[t] == _rhs(m, t)["h"])
     m.ode_v = Constraint(m.t, rule=lambda m, t: m.dvdt[t] == _rhs(m, t)["v"])
     m.ode_mass = Constraint(m.t, rule=lambda m, t: m.dmassdt[t] == _rhs(m, t)["mass"])

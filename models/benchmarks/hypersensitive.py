@@ -18,6 +18,7 @@ ODE reads ``dxdt == tf (-x^3 + u)``; Lagrange cost ``m.J`` (rule :func:`running_
 :func:`boundary_layer_mesh` gives element boundaries graded towards both ends; pass them as
 ``build(time_points=...)`` to make them finite-element boundaries for ``dae.collocation``.
 """
+
 import math
 
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
@@ -31,13 +32,13 @@ REFERENCE = {
     "objective": 3.36206,
     "rtol": 1e-5,
     "source": "pycollo test_hypersensitive_problem.py (GPOPS-II solution), J = 3.36206; "
-              "asymptotic 3.3620569 (algorithms.md §3.1)",
+    "asymptotic 3.3620569 (algorithms.md §3.1)",
     "notes": "valid for x(0) = 1, x(tf) = 1.5 and any tf >~ 40 (boundary layers decouple)",
 }
 
 
 def _rhs(m, t):
-    return {"x": m.tf * (-m.x[t] ** 3 + m.u[t])}
+    return {"x": m.tf * (-(m.x[t] ** 3) + m.u[t])}
 
 
 def running_cost(m, t):

@@ -33,6 +33,7 @@ Radau-quadrature cost and cyipopt's duals it is λ(t_i) = −dual(ode_x[t_i]) / 
 Model: dimensionless, fixed final time ``m.tf = T`` (a fixed Var), normalised time
 ``t = time / T``; Lagrange cost ``m.J`` (rule :func:`running_cost`), ``m.obj = Φ + m.J``.
 """
+
 import numpy as np
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.environ import ConcreteModel, Constraint, Objective, Param, Var

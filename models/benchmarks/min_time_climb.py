@@ -54,6 +54,7 @@ aerodynamics are yapss's interpolants.
 
 IPOPT needs about 20-30 iterations from :func:`initialize` at tol 1e-8.
 """
+
 import csv
 import functools
 import math
@@ -74,32 +75,37 @@ DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "f4"
 REFERENCE = {
     "objective": 320.45,
     "rtol": 1e-3,
-    "source": "yapss tests/examples/test_minimum_time_to_climb.py, t_f = 320.45 s "
-              "(algorithms.md §3.2, §5)",
+    "source": "yapss tests/examples/test_minimum_time_to_climb.py, t_f = 320.45 s (algorithms.md §3.2, §5)",
     "notes": "this model's own converged optimum is 320.400 s (dae.collocation Radau, "
-             "nfe=80/ncp=5 and nfe=160/ncp=3); the -1.6e-4 offset is the atmosphere table "
-             "(GPOPS-II 2 km vs yapss PDAS 5 kft)",
+    "nfe=80/ncp=5 and nfe=160/ncp=3); the -1.6e-4 offset is the atmosphere table "
+    "(GPOPS-II 2 km vs yapss PDAS 5 kft)",
     "model_optimum": 320.400,
 }
 
-FT = 0.3048                  # m per ft
-SLUG_FT3 = 515.378818        # kg/m^3 per slug/ft^3
-DELTA = 1e-4                 # regularisation of |u| in the fits (see _interp)
+FT = 0.3048  # m per ft
+SLUG_FT3 = 515.378818  # kg/m^3 per slug/ft^3
+DELTA = 1e-4  # regularisation of |u| in the fits (see _interp)
 
 # yapss's aero shaping: extra knots (1e-5 apart) that pin the slope to ~0, and eta(0.9) = 0.74
 _EPS = 1e-5
 _AERO_SHAPING = {
     "cla": {0.84 - _EPS: 3.44, 0.84: 3.44},
     "cd0": {0.86 - _EPS: 0.013, 0.86: 0.013},
-    "eta": {0.8 - _EPS: 0.54, 0.9: 0.74, 1.0 + _EPS: 0.79 - _EPS / 10,
-            1.2 - _EPS: 0.78 + _EPS / 10, 1.6 + _EPS: 0.93, 1.8 - _EPS: 0.93},
+    "eta": {
+        0.8 - _EPS: 0.54,
+        0.9: 0.74,
+        1.0 + _EPS: 0.79 - _EPS / 10,
+        1.2 - _EPS: 0.78 + _EPS / 10,
+        1.6 + _EPS: 0.93,
+        1.8 - _EPS: 0.93,
+    },
 }
 
 # boundary conditions and bounds in the model's units (yapss values; vehicle_and_bc.csv)
-H0, V0, HF, VF = 0.0, 0.42426, 65.6, 0.968148          # kft, kft/s
+H0, V0, HF, VF = 0.0, 0.42426, 65.6, 0.968148  # kft, kft/s
 H_MAX, V_MIN, V_MAX = 69.0, 0.001, 2.0
 GAMMA_MAX, ALPHA_MAX = math.radians(40.0), math.radians(45.0)
-TF_BOUNDS, TF_GUESS = (100.0, 800.0), 300.0            # s
+TF_BOUNDS, TF_GUESS = (100.0, 800.0), 300.0  # s
 
 
 def _read_csv(path):
@@ -122,10 +128,9 @@ def fits(data_dir=None):
     const = {(r[0], r[2]): r[1] for r in _read_csv(root / "vehicle_and_bc.csv")[1]}
 
     header, rows = _read_csv(root / "thrust_bryson1969_raw_klbf.csv")
-    alts = [float(name[2:-2]) / 1000.0 for name in header[1:]]   # 'h_5000ft' -> 5 kft
+    alts = [float(name[2:-2]) / 1000.0 for name in header[1:]]  # 'h_5000ft' -> 5 kft
     pts = [(float(r[0]), h, float(v)) for r in rows for h, v in zip(alts, r[1:]) if v.strip()]
-    thrust_rbf = SmoothRBF([(mach / 1.8, h / 70.0) for mach, h, _ in pts],
-                           [v for _, _, v in pts], DELTA)
+    thrust_rbf = SmoothRBF([(mach / 1.8, h / 70.0) for mach, h, _ in pts], [v for _, _, v in pts], DELTA)
 
     aero = {}
     _, aero_rows = _read_csv(root / "aero_bryson1969.csv")
@@ -141,21 +146,24 @@ def fits(data_dir=None):
     sound = SmoothSpline(h_kft, [float(r[2]) / FT / 1000.0 for r in rows], DELTA)
 
     return SimpleNamespace(
-        S=float(const["wing_area_S", "ft^2"]), isp=float(const["specific_impulse_Isp", "s"]),
-        w0=float(const["initial_weight", "lbf"]), g0=float(const["g0", "ft/s^2"]),
+        S=float(const["wing_area_S", "ft^2"]),
+        isp=float(const["specific_impulse_Isp", "s"]),
+        w0=float(const["initial_weight", "lbf"]),
+        g0=float(const["g0", "ft/s^2"]),
         thrust=lambda mach, h: thrust_rbf(mach / 1.8, h / 70.0),
-        rho=rho, sound=sound, **aero,
-        raw={"thrust": pts, "aero": [[float(v) for v in r] for r in aero_rows]})
+        rho=rho,
+        sound=sound,
+        **aero,
+        raw={"thrust": pts, "aero": [[float(v) for v in r] for r in aero_rows]},
+    )
 
 
 def _rhs(m, t):
-    g = m.g / 1000.0          # kft/s^2
+    g = m.g / 1000.0  # kft/s^2
     return {
         "h": m.tf * m.v[t] * sin(m.gamma[t]),
-        "v": m.tf * g * ((m.thrust[t] * cos(m.alpha[t]) - m.drag[t]) / m.mass[t]
-                         - sin(m.gamma[t])),
-        "gamma": m.tf * g / m.v[t] * ((m.thrust[t] * sin(m.alpha[t]) + m.lift[t]) / m.mass[t]
-                                      - cos(m.gamma[t])),
+        "v": m.tf * g * ((m.thrust[t] * cos(m.alpha[t]) - m.drag[t]) / m.mass[t] - sin(m.gamma[t])),
+        "gamma": m.tf * g / m.v[t] * ((m.thrust[t] * sin(m.alpha[t]) + m.lift[t]) / m.mass[t] - cos(m.gamma[t])),
         "mass": -m.tf * m.thrust[t] / m.isp,
     }
 
@@ -166,8 +174,8 @@ def build(data_dir=None):
     m = ConcreteModel(name="min_time_climb")
     m.t = ContinuousSet(bounds=(0.0, 1.0))
     m.tf = Var(bounds=TF_BOUNDS, initialize=TF_GUESS)
-    m.isp = Param(initialize=f.isp)                 # s
-    m.g = Param(initialize=f.g0)                    # ft/s^2, flat Earth
+    m.isp = Param(initialize=f.isp)  # s
+    m.g = Param(initialize=f.g0)  # ft/s^2, flat Earth
 
     m.h = Var(m.t, bounds=(0.0, H_MAX))
     m.v = Var(m.t, bounds=(V_MIN, V_MAX))
@@ -182,8 +190,9 @@ def build(data_dir=None):
     m.qs = Expression(m.t, rule=lambda m, t: 0.5e3 * f.rho(m.h[t]) * m.v[t] ** 2 * f.S / f.w0)
     m.cla = Expression(m.t, rule=lambda m, t: f.cla(m.mach[t]))
     m.lift = Expression(m.t, rule=lambda m, t: m.qs[t] * m.cla[t] * m.alpha[t])
-    m.drag = Expression(m.t, rule=lambda m, t: m.qs[t] * (
-        f.cd0(m.mach[t]) + f.eta(m.mach[t]) * m.cla[t] * m.alpha[t] ** 2))
+    m.drag = Expression(
+        m.t, rule=lambda m, t: m.qs[t] * (f.cd0(m.mach[t]) + f.eta(m.mach[t]) * m.cla[t] * m.alpha[t] ** 2)
+    )
     m.thrust = Expression(m.t, rule=lambda m, t: 1000.0 * f.thrust(m.mach[t], m.h[t]) / f.w0)
 
     m.ode_h = Constraint(m.t, rule=lambda m, t: m.dhdt[t] == _rhs(m, t)["h"])

@@ -16,6 +16,7 @@ or ``python -m models.ucav SCENARIO.toml --out DIR`` (fixed mesh) and
 ``pyomo-ucav plan SCENARIO.toml --out DIR`` (hp-adaptive, via `plan_spec`/`report`) and
 ``pyomo-ucav online ONLINE.toml --out DIR`` (rolling horizon, via `load_online`/`run_online`).
 """
+
 from .guess import initialize
 from .model import build_model
 from .plots import plot_all
@@ -28,7 +29,26 @@ from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
 from .solution import extract, relative_motion
 from .transcribe import SolveSummary, discretize, solve
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "scenario_from_dict", "build_model",
-           "discretize", "initialize", "solve", "SolveSummary", "extract", "relative_motion",
-           "recheck", "RecheckReport", "plot_all", "run_scenario", "plan_spec", "report",
-           "load_online", "run_online", "plan_sequential", "run_sequential"]
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "scenario_from_dict",
+    "build_model",
+    "discretize",
+    "initialize",
+    "solve",
+    "SolveSummary",
+    "extract",
+    "relative_motion",
+    "recheck",
+    "RecheckReport",
+    "plot_all",
+    "run_scenario",
+    "plan_spec",
+    "report",
+    "load_online",
+    "run_online",
+    "plan_sequential",
+    "run_sequential",
+]

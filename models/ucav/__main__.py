@@ -1,4 +1,5 @@
 """``python -m models.ucav SCENARIO.toml``: see `models.ucav.run`."""
+
 import sys
 
 from .run import main

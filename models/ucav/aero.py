@@ -7,6 +7,7 @@ C_L_alpha within 0.11, C_D0 within 0.001, eta within 0.07 (tests/ucav/test_vehic
 Model:  C_L = C_L_alpha(Ma) alpha,  C_D = C_D0(Ma) + eta(Ma) C_L_alpha(Ma) alpha^2 + C_D_beta,
         Y = q S C_Y_beta beta,  C_D_beta = eta_Y |C_Y_beta| beta^2 (ours, see parameters).
 """
+
 from .mathops import ops_for
 from .parameters import SIDE_FORCE_SLOPE_PER_RAD, SIDESLIP_DRAG_FACTOR
 
@@ -53,8 +54,7 @@ def drag_coefficient(alpha, mach, ops=None):
     return zero_lift_drag(mach, ops) + induced_drag_factor(mach, ops) * lift_slope(mach, ops) * alpha**2
 
 
-def sideslip_drag_coefficient(beta, side_force_slope=SIDE_FORCE_SLOPE_PER_RAD,
-                              factor=SIDESLIP_DRAG_FACTOR):
+def sideslip_drag_coefficient(beta, side_force_slope=SIDE_FORCE_SLOPE_PER_RAD, factor=SIDESLIP_DRAG_FACTOR):
     """C_D_beta = eta_Y |C_Y_beta| beta^2, the drag of the side force (not in the paper; see parameters)."""
     return factor * abs(side_force_slope) * beta**2
 
@@ -70,11 +70,18 @@ def max_lift_coefficient(mach, ops=None):
     return 0.70 + 0.15 * (1.0 - ops.tanh((mach - 0.85) / 0.10))
 
 
-def aero_forces(qbar, alpha, beta, mach, wing_area, side_force_slope=SIDE_FORCE_SLOPE_PER_RAD,
-                sideslip_drag_factor=SIDESLIP_DRAG_FACTOR, ops=None):
+def aero_forces(
+    qbar,
+    alpha,
+    beta,
+    mach,
+    wing_area,
+    side_force_slope=SIDE_FORCE_SLOPE_PER_RAD,
+    sideslip_drag_factor=SIDESLIP_DRAG_FACTOR,
+    ops=None,
+):
     """Lift, drag and side force [N] of eqs (4)-(5): (L, D, Y) = q S (C_L, C_D + C_D_beta, C_Y_beta beta)."""
     ops = ops or ops_for(qbar, alpha, beta, mach)
     qs = qbar * wing_area
-    c_d = drag_coefficient(alpha, mach, ops) + sideslip_drag_coefficient(beta, side_force_slope,
-                                                                         sideslip_drag_factor)
+    c_d = drag_coefficient(alpha, mach, ops) + sideslip_drag_coefficient(beta, side_force_slope, sideslip_drag_factor)
     return qs * lift_coefficient(alpha, mach, ops), qs * c_d, qs * side_force_slope * beta

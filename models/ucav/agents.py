@@ -14,6 +14,7 @@ the last valid message per sender and refuses malformed, out-of-order and stale
 ones with a logged reason (`pyomo_ucav.messages.Inbox`); an agent reports what
 it refused in its plan.
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -87,15 +88,23 @@ def _agent_main(name, scenario_path, inbound, outbound, settings):
             sub = scenario.for_members([name])
             hp = run_plan(plan_spec(sub, escort), verbose=False, **dict(settings))
             ok = hp.result is not None and hp.result.ok
-            body = {"ok": ok, "reason": hp.reason, "wall_s": time.perf_counter() - t0,
-                    "status": hp.result.status if hp.result else None,
-                    "against": list(task["after"])}
+            body = {
+                "ok": ok,
+                "reason": hp.reason,
+                "wall_s": time.perf_counter() - t0,
+                "status": hp.result.status if hp.result else None,
+                "against": list(task["after"]),
+            }
             if ok:
                 sol = extract(hp.model, sub)
                 mission = mission_of(hp, sol, [name])
-                body.update(mission=mission.to_dict(), valid_from_s=mission.t0,
-                            valid_until_s=mission.t1, objective=sol["objective"],
-                            units={k: UNITS.get(k.split("[")[0]) for k in mission.keys()})
+                body.update(
+                    mission=mission.to_dict(),
+                    valid_from_s=mission.t0,
+                    valid_until_s=mission.t1,
+                    objective=sol["objective"],
+                    units={k: UNITS.get(k.split("[")[0]) for k in mission.keys()},
+                )
         body["refused"] = [reason for reason, _ in inbox.refused]
         seq += 1
         outbound.put(Message("plan", name, seq, time.time(), body).to_json())
@@ -115,10 +124,14 @@ def run_agents(scenario_path, settings=None, inject=None, timeout_s=AGENT_TIMEOU
     ctx = mp.get_context("spawn")
     inbound = {n: ctx.Queue() for n in order}
     outbound = ctx.Queue()
-    procs = [ctx.Process(target=_agent_main, name=f"agent-{n}",
-                         args=(n, str(scenario_path), inbound[n], outbound,
-                               tuple((settings or {}).items())))
-             for n in order]
+    procs = [
+        ctx.Process(
+            target=_agent_main,
+            name=f"agent-{n}",
+            args=(n, str(scenario_path), inbound[n], outbound, tuple((settings or {}).items())),
+        )
+        for n in order
+    ]
     for p in procs:
         p.start()
     seq = 0
@@ -128,8 +141,11 @@ def run_agents(scenario_path, settings=None, inject=None, timeout_s=AGENT_TIMEOU
     for i, n in enumerate(order):
         seq += 1
         target = scenario.vehicle(n).target
-        inbound[n].put(Message("task", "general-control", seq, time.time(),
-                               {"vehicle": n, "target": target, "after": order[:i]}).to_json())
+        inbound[n].put(
+            Message(
+                "task", "general-control", seq, time.time(), {"vehicle": n, "target": target, "after": order[:i]}
+            ).to_json()
+        )
     inbox = Inbox("general control", max_age_s=PLAN_MAX_AGE_S)
     plans, deadline = {}, time.monotonic() + timeout_s
     try:
@@ -146,7 +162,7 @@ def run_agents(scenario_path, settings=None, inject=None, timeout_s=AGENT_TIMEOU
             plans[msg.sender] = msg
             if not msg.body.get("ok"):
                 break
-            for later in order[order.index(msg.sender) + 1:]:
+            for later in order[order.index(msg.sender) + 1 :]:
                 inbound[later].put(text)  # forwarded as received
     finally:
         for n in order:

@@ -19,6 +19,7 @@ straight-line estimate, as a planner's first guess is (`guess.straight_line_plan
 also flies straight lines); a scenario may fix the assignment instead
 (``vehicles[k].target``).
 """
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,8 +52,9 @@ def leg_cost_s(start_km, via_km, end_km, speed_m_s, sites, threat_weight=1.0, sa
         if sites and duration > 0.0:
             s = np.linspace(0.0, 1.0, samples)
             p = 1e3 * (a[None, :] + s[:, None] * (b - a)[None, :])
-            prob = threats.joint_probability(sites, p[:, 0], p[:, 1], np.maximum(p[:, 2], 0.0),
-                                             np.full(samples, speed_m_s))
+            prob = threats.joint_probability(
+                sites, p[:, 0], p[:, 1], np.maximum(p[:, 2], 0.0), np.full(samples, speed_m_s)
+            )
             total += threat_weight * float(np.trapezoid(prob, s * duration))
     return total
 
@@ -83,10 +85,14 @@ def cost_matrix(scenario, target_names=None, threat_weight=None, speed_m_s=None)
     weight = relative_threat_weight(scenario.weights) if threat_weight is None else threat_weight
     speed = scenario.mission.cruise_speed_guess_m_s if speed_m_s is None else speed_m_s
     names = tuple(target_names if target_names is not None else (t.name for t in scenario.targets))
-    return leg_costs([(v.start.x_km, v.start.y_km, v.start.z_km) for v in scenario.vehicles],
-                     [(v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km) for v in scenario.vehicles],
-                     [scenario.target(name).position_km for name in names], scenario.threat_sites(),
-                     speed, weight)
+    return leg_costs(
+        [(v.start.x_km, v.start.y_km, v.start.z_km) for v in scenario.vehicles],
+        [(v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km) for v in scenario.vehicles],
+        [scenario.target(name).position_km for name in names],
+        scenario.threat_sites(),
+        speed,
+        weight,
+    )
 
 
 def assign(costs, capacity=1, partial=False):

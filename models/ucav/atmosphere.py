@@ -4,6 +4,7 @@ The tropospheric formula is used up to the paper's h_max = 12 km: it errs by
 <= 2.8 % in density and <= 1.5 % in speed of sound at 12 km, but stays
 C-infinity (a stratosphere branch at 11 km would only be C0) (ref §3.2).
 """
+
 from .mathops import ops_for
 from .parameters import G0
 

@@ -7,6 +7,7 @@ W_dot is its material derivative along the trajectory.  All inputs SI / rad.
 Eqs (1)-(2) were checked against m dV/dt = F (vectors) in ref §1.3 and in
 tests/ucav/test_dynamics.py.
 """
+
 from .mathops import ops_for
 from .parameters import G0
 
@@ -20,8 +21,7 @@ def kinematics(v, gamma, psi, wind=ZERO3, ops=None):
     return (v * cg * ops.cos(psi) + wind[0], v * cg * ops.sin(psi) + wind[1], v * ops.sin(gamma) + wind[2])
 
 
-def flight_path_rates(v, gamma, psi, mu, alpha, beta, mass, lift, drag, side, thrust,
-                      wind_rate=ZERO3, g=G0, ops=None):
+def flight_path_rates(v, gamma, psi, mu, alpha, beta, mass, lift, drag, side, thrust, wind_rate=ZERO3, g=G0, ops=None):
     """(v_dot, gamma_dot, psi_dot) of eq (2) [m/s^2, rad/s, rad/s].
 
     The mu_dot line of eq (2) is the identity mu_dot = P + psi_dot sin(gamma)
@@ -36,10 +36,14 @@ def flight_path_rates(v, gamma, psi, mu, alpha, beta, mass, lift, drag, side, th
     sa, ca = ops.sin(alpha), ops.cos(alpha)
     sb, cb = ops.sin(beta), ops.cos(beta)
     v_dot = (thrust * ca * cb - drag) / mass - g * sg - wx * cg * cp - wy * cg * sp - wz * sg
-    gamma_dot = ((lift * cm - side * sm + (sa * cm + ca * sb * sm) * thrust) / (mass * v)
-                 - g / v * cg + (wx * sg * cp + wy * sg * sp - wz * cg) / v)
-    psi_dot = ((lift * sm + side * cm + (sa * sm - ca * sb * cm) * thrust) / (mass * v * cg)
-               + (wx * sp - wy * cp) / (v * cg))
+    gamma_dot = (
+        (lift * cm - side * sm + (sa * cm + ca * sb * sm) * thrust) / (mass * v)
+        - g / v * cg
+        + (wx * sg * cp + wy * sg * sp - wz * cg) / v
+    )
+    psi_dot = (lift * sm + side * cm + (sa * sm - ca * sb * cm) * thrust) / (mass * v * cg) + (wx * sp - wy * cp) / (
+        v * cg
+    )
     return v_dot, gamma_dot, psi_dot
 
 

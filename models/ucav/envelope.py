@@ -16,12 +16,20 @@ the way ref §1.5 corrects them:
 
 Each term is scaled to O(1) for IPOPT.
 """
+
 from dataclasses import dataclass
 
 from . import aero, dynamics
 from .mathops import ops_for
-from .parameters import (DYNAMIC_PRESSURE_MAX_PA, LATERAL_LOAD_FACTOR_MAX, LOAD_FACTOR_MAX,
-                         LOAD_FACTOR_MIN, MACH_MAX, PITCH_RATE_MAX_RAD_S, ROLL_RATE_MAX_RAD_S)
+from .parameters import (
+    DYNAMIC_PRESSURE_MAX_PA,
+    LATERAL_LOAD_FACTOR_MAX,
+    LOAD_FACTOR_MAX,
+    LOAD_FACTOR_MIN,
+    MACH_MAX,
+    PITCH_RATE_MAX_RAD_S,
+    ROLL_RATE_MAX_RAD_S,
+)
 
 
 @dataclass(frozen=True)
@@ -45,8 +53,7 @@ def envelope_terms(state, control, f, rates, limits=EnvelopeLimits(), g=dynamics
     """
     s = state
     ops = ops or ops_for(s["gamma"], s["mu"], s["alpha"], s["beta"], control["mu_dot"])
-    p_w, q_w, _ = dynamics.wind_axes_rates(s["gamma"], s["mu"], rates["gamma"], rates["psi"],
-                                           control["mu_dot"], ops)
+    p_w, q_w, _ = dynamics.wind_axes_rates(s["gamma"], s["mu"], rates["gamma"], rates["psi"], control["mu_dot"], ops)
     q_b = dynamics.body_pitch_rate(control["alpha_dot"], s["beta"], p_w, q_w, ops)
     n = dynamics.load_factor(f["lift"], f["thrust"], s["alpha"], s["m"], g, ops)
     n_y = dynamics.lateral_load_factor(f["side"], f["thrust"], s["alpha"], s["beta"], s["m"], g, ops)
@@ -61,7 +68,14 @@ def envelope_terms(state, control, f, rates, limits=EnvelopeLimits(), g=dynamics
     }
 
 
-ENVELOPE_TERMS = ("pitch_rate", "roll_rate", "lift_coefficient", "load_factor", "lateral_load_factor",
-                  "dynamic_pressure", "mach")
+ENVELOPE_TERMS = (
+    "pitch_rate",
+    "roll_rate",
+    "lift_coefficient",
+    "load_factor",
+    "lateral_load_factor",
+    "dynamic_pressure",
+    "mach",
+)
 # terms that depend on the controls (through the rates or the thrust); the others on the state only
 CONTROL_TERMS = ("pitch_rate", "roll_rate", "load_factor", "lateral_load_factor")

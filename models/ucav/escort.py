@@ -32,6 +32,7 @@ follower needs longer); the track goes on past the planner's t_f for
 the time the tracks cover (the model's ``escort_time``). The time
 coordination is eq (9)'s cooperative-time term on each agent's releases.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -83,13 +84,14 @@ class Track:
         err = np.inf
         for deg in DEGREES:
             coefs = tuple(tuple(float(c) for c in C.chebfit(s, xyz[:, j], deg)) for j in range(3))
-            err = float(np.max(np.abs(np.column_stack(cls(name, a, b, coefs, 0.0).position(t))
-                                      - xyz)))
+            err = float(np.max(np.abs(np.column_stack(cls(name, a, b, coefs, 0.0).position(t)) - xyz)))
             if err <= tol_km:
                 return cls(name, a, b, coefs, err)
-        raise ValueError(f"the planned path of {name!r} over [{a:.1f}, {b:.1f}] s cannot be fitted "
-                         f"to {tol_km * 1e3:.1f} m by a Chebyshev series of degree <= {DEGREES[-1]} "
-                         f"(best {err * 1e3:.2f} m)")
+        raise ValueError(
+            f"the planned path of {name!r} over [{a:.1f}, {b:.1f}] s cannot be fitted "
+            f"to {tol_km * 1e3:.1f} m by a Chebyshev series of degree <= {DEGREES[-1]} "
+            f"(best {err * 1e3:.2f} m)"
+        )
 
     def position(self, t, ops=None):
         """(x, y, z) [km] at time ``t``: a float, a numpy array or a Pyomo expression."""
@@ -127,8 +129,7 @@ def mission_of(hp_result, solution, names=None):
     restricted to the members ``names`` (default all)."""
     from pyomo_ucav.mission import MissionTrajectory
 
-    spans = [(f"phase[{p}].t", ph["t0"], ph["duration"])
-             for p, ph in enumerate(solution["phases"], start=1)]
+    spans = [(f"phase[{p}].t", ph["t0"], ph["duration"]) for p, ph in enumerate(solution["phases"], start=1)]
     mission = MissionTrajectory.from_trajectories(hp_result.result.trajectories, spans)
     if names is None:
         return mission

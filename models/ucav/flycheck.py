@@ -27,6 +27,7 @@ them).  On that grid:
 is ``ok`` (`online.OnlinePlanner`), and the executed trajectory of an online run
 is reported the same way (`online.executed_checks`).
 """
+
 import math
 from dataclasses import dataclass, field
 
@@ -86,8 +87,18 @@ def check_grid(t0, t1, dt=GRID_STEP_S, interval_times=(), per_interval=POINTS_PE
     return t[(t >= t0) & (t <= end)]
 
 
-def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=ENVELOPE_TOL,
-              integrate=True, position_tol_m=POSITION_TOL_M, interval_times=()):
+def fly_check(
+    plan,
+    scenario,
+    t0,
+    t1,
+    threats=(),
+    dt=GRID_STEP_S,
+    envelope_tol=ENVELOPE_TOL,
+    integrate=True,
+    position_tol_m=POSITION_TOL_M,
+    interval_times=(),
+):
     """`FlyReport` of ``plan`` over [t0, t1) for the formation of ``scenario`` (see module doc).
 
     ``threats``: objects with ``position_km`` (x, y) and ``zone_radius_km``
@@ -103,8 +114,9 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
     lim = bounds(scenario)
     a = scenario.airframe
     wind, wind_rate = scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2
-    sites = list(threats) or [_Site(th.position_km, scenario.threat_types[th.type].zone_radius_km)
-                              for th in scenario.threats]
+    sites = list(threats) or [
+        _Site(th.position_km, scenario.threat_types[th.type].zone_radius_km) for th in scenario.threats
+    ]
     tol = {s: STATE_BOUND_FRACTION * (hi - lo) for s, (lo, hi) in lim.items() if s in STATES}
     tol["z"] = ALTITUDE_TOL_KM
     names = scenario.vehicle_names
@@ -125,30 +137,36 @@ def fly_check(plan, scenario, t0, t1, threats=(), dt=GRID_STEP_S, envelope_tol=E
                 over = over / max(abs(a.load_factor_max), abs(a.load_factor_min))
             _worse(rep, term, over, t, v)
         for site in sites:
-            d = np.sqrt((s["x"] / 1e3 - site.position_km[0]) ** 2 + (s["y"] / 1e3 - site.position_km[1]) ** 2
-                        + (s["z"] / 1e3) ** 2)
+            d = np.sqrt(
+                (s["x"] / 1e3 - site.position_km[0]) ** 2
+                + (s["y"] / 1e3 - site.position_km[1]) ** 2
+                + (s["z"] / 1e3) ** 2
+            )
             rep.min_zone_clearance_km = min(rep.min_zone_clearance_km, float((d - site.zone_radius_km).min()))
     for i, v in enumerate(names):
-        for w in names[i + 1:]:
+        for w in names[i + 1 :]:
             d = np.sqrt(sum((vals[f"{v}.{k}"] - vals[f"{w}.{k}"]) ** 2 for k in "xyz"))
             rep.min_separation_km = min(rep.min_separation_km, float(d.min()))
     if integrate and t1 > t0:
         rep.position_departure_m = _departure_m(plan, scenario, names, t, vals)
         for v, dev in rep.position_departure_m.items():
             if dev > position_tol_m:
-                rep.other_failures.append("flown with its controls, %s departs from the plan by %.1f m > %g m"
-                                    % (v, dev, position_tol_m))
+                rep.other_failures.append(
+                    "flown with its controls, %s departs from the plan by %.1f m > %g m" % (v, dev, position_tol_m)
+                )
     for name in sorted(rep.excess):
         limit = tol.get(name, 1e-9) if name in STATES + CONTROLS else envelope_tol
         if rep.excess[name] > limit:
             when, who = rep.where[name]
-            rep.limit_failures.append("%s exceeded by %.3g at t = %.2f s (%s; tolerance %g)"
-                                % (name, rep.excess[name], when, who, limit))
+            rep.limit_failures.append(
+                "%s exceeded by %.3g at t = %.2f s (%s; tolerance %g)" % (name, rep.excess[name], when, who, limit)
+            )
     if rep.min_zone_clearance_km <= 0.0:
         rep.other_failures.append("inside a threat zone by %.3f km" % -rep.min_zone_clearance_km)
     if rep.min_separation_km < scenario.formation.safe_distance_km:
-        rep.other_failures.append("separation %.3f km < R_safe %g km"
-                            % (rep.min_separation_km, scenario.formation.safe_distance_km))
+        rep.other_failures.append(
+            "separation %.3f km < R_safe %g km" % (rep.min_separation_km, scenario.formation.safe_distance_km)
+        )
     return rep
 
 
@@ -175,6 +193,7 @@ def _departure_m(plan, scenario, names, t, vals):
         u = ((1.0 - w) * table[:, j] + w * table[:, j + 1]).reshape(nv, nc)
         r, _ = specified.rates(dict(zip(STATES, y.reshape(nv, n).T)), dict(zip(CONTROLS, u.T)), a, wind, wind_rate)
         return np.array([r[k] for k in STATES]).T.ravel()
+
     out = {v: 0.0 for v in names}
     starts = np.arange(t[0], t[-1], RESTART_S)
     for a_, b_ in zip(starts, np.append(starts[1:], t[-1])):
@@ -188,7 +207,7 @@ def _departure_m(plan, scenario, names, t, vals):
                 out[v] = math.inf
                 continue
             planned = np.array([vals[f"{v}.{s}"][k] * 1e3 for s in "xyz"])
-            out[v] = max(out[v], float(np.max(np.linalg.norm(sol.y[i * n:i * n + 3] - planned, axis=0))))
+            out[v] = max(out[v], float(np.max(np.linalg.norm(sol.y[i * n : i * n + 3] - planned, axis=0))))
     return out
 
 

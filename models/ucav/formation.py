@@ -9,6 +9,7 @@ agrees with the rotated position difference.  The paper's frame rates omit the
 thrust and wind terms (ref §1.4 item 3); `paper_frame_rates` gives them for
 comparison, `dynamics.wind_axes_rates` gives the exact ones.
 """
+
 from itertools import combinations
 
 from .mathops import ops_for
@@ -41,8 +42,20 @@ def relative_position(p_leader, p_follower, gamma_w, psi_w, mu_w, ops=None):
     return x_d, y_d, z_d
 
 
-def relative_motion_rates(r_d, v_leader, gamma_leader, psi_leader, v_follower, gamma_follower,
-                          psi_follower, mu_follower, p_w, q_w, r_w, ops=None):
+def relative_motion_rates(
+    r_d,
+    v_leader,
+    gamma_leader,
+    psi_leader,
+    v_follower,
+    gamma_follower,
+    psi_follower,
+    mu_follower,
+    p_w,
+    q_w,
+    r_w,
+    ops=None,
+):
     """Right-hand side (x_d_dot, y_d_dot, z_d_dot) of eq (7).
 
     Eq (7) is r_d_dot = V_L - V_W - omega_W x r_d in the follower's wind frame,
@@ -52,8 +65,12 @@ def relative_motion_rates(r_d, v_leader, gamma_leader, psi_leader, v_follower, g
     """
     ops = ops or ops_for(*r_d, v_leader, gamma_leader, psi_leader, gamma_follower, mu_follower)
     x_d, y_d, z_d = r_d
-    sgw, cgw, sgl, cgl = (ops.sin(gamma_follower), ops.cos(gamma_follower),
-                          ops.sin(gamma_leader), ops.cos(gamma_leader))
+    sgw, cgw, sgl, cgl = (
+        ops.sin(gamma_follower),
+        ops.cos(gamma_follower),
+        ops.sin(gamma_leader),
+        ops.cos(gamma_leader),
+    )
     smw, cmw = ops.sin(mu_follower), ops.cos(mu_follower)
     spe, cpe = ops.sin(psi_leader - psi_follower), ops.cos(psi_leader - psi_follower)
     vl = v_leader

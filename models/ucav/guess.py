@@ -12,6 +12,7 @@ constant.  Values are written by looping over the points of every
 (discretised) phase set, and the d/dtau variables get the right-hand sides,
 so only the collocation defects and the path constraints start violated.
 """
+
 import math
 from dataclasses import dataclass
 
@@ -63,8 +64,7 @@ def release_point_guess(scenario, vehicle_spec):
     r_lo, r_hi = s.weapon.range_km
     cos_cone = math.cos(math.radians(0.8 * s.weapon.cone_deg))
     margin = s.threat_model.zone_margin_km + 0.2
-    zones = [(np.array([*t.position_km, 0.0]), s.threat_types[t.type].zone_radius_km + margin)
-             for t in s.threats]
+    zones = [(np.array([*t.position_km, 0.0]), s.threat_types[t.type].zone_radius_km + margin) for t in s.threats]
     best, best_cost = None, math.inf
     for d_h in np.linspace(r_lo + 0.3 * (r_hi - r_lo), r_hi - 0.1 * (r_hi - r_lo), 6):
         z = float(np.clip(0.3 * d_h, s.airframe.safe_altitude_km + 0.2, s.airframe.altitude_max_km))
@@ -158,11 +158,13 @@ def _unwrap_near(angle, reference):
 
 def _fuel_burnt(scenario, t, pos, vel, m0):
     """Fuel burnt [kg] along a guessed path at trim thrust (eq 2: m_dot = -c T); m0 in t."""
-    speed = np.clip(np.linalg.norm(vel, axis=1), scenario.airframe.speed_min_m_s / 1e3,
-                    scenario.airframe.speed_max_m_s / 1e3)
+    speed = np.clip(
+        np.linalg.norm(vel, axis=1), scenario.airframe.speed_min_m_s / 1e3, scenario.airframe.speed_max_m_s / 1e3
+    )
     gamma = np.arctan2(vel[:, 2], np.hypot(vel[:, 0], vel[:, 1]))
-    thrust = np.array([_trim(scenario, {"z": p[2], "v": v, "m": m0, "gamma": g})[2]
-                       for p, v, g in zip(pos, speed, gamma)])
+    thrust = np.array(
+        [_trim(scenario, {"z": p[2], "v": v, "m": m0, "gamma": g})[2] for p, v, g in zip(pos, speed, gamma)]
+    )
     c = scenario.airframe.fuel_coeff_kg_per_n_s
     return np.concatenate([[0.0], np.cumsum(0.5 * c * (thrust[1:] + thrust[:-1]) * np.diff(t))])
 
@@ -183,11 +185,17 @@ def guess_state(scenario, vehicle_spec, path, t, released):
     dt = t - scenario.mission.start_time_s
     relax_v, relax_a = math.exp(-dt / SPEED_RELAX_S), math.exp(-dt / ANGLE_RELAX_S)
     lost = float(np.interp(t, tt, path.fuel)) + (scenario.weapon.mass_kg if released else 0.0)
-    state = {"x": p[0], "y": p[1], "z": p[2],
-             "v": v_path + (x0["v"] - v_path) * relax_v,
-             "gamma": gamma_path + (x0["gamma"] - gamma_path) * relax_a,
-             "psi": float(np.interp(t, tt, path.psi)) + (x0["psi"] - path.psi[0]) * relax_a,
-             "m": x0["m"] - lost / 1e3, "beta": 0.0, "mu": 0.0}
+    state = {
+        "x": p[0],
+        "y": p[1],
+        "z": p[2],
+        "v": v_path + (x0["v"] - v_path) * relax_v,
+        "gamma": gamma_path + (x0["gamma"] - gamma_path) * relax_a,
+        "psi": float(np.interp(t, tt, path.psi)) + (x0["psi"] - path.psi[0]) * relax_a,
+        "m": x0["m"] - lost / 1e3,
+        "beta": 0.0,
+        "mu": 0.0,
+    }
     state["alpha"], state["delta"], _ = _trim(scenario, state)
     return state
 

@@ -7,18 +7,35 @@ either on numpy arrays (re-checks, plots, tests) or on Pyomo components
 to force a backend.  Only smooth functions are offered (ref §8: no abs, max,
 min or table look-ups inside the NLP).
 """
+
 from types import SimpleNamespace
 
 import numpy as np
 import pyomo.environ as pyo
 
 NUMPY = SimpleNamespace(
-    name="numpy", exp=np.exp, log=np.log, sqrt=np.sqrt, tanh=np.tanh, cosh=np.cosh,
-    sin=np.sin, cos=np.cos, tan=np.tan, acos=np.arccos,
+    name="numpy",
+    exp=np.exp,
+    log=np.log,
+    sqrt=np.sqrt,
+    tanh=np.tanh,
+    cosh=np.cosh,
+    sin=np.sin,
+    cos=np.cos,
+    tan=np.tan,
+    acos=np.arccos,
 )
 PYOMO = SimpleNamespace(
-    name="pyomo", exp=pyo.exp, log=pyo.log, sqrt=pyo.sqrt, tanh=pyo.tanh, cosh=pyo.cosh,
-    sin=pyo.sin, cos=pyo.cos, tan=pyo.tan, acos=pyo.acos,
+    name="pyomo",
+    exp=pyo.exp,
+    log=pyo.log,
+    sqrt=pyo.sqrt,
+    tanh=pyo.tanh,
+    cosh=pyo.cosh,
+    sin=pyo.sin,
+    cos=pyo.cos,
+    tan=pyo.tan,
+    acos=pyo.acos,
 )
 
 

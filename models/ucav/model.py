@@ -28,6 +28,7 @@ Structure (N aircraft on one time axis, paper §3 and ref §4):
 Boundary conditions (paper Table 3) are fixed variables: all states at the
 start of phase 1, the positions at the end of the last phase.
 """
+
 import math
 from dataclasses import dataclass
 
@@ -142,21 +143,30 @@ def build_model(scenario, escort=None, envelope_backoff=0.0, window=None):
     Discretise each ``m.phase[p].t`` afterwards (`transcribe.discretize`), then
     call `initialize`.
     """
-    data = ModelData(escort=escort,
-        scenario=scenario, events=tuple(scenario.release_events()),
-        sites=tuple(scenario.threat_sites()), params=scenario.vehicle_params(),
-        limits=scenario.envelope_limits(), bounds=bounds(scenario),
+    data = ModelData(
+        escort=escort,
+        scenario=scenario,
+        events=tuple(scenario.release_events()),
+        sites=tuple(scenario.threat_sites()),
+        params=scenario.vehicle_params(),
+        limits=scenario.envelope_limits(),
+        bounds=bounds(scenario),
         pairs={f"{a}/{b}": (a, b) for a, b in member_pairs(scenario.vehicle_names)},
         coordinated=scenario.airframe.sideslip == "coordinated",
-        envelope_backoff=_fraction(envelope_backoff), window=window)
+        envelope_backoff=_fraction(envelope_backoff),
+        window=window,
+    )
     m = pyo.ConcreteModel(name=scenario.title)
     m.ucav = data
     m.V = pyo.Set(initialize=scenario.vehicle_names, ordered=True, doc="formation members")
     # 1-D labels rather than a dimen-2 set: pyomo_ucav's error estimate locates t by subset position
     m.PAIR = pyo.Set(initialize=list(data.pairs), ordered=True, doc="member pairs 'a/b'")
     m.THREAT = pyo.Set(initialize=[s.name for s in data.sites], ordered=True)
-    m.ESCORTED = pyo.Set(initialize=list(escort.names) if escort else [], ordered=True,
-                         doc="aircraft planned before these members (data, not variables)")
+    m.ESCORTED = pyo.Set(
+        initialize=list(escort.names) if escort else [],
+        ordered=True,
+        doc="aircraft planned before these members (data, not variables)",
+    )
     m.STATE = pyo.Set(initialize=data.states, ordered=True, doc="states with an ODE")
     m.FORCE = pyo.Set(initialize=FORCES, ordered=True)
     m.ENVELOPE = pyo.Set(initialize=data.envelope_terms, ordered=True)
@@ -211,8 +221,7 @@ def _phase_block(b, p):
     lo = scn.mission.release_window_s[0] if p == 1 and data.events else scn.mission.min_event_gap_s
     if data.window is not None and p == 1:
         lo = data.window.min_phase_s  # (the mission's bound is an absolute time: a start at 0)
-    b.T = pyo.Var(bounds=(lo, tf_hi), initialize=scn.mission.final_time_guess_s / len(m.P),
-                  doc="phase duration [s]")
+    b.T = pyo.Var(bounds=(lo, tf_hi), initialize=scn.mission.final_time_guess_s / len(m.P), doc="phase duration [s]")
 
     # states, controls (paper §5.1) and d/dtau of the states
     for name in STATES + CONTROLS:
@@ -224,28 +233,41 @@ def _phase_block(b, p):
     # `vehicle.forces`, `state_rates` and `envelope_terms` return every term of one
     # point at once; `_per_point` computes them once per (vehicle, tau) for all the
     # Expression/Constraint entries of that point (5 forces, 10 rates, 8 envelope terms)
-    b.mach = pyo.Expression(m.V, b.t, rule=lambda b, i, t: atmosphere.mach(
-        1e3 * b.v[i, t], 1e3 * b.z[i, t], PYOMO))
-    b.qbar = pyo.Expression(m.V, b.t, rule=lambda b, i, t: atmosphere.dynamic_pressure(
-        1e3 * b.v[i, t], 1e3 * b.z[i, t]))
-    forces_at = _per_point(lambda i, t: vehicle.forces(
-        _si_state(b, i, t), b.delta[i, t], data.params, PYOMO, mach=b.mach[i, t], qbar=b.qbar[i, t]))
+    b.mach = pyo.Expression(m.V, b.t, rule=lambda b, i, t: atmosphere.mach(1e3 * b.v[i, t], 1e3 * b.z[i, t], PYOMO))
+    b.qbar = pyo.Expression(
+        m.V, b.t, rule=lambda b, i, t: atmosphere.dynamic_pressure(1e3 * b.v[i, t], 1e3 * b.z[i, t])
+    )
+    forces_at = _per_point(
+        lambda i, t: vehicle.forces(
+            _si_state(b, i, t), b.delta[i, t], data.params, PYOMO, mach=b.mach[i, t], qbar=b.qbar[i, t]
+        )
+    )
     b.force = pyo.Expression(m.FORCE, m.V, b.t, rule=lambda b, name, i, t: forces_at(i, t)[name])
 
     # eqs (1)-(2): SI rates of every state, and the collocated ODE in model units
     wind, wind_rate = scn.wind.velocity_m_s, scn.wind.acceleration_m_s2
-    rates_at = _per_point(lambda i, t: vehicle.state_rates(
-        _si_state(b, i, t), _si_control(b, i, t), _forces(b, i, t), data.params, wind, wind_rate,
-        PYOMO))
+    rates_at = _per_point(
+        lambda i, t: vehicle.state_rates(
+            _si_state(b, i, t), _si_control(b, i, t), _forces(b, i, t), data.params, wind, wind_rate, PYOMO
+        )
+    )
     b.rate = pyo.Expression(m.STATE, m.V, b.t, rule=lambda b, s, i, t: rates_at(i, t)[s])
-    b.ode = pyo.Constraint(m.STATE, m.V, b.t, rule=lambda b, s, i, t: getattr(b, "d" + s)[i, t]
-                           == b.T * b.rate[s, i, t] / si_scale(s))
+    b.ode = pyo.Constraint(
+        m.STATE, m.V, b.t, rule=lambda b, s, i, t: getattr(b, "d" + s)[i, t] == b.T * b.rate[s, i, t] / si_scale(s)
+    )
 
     # eq (6): coupled envelope limits (simple bounds are Var bounds)
-    envelope_at = _per_point(lambda i, t: envelope_terms(
-        _si_state(b, i, t), _si_control(b, i, t), _forces(b, i, t),
-        {"gamma": b.rate["gamma", i, t], "psi": b.rate["psi", i, t]}, data.limits, data.params.g,
-        PYOMO))
+    envelope_at = _per_point(
+        lambda i, t: envelope_terms(
+            _si_state(b, i, t),
+            _si_control(b, i, t),
+            _forces(b, i, t),
+            {"gamma": b.rate["gamma", i, t], "psi": b.rate["psi", i, t]},
+            data.limits,
+            data.params.g,
+            PYOMO,
+        )
+    )
 
     def envelope_rule(b, name, i, t):
         if t == b.t.first() and name not in CONTROL_TERMS:
@@ -255,6 +277,7 @@ def _phase_block(b, p):
             keep = 1.0 - data.envelope_backoff  # both bounds towards 0 (n_min < 0 < 1 < n_max)
             lo, hi = (None if lo is None else keep * lo), (None if hi is None else keep * hi)
         return (lo, value, hi)
+
     b.envelope = pyo.Constraint(m.ENVELOPE, m.V, b.t, rule=envelope_rule)
 
     end_free = data.window is not None and data.window.end_constraints
@@ -268,15 +291,28 @@ def _phase_block(b, p):
     # threat hemispheres, ref §2.4: every vehicle outside every zone (+ margin)
     site_of = {s.name: s for s in data.sites}
     margin = 1e3 * scn.threat_model.zone_margin_km
-    b.zone = pyo.Constraint(m.V, m.THREAT, b.t, rule=lambda b, i, k, t: (
-        thr.zone_clearance_ratio(site_of[k], 1e3 * b.x[i, t], 1e3 * b.y[i, t], 1e3 * b.z[i, t], margin)
-        >= 1.0) if free_position(b, t) else pyo.Constraint.Skip)
+    b.zone = pyo.Constraint(
+        m.V,
+        m.THREAT,
+        b.t,
+        rule=lambda b, i, k, t: (
+            (thr.zone_clearance_ratio(site_of[k], 1e3 * b.x[i, t], 1e3 * b.y[i, t], 1e3 * b.z[i, t], margin) >= 1.0)
+            if free_position(b, t)
+            else pyo.Constraint.Skip
+        ),
+    )
 
     # separation >= R_safe for every pair (ref §5, hard form of eq 8)
     r_sep = scn.formation.safe_distance_km + scn.formation.separation_margin_km
-    b.separation = pyo.Constraint(m.PAIR, b.t, rule=lambda b, k, t: (
-        separation_sq(*(_pos(b, i, t) for i in data.pairs[k])) / r_sep**2 >= 1.0)
-        if free_position(b, t) else pyo.Constraint.Skip)
+    b.separation = pyo.Constraint(
+        m.PAIR,
+        b.t,
+        rule=lambda b, k, t: (
+            (separation_sq(*(_pos(b, i, t) for i in data.pairs[k])) / r_sep**2 >= 1.0)
+            if free_position(b, t)
+            else pyo.Constraint.Skip
+        ),
+    )
 
     # sequential planning (paper section 2): R_safe to the tracks of the agents planned before
     # The absolute time of a node is a bounded state, d/dtau = T, so that IPOPT's iterates never
@@ -285,8 +321,9 @@ def _phase_block(b, p):
     tracks = {tr.name: tr for tr in data.escort.tracks} if data.escort else {}
     if tracks:
         lo_t, hi_t = data.escort.window_s
-        b.escort_time = pyo.Var(b.t, bounds=(lo_t, hi_t), initialize=lo_t,
-                                doc="absolute time of tau [s] (sequential planning)")
+        b.escort_time = pyo.Var(
+            b.t, bounds=(lo_t, hi_t), initialize=lo_t, doc="absolute time of tau [s] (sequential planning)"
+        )
         b.d_escort_time = DerivativeVar(b.escort_time, wrt=b.t)
         b.escort_clock = pyo.Constraint(b.t, rule=lambda b, t: b.d_escort_time[t] == b.T)
         if p == 1:
@@ -298,31 +335,59 @@ def _phase_block(b, p):
         # each track's position once per node (named Expressions: written and evaluated once,
         # used by the separation rows and the collision integrand)
         track_at = _per_point(lambda k, t: tracks[k].position(b.escort_time[t], PYOMO))
-        b.escort_xyz = pyo.Expression(m.ESCORTED, [0, 1, 2], b.t,
-                                      rule=lambda b, k, c, t: track_at(k, t)[c])
+        b.escort_xyz = pyo.Expression(m.ESCORTED, [0, 1, 2], b.t, rule=lambda b, k, c, t: track_at(k, t)[c])
 
     def escort_pos(k, t):  # km, at the absolute time of tau = t
         return (b.escort_xyz[k, 0, t], b.escort_xyz[k, 1, t], b.escort_xyz[k, 2, t])
-    b.escort_separation = pyo.Constraint(m.V, m.ESCORTED, b.t, rule=lambda b, i, k, t: (
-        separation_sq(_pos(b, i, t), escort_pos(k, t)) / (r_sep + tracks[k].fit_error_km)**2 >= 1.0)
-        if free_position(b, t) else pyo.Constraint.Skip)
+
+    b.escort_separation = pyo.Constraint(
+        m.V,
+        m.ESCORTED,
+        b.t,
+        rule=lambda b, i, k, t: (
+            (separation_sq(_pos(b, i, t), escort_pos(k, t)) / (r_sep + tracks[k].fit_error_km) ** 2 >= 1.0)
+            if free_position(b, t)
+            else pyo.Constraint.Skip
+        ),
+    )
 
     # Lagrange terms: eq (11) threat (sum over members, ref §2.3) and eq (8) collision
-    b.threat_rate = pyo.Expression(m.V, b.t, rule=lambda b, i, t: thr.joint_probability(
-        data.sites, 1e3 * b.x[i, t], 1e3 * b.y[i, t], 1e3 * b.z[i, t], 1e3 * b.v[i, t], PYOMO))
+    b.threat_rate = pyo.Expression(
+        m.V,
+        b.t,
+        rule=lambda b, i, t: thr.joint_probability(
+            data.sites, 1e3 * b.x[i, t], 1e3 * b.y[i, t], 1e3 * b.z[i, t], 1e3 * b.v[i, t], PYOMO
+        ),
+    )
     r_safe, width = 1e3 * scn.formation.safe_distance_km, 1e3 * scn.formation.collision_width_km
-    b.collision_rate = pyo.Expression(b.t, rule=lambda b, t: sum(  # SI: the indicator's eps is 1 m
-        obj_terms.collision_indicator(1e6 * separation_sq(*(_pos(b, i, t) for i in data.pairs[k])),
-                                      r_safe, width, PYOMO) for k in m.PAIR) + sum(
-        obj_terms.collision_indicator(1e6 * separation_sq(_pos(b, i, t), escort_pos(k, t)),
-                                      r_safe, width, PYOMO) for i in m.V for k in m.ESCORTED))
+    b.collision_rate = pyo.Expression(
+        b.t,
+        rule=lambda b, t: (
+            sum(  # SI: the indicator's eps is 1 m
+                obj_terms.collision_indicator(
+                    1e6 * separation_sq(*(_pos(b, i, t) for i in data.pairs[k])), r_safe, width, PYOMO
+                )
+                for k in m.PAIR
+            )
+            + sum(
+                obj_terms.collision_indicator(
+                    1e6 * separation_sq(_pos(b, i, t), escort_pos(k, t)), r_safe, width, PYOMO
+                )
+                for i in m.V
+                for k in m.ESCORTED
+            )
+        ),
+    )
     # T inside each sum (one Hessian block per term, not one dense block per node)
     b.J_threat = Integral(b.t, wrt=b.t, rule=lambda b, t: sum(b.T * b.threat_rate[i, t] for i in m.V))
     b.J_collision = Integral(b.t, wrt=b.t, rule=lambda b, t: b.T * b.collision_rate[t])
     # control smoothing (not in the paper, see objective.py): rate controls over their limits, squared
     rate_max = {c: data.bounds[c][1] for c in data.rate_controls}
-    b.J_smoothing = Integral(b.t, wrt=b.t, rule=lambda b, t: sum(
-        b.T * (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in data.rate_controls for i in m.V))
+    b.J_smoothing = Integral(
+        b.t,
+        wrt=b.t,
+        rule=lambda b, t: sum(b.T * (getattr(b, c)[i, t] / rate_max[c]) ** 2 for c in data.rate_controls for i in m.V),
+    )
 
 
 def _per_point(terms):
@@ -339,6 +404,7 @@ def _per_point(terms):
         if key not in cache:
             cache[key] = terms(i, t)
         return cache[key]
+
     return at
 
 
@@ -359,6 +425,7 @@ def _add_linkage(m):
         prev, cur = m.phase[p - 1], m.phase[p]
         jump = drop if (s == "m" and data.releasing_vehicle(p - 1) == i) else 0.0
         return getattr(cur, s)[i, cur.t.first()] == getattr(prev, s)[i, prev.t.last()] - jump
+
     m.link = pyo.Constraint(m.P, m.STATE, m.V, rule=rule)
 
 
@@ -379,9 +446,18 @@ def _add_boundary_conditions(m):
 def initial_state(vehicle_spec):
     """Initial state of one `scenario.Vehicle` in model units (km, km/s, t, rad)."""
     st, r = vehicle_spec.start, math.radians
-    return {"x": st.x_km, "y": st.y_km, "z": st.z_km, "v": st.v_m_s / 1e3, "gamma": r(st.gamma_deg),
-            "psi": r(st.psi_deg), "m": st.m_kg / 1e3, "alpha": r(st.alpha_deg),
-            "beta": r(st.beta_deg), "mu": r(st.mu_deg)}
+    return {
+        "x": st.x_km,
+        "y": st.y_km,
+        "z": st.z_km,
+        "v": st.v_m_s / 1e3,
+        "gamma": r(st.gamma_deg),
+        "psi": r(st.psi_deg),
+        "m": st.m_kg / 1e3,
+        "alpha": r(st.alpha_deg),
+        "beta": r(st.beta_deg),
+        "mu": r(st.mu_deg),
+    }
 
 
 def _add_timing(m):
@@ -401,25 +477,28 @@ def _add_timing(m):
         wlo, whi = scn.mission.release_window_s
         m.release_window = pyo.Constraint(m.E, rule=lambda m, e: pyo.inequality(wlo, m.t_release[e], whi))
     else:  # a window of fixed length (data), releases min_phase_s inside both of its ends
-        m.window_length = pyo.Var(initialize=scn.mission.final_time_guess_s - scn.mission.start_time_s,
-                                  doc="t_1 - t_0 of the window [s] (data)")
+        m.window_length = pyo.Var(
+            initialize=scn.mission.final_time_guess_s - scn.mission.start_time_s,
+            doc="t_1 - t_0 of the window [s] (data)",
+        )
         m.window_length.fix()
         ms = win.min_phase_s
         m.window_release = pyo.Constraint(m.E, rule=lambda m, e: (ms, m.t_release[e] - m.t_start, None))
-        m.window_release_end = pyo.Constraint(m.E, rule=lambda m, e: (
-            None, m.t_release[e] - m.t_start - m.window_length, -ms))
+        m.window_release_end = pyo.Constraint(
+            m.E, rule=lambda m, e: (None, m.t_release[e] - m.t_start - m.window_length, -ms)
+        )
         if len(m.P) > 1:  # one phase: its T is fixed to the length by the caller's data
             m.window_duration = pyo.Constraint(expr=m.t_final - m.t_start == m.window_length)
 
     # eq (9): |t_i - t_ic| = s+ + s- at the optimum (ref §5); only events with a commanded time
     # (a window: those its form keeps)
     kept = (lambda e: True) if win is None or win.commanded is None else (lambda e: bool(win.commanded[e - 1]))
-    m.E_TIMED = pyo.Set(initialize=[e for e in m.E if data.events[e - 1].commanded_time_s is not None
-                                    and kept(e)])
+    m.E_TIMED = pyo.Set(initialize=[e for e in m.E if data.events[e - 1].commanded_time_s is not None and kept(e)])
     m.s_plus = pyo.Var(m.E_TIMED, bounds=(0.0, hi), initialize=0.0, doc="late release [s]")
     m.s_minus = pyo.Var(m.E_TIMED, bounds=(0.0, hi), initialize=0.0, doc="early release [s]")
-    m.time_error = pyo.Constraint(m.E_TIMED, rule=lambda m, e: m.t_release[e] - data.events[e - 1]
-                                  .commanded_time_s == m.s_plus[e] - m.s_minus[e])
+    m.time_error = pyo.Constraint(
+        m.E_TIMED, rule=lambda m, e: m.t_release[e] - data.events[e - 1].commanded_time_s == m.s_plus[e] - m.s_minus[e]
+    )
 
 
 def _release_point(m, e):
@@ -438,10 +517,15 @@ def _add_release_conditions(m):
     def target_km(e):
         return scn.target(m.ucav.events[e - 1].target).position_km
 
-    m.release_range = pyo.Constraint(m.E, rule=lambda m, e: pyo.inequality(
-        r_lo**2, weapon.release_range_sq(_release_point(m, e)[0], target_km(e)), r_hi**2))
-    m.release_cone = pyo.Constraint(m.E, rule=lambda m, e: weapon.release_cone_margin(
-        *_release_point(m, e), target_km(e), cone, PYOMO) >= 0.0)
+    m.release_range = pyo.Constraint(
+        m.E,
+        rule=lambda m, e: pyo.inequality(
+            r_lo**2, weapon.release_range_sq(_release_point(m, e)[0], target_km(e)), r_hi**2
+        ),
+    )
+    m.release_cone = pyo.Constraint(
+        m.E, rule=lambda m, e: weapon.release_cone_margin(*_release_point(m, e), target_km(e), cone, PYOMO) >= 0.0
+    )
 
 
 def _add_objective(m):
@@ -450,13 +534,15 @@ def _add_objective(m):
     m.J_time = pyo.Expression(expr=m.t_final - m.t_start, doc="t_f - t_0 [s]")
     m.J_threat = pyo.Expression(expr=sum(m.phase[p].J_threat for p in m.P), doc="eq (11) [s]")
     m.J_collision = pyo.Expression(expr=sum(m.phase[p].J_collision for p in m.P), doc="eq (8) [s]")
-    m.J_cooperative = pyo.Expression(expr=sum(m.s_plus[e] + m.s_minus[e] for e in m.E_TIMED),
-                                     doc="eq (9) [s]")
-    m.J_smoothing = pyo.Expression(expr=sum(m.phase[p].J_smoothing for p in m.P),
-                                   doc="integral of squared normalised rate controls [s]")
-    m.mission_cost = pyo.Expression(expr=obj_terms.weighted_objective(
-        w, m.J_time, m.J_threat, m.J_collision, m.J_cooperative, w.time_scale_s)
-        + w.control_smoothing * m.J_smoothing / w.time_scale_s, doc="eq (12) / T_ref + smoothing")
+    m.J_cooperative = pyo.Expression(expr=sum(m.s_plus[e] + m.s_minus[e] for e in m.E_TIMED), doc="eq (9) [s]")
+    m.J_smoothing = pyo.Expression(
+        expr=sum(m.phase[p].J_smoothing for p in m.P), doc="integral of squared normalised rate controls [s]"
+    )
+    m.mission_cost = pyo.Expression(
+        expr=obj_terms.weighted_objective(w, m.J_time, m.J_threat, m.J_collision, m.J_cooperative, w.time_scale_s)
+        + w.control_smoothing * m.J_smoothing / w.time_scale_s,
+        doc="eq (12) / T_ref + smoothing",
+    )
     m.extra_cost = pyo.Expression(expr=0.0, doc="terms added by a caller (a window's, `WindowForm`)")
     m.objective = pyo.Objective(expr=m.mission_cost + m.extra_cost)
 

@@ -15,6 +15,7 @@ depend on the rate controls except through the states, so they chatter at
 their bounds; the term removes that at < 1 % of J.  It is reported separately
 and is not part of `weighted_objective`.
 """
+
 from .mathops import ops_for
 
 EPS_DISTANCE = 1.0  # [m], keeps sqrt smooth at d = 0 (ref §5)
@@ -35,5 +36,9 @@ def weighted_objective(weights, final_time, threat, collision, time_error, time_
 
     ``weights`` has attributes time, threat, collision, cooperative_time.
     """
-    return (weights.time * final_time + weights.threat * threat + weights.collision * collision
-            + weights.cooperative_time * time_error) / time_scale
+    return (
+        weights.time * final_time
+        + weights.threat * threat
+        + weights.collision * collision
+        + weights.cooperative_time * time_error
+    ) / time_scale

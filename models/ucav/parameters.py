@@ -7,6 +7,7 @@ choice the paper leaves open, reason in the comment.  The scenario schema
 (`models.ucav.scenario`) uses these as defaults, so a scenario file can
 override any of them.
 """
+
 import math
 
 DEG = math.pi / 180.0

@@ -18,6 +18,7 @@ drawn in the background (`plot_all_in_background`) imports it there, not on the
 critical path (Pyomo's import hook no longer adds pyplot and pylab to it:
 `pyomo_ucav.startup`).
 """
+
 import multiprocessing
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
@@ -76,8 +77,11 @@ def plot_trajectories(solution, scenario, path):
         label = t.type if t.type not in seen else None
         seen.add(t.type)
         ax2.add_patch(_circle(t.position_km, tt.zone_radius_km, fill=True, alpha=0.12, color=c))
-        ax2.add_patch(_circle(t.position_km, tt.zone_radius_km, fill=False, color=c,
-                                 ls="--" if dashed else "-", lw=1.2, label=label))
+        ax2.add_patch(
+            _circle(
+                t.position_km, tt.zone_radius_km, fill=False, color=c, ls="--" if dashed else "-", lw=1.2, label=label
+            )
+        )
         ax2.annotate(t.name, t.position_km, ha="center", va="center", fontsize=7, color=c)
         hemisphere(ax3, t.position_km, tt.zone_radius_km, c, "--" if dashed else "-")
     for tg in scenario.targets:
@@ -96,8 +100,15 @@ def plot_trajectories(solution, scenario, path):
         ax3.plot(x, y, z, color=c, lw=2, label=name)
     for e, rel in enumerate(solution["releases"]):  # release e ends phase e
         ph = solution["vehicles"][rel["vehicle"]][e]
-        ax2.plot(ph["x"][-1], ph["y"][-1], "*", color=colours[rel["vehicle"]], ms=13, mec="k",
-                 label=f"release {rel['vehicle']} ({rel['time']:.1f} s)")
+        ax2.plot(
+            ph["x"][-1],
+            ph["y"][-1],
+            "*",
+            color=colours[rel["vehicle"]],
+            ms=13,
+            mec="k",
+            label=f"release {rel['vehicle']} ({rel['time']:.1f} s)",
+        )
         ax3.scatter(ph["x"][-1], ph["y"][-1], ph["z"][-1], marker="*", s=120, color=colours[rel["vehicle"]])
     ax2.set(xlabel="x (North) [km]", ylabel="y (East) [km]", title="(a) 2-D trajectories and threat zones")
     ax2.set_aspect("equal")
@@ -106,8 +117,12 @@ def plot_trajectories(solution, scenario, path):
     lo, hi = np.array(ax3.get_xlim3d()), np.array(ax3.get_ylim3d())
     ax3.set_zlim3d(0, ax3.get_zlim3d()[1])
     ax3.set_box_aspect((np.ptp(lo), np.ptp(hi), Z_EXAGGERATION * ax3.get_zlim3d()[1]))
-    ax3.set(xlabel="x [km]", ylabel="y [km]", zlabel="altitude z [km]",
-            title=f"(b) 3-D trajectories (altitude x{Z_EXAGGERATION:g})")
+    ax3.set(
+        xlabel="x [km]",
+        ylabel="y [km]",
+        zlabel="altitude z [km]",
+        title=f"(b) 3-D trajectories (altitude x{Z_EXAGGERATION:g})",
+    )
     ax3.view_init(elev=28, azim=-125)
     ax3.legend(fontsize=7)
     fig.suptitle(f"{scenario.title}: formation trajectories")
@@ -118,10 +133,12 @@ def plot_controls(solution, scenario, path):
     """Figs 8/12: the control variables alpha_dot, beta_dot, mu_dot [deg/s] and delta."""
     colours = aircraft_colours(scenario)
     lim = bounds(scenario)
-    panels = [("alpha_dot", "(a) angle-of-attack rate [deg/s]", np.degrees),
-              ("beta_dot", "(b) sideslip rate [deg/s]", np.degrees),
-              ("mu_dot", "(c) bank rate [deg/s]", np.degrees),
-              ("delta", "(d) throttle delta [-]", lambda a: a)]
+    panels = [
+        ("alpha_dot", "(a) angle-of-attack rate [deg/s]", np.degrees),
+        ("beta_dot", "(b) sideslip rate [deg/s]", np.degrees),
+        ("mu_dot", "(c) bank rate [deg/s]", np.degrees),
+        ("delta", "(d) throttle delta [-]", lambda a: a),
+    ]
     fig = new_figure(figsize=(12, 7.5))
     axes = fig.subplots(2, 2, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
@@ -144,14 +161,16 @@ def plot_controls(solution, scenario, path):
 def plot_states(solution, scenario, path):
     """Figs 9/13: v [m/s], gamma, psi, alpha, beta, mu [deg], m [kg] and altitude [km]."""
     colours = aircraft_colours(scenario)
-    panels = [("v", "(a) airspeed v [m/s]", lambda a: 1e3 * a),
-              ("gamma", "(b) flight-path angle gamma [deg]", np.degrees),
-              ("psi", "(c) heading psi [deg]", np.degrees),
-              ("m", "(d) mass m [kg]", lambda a: 1e3 * a),
-              ("alpha", "(e) angle of attack alpha [deg]", np.degrees),
-              ("beta", "(f) sideslip beta [deg]", np.degrees),
-              ("mu", "(g) bank mu [deg]", np.degrees),
-              ("z", "(h) altitude z [km]", lambda a: a)]
+    panels = [
+        ("v", "(a) airspeed v [m/s]", lambda a: 1e3 * a),
+        ("gamma", "(b) flight-path angle gamma [deg]", np.degrees),
+        ("psi", "(c) heading psi [deg]", np.degrees),
+        ("m", "(d) mass m [kg]", lambda a: 1e3 * a),
+        ("alpha", "(e) angle of attack alpha [deg]", np.degrees),
+        ("beta", "(f) sideslip beta [deg]", np.degrees),
+        ("mu", "(g) bank mu [deg]", np.degrees),
+        ("z", "(h) altitude z [km]", lambda a: a),
+    ]
     fig = new_figure(figsize=(17, 7.5))
     axes = fig.subplots(2, 4, sharex=True)
     for ax, (key, title, conv) in zip(axes.flat, panels):
@@ -177,10 +196,13 @@ def plot_separation(solution, scenario, path):
     for k, (a, b) in enumerate(member_pairs(scenario.vehicle_names)):
         t, _ = series(solution, a, "x")
         d = np.sqrt(sum((series(solution, a, s)[1] - series(solution, b, s)[1]) ** 2 for s in "xyz"))
-        ax.plot(t, d, styles[k % len(styles)], color=PAIR_COLOURS[k % len(PAIR_COLOURS)], lw=1.8,
-                label=f"|{a} - {b}|")
-    ax.axhline(scenario.formation.safe_distance_km, color="tab:blue", ls="--",
-               label=f"R_safe = {scenario.formation.safe_distance_km} km")
+        ax.plot(t, d, styles[k % len(styles)], color=PAIR_COLOURS[k % len(PAIR_COLOURS)], lw=1.8, label=f"|{a} - {b}|")
+    ax.axhline(
+        scenario.formation.safe_distance_km,
+        color="tab:blue",
+        ls="--",
+        label=f"R_safe = {scenario.formation.safe_distance_km} km",
+    )
     _release_lines(ax, solution, colours)
     ax.set(xlabel="time [s]", ylabel="relative distance [km]", title=f"{scenario.title}: relative distance")
     ax.set_ylim(bottom=0)
@@ -192,9 +214,11 @@ def plot_separation(solution, scenario, path):
 def plot_all(solution, scenario, out_dir, prefix=""):
     """Write the four figures (three for one aircraft) into ``out_dir``; returns their paths."""
     out = Path(out_dir)
-    figures = [plot_trajectories(solution, scenario, out / f"{prefix}trajectories.png"),
-               plot_controls(solution, scenario, out / f"{prefix}controls.png"),
-               plot_states(solution, scenario, out / f"{prefix}states.png")]
+    figures = [
+        plot_trajectories(solution, scenario, out / f"{prefix}trajectories.png"),
+        plot_controls(solution, scenario, out / f"{prefix}controls.png"),
+        plot_states(solution, scenario, out / f"{prefix}states.png"),
+    ]
     if len(scenario.vehicles) > 1:  # one aircraft (an agent of a sequential plan) has no pair
         figures.append(plot_separation(solution, scenario, out / f"{prefix}separation.png"))
     return figures
@@ -202,11 +226,13 @@ def plot_all(solution, scenario, out_dir, prefix=""):
 
 def new_figure(**kw):
     from matplotlib.figure import Figure
+
     return Figure(**kw)
 
 
 def _circle(*args, **kw):
     from matplotlib.patches import Circle
+
     return Circle(*args, **kw)
 
 

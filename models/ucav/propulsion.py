@@ -4,6 +4,7 @@ T_max(Ma, h) is a log-polynomial fitted to Bryson's F-4 table (2 x J79, afterbur
 models/data/f4/thrust_bryson1969_raw_klbf.csv, 63 valid cells with 0.2 <= Ma <= 1.8,
 h <= 12.19 km): always positive and C-infinity; max error 3.7 %, rms 1.7 kN (ref §3.5).
 """
+
 from .mathops import ops_for
 from .parameters import FUEL_COEFF_KG_PER_N_S, THRUST_SCALE
 

@@ -5,6 +5,7 @@ this package (``[model] module = "models.ucav"``), calls ``load_scenario``,
 hands `plan_spec` to the engine's hp-adaptive driver and finally calls
 `report` with the driver's result.
 """
+
 from pathlib import Path
 
 from .guess import initialize
@@ -23,16 +24,26 @@ def plan_spec(scenario, escort=None):
     from pyomo_ucav.plan import PlanSpec
 
     degree = scenario.mesh.degree
-    meshes = {f"phase[{p}].t": pyomo_ucav.Mesh.uniform(k, degree)
-              for p, k in enumerate(scenario.intervals_per_phase(), start=1)}
+    meshes = {
+        f"phase[{p}].t": pyomo_ucav.Mesh.uniform(k, degree)
+        for p, k in enumerate(scenario.intervals_per_phase(), start=1)
+    }
     return PlanSpec(
-        build=lambda: build_model(scenario, escort), mesh=meshes,
+        build=lambda: build_model(scenario, escort),
+        mesh=meshes,
         initialize=lambda model: initialize(model, scenario),
-        config=HPConfig(tol=scenario.mesh.tol, degree_range=tuple(scenario.mesh.node_range),
-                        strategy="curvature", max_iterations=scenario.mesh.max_refinements,
-                        solver=scenario.solver.name, options=dict(scenario.solver.options),
-                        scheme="LGR", warm_options=dict(scenario.solver.warm_options),
-                        nlp=scenario.solver.nlp))
+        config=HPConfig(
+            tol=scenario.mesh.tol,
+            degree_range=tuple(scenario.mesh.node_range),
+            strategy="curvature",
+            max_iterations=scenario.mesh.max_refinements,
+            solver=scenario.solver.name,
+            options=dict(scenario.solver.options),
+            scheme="LGR",
+            warm_options=dict(scenario.solver.warm_options),
+            nlp=scenario.solver.nlp,
+        ),
+    )
 
 
 def report(hp_result, scenario, out_dir):
@@ -41,5 +52,4 @@ def report(hp_result, scenario, out_dir):
     figures = plot_all_in_background(sol, scenario, Path(out_dir))  # on the other core
     check = recheck(sol, scenario)
     figures = figures.result()
-    return {"solution": sol, "recheck": check.as_dict(),
-            "figures": [str(f) for f in figures]}
+    return {"solution": sol, "recheck": check.as_dict(), "figures": [str(f) for f in figures]}

@@ -27,6 +27,7 @@ re-integrated trajectory recomputes:
 `recheck(solution, scenario)` returns a `RecheckReport`; ``report.worst()``
 summarises it and ``report.violations(tol)`` lists what exceeds a tolerance.
 """
+
 import bisect
 import math
 from dataclasses import dataclass, field
@@ -96,31 +97,47 @@ class RecheckReport:
 
     def as_dict(self):
         """The report as result-file data: worst values, violations and the detail tables."""
-        return {"worst": self.worst(), "violations": self.violations(),
-                "state_error": self.state_error, "releases": self.releases,
-                "objective": self.objective, "control_overshoot": self.control_overshoot,
-                "model_terms": self.model_terms}
+        return {
+            "worst": self.worst(),
+            "violations": self.violations(),
+            "state_error": self.state_error,
+            "releases": self.releases,
+            "objective": self.objective,
+            "control_overshoot": self.control_overshoot,
+            "model_terms": self.model_terms,
+        }
 
     def worst(self):
         """Flat summary of the worst numbers."""
+
         def top(d):
             return (max(d.values(), default=0.0), max(d, key=d.get, default=None))
+
         fine, fine_name = top(self.bound_violation)
         nodes, nodes_name = top(self.bound_violation_nodes)
         return {
-            "position_error_m": self.position_error_m, "drift_m": self.drift_m,
+            "position_error_m": self.position_error_m,
+            "drift_m": self.drift_m,
             "min_zone_clearance_km": min(self.zone_clearance_km.values(), default=math.inf),
             "min_separation_km": min(self.separation_km.values(), default=math.inf),
-            "max_bound_violation_nodes": nodes, "worst_bound_nodes": nodes_name,
-            "max_bound_violation_between_nodes": fine, "worst_bound_between_nodes": fine_name,
+            "max_bound_violation_nodes": nodes,
+            "worst_bound_nodes": nodes_name,
+            "max_bound_violation_between_nodes": fine,
+            "worst_bound_between_nodes": fine_name,
             "start_error": self.boundary.get("start_error", 0.0),
             "withdrawal_error_m": self.boundary.get("withdrawal_error_m", 0.0),
             "relative_motion_error_m": self.relative_motion_error_m,
             "max_control_overshoot": max(self.control_overshoot.values(), default=0.0),
         }
 
-    def violations(self, position_m=POSITION_TOL_M, node_tol=NODE_TOL, state_tol=None, path_tol=None,
-                   control_tol=CONTROL_OVERSHOOT_TOL):
+    def violations(
+        self,
+        position_m=POSITION_TOL_M,
+        node_tol=NODE_TOL,
+        state_tol=None,
+        path_tol=None,
+        control_tol=CONTROL_OVERSHOOT_TOL,
+    ):
         """Human-readable list of the checks that fail the tolerances (empty: passed).
 
         position_m: local re-integration error; default a quarter of the 100 m zone
@@ -154,8 +171,10 @@ class RecheckReport:
             out.append(f"boundary conditions off: {self.boundary}")
         for name, value in self.control_overshoot.items():
             if value > control_tol:
-                out.append(f"between nodes, the {name} interpolant passes its bound by {value:.1%} of its "
-                           f"range > {control_tol:.1%} (saturated in flight)")
+                out.append(
+                    f"between nodes, the {name} interpolant passes its bound by {value:.1%} of its "
+                    f"range > {control_tol:.1%} (saturated in flight)"
+                )
         if w["relative_motion_error_m"] > 1e-2:
             out.append(f"eq (7) disagrees with the rotated position by {w['relative_motion_error_m']:.2e} m")
         return out
@@ -206,7 +225,7 @@ class PiecewisePolynomial:
             k, c = len(self.pieces), self.pieces[0][2].shape[1]
             nodes, w, y = np.full((k, size), np.inf), np.zeros((k, size)), np.zeros((k, size, c))
             for j, (nj, wj, yj) in enumerate(self.pieces):  # padding: weight 0 at infinity
-                nodes[j, :nj.size], w[j, :nj.size], y[j, :nj.size] = nj, wj, yj
+                nodes[j, : nj.size], w[j, : nj.size], y[j, : nj.size] = nj, wj, yj
             self._padded = nodes, w, y
         nodes, w, y = self._padded
         d = np.asarray(t, float)[:, None] - nodes
@@ -256,8 +275,11 @@ def _control_interpolants(ph, scenario, method="polynomial"):
     mask = ph["collocated"]
     t = ph["t"][mask]
     values = np.column_stack([ph[c][mask] * si_scale(c) for c in CONTROLS])
-    raw = _Pchip(t, values) if method == "pchip" else PiecewisePolynomial(
-        ph["breaks"], t, values, left_collocated=bool(mask[0]))
+    raw = (
+        _Pchip(t, values)
+        if method == "pchip"
+        else PiecewisePolynomial(ph["breaks"], t, values, left_collocated=bool(mask[0]))
+    )
     lim = bounds(scenario)
     return Saturated(raw, [lim[c][0] * si_scale(c) for c in CONTROLS], [lim[c][1] * si_scale(c) for c in CONTROLS])
 
@@ -321,14 +343,18 @@ def _simulate_phase(scenario, phases_of, p, names, ctrl, failures):
         t = a + sigma * h
         u = np.stack([ctrl[name].on_pieces(t) for name in names], axis=1)  # (K, vehicles, controls)
         s = y.reshape(k, nv, n)
-        r, _ = specified.rates({x: s[:, :, i] for i, x in enumerate(STATES)},
-                               {c: u[:, :, j] for j, c in enumerate(CONTROLS)}, a_f, wind, wind_rate)
+        r, _ = specified.rates(
+            {x: s[:, :, i] for i, x in enumerate(STATES)},
+            {c: u[:, :, j] for j, c in enumerate(CONTROLS)},
+            a_f,
+            wind,
+            wind_rate,
+        )
         return (np.stack([r[x] for x in STATES], axis=2) * h[:, None, None]).ravel()
 
     y0 = np.concatenate([_node_states(phases_of, name, p, t) for t in a for name in names])
     scale = 1.0 / math.sqrt(k)
-    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=RTOL * scale, atol=ATOL * scale,
-                    dense_output=True)
+    sol = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=RTOL * scale, atol=ATOL * scale, dense_output=True)
     if not sol.success:  # kept (extrapolated past the failure) and reported
         failures.append(f"phase {p + 1}, its {k} intervals from {a[0]:.2f} s: {sol.message}")
     return _Batched(breaks, sol, nv * n)
@@ -337,17 +363,21 @@ def _simulate_phase(scenario, phases_of, p, names, ctrl, failures):
 def _states_on(traj, t, k):
     """State dict (SI arrays) of vehicle number k of a re-integrated trajectory at times t."""
     n = len(STATES)
-    return dict(zip(STATES, traj(t)[k * n:(k + 1) * n]))
+    return dict(zip(STATES, traj(t)[k * n : (k + 1) * n]))
 
 
 # ----------------------------------------------------------------------------- the check
 def recheck(solution, scenario):
     """Re-integrate and re-check a solution from `solution.extract` (see module doc)."""
     lim = bounds(scenario)
-    tol = {s: STATE_BOUND_FRACTION * (hi - lo) for s, (lo, hi) in lim.items()
-           if s in STATES and lo is not None and hi is not None}
-    rep = RecheckReport(safe_distance_km=scenario.formation.safe_distance_km,
-                        state_tolerance={**tol, "z": ALTITUDE_TOL_KM})
+    tol = {
+        s: STATE_BOUND_FRACTION * (hi - lo)
+        for s, (lo, hi) in lim.items()
+        if s in STATES and lo is not None and hi is not None
+    }
+    rep = RecheckReport(
+        safe_distance_km=scenario.formation.safe_distance_km, state_tolerance={**tol, "z": ALTITUDE_TOL_KM}
+    )
     names = scenario.vehicle_names
     phases_of = solution["vehicles"]
     sites = scenario.threat_sites()
@@ -402,10 +432,14 @@ def recheck(solution, scenario):
     if obj.get("J"):
         rep.model_terms["control_smoothing_share"] = obj["smoothing_weighted"] / obj["J"]
     rep.model_terms["added"] = specified.model_additions(scenario.airframe)
-    rep.objective = {"threat_model": terms["threat"], "threat_recomputed": thr_int,
-                     "collision_model": terms["collision"], "collision_recomputed": col_int,
-                     "time_model": terms["time"],
-                     "time_recomputed": solution["phases"][-1]["tf"] - scenario.mission.start_time_s}
+    rep.objective = {
+        "threat_model": terms["threat"],
+        "threat_recomputed": thr_int,
+        "collision_model": terms["collision"],
+        "collision_recomputed": col_int,
+        "time_model": terms["time"],
+        "time_recomputed": solution["phases"][-1]["tf"] - scenario.mission.start_time_s,
+    }
     return rep
 
 
@@ -440,11 +474,15 @@ def _size_model_terms(store, st, u, scenario):
         return
     # the added terms are the model's: sized with its own functions, on the specified forces
     f = specified.forces(st["z"], st["v"], st["alpha"], st["beta"], u["delta"], a)
-    added = f["qbar"] * a.wing_area_m2 * aero.sideslip_drag_coefficient(
-        st["beta"], a.side_force_slope_per_rad, a.sideslip_drag_factor)
+    added = (
+        f["qbar"]
+        * a.wing_area_m2
+        * aero.sideslip_drag_coefficient(st["beta"], a.side_force_slope_per_rad, a.sideslip_drag_factor)
+    )
     _worse(store, "sideslip_drag_fraction_of_drag", float(np.max(added / (f["drag"] + added))))
-    n_y = dynamics.lateral_load_factor(f["side"], f["thrust"], st["alpha"], st["beta"], st["m"],
-                                       specified.STANDARD_GRAVITY, NUMPY)
+    n_y = dynamics.lateral_load_factor(
+        f["side"], f["thrust"], st["alpha"], st["beta"], st["m"], specified.STANDARD_GRAVITY, NUMPY
+    )
     _worse(store, "lateral_load_factor_g", float(np.max(np.abs(n_y))))
     _worse(store, "max_abs_beta_deg", float(np.degrees(np.max(np.abs(st["beta"])))))
 
@@ -495,9 +533,17 @@ def _check_releases(rep, solution, scenario):
         d = float(np.linalg.norm(p - p_t))
         margin = float(weapon.release_cone_margin(p, ph["gamma"][-1], ph["psi"][-1], p_t, cone, NUMPY))
         drop = rel["mass_before_kg"] - rel["mass_after_kg"]
-        rep.releases.append({"vehicle": rel["vehicle"], "time_s": rel["time"], "range_km": d,
-                             "range_violation_km": max(r_lo - d, d - r_hi, 0.0), "cone_margin_km": margin,
-                             "mass_drop_kg": drop, "mass_drop_error_kg": abs(drop - scenario.weapon.mass_kg)})
+        rep.releases.append(
+            {
+                "vehicle": rel["vehicle"],
+                "time_s": rel["time"],
+                "range_km": d,
+                "range_violation_km": max(r_lo - d, d - r_hi, 0.0),
+                "cone_margin_km": margin,
+                "mass_drop_kg": drop,
+                "mass_drop_error_kg": abs(drop - scenario.weapon.mass_kg),
+            }
+        )
 
 
 def open_loop_phase(scenario, phases_of, p, names, leader, ctrl=None):
@@ -519,36 +565,68 @@ def open_loop_phase(scenario, phases_of, p, names, leader, ctrl=None):
 
     def rhs(t, y):  # every member, then eq (7) for every follower, in one vectorised call
         u = np.array([ctrl[name](t) for name in names]).T  # (controls, members)
-        st = dict(zip(STATES, y[:nv * n].reshape(nv, n).T))
+        st = dict(zip(STATES, y[: nv * n].reshape(nv, n).T))
         r, _ = specified.rates(st, dict(zip(CONTROLS, u)), a_f, wind, wind_rate)
         base = np.array([r[x] for x in STATES])  # (states, members)
         if not nf:
             return base.T.ravel()
         sw = {x: st[x][followers] for x in STATES}
-        p_w, q_w, r_w = specified.frame_rates(sw, {"mu_dot": u[CONTROLS.index("mu_dot")][followers]},
-                                              {"gamma": r["gamma"][followers], "psi": r["psi"][followers]})
+        p_w, q_w, r_w = specified.frame_rates(
+            sw,
+            {"mu_dot": u[CONTROLS.index("mu_dot")][followers]},
+            {"gamma": r["gamma"][followers], "psi": r["psi"][followers]},
+        )
         rel = formation.relative_motion_rates(
-            y[nv * n:].reshape(nf, 3).T, st["v"][i_lead], st["gamma"][i_lead], st["psi"][i_lead], sw["v"],
-            sw["gamma"], sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY)
+            y[nv * n :].reshape(nf, 3).T,
+            st["v"][i_lead],
+            st["gamma"][i_lead],
+            st["psi"][i_lead],
+            sw["v"],
+            sw["gamma"],
+            sw["psi"],
+            sw["mu"],
+            p_w,
+            q_w,
+            r_w,
+            NUMPY,
+        )
         return np.concatenate([base.T.ravel(), np.array(rel).T.ravel()])
 
     y0 = np.concatenate([[phases_of[name][p][s][0] * si_scale(s) for s in STATES] for name in names])
-    s0 = [dict(zip(STATES, y0[k * n:(k + 1) * n])) for k in range(nv)]
-    rd0 = [formation.relative_position((s0[i_lead]["x"], s0[i_lead]["y"], s0[i_lead]["z"]),
-                                       (s0[k]["x"], s0[k]["y"], s0[k]["z"]), s0[k]["gamma"], s0[k]["psi"],
-                                       s0[k]["mu"], NUMPY) for k in followers]
+    s0 = [dict(zip(STATES, y0[k * n : (k + 1) * n])) for k in range(nv)]
+    rd0 = [
+        formation.relative_position(
+            (s0[i_lead]["x"], s0[i_lead]["y"], s0[i_lead]["z"]),
+            (s0[k]["x"], s0[k]["y"], s0[k]["z"]),
+            s0[k]["gamma"],
+            s0[k]["psi"],
+            s0[k]["mu"],
+            NUMPY,
+        )
+        for k in followers
+    ]
     t = phases_of[leader][p]["t"]
-    sol = solve_ivp(rhs, (t[0], t[-1]), np.concatenate([y0] + [np.asarray(r) for r in rd0]), method="DOP853",
-                    rtol=RTOL, atol=ATOL, dense_output=True)
+    sol = solve_ivp(
+        rhs,
+        (t[0], t[-1]),
+        np.concatenate([y0] + [np.asarray(r) for r in rd0]),
+        method="DOP853",
+        rtol=RTOL,
+        atol=ATOL,
+        dense_output=True,
+    )
     tt = np.linspace(t[0], t[-1], 200)
     y = sol.sol(tt)
-    lead = y[i_lead * n:(i_lead + 1) * n]
+    lead = y[i_lead * n : (i_lead + 1) * n]
     errors = {}
     for j, k in enumerate(followers):
-        w = y[k * n:(k + 1) * n]
-        direct = np.array(formation.relative_position((lead[0], lead[1], lead[2]), (w[0], w[1], w[2]),
-                                                      w[ig], w[ip], w[STATES.index("mu")], NUMPY))
-        errors[names[k]] = float(np.max(np.abs(direct - y[nv * n + 3 * j:nv * n + 3 * j + 3])))
+        w = y[k * n : (k + 1) * n]
+        direct = np.array(
+            formation.relative_position(
+                (lead[0], lead[1], lead[2]), (w[0], w[1], w[2]), w[ig], w[ip], w[STATES.index("mu")], NUMPY
+            )
+        )
+        errors[names[k]] = float(np.max(np.abs(direct - y[nv * n + 3 * j : nv * n + 3 * j + 3])))
     return _Piecewise([t[0], t[-1]], [_Truncated(sol, nv * n)]), errors
 
 
@@ -559,4 +637,4 @@ class _Truncated:
         self._sol, self._m = sol, m
 
     def sol(self, t):
-        return self._sol.sol(t)[:self._m]
+        return self._sol.sol(t)[: self._m]

@@ -5,6 +5,7 @@ builds, discretises (scenario ``[mesh]`` or ``--intervals/--degree``),
 initialises, solves, extracts, re-checks and plots.  For the hp-adaptive
 planner use ``pyomo-ucav plan`` (`protocol`).
 """
+
 import argparse
 import json
 import logging
@@ -34,8 +35,7 @@ class RunResult:
     figures: list
 
 
-def run_scenario(scenario, intervals=None, degree=None, out_dir=None, check=True,
-                 **solver_options):
+def run_scenario(scenario, intervals=None, degree=None, out_dir=None, check=True, **solver_options):
     """Solve ``scenario`` (a `Scenario` or a path) on a fixed mesh; see module doc."""
     scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     start = time.perf_counter()
@@ -61,16 +61,22 @@ def main(argv=None):
     logging.getLogger("pyomo.core").setLevel(logging.ERROR)  # W1002 on loading bound-touching values
     res = run_scenario(args.scenario, args.intervals, args.degree, args.out)
     s, obj = res.summary, res.solution["objective"]
-    lines = [f"{res.scenario.title}",
-             f"  {s.termination}: {s.iterations} IPOPT iterations, {s.wall_time:.1f} s (build {res.build_time:.1f} s)",
-             f"  J = {obj['J']:.6f}  (paper convention, T_ref = 1 s: {obj['J_paper']:.3f})",
-             "  terms [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in obj["terms"].items())]
+    lines = [
+        f"{res.scenario.title}",
+        f"  {s.termination}: {s.iterations} IPOPT iterations, {s.wall_time:.1f} s (build {res.build_time:.1f} s)",
+        f"  J = {obj['J']:.6f}  (paper convention, T_ref = 1 s: {obj['J_paper']:.3f})",
+        "  terms [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in obj["terms"].items()),
+    ]
     for rel in res.solution["releases"]:
-        lines.append(f"  release {rel['vehicle']} -> {rel['target']} at {rel['time']:.2f} s "
-                     f"(t_ic {rel['commanded_time']}), range {rel['range_km']:.2f} km")
+        lines.append(
+            f"  release {rel['vehicle']} -> {rel['target']} at {rel['time']:.2f} s "
+            f"(t_ic {rel['commanded_time']}), range {rel['range_km']:.2f} km"
+        )
     if res.check is not None:
-        lines.append("  re-check: " + json.dumps({k: (round(v, 4) if isinstance(v, float) else v)
-                                                 for k, v in res.check.worst().items()}))
+        lines.append(
+            "  re-check: "
+            + json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in res.check.worst().items()})
+        )
         lines.append("  violations: " + ("none" if not res.check.violations() else "; ".join(res.check.violations())))
     print("\n".join(lines))
     if args.out:

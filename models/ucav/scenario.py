@@ -11,6 +11,7 @@ or the unknown key.  After the schema, `check_scenario` refuses boundary
 conditions the model cannot meet (initial state outside the envelope, a point
 inside a threat zone, members closer than R_safe, ...).
 """
+
 from __future__ import annotations
 
 import math
@@ -53,27 +54,29 @@ class _Section(BaseModel):
             unknown = sorted(set(data) - set(cls.model_fields))
             if unknown:
                 raise PydanticCustomError(
-                    "unknown_key", "unknown key '{key}'; allowed keys: {allowed}",
-                    {"key": unknown[0], "allowed": ", ".join(cls.model_fields)})
+                    "unknown_key",
+                    "unknown key '{key}'; allowed keys: {allowed}",
+                    {"key": unknown[0], "allowed": ", ".join(cls.model_fields)},
+                )
             for key, value in data.items():
                 # pydantic's lax mode would read "2.0" as 2.0: a quoted number is a typo
                 if _has_quoted_number(value, cls.model_fields[key].annotation):
                     raise PydanticCustomError(
-                        "number_type", "needs a number, got the string '{value}' (remove the quotes)",
-                        {"key": key, "value": value})
+                        "number_type",
+                        "needs a number, got the string '{value}' (remove the quotes)",
+                        {"key": key, "value": value},
+                    )
         return data
 
 
 def _numeric(annotation) -> bool:
-    return annotation in (int, float) or any(_numeric(a) for a in typing.get_args(annotation)
-                                              if a is not str)
+    return annotation in (int, float) or any(_numeric(a) for a in typing.get_args(annotation) if a is not str)
 
 
 def _has_quoted_number(value, annotation) -> bool:
     """A string (or a string inside a list) where the field's type allows no string."""
     allows_str = annotation is str or str in typing.get_args(annotation)
-    quoted = isinstance(value, str) or (isinstance(value, list) and
-                                        any(isinstance(v, str) for v in value))
+    quoted = isinstance(value, str) or (isinstance(value, list) and any(isinstance(v, str) for v in value))
     return quoted and not allows_str and _numeric(annotation)
 
 
@@ -352,8 +355,7 @@ class Scenario(_Section):
     def release_events(self):
         """Releases in the a-priori phase order: by commanded time, then file order (ref §4)."""
         attackers = [(i, v) for i, v in enumerate(self.vehicles) if v.target]
-        attackers.sort(key=lambda iv: (iv[1].release_time_s if iv[1].release_time_s is not None
-                                       else math.inf, iv[0]))
+        attackers.sort(key=lambda iv: (iv[1].release_time_s if iv[1].release_time_s is not None else math.inf, iv[0]))
         return [ReleaseEvent(v.name, v.target, v.release_time_s) for _, v in attackers]
 
     def threat_sites(self):
@@ -365,27 +367,41 @@ class Scenario(_Section):
         `threats.ThreatSite` in SI units (a file's threat, or one that pops up online)."""
         tt = self.threat_types[type_name]
         return ThreatSite(
-            name=name, kind=tt.kind, x=1e3 * position_km[0], y=1e3 * position_km[1],
-            zone_radius=1e3 * tt.zone_radius_km, r50=1e3 * tt.r50_km if tt.r50_km else None,
-            exponent=tt.exponent_c1, p_max=tt.p_max, width=1e3 * tt.width_km,
-            speed_scale=tt.speed_scale_m_s)
+            name=name,
+            kind=tt.kind,
+            x=1e3 * position_km[0],
+            y=1e3 * position_km[1],
+            zone_radius=1e3 * tt.zone_radius_km,
+            r50=1e3 * tt.r50_km if tt.r50_km else None,
+            exponent=tt.exponent_c1,
+            p_max=tt.p_max,
+            width=1e3 * tt.width_km,
+            speed_scale=tt.speed_scale_m_s,
+        )
 
     def vehicle_params(self):
         """`vehicle.VehicleParams` (equations of motion constants) from ``airframe``."""
         a = self.airframe
-        return VehicleParams(wing_area=a.wing_area_m2, fuel_coeff=a.fuel_coeff_kg_per_n_s,
-                             thrust_scale=a.thrust_scale, side_force_slope=a.side_force_slope_per_rad,
-                             sideslip_drag_factor=a.sideslip_drag_factor)
+        return VehicleParams(
+            wing_area=a.wing_area_m2,
+            fuel_coeff=a.fuel_coeff_kg_per_n_s,
+            thrust_scale=a.thrust_scale,
+            side_force_slope=a.side_force_slope_per_rad,
+            sideslip_drag_factor=a.sideslip_drag_factor,
+        )
 
     def envelope_limits(self):
         """`envelope.EnvelopeLimits` (eq 6 coupled limits, SI) from ``airframe``."""
         a = self.airframe
         return EnvelopeLimits(
-            load_factor_max=a.load_factor_max, load_factor_min=a.load_factor_min,
+            load_factor_max=a.load_factor_max,
+            load_factor_min=a.load_factor_min,
             lateral_load_factor_max=a.lateral_load_factor_max,
             pitch_rate_max=math.radians(a.pitch_rate_max_deg_s),
             roll_rate_max=math.radians(a.roll_rate_max_deg_s),
-            dynamic_pressure_max=1e3 * a.dynamic_pressure_max_kpa, mach_max=a.mach_max)
+            dynamic_pressure_max=1e3 * a.dynamic_pressure_max_kpa,
+            mach_max=a.mach_max,
+        )
 
     def intervals_per_phase(self):
         """Mesh intervals of every phase (``mesh.intervals`` broadcast when it has one entry)."""
@@ -434,11 +450,19 @@ def _allocated(s, source):
     for k, v in enumerate(s.vehicles):
         for key in ("target", "release_time_s"):
             if getattr(v, key) is not None:
-                _fail(source, f"vehicles[{k}].{key}", 'allocation.mode = "auto" assigns the targets: '
-                      "remove it, or set allocation.mode = \"fixed\"")
+                _fail(
+                    source,
+                    f"vehicles[{k}].{key}",
+                    'allocation.mode = "auto" assigns the targets: remove it, or set allocation.mode = "fixed"',
+                )
     if len(s.targets) > len(s.vehicles):
-        _fail(source, "targets", out_of_range(len(s.targets), f"at most one target per aircraft "
-                                              f"({len(s.vehicles)}) with allocation.mode = \"auto\""))
+        _fail(
+            source,
+            "targets",
+            out_of_range(
+                len(s.targets), f'at most one target per aircraft ({len(s.vehicles)}) with allocation.mode = "auto"'
+            ),
+        )
     _check_names(s, source)  # the allocation reads targets and threats by name
     a = allocate(s)
     vehicles = [v.model_copy(update={"target": (a.targets[v.name] or (None,))[0]}) for v in s.vehicles]
@@ -453,8 +477,12 @@ def _dotted(loc):
     return out
 
 
-_BOUND_TEXT = ((annotated_types.Ge, ">=", "ge"), (annotated_types.Gt, ">", "gt"),
-               (annotated_types.Le, "<=", "le"), (annotated_types.Lt, "<", "lt"))
+_BOUND_TEXT = (
+    (annotated_types.Ge, ">=", "ge"),
+    (annotated_types.Gt, ">", "gt"),
+    (annotated_types.Le, "<=", "le"),
+    (annotated_types.Lt, "<", "lt"),
+)
 
 
 def _field_info(loc, root):
@@ -553,8 +581,7 @@ def _check_names(s, source):
             _fail(source, f"vehicles[{k}].release_time_s", "needs a target")
     for k, t in enumerate(s.threats):
         if t.type not in s.threat_types:
-            _fail(source, f"threats[{k}].type",
-                  f"unknown threat type {t.type!r}; known: {sorted(s.threat_types)}")
+            _fail(source, f"threats[{k}].type", f"unknown threat type {t.type!r}; known: {sorted(s.threat_types)}")
     for name, tt in s.threat_types.items():
         if tt.kind == "radar" and tt.r50_km is None:
             _fail(source, f"threat_types.{name}.r50_km", "a radar type needs r50_km")
@@ -571,8 +598,11 @@ def _check_ranges(s, source):
     _check_pair(source, "mission.final_time_s", m.final_time_s)
     _check_pair(source, "mission.release_window_s", m.release_window_s)
     if not m.final_time_s[0] <= m.final_time_guess_s <= m.final_time_s[1]:
-        _fail(source, "mission.final_time_guess_s", out_of_range(
-            m.final_time_guess_s, f"inside mission.final_time_s {list(m.final_time_s)}"))
+        _fail(
+            source,
+            "mission.final_time_guess_s",
+            out_of_range(m.final_time_guess_s, f"inside mission.final_time_s {list(m.final_time_s)}"),
+        )
     _check_pair(source, "weapon.range_km", s.weapon.range_km)
     _check_pair(source, "mesh.node_range", s.mesh.node_range, strictly=False)
     lo, hi = s.mesh.node_range
@@ -580,8 +610,7 @@ def _check_ranges(s, source):
         _fail(source, "mesh.degree", out_of_range(s.mesh.degree, f"inside mesh.node_range [{lo}, {hi}]"))
     n_phases = len(s.release_events()) + 1
     if len(s.mesh.intervals) not in (1, n_phases):
-        _fail(source, "mesh.intervals", f"needs one entry per phase ({n_phases} phases), "
-              f"got {len(s.mesh.intervals)}")
+        _fail(source, "mesh.intervals", f"needs one entry per phase ({n_phases} phases), got {len(s.mesh.intervals)}")
     a = s.airframe
     _check_pair(source, "airframe.speed_min_m_s", (a.speed_min_m_s, a.speed_max_m_s))
     _check_pair(source, "airframe.safe_altitude_km", (a.safe_altitude_km, a.altitude_max_km))
@@ -597,17 +626,29 @@ def _check_envelope(s, source):
         st, f = v.start, f"vehicles[{k}].start"
         h, speed = 1e3 * st.z_km, st.v_m_s
         checks = [
-            ("z_km", a.safe_altitude_km <= st.z_km <= a.altitude_max_km,
-             f"altitude {st.z_km} km outside [H_safe, h_max] = [{a.safe_altitude_km}, {a.altitude_max_km}] km"),
-            ("v_m_s", a.speed_min_m_s <= speed <= a.speed_max_m_s,
-             f"speed {speed} m/s outside airframe [{a.speed_min_m_s}, {a.speed_max_m_s}] m/s"),
+            (
+                "z_km",
+                a.safe_altitude_km <= st.z_km <= a.altitude_max_km,
+                f"altitude {st.z_km} km outside [H_safe, h_max] = [{a.safe_altitude_km}, {a.altitude_max_km}] km",
+            ),
+            (
+                "v_m_s",
+                a.speed_min_m_s <= speed <= a.speed_max_m_s,
+                f"speed {speed} m/s outside airframe [{a.speed_min_m_s}, {a.speed_max_m_s}] m/s",
+            ),
             ("gamma_deg", abs(st.gamma_deg) <= a.gamma_max_deg, f"|gamma| > {a.gamma_max_deg} deg"),
-            ("alpha_deg", a.alpha_min_deg <= st.alpha_deg <= a.alpha_max_deg,
-             f"alpha outside [{a.alpha_min_deg}, {a.alpha_max_deg}] deg"),
+            (
+                "alpha_deg",
+                a.alpha_min_deg <= st.alpha_deg <= a.alpha_max_deg,
+                f"alpha outside [{a.alpha_min_deg}, {a.alpha_max_deg}] deg",
+            ),
             ("beta_deg", abs(st.beta_deg) <= a.beta_max_deg, f"|beta| > {a.beta_max_deg} deg"),
-            ("beta_deg", a.sideslip == "free" or st.beta_deg == 0.0,
-             "coordinated flight (airframe.sideslip = \"coordinated\") holds beta = 0 deg; "
-             "set airframe.sideslip = \"free\" for a sideslipping start"),
+            (
+                "beta_deg",
+                a.sideslip == "free" or st.beta_deg == 0.0,
+                'coordinated flight (airframe.sideslip = "coordinated") holds beta = 0 deg; '
+                'set airframe.sideslip = "free" for a sideslipping start',
+            ),
             ("mu_deg", abs(st.mu_deg) <= a.mu_max_deg, f"|mu| > {a.mu_max_deg} deg"),
         ]
         mach = float(atmosphere.mach(speed, h))
@@ -615,20 +656,31 @@ def _check_envelope(s, source):
         cl = float(aero.lift_coefficient(math.radians(st.alpha_deg), mach))
         checks += [
             ("v_m_s", mach <= lim.mach_max, f"Mach {mach:.3f} above Ma_max {lim.mach_max}"),
-            ("v_m_s", qbar <= lim.dynamic_pressure_max,
-             f"dynamic pressure {qbar / 1e3:.1f} kPa above q_max {lim.dynamic_pressure_max / 1e3:g} kPa"),
+            (
+                "v_m_s",
+                qbar <= lim.dynamic_pressure_max,
+                f"dynamic pressure {qbar / 1e3:.1f} kPa above q_max {lim.dynamic_pressure_max / 1e3:g} kPa",
+            ),
             ("alpha_deg", cl <= float(aero.max_lift_coefficient(mach)), f"C_L {cl:.2f} above C_L,max"),
         ]
         weapon = s.weapon.mass_kg if v.target else 0.0
-        checks.append(("m_kg", st.m_kg - weapon >= a.mass_min_kg,
-                       f"mass {st.m_kg} kg minus weapon {weapon} kg is below m_min {a.mass_min_kg} kg"))
+        checks.append(
+            (
+                "m_kg",
+                st.m_kg - weapon >= a.mass_min_kg,
+                f"mass {st.m_kg} kg minus weapon {weapon} kg is below m_min {a.mass_min_kg} kg",
+            )
+        )
         for key, ok, message in checks:
             if not ok:
                 _fail(source, f"{f}.{key}", f"initial state outside the flight envelope: {message}")
         wd = v.withdrawal
         if not a.safe_altitude_km <= wd.z_km <= a.altitude_max_km:
-            _fail(source, f"vehicles[{k}].withdrawal.z_km",
-                  f"altitude {wd.z_km} km outside [H_safe, h_max] = [{a.safe_altitude_km}, {a.altitude_max_km}] km")
+            _fail(
+                source,
+                f"vehicles[{k}].withdrawal.z_km",
+                f"altitude {wd.z_km} km outside [H_safe, h_max] = [{a.safe_altitude_km}, {a.altitude_max_km}] km",
+            )
 
 
 def _check_threat_clearance(s, source):
@@ -645,8 +697,12 @@ def _check_threat_clearance(s, source):
             r = s.threat_types[t.type].zone_radius_km + margin
             d = math.dist(p, (t.position_km[0], t.position_km[1], 0.0))
             if d < r:
-                _fail(source, field, f"point {p} km lies inside the zone of {t.name} ({t.type}): "
-                      f"distance {d:.3f} km < R_zone + margin = {r:.3f} km")
+                _fail(
+                    source,
+                    field,
+                    f"point {p} km lies inside the zone of {t.name} ({t.type}): "
+                    f"distance {d:.3f} km < R_zone + margin = {r:.3f} km",
+                )
 
 
 def _check_separation(s, source):
@@ -658,5 +714,8 @@ def _check_separation(s, source):
                 if a < b:
                     d = math.dist((pa.x_km, pa.y_km, pa.z_km), (pb.x_km, pb.y_km, pb.z_km))
                     if d < r_safe:
-                        _fail(source, f"vehicles[{b}].{which}",
-                              f"{d:.3f} km from vehicles[{a}], closer than R_safe = {r_safe} km")
+                        _fail(
+                            source,
+                            f"vehicles[{b}].{which}",
+                            f"{d:.3f} km from vehicles[{a}], closer than R_safe = {r_safe} km",
+                        )

@@ -16,6 +16,7 @@ open loop by `recheck.open_loop_phase` through `specified`'s physics, controls
 saturated), so the space coordination is checked by code that does not share
 the model.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -28,8 +29,15 @@ from .escort import Escort, mission_of
 from .objective import weighted_objective
 from .solution import extract
 
-__all__ = ["AgentPlan", "SequentialPlan", "plan_sequential", "check_separation", "agent_order",
-           "formation_terms", "formation_objective"]
+__all__ = [
+    "AgentPlan",
+    "SequentialPlan",
+    "plan_sequential",
+    "check_separation",
+    "agent_order",
+    "formation_terms",
+    "formation_objective",
+]
 
 #: grid step of the separation check [s]
 CHECK_STEP_S = 0.05
@@ -56,8 +64,7 @@ class SequentialPlan:
 
     @property
     def ok(self):
-        return bool(self.agents) and all(a.hp.result is not None and a.hp.result.ok
-                                         for a in self.agents)
+        return bool(self.agents) and all(a.hp.result is not None and a.hp.result.ok for a in self.agents)
 
     def terms(self):
         """Eq (12)'s terms of the formation [s] (`formation_terms` of the agents')."""
@@ -72,19 +79,24 @@ def formation_terms(objectives):
     """Eq (12)'s terms of a formation planned agent by agent, from each agent's objective
     (`solution.extract`'s ``"objective"``) [s]: t_f - t_0 of the last to arrive; threat,
     collision (each agent against those before it), cooperative time and smoothing summed."""
-    return {"time": max(o["terms"]["time"] for o in objectives),
-            "threat": sum(o["terms"]["threat"] for o in objectives),
-            "collision": sum(o["terms"]["collision"] for o in objectives),
-            "cooperative_time": sum(o["terms"]["cooperative_time"] for o in objectives),
-            "smoothing": sum(o["smoothing"] for o in objectives)}
+    return {
+        "time": max(o["terms"]["time"] for o in objectives),
+        "threat": sum(o["terms"]["threat"] for o in objectives),
+        "collision": sum(o["terms"]["collision"] for o in objectives),
+        "cooperative_time": sum(o["terms"]["cooperative_time"] for o in objectives),
+        "smoothing": sum(o["smoothing"] for o in objectives),
+    }
 
 
 def formation_objective(terms, weights):
     """J of `formation_terms`: the joint model's objective formula (eq 12 / T_ref plus the
     control smoothing)."""
-    return (weighted_objective(weights, terms["time"], terms["threat"], terms["collision"],
-                               terms["cooperative_time"], weights.time_scale_s)
-            + weights.control_smoothing * terms["smoothing"] / weights.time_scale_s)
+    return (
+        weighted_objective(
+            weights, terms["time"], terms["threat"], terms["collision"], terms["cooperative_time"], weights.time_scale_s
+        )
+        + weights.control_smoothing * terms["smoothing"] / weights.time_scale_s
+    )
 
 
 def agent_order(scenario):
@@ -106,14 +118,20 @@ def plan_sequential(scenario, settings=(), verbose=True):
     plan = SequentialPlan()
     for name in agent_order(scenario):
         sub = scenario.for_members([name])
-        escort = Escort.from_missions({a.name: a.mission for a in plan.agents}) \
-            if plan.agents else None
+        escort = Escort.from_missions({a.name: a.mission for a in plan.agents}) if plan.agents else None
         spec = plan_spec(sub, escort)
         spec.config = spec.config.with_assignments(settings)
         if verbose:
-            print(f"agent {name}" + (f": against {', '.join(escort.names)} "
-                                     f"(tracks fitted to {max(t.fit_error_km for t in escort.tracks) * 1e3:.2f} m, "
-                                     f"to t = {escort.window_s[1]:.1f} s)" if escort else ": plans first"))
+            print(
+                f"agent {name}"
+                + (
+                    f": against {', '.join(escort.names)} "
+                    f"(tracks fitted to {max(t.fit_error_km for t in escort.tracks) * 1e3:.2f} m, "
+                    f"to t = {escort.window_s[1]:.1f} s)"
+                    if escort
+                    else ": plans first"
+                )
+            )
         t0 = time.perf_counter()
         hp = run_plan(spec, verbose=verbose)
         wall = time.perf_counter() - t0
@@ -134,8 +152,7 @@ def _planned_positions(agent, t):
     out = np.full((t.size, 3), np.nan)
     sel = (t >= mission.t0) & (t <= mission.t1)
     if sel.any():
-        out[sel] = np.column_stack([mission.evaluate(f"{c}[{agent.name}]", t[sel])
-                                    for c in ("x", "y", "z")])
+        out[sel] = np.column_stack([mission.evaluate(f"{c}[{agent.name}]", t[sel]) for c in ("x", "y", "z")])
     return out
 
 
@@ -166,14 +183,16 @@ def check_separation(plan, safe_distance_km):
     flown = {a.name: _flown_positions(a, t) for a in agents}
     pairs, worst = {}, np.inf
     for i, a in enumerate(agents):
-        for b in agents[i + 1:]:
+        for b in agents[i + 1 :]:
             dp = np.linalg.norm(planned[a.name] - planned[b.name], axis=1)
             df = np.linalg.norm(flown[a.name] - flown[b.name], axis=1)
             pairs[f"{a.name}/{b.name}"] = {
-                "planned_min_km": float(np.nanmin(dp)), "t_planned_s": float(t[np.nanargmin(dp)]),
-                "flown_min_km": float(np.nanmin(df)), "t_flown_s": float(t[np.nanargmin(df)])}
-            worst = min(worst, float(np.nanmin(dp)) - safe_distance_km,
-                        float(np.nanmin(df)) - safe_distance_km)
+                "planned_min_km": float(np.nanmin(dp)),
+                "t_planned_s": float(t[np.nanargmin(dp)]),
+                "flown_min_km": float(np.nanmin(df)),
+                "t_flown_s": float(t[np.nanargmin(df)]),
+            }
+            worst = min(worst, float(np.nanmin(dp)) - safe_distance_km, float(np.nanmin(df)) - safe_distance_km)
     return pairs, worst
 
 
@@ -187,14 +206,17 @@ def plot_separation_over_time(plan, safe_distance_km, path):
     fig = new_figure(figsize=(8, 4.5))
     ax = fig.subplots()
     for i, a in enumerate(agents):
-        for b in agents[i + 1:]:
+        for b in agents[i + 1 :]:
             dp = np.linalg.norm(_planned_positions(a, t) - _planned_positions(b, t), axis=1)
             df = np.linalg.norm(_flown_positions(a, t) - _flown_positions(b, t), axis=1)
             ax.plot(t, dp, label=f"{a.name}/{b.name} planned")
             ax.plot(t, df, ls="--", label=f"{a.name}/{b.name} flown (re-integrated)")
     ax.axhline(safe_distance_km, color="k", ls=":", label="R_safe")
-    ax.set(xlabel="time [s]", ylabel="distance [km]",
-           title="Sequential plan: separation of each agent from those planned before it")
+    ax.set(
+        xlabel="time [s]",
+        ylabel="distance [km]",
+        title="Sequential plan: separation of each agent from those planned before it",
+    )
     ax.legend(fontsize=8)
     return save_figure(fig, path)
 
@@ -217,28 +239,48 @@ def run_sequential(scenario, out_dir, settings=(), verbose=True):
     if not plan.ok:
         bad = plan.agents[-1]
         res = bad.hp.result
-        return False, None, (f"agent {bad.name}: planning failed ({bad.hp.reason}); solver status "
-                             f"{res.status if res else None!r}: {res.message if res else ''}")
+        return (
+            False,
+            None,
+            (
+                f"agent {bad.name}: planning failed ({bad.hp.reason}); solver status "
+                f"{res.status if res else None!r}: {res.message if res else ''}"
+            ),
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     agents = []
     for a in plan.agents:
         figures = plot_all_in_background(a.solution, a.scenario, out, prefix=f"{a.name}_")
         check = recheck(a.solution, a.scenario)
-        agents.append({
-            "name": a.name, "wall_time_s": a.wall_s, "hp_reason": a.hp.reason,
-            "mesh_tolerance_met": a.hp.converged, "objective": a.hp.result.objective,
-            "hp_config": a.hp.config.as_dict(), "mesh_history": a.hp.history,
-            "against": list(a.escort.names) if a.escort else [],
-            "track_fit_error_km": ({tr.name: tr.fit_error_km for tr in a.escort.tracks}
-                                   if a.escort else {}),
-            "solution": a.solution, "recheck": check.as_dict(),
-            "figures": [str(f) for f in figures.result()]})
+        agents.append(
+            {
+                "name": a.name,
+                "wall_time_s": a.wall_s,
+                "hp_reason": a.hp.reason,
+                "mesh_tolerance_met": a.hp.converged,
+                "objective": a.hp.result.objective,
+                "hp_config": a.hp.config.as_dict(),
+                "mesh_history": a.hp.history,
+                "against": list(a.escort.names) if a.escort else [],
+                "track_fit_error_km": ({tr.name: tr.fit_error_km for tr in a.escort.tracks} if a.escort else {}),
+                "solution": a.solution,
+                "recheck": check.as_dict(),
+                "figures": [str(f) for f in figures.result()],
+            }
+        )
     r_safe = scenario.formation.safe_distance_km
     pairs, worst = check_separation(plan, r_safe)
     fig = plot_separation_over_time(plan, r_safe, out / "sequential_separation.png")
-    doc = {"architecture": "sequential", "order": [a.name for a in plan.agents],
-           "agents": agents, "separation": pairs, "worst_separation_margin_km": worst,
-           "terms": plan.terms(), "objective": plan.objective(scenario.weights),
-           "wall_time_s": time.perf_counter() - t0, "figures": [str(fig)]}
+    doc = {
+        "architecture": "sequential",
+        "order": [a.name for a in plan.agents],
+        "agents": agents,
+        "separation": pairs,
+        "worst_separation_margin_km": worst,
+        "terms": plan.terms(),
+        "objective": plan.objective(scenario.weights),
+        "wall_time_s": time.perf_counter() - t0,
+        "figures": [str(fig)],
+    }
     return True, doc, ""

@@ -20,6 +20,7 @@ one array per state and control in model units (km, km/s, t, rad, rad/s; see
 control value elsewhere belongs to no interpolating polynomial) and "breaks"
 (mesh interval boundaries, s).
 """
+
 import numpy as np
 import pyomo.environ as pyo
 
@@ -43,11 +44,22 @@ def extract(model, scenario=None):
         tau = np.array(list(b.t))
         coll = set(collocated_points(b))
         release = data.events[p - 1] if p <= len(data.events) else None
-        phases.append({"index": p, "t0": t0, "tf": t0 + T, "duration": T,
-                       "release": (release.vehicle, release.target) if release else None})
+        phases.append(
+            {
+                "index": p,
+                "t0": t0,
+                "tf": t0 + T,
+                "duration": T,
+                "release": (release.vehicle, release.target) if release else None,
+            }
+        )
         for i in model.V:
-            d = {"t": t0 + T * tau, "tau": tau, "collocated": np.array([t in coll for t in b.t]),
-                 "breaks": t0 + T * np.array(b.t.get_finite_elements())}
+            d = {
+                "t": t0 + T * tau,
+                "tau": tau,
+                "collocated": np.array([t in coll for t in b.t]),
+                "breaks": t0 + T * np.array(b.t.get_finite_elements()),
+            }
             for name in STATES + CONTROLS:
                 var = getattr(b, name)
                 d[name] = np.array([pyo.value(var[i, t]) for t in b.t])
@@ -58,23 +70,42 @@ def extract(model, scenario=None):
         before, after = vehicles[ev.vehicle][e - 1], vehicles[ev.vehicle][e]
         p_t = np.array(scenario.target(ev.target).position_km)
         pos = np.array([before["x"][-1], before["y"][-1], before["z"][-1]])
-        releases.append({"vehicle": ev.vehicle, "target": ev.target, "time": phases[e - 1]["tf"],
-                         "commanded_time": ev.commanded_time_s,
-                         "range_km": float(np.linalg.norm(pos - p_t)),
-                         "mass_before_kg": 1e3 * before["m"][-1], "mass_after_kg": 1e3 * after["m"][0]})
+        releases.append(
+            {
+                "vehicle": ev.vehicle,
+                "target": ev.target,
+                "time": phases[e - 1]["tf"],
+                "commanded_time": ev.commanded_time_s,
+                "range_km": float(np.linalg.norm(pos - p_t)),
+                "mass_before_kg": 1e3 * before["m"][-1],
+                "mass_after_kg": 1e3 * after["m"][0],
+            }
+        )
     w = scenario.weights
-    terms = {"time": pyo.value(model.J_time), "threat": pyo.value(model.J_threat),
-             "collision": pyo.value(model.J_collision),
-             "cooperative_time": pyo.value(model.J_cooperative) if len(model.E_TIMED) else 0.0}
-    weight = {"time": w.time, "threat": w.threat, "collision": w.collision,
-              "cooperative_time": w.cooperative_time}
+    terms = {
+        "time": pyo.value(model.J_time),
+        "threat": pyo.value(model.J_threat),
+        "collision": pyo.value(model.J_collision),
+        "cooperative_time": pyo.value(model.J_cooperative) if len(model.E_TIMED) else 0.0,
+    }
+    weight = {"time": w.time, "threat": w.threat, "collision": w.collision, "cooperative_time": w.cooperative_time}
     weighted = {k: weight[k] * v / w.time_scale_s for k, v in terms.items()}
     smoothing = pyo.value(model.J_smoothing)
-    return {"scenario": scenario.title, "vehicles": vehicles, "phases": phases, "releases": releases,
-            "objective": {"J": pyo.value(model.mission_cost), "J_paper": sum(weight[k] * v for k, v in terms.items()),
-                          "terms": terms, "weighted": weighted, "smoothing": smoothing,
-                          "smoothing_weighted": w.control_smoothing * smoothing / w.time_scale_s},
-            "units": dict(UNITS)}
+    return {
+        "scenario": scenario.title,
+        "vehicles": vehicles,
+        "phases": phases,
+        "releases": releases,
+        "objective": {
+            "J": pyo.value(model.mission_cost),
+            "J_paper": sum(weight[k] * v for k, v in terms.items()),
+            "terms": terms,
+            "weighted": weighted,
+            "smoothing": smoothing,
+            "smoothing_weighted": w.control_smoothing * smoothing / w.time_scale_s,
+        },
+        "units": dict(UNITS),
+    }
 
 
 def joined(solution, vehicle, name):
@@ -95,8 +126,9 @@ def evaluate_physics(phase_dict, scenario):
     state, control = si_arrays(phase_dict)
     params = scenario.vehicle_params()
     f = vehicle.forces(state, control["delta"], params, NUMPY)
-    rates = vehicle.state_rates(state, control, f, params, scenario.wind.velocity_m_s,
-                                scenario.wind.acceleration_m_s2, NUMPY)
+    rates = vehicle.state_rates(
+        state, control, f, params, scenario.wind.velocity_m_s, scenario.wind.acceleration_m_s2, NUMPY
+    )
     env = envelope_terms(state, control, f, rates, scenario.envelope_limits(), params.g, NUMPY)
     return state, control, f, rates, env
 
@@ -113,12 +145,16 @@ def relative_motion(solution, scenario, follower, leader=None):
     for ph_l, ph_w in zip(solution["vehicles"][leader], solution["vehicles"][follower]):
         sl, _, _, _, _ = evaluate_physics(ph_l, scenario)
         sw, cw, _, rw, _ = evaluate_physics(ph_w, scenario)
-        r_d = np.array(formation.relative_position((sl["x"], sl["y"], sl["z"]), (sw["x"], sw["y"], sw["z"]),
-                                                   sw["gamma"], sw["psi"], sw["mu"], NUMPY))
-        p_w, q_w, r_w = dynamics.wind_axes_rates(sw["gamma"], sw["mu"], rw["gamma"], rw["psi"],
-                                                 cw["mu_dot"], NUMPY)
-        r_d_dot = np.array(formation.relative_motion_rates(
-            r_d, sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"], sw["psi"], sw["mu"],
-            p_w, q_w, r_w, NUMPY))
+        r_d = np.array(
+            formation.relative_position(
+                (sl["x"], sl["y"], sl["z"]), (sw["x"], sw["y"], sw["z"]), sw["gamma"], sw["psi"], sw["mu"], NUMPY
+            )
+        )
+        p_w, q_w, r_w = dynamics.wind_axes_rates(sw["gamma"], sw["mu"], rw["gamma"], rw["psi"], cw["mu_dot"], NUMPY)
+        r_d_dot = np.array(
+            formation.relative_motion_rates(
+                r_d, sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"], sw["psi"], sw["mu"], p_w, q_w, r_w, NUMPY
+            )
+        )
         out.append({"t": ph_w["t"], "r_d": r_d, "r_d_dot": r_d_dot})
     return out

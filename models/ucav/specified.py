@@ -11,6 +11,7 @@ scenario's ``airframe`` table, which is data, not model code.
 What the model adds beyond this specification is listed in `model_additions`
 and sized along a plan by `recheck` (``RecheckReport.model_terms``).
 """
+
 import numpy as np
 
 STANDARD_GRAVITY = 9.80665  # m/s^2, ISO 80000-3 (ref §6 rounds it to 9.81)
@@ -23,16 +24,22 @@ _GAMMA_AIR, _R_AIR = 1.4, 287.053
 _W = 0.05
 
 # ref §3.5: log-polynomial of T_max [N], B[i][j] multiplies Ma^i h_km^j
-_B = np.array([[1.18126926e+01, -9.03230103e-02, -3.02327193e-04, -2.26119358e-04],
-               [-7.22534967e-01, 1.84231904e-02, -4.70556320e-04, 3.11572939e-04],
-               [1.79383726e+00, -9.24890125e-02, 5.00588103e-03, -3.34334604e-04],
-               [-8.71625257e-01, 1.19540325e-01, -9.80030098e-03, 3.51069863e-04]])
+_B = np.array(
+    [
+        [1.18126926e01, -9.03230103e-02, -3.02327193e-04, -2.26119358e-04],
+        [-7.22534967e-01, 1.84231904e-02, -4.70556320e-04, 3.11572939e-04],
+        [1.79383726e00, -9.24890125e-02, 5.00588103e-03, -3.34334604e-04],
+        [-8.71625257e-01, 1.19540325e-01, -9.80030098e-03, 3.51069863e-04],
+    ]
+)
 
 
 def model_additions(airframe):
     """{term: what the model adds beyond the specification}, for the airframe of a scenario."""
-    out = {"control_smoothing": "objective term w_s int sum (u_rate / u_rate_max)^2 dt / T_ref (objective.py)",
-           "area_box": "x, y bounded to 20 km around the scenario's points (variables.py)"}
+    out = {
+        "control_smoothing": "objective term w_s int sum (u_rate / u_rate_max)^2 dt / T_ref (objective.py)",
+        "area_box": "x, y bounded to 20 km around the scenario's points (variables.py)",
+    }
     if airframe.sideslip == "coordinated":
         out["coordinated_flight"] = "beta = beta_dot = 0 (the spec's beta state is held at zero)"
     else:
@@ -81,9 +88,16 @@ def forces(z, v, alpha, beta, delta, airframe):
     cla, cd0, eta, cl_max = coefficients(mach)
     qs = qbar * airframe.wing_area_m2
     cl = cla * alpha
-    return {"mach": mach, "qbar": qbar, "CL": cl, "CL_max": cl_max, "lift": qs * cl,
-            "drag": qs * (cd0 + eta * cla * alpha**2), "side": qs * airframe.side_force_slope_per_rad * beta,
-            "thrust": delta * max_thrust(mach, z, airframe.thrust_scale)}
+    return {
+        "mach": mach,
+        "qbar": qbar,
+        "CL": cl,
+        "CL_max": cl_max,
+        "lift": qs * cl,
+        "drag": qs * (cd0 + eta * cla * alpha**2),
+        "side": qs * airframe.side_force_slope_per_rad * beta,
+        "thrust": delta * max_thrust(mach, z, airframe.thrust_scale),
+    }
 
 
 def rates(s, u, airframe, wind=(0.0, 0.0, 0.0), wind_rate=(0.0, 0.0, 0.0)):
@@ -100,14 +114,22 @@ def rates(s, u, airframe, wind=(0.0, 0.0, 0.0), wind_rate=(0.0, 0.0, 0.0)):
     sg, cg, sp, cp = np.sin(gam), np.cos(gam), np.sin(psi), np.cos(psi)
     sm, cm, sa, ca, sb, cb = np.sin(mu), np.cos(mu), np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta)
     out = {
-        "x": v * cg * cp + wind[0], "y": v * cg * sp + wind[1], "z": v * sg + wind[2],
+        "x": v * cg * cp + wind[0],
+        "y": v * cg * sp + wind[1],
+        "z": v * sg + wind[2],
         "v": (thrust * ca * cb - drag) / m - g * sg - wx * cg * cp - wy * cg * sp - wz * sg,
-        "gamma": ((lift * cm - side * sm + thrust * (sa * cm + ca * sb * sm)) / (m * v) - g / v * cg
-                  + (wx * sg * cp + wy * sg * sp - wz * cg) / v),
-        "psi": ((lift * sm + side * cm + thrust * (sa * sm - ca * sb * cm)) / (m * v * cg)
-                + (wx * sp - wy * cp) / (v * cg)),
+        "gamma": (
+            (lift * cm - side * sm + thrust * (sa * cm + ca * sb * sm)) / (m * v)
+            - g / v * cg
+            + (wx * sg * cp + wy * sg * sp - wz * cg) / v
+        ),
+        "psi": (
+            (lift * sm + side * cm + thrust * (sa * sm - ca * sb * cm)) / (m * v * cg) + (wx * sp - wy * cp) / (v * cg)
+        ),
         "m": -airframe.fuel_coeff_kg_per_n_s * thrust,
-        "alpha": u["alpha_dot"], "beta": u["beta_dot"], "mu": u["mu_dot"],
+        "alpha": u["alpha_dot"],
+        "beta": u["beta_dot"],
+        "mu": u["mu_dot"],
     }
     return out, f
 

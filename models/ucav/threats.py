@@ -11,6 +11,7 @@ and value here is therefore chosen by us (ref §2, values in `parameters`):
 
 Distances in the functions below are in any consistent unit (the model uses km).
 """
+
 from dataclasses import dataclass
 
 from .mathops import ops_for
@@ -52,8 +53,9 @@ def sam_kill(site, d_sq, v, ops=None):
     """SAM kill probability P_K(R, v) (ref §2.3, eq 10 subsystem); v [m/s]."""
     ops = ops or ops_for(d_sq, v)
     r = ops.sqrt(d_sq)
-    return site.p_max * 0.5 * (1.0 - ops.tanh((r - site.zone_radius) / site.width)) / (
-        1.0 + (v / site.speed_scale) ** 2)
+    return (
+        site.p_max * 0.5 * (1.0 - ops.tanh((r - site.zone_radius) / site.width)) / (1.0 + (v / site.speed_scale) ** 2)
+    )
 
 
 def site_probability(site, x, y, z, v, ops=None):

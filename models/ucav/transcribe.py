@@ -11,6 +11,7 @@ they hold their interval's polynomial extrapolated there
 `solve` runs IPOPT in process (``pyomo_ucav.solve``) with the scenario's
 options and returns a `SolveSummary` (termination, iterations, wall time).
 """
+
 from dataclasses import dataclass
 
 import pyomo.environ as pyo
@@ -34,8 +35,7 @@ def discretize(model, scenario=None, intervals=None, degree=None):
         intervals = [intervals] * n_phases
     degree = degree or scenario.mesh.degree
     # one call for all phase sets (every Integral is rebuilt once all sets are discretised)
-    meshes = ComponentMap((model.phase[p].t, pyomo_ucav.Mesh.uniform(k, degree))
-                          for p, k in zip(model.P, intervals))
+    meshes = ComponentMap((model.phase[p].t, pyomo_ucav.Mesh.uniform(k, degree)) for p, k in zip(model.P, intervals))
     pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=meshes)
     model.ucav_discretization = {"method": "lgr", "intervals": list(intervals), "degree": degree}
     return model
@@ -76,5 +76,11 @@ def solve(model, scenario=None, tee=False, **options):
     scenario = scenario or model.ucav.scenario
     opts = {**scenario.solver.options, **options}
     res = pyomo_ucav.solve(model, solver=scenario.solver.name, options=opts, tee=tee)
-    return SolveSummary(termination=res.status, optimal=res.ok, iterations=res.iterations or 0,
-                        wall_time=res.wall_time, objective=res.objective, message=res.message)
+    return SolveSummary(
+        termination=res.status,
+        optimal=res.ok,
+        iterations=res.iterations or 0,
+        wall_time=res.wall_time,
+        objective=res.objective,
+        message=res.message,
+    )

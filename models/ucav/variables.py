@@ -4,19 +4,44 @@ The NLP works in scaled units (km, km/s, tonnes, rad, rad/s) so that every
 variable is O(0.1-10); the physics functions work in SI.  ``SI[name]`` converts:
 SI value = model value * SI[name].
 """
+
 import math
 
 from .vehicle import CONTROLS, STATES
 
 SI = {"x": 1e3, "y": 1e3, "z": 1e3, "v": 1e3, "m": 1e3}  # others: 1
-UNITS = {"x": "km", "y": "km", "z": "km", "v": "km/s", "gamma": "rad", "psi": "rad", "m": "t",
-         "alpha": "rad", "beta": "rad", "mu": "rad", "alpha_dot": "rad/s", "beta_dot": "rad/s",
-         "mu_dot": "rad/s", "delta": "-"}
-LABELS = {"x": "x (North)", "y": "y (East)", "z": "altitude z", "v": "airspeed v",
-          "gamma": "flight-path angle gamma", "psi": "heading psi", "m": "mass m",
-          "alpha": "angle of attack alpha", "beta": "sideslip beta", "mu": "bank mu",
-          "alpha_dot": "alpha rate", "beta_dot": "beta rate", "mu_dot": "mu rate",
-          "delta": "throttle delta"}
+UNITS = {
+    "x": "km",
+    "y": "km",
+    "z": "km",
+    "v": "km/s",
+    "gamma": "rad",
+    "psi": "rad",
+    "m": "t",
+    "alpha": "rad",
+    "beta": "rad",
+    "mu": "rad",
+    "alpha_dot": "rad/s",
+    "beta_dot": "rad/s",
+    "mu_dot": "rad/s",
+    "delta": "-",
+}
+LABELS = {
+    "x": "x (North)",
+    "y": "y (East)",
+    "z": "altitude z",
+    "v": "airspeed v",
+    "gamma": "flight-path angle gamma",
+    "psi": "heading psi",
+    "m": "mass m",
+    "alpha": "angle of attack alpha",
+    "beta": "sideslip beta",
+    "mu": "bank mu",
+    "alpha_dot": "alpha rate",
+    "beta_dot": "beta rate",
+    "mu_dot": "mu rate",
+    "delta": "throttle delta",
+}
 
 
 def si_scale(name):
@@ -36,10 +61,12 @@ def bounds(scenario):
     coordinated flight (``airframe.sideslip``) beta and beta_dot are held at 0.
     """
     a, r = scenario.airframe, math.radians
-    pts = ([(v.start.x_km, v.start.y_km) for v in scenario.vehicles]
-           + [(v.withdrawal.x_km, v.withdrawal.y_km) for v in scenario.vehicles]
-           + [tuple(t.position_km[:2]) for t in scenario.targets]
-           + [tuple(t.position_km) for t in scenario.threats])
+    pts = (
+        [(v.start.x_km, v.start.y_km) for v in scenario.vehicles]
+        + [(v.withdrawal.x_km, v.withdrawal.y_km) for v in scenario.vehicles]
+        + [tuple(t.position_km[:2]) for t in scenario.targets]
+        + [tuple(t.position_km) for t in scenario.threats]
+    )
     xs, ys = [p[0] for p in pts], [p[1] for p in pts]
     beta_max = 0.0 if a.sideslip == "coordinated" else r(a.beta_max_deg)
     beta_rate_max = 0.0 if a.sideslip == "coordinated" else r(a.beta_rate_max_deg_s)

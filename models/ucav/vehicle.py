@@ -5,12 +5,19 @@ model (with Pyomo expressions) and by the independent re-check, plots and
 tests (with numpy arrays).  State names follow paper §5.1:
 X = [x y z v gamma psi m alpha beta mu], U = [alpha_dot beta_dot mu_dot delta].
 """
+
 from dataclasses import dataclass
 
 from . import aero, atmosphere, dynamics, propulsion
 from .mathops import ops_for
-from .parameters import (FUEL_COEFF_KG_PER_N_S, G0, SIDE_FORCE_SLOPE_PER_RAD, SIDESLIP_DRAG_FACTOR,
-                         THRUST_SCALE, WING_AREA_M2)
+from .parameters import (
+    FUEL_COEFF_KG_PER_N_S,
+    G0,
+    SIDE_FORCE_SLOPE_PER_RAD,
+    SIDESLIP_DRAG_FACTOR,
+    THRUST_SCALE,
+    WING_AREA_M2,
+)
 
 STATES = ("x", "y", "z", "v", "gamma", "psi", "m", "alpha", "beta", "mu")
 CONTROLS = ("alpha_dot", "beta_dot", "mu_dot", "delta")
@@ -40,16 +47,24 @@ def forces(state, delta, params=VehicleParams(), ops=None, mach=None, qbar=None)
     ops = ops or ops_for(h, v, alpha, beta, delta)
     mach = atmosphere.mach(v, h, ops) if mach is None else mach
     qbar = atmosphere.dynamic_pressure(v, h) if qbar is None else qbar
-    lift, drag, side = aero.aero_forces(qbar, alpha, beta, mach, params.wing_area, params.side_force_slope,
-                                        params.sideslip_drag_factor, ops)
+    lift, drag, side = aero.aero_forces(
+        qbar, alpha, beta, mach, params.wing_area, params.side_force_slope, params.sideslip_drag_factor, ops
+    )
     t_max = propulsion.max_thrust(mach, h, params.thrust_scale, ops)
-    return {"rho": atmosphere.density(h), "mach": mach, "qbar": qbar,
-            "CL": aero.lift_coefficient(alpha, mach, ops), "lift": lift, "drag": drag, "side": side,
-            "thrust_max": t_max, "thrust": delta * t_max}
+    return {
+        "rho": atmosphere.density(h),
+        "mach": mach,
+        "qbar": qbar,
+        "CL": aero.lift_coefficient(alpha, mach, ops),
+        "lift": lift,
+        "drag": drag,
+        "side": side,
+        "thrust_max": t_max,
+        "thrust": delta * t_max,
+    }
 
 
-def state_rates(state, control, f, params=VehicleParams(), wind=dynamics.ZERO3,
-                wind_rate=dynamics.ZERO3, ops=None):
+def state_rates(state, control, f, params=VehicleParams(), wind=dynamics.ZERO3, wind_rate=dynamics.ZERO3, ops=None):
     """Time derivatives of every state [SI/s], eqs (1)-(2).
 
     ``f`` is the dict returned by `forces` (pass it in so that a Pyomo model can
@@ -60,8 +75,30 @@ def state_rates(state, control, f, params=VehicleParams(), wind=dynamics.ZERO3,
     ops = ops or ops_for(*(s[k] for k in STATES), *(control[k] for k in CONTROLS))
     x_dot, y_dot, z_dot = dynamics.kinematics(s["v"], s["gamma"], s["psi"], wind, ops)
     v_dot, gamma_dot, psi_dot = dynamics.flight_path_rates(
-        s["v"], s["gamma"], s["psi"], s["mu"], s["alpha"], s["beta"], s["m"],
-        f["lift"], f["drag"], f["side"], f["thrust"], wind_rate, params.g, ops)
-    return {"x": x_dot, "y": y_dot, "z": z_dot, "v": v_dot, "gamma": gamma_dot, "psi": psi_dot,
-            "m": propulsion.fuel_flow(f["thrust"], params.fuel_coeff),
-            "alpha": control["alpha_dot"], "beta": control["beta_dot"], "mu": control["mu_dot"]}
+        s["v"],
+        s["gamma"],
+        s["psi"],
+        s["mu"],
+        s["alpha"],
+        s["beta"],
+        s["m"],
+        f["lift"],
+        f["drag"],
+        f["side"],
+        f["thrust"],
+        wind_rate,
+        params.g,
+        ops,
+    )
+    return {
+        "x": x_dot,
+        "y": y_dot,
+        "z": z_dot,
+        "v": v_dot,
+        "gamma": gamma_dot,
+        "psi": psi_dot,
+        "m": propulsion.fuel_flow(f["thrust"], params.fuel_coeff),
+        "alpha": control["alpha_dot"],
+        "beta": control["beta_dot"],
+        "mu": control["mu_dot"],
+    }

@@ -6,6 +6,7 @@ require a Hellfire-class launch basket (chosen by us, ref §4):
 R_min <= |p - p_T| <= R_max and the target inside a cone of half-angle eta
 about the air velocity, written square-free:  v_hat . (p_T - p) >= cos(eta) |p - p_T|.
 """
+
 from .mathops import ops_for
 
 
@@ -21,6 +22,9 @@ def release_cone_margin(p, gamma, psi, p_target, cone_half_angle, ops=None):
     """
     ops = ops or ops_for(p, gamma, psi)
     cg = ops.cos(gamma)
-    along = (cg * ops.cos(psi) * (p_target[0] - p[0]) + cg * ops.sin(psi) * (p_target[1] - p[1])
-             + ops.sin(gamma) * (p_target[2] - p[2]))
+    along = (
+        cg * ops.cos(psi) * (p_target[0] - p[0])
+        + cg * ops.sin(psi) * (p_target[1] - p[1])
+        + ops.sin(gamma) * (p_target[2] - p[2])
+    )
     return along - ops.cos(cone_half_angle) * ops.sqrt(release_range_sq(p, p_target))

@@ -4,6 +4,7 @@ Scenario keys: ``[model] module``, ``[problem] T`` (s, 0 < T <= 10),
 ``[mesh] intervals, degree``. Problem: the LQ benchmark of
 ``models/benchmarks/linear_quadratic.py`` with horizon T.
 """
+
 import tomllib
 
 import pyomo_ucav as pu
@@ -21,10 +22,12 @@ def load_scenario(path):
 
 def plan_spec(scenario):
     mesh = scenario.get("mesh", {})
-    return pu.PlanSpec(build=lambda: lq.build(T=scenario["problem"]["T"]),
-                       mesh=pu.Mesh.uniform(mesh.get("intervals", 2), mesh.get("degree", 4)),
-                       initialize=lq.initialize,
-                       config=pu.HPConfig(tol=1e-8, degree_range=(3, 10), options={"tol": 1e-11}))
+    return pu.PlanSpec(
+        build=lambda: lq.build(T=scenario["problem"]["T"]),
+        mesh=pu.Mesh.uniform(mesh.get("intervals", 2), mesh.get("degree", 4)),
+        initialize=lq.initialize,
+        config=pu.HPConfig(tol=1e-8, degree_range=(3, 10), options={"tol": 1e-11}),
+    )
 
 
 def report(hp, scenario, out_dir):

@@ -1,4 +1,5 @@
 """The smooth interpolants of ``models.benchmarks._interp`` and the F-4 tables they fit."""
+
 import csv
 import math
 
@@ -18,7 +19,7 @@ def test_smooth_spline_reproduces_cubic_spline():
     x = np.sort(rng.uniform(0.0, 2.0, 12))
     y = rng.normal(size=12)
     s = SmoothSpline(x, y, delta=1e-7)
-    grid = np.linspace(x[0] - 0.1, x[-1] + 0.1, 4001)   # includes extrapolation
+    grid = np.linspace(x[0] - 0.1, x[-1] + 0.1, 4001)  # includes extrapolation
     np.testing.assert_allclose(s(grid), CubicSpline(x, y)(grid), atol=1e-9)
 
 
@@ -27,7 +28,7 @@ def test_smooth_spline_merges_double_knots():
     x = [0.0, 0.4, 0.8, 0.84 - eps, 0.84, 0.9, 1.0, 1.2, 1.8]
     y = [3.44, 3.44, 3.44, 3.44, 3.44, 3.58, 4.44, 3.44, 2.44]
     s = SmoothSpline(x, y, delta=1e-7)
-    assert len(s.terms) == len(x) - 3                      # one knot less
+    assert len(s.terms) == len(x) - 3  # one knot less
     assert max(abs(c) for _, a, b in s.terms for c in (a, b)) < 1e3
     grid = np.linspace(0.0, 1.8, 18001)
     np.testing.assert_allclose(s(grid), CubicSpline(x, y)(grid), atol=1e-7)
@@ -56,6 +57,7 @@ def test_interpolants_build_pyomo_expressions():
 
 # -- F-4 data -------------------------------------------------------------------------------
 
+
 def _rows(name):
     with open(min_time_climb.DATA_DIR / name, newline="") as fh:
         lines = [line for line in fh if not line.startswith("#")]
@@ -65,7 +67,7 @@ def _rows(name):
 def test_data_dir_is_found_relative_to_the_repository():
     assert min_time_climb.DATA_DIR.name == "f4"
     assert (min_time_climb.DATA_DIR / "thrust_bryson1969_raw_klbf.csv").is_file()
-    f = min_time_climb.fits(str(min_time_climb.DATA_DIR))     # an explicit path works too
+    f = min_time_climb.fits(str(min_time_climb.DATA_DIR))  # an explicit path works too
     assert (f.S, f.isp, f.w0, f.g0) == (530.0, 1600.0, 42000.0, 32.174)
 
 
@@ -96,12 +98,15 @@ def test_atmosphere_fits_pass_through_the_table():
         h = h_m / FT / 1000.0
         assert f.rho(h) * 515.378818 / 1000.0 == pytest.approx(rho, rel=1e-6, abs=1e-10)
         assert f.sound(h) * 1000.0 * FT == pytest.approx(a, rel=1e-9)
-    assert f.rho(0.0) == pytest.approx(2.377, rel=1e-3)        # slug/ft^3 * 1000 at sea level
+    assert f.rho(0.0) == pytest.approx(2.377, rel=1e-3)  # slug/ft^3 * 1000 at sea level
 
 
 def test_boundary_conditions_agree_with_vehicle_csv():
-    si = {r[0]: float(r[1]) for r in _rows("vehicle_and_bc.csv")
-          if r[2] in ("m", "m/s", "rad") and r[0] in ("h0", "v0", "hf", "vf", "gamma0", "gammaf")}
+    si = {
+        r[0]: float(r[1])
+        for r in _rows("vehicle_and_bc.csv")
+        if r[2] in ("m", "m/s", "rad") and r[0] in ("h0", "v0", "hf", "vf", "gamma0", "gammaf")
+    }
     mtc = min_time_climb
     assert mtc.H0 * 1000 * FT == pytest.approx(si["h0"], abs=1e-9)
     assert mtc.HF * 1000 * FT == pytest.approx(si["hf"], rel=1e-6)

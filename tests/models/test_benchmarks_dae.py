@@ -9,6 +9,7 @@ The solve tests therefore replace the expression of ``m.J`` by the Radau quadrat
 collocation points (:func:`use_radau_quadrature`), which is what an LGR transcription does,
 and compare with the reference tightly. The trapezoid-as-is behaviour is pinned separately.
 """
+
 import math
 
 import numpy as np
@@ -17,8 +18,16 @@ import pytest
 from pyomo.dae import Integral
 from pyomo.environ import SolverFactory, TransformationFactory, check_optimal_termination, value
 
-from models.benchmarks import (PROBLEMS, brachistochrone, bryson_denham, goddard,
-                               hypersensitive, linear_quadratic, load, min_time_climb)
+from models.benchmarks import (
+    PROBLEMS,
+    brachistochrone,
+    bryson_denham,
+    goddard,
+    hypersensitive,
+    linear_quadratic,
+    load,
+    min_time_climb,
+)
 
 from ..conftest import requires_cyipopt  # noqa: E402 (one definition, tests/conftest.py)
 
@@ -27,9 +36,9 @@ IPOPT_OPTIONS = {"tol": 1e-8, "print_level": 0, "max_iter": 500}
 
 # -- helpers --------------------------------------------------------------------------------
 
+
 def discretise(m, nfe, ncp):
-    TransformationFactory("dae.collocation").apply_to(
-        m, wrt=m.t, nfe=nfe, ncp=ncp, scheme="LAGRANGE-RADAU")
+    TransformationFactory("dae.collocation").apply_to(m, wrt=m.t, nfe=nfe, ncp=ncp, scheme="LAGRANGE-RADAU")
     # pyomo.dae rounds collocation points to 1e-6 and silently drops coinciding ones
     assert len(m.t) == nfe * ncp + 1, "collocation points were merged; use a coarser mesh"
 
@@ -83,8 +92,10 @@ def solved(name, nfe, ncp, radau=True, options=None, **params):
     mod.initialize(m)
     iters, seconds = solve(m, **(options or {}))
     ref = mod.REFERENCE["objective"]
-    print("[benchmark] %-16s nfe=%3d ncp=%d J=%.10g ref=%.10g rel=%+.2e iter=%d ipopt=%.2fs"
-          % (name, nfe, ncp, value(m.obj), ref, value(m.obj) / ref - 1, iters, seconds))
+    print(
+        "[benchmark] %-16s nfe=%3d ncp=%d J=%.10g ref=%.10g rel=%+.2e iter=%d ipopt=%.2fs"
+        % (name, nfe, ncp, value(m.obj), ref, value(m.obj) / ref - 1, iters, seconds)
+    )
     return m
 
 
@@ -93,6 +104,7 @@ def rel_err(m, ref):
 
 
 # -- structure (no solver) ------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name", PROBLEMS)
 def test_module_interface(name):
@@ -147,10 +159,11 @@ def test_hypersensitive_mesh_is_graded():
 
 # -- solves -----------------------------------------------------------------------------------
 
+
 @requires_cyipopt
 @pytest.mark.solver
 def test_bryson_denham():
-    m = solved("bryson_denham", 30, 3)   # the corners t = 1/3, 2/3 are element boundaries
+    m = solved("bryson_denham", 30, 3)  # the corners t = 1/3, 2/3 are element boundaries
     assert rel_err(m, bryson_denham.REFERENCE["objective"]) < 1e-6
     ell = m.ell.value
     assert max(m.x[t].value for t in m.t) == pytest.approx(ell, abs=1e-8)
@@ -204,8 +217,8 @@ def test_goddard():
     assert rel_err(m, goddard.REFERENCE["objective"]) < goddard.REFERENCE["rtol"]
     tmax = m.thrust[0].ub
     points = list(m.t)
-    assert m.thrust[points[1]].value == pytest.approx(tmax, rel=1e-4)     # full thrust first
-    assert max(m.thrust[t].value for t in points[-5:]) < 1e-3 * tmax     # coast at the end
+    assert m.thrust[points[1]].value == pytest.approx(tmax, rel=1e-4)  # full thrust first
+    assert max(m.thrust[t].value for t in points[-5:]) < 1e-3 * tmax  # coast at the end
     assert m.mass[1].value == pytest.approx(m.mf.value, rel=1e-9)
     assert 0.19 < m.tf.value < 0.21
 
@@ -218,7 +231,7 @@ def test_min_time_climb():
     assert rel_err(m, ref["objective"]) < ref["rtol"]
     assert value(m.obj) == pytest.approx(ref["model_optimum"], rel=1e-4)
     assert m.h[1].value == pytest.approx(65.6) and m.v[1].value == pytest.approx(0.968148)
-    assert max(m.mach[t]() for t in m.t) > 1.5      # the supersonic dash of Bryson's path
+    assert max(m.mach[t]() for t in m.t) > 1.5  # the supersonic dash of Bryson's path
 
 
 @requires_cyipopt
@@ -227,9 +240,9 @@ def test_hypersensitive_tf10000_graded_mesh():
     pts = hypersensitive.boundary_layer_mesh(10000.0)
     m = solved("hypersensitive", len(pts) - 1, 5, tf=10000.0, time_points=pts)
     assert rel_err(m, hypersensitive.REFERENCE["objective"]) < hypersensitive.REFERENCE["rtol"]
-    assert abs(value(m.obj) - 3.3620569) < 1e-5            # the asymptotic value
+    assert abs(value(m.obj) - 3.3620569) < 1e-5  # the asymptotic value
     mid = m.t.at(m.t.find_nearest_index(0.5))
-    assert abs(m.x[mid].value) < 1e-8                        # x rests at 0 in between
+    assert abs(m.x[mid].value) < 1e-8  # x rests at 0 in between
 
 
 @requires_cyipopt
@@ -245,6 +258,7 @@ def test_hypersensitive_optimum_does_not_depend_on_long_tf():
 
 
 # -- pyomo.dae's trapezoid Integral, as is ------------------------------------------------------
+
 
 @requires_cyipopt
 @pytest.mark.solver
@@ -263,20 +277,19 @@ def test_trapezoid_integral_converges_with_ncp1():
 def test_trapezoid_integral_is_inconsistent_with_radau_ncp3():
     """With ncp=3 the trapezoid cost stays ~5.4 % low however fine the mesh (pyomo 6.11)."""
     ref = linear_quadratic.REFERENCE["objective"]
-    errs = [value(solved("linear_quadratic", nfe, 3, radau=False).obj) / ref - 1
-            for nfe in (10, 40)]
+    errs = [value(solved("linear_quadratic", nfe, 3, radau=False).obj) / ref - 1 for nfe in (10, 40)]
     assert errs[0] == pytest.approx(-0.056, abs=0.003)
     assert errs[1] == pytest.approx(-0.055, abs=0.003)
 
 
 # -- mesh studies ---------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 @requires_cyipopt
 @pytest.mark.solver
 def test_min_time_climb_mesh_convergence():
-    tfs = [value(solved("min_time_climb", nfe, ncp).obj)
-           for nfe, ncp in ((40, 5), (80, 5), (160, 3))]
+    tfs = [value(solved("min_time_climb", nfe, ncp).obj) for nfe, ncp in ((40, 5), (80, 5), (160, 3))]
     assert max(tfs) - min(tfs) < 5e-3
     for tf in tfs:
         assert tf == pytest.approx(min_time_climb.REFERENCE["model_optimum"], abs=2e-3)
@@ -287,5 +300,5 @@ def test_min_time_climb_mesh_convergence():
 @pytest.mark.solver
 def test_goddard_mesh_convergence():
     hf = [value(solved("goddard", nfe, 3).obj) for nfe in (100, 200, 400)]
-    assert hf[0] > hf[1] > hf[2] > 1.01280          # converges from above ...
+    assert hf[0] > hf[1] > hf[2] > 1.01280  # converges from above ...
     assert hf[2] == pytest.approx(1.01283, abs=1e-5)  # ... towards the COPS value

@@ -1,11 +1,11 @@
 """pyomo_ucav.lgr on the benchmark problems with known optima (models/benchmarks)."""
+
 import numpy as np
 import pyomo.environ as pe
 import pytest
 
 import pyomo_ucav as pu
-from models.benchmarks import (brachistochrone, bryson_denham, goddard, hypersensitive,
-                               linear_quadratic, min_time_climb)
+from models.benchmarks import brachistochrone, bryson_denham, goddard, hypersensitive, linear_quadratic, min_time_climb
 
 from ..conftest import requires_cyipopt
 
@@ -21,18 +21,22 @@ def solve_on(mod, mesh, scheme="LGR", tol=1e-10, **build):
     return m, res
 
 
-@pytest.mark.parametrize("mod, mesh, rtol, tol", [
-    # analytic J = 4/(9 l) = 4; the state constraint x <= 1/9 makes corners
-    # at t = 3l and 1 - 3l, so a uniform mesh converges algebraically
-    (bryson_denham, pu.Mesh.uniform(12, 6), 5e-5, 1e-10),
-    # cycloid: t_f = sqrt(pi x_f / g); smooth, spectral accuracy on one interval
-    (brachistochrone, pu.Mesh.uniform(1, 10), 1e-9, 1e-10),
-    # COPS Goddard h_f = 1.0128 (published to 4 digits)
-    (goddard, pu.Mesh.uniform(10, 6), 5e-5, 1e-10),
-    # Bryson F-4 minimum time to climb, yapss flat-Earth 320.45 s (our smooth fits
-    # of the tables differ from yapss' RBF/splines; the fit error bounds the match)
-    (min_time_climb, pu.Mesh.uniform(10, 6), 1e-3, 1e-8),
-], ids=["bryson_denham", "brachistochrone", "goddard", "min_time_climb"])
+@pytest.mark.parametrize(
+    "mod, mesh, rtol, tol",
+    [
+        # analytic J = 4/(9 l) = 4; the state constraint x <= 1/9 makes corners
+        # at t = 3l and 1 - 3l, so a uniform mesh converges algebraically
+        (bryson_denham, pu.Mesh.uniform(12, 6), 5e-5, 1e-10),
+        # cycloid: t_f = sqrt(pi x_f / g); smooth, spectral accuracy on one interval
+        (brachistochrone, pu.Mesh.uniform(1, 10), 1e-9, 1e-10),
+        # COPS Goddard h_f = 1.0128 (published to 4 digits)
+        (goddard, pu.Mesh.uniform(10, 6), 5e-5, 1e-10),
+        # Bryson F-4 minimum time to climb, yapss flat-Earth 320.45 s (our smooth fits
+        # of the tables differ from yapss' RBF/splines; the fit error bounds the match)
+        (min_time_climb, pu.Mesh.uniform(10, 6), 1e-3, 1e-8),
+    ],
+    ids=["bryson_denham", "brachistochrone", "goddard", "min_time_climb"],
+)
 def test_published_optimum(mod, mesh, rtol, tol):
     _, res = solve_on(mod, mesh, tol=tol)
     assert res.objective == pytest.approx(mod.REFERENCE["objective"], rel=rtol)
@@ -55,8 +59,7 @@ def test_accuracy_improves_exponentially_with_degree():
     """Brachistochrone on one interval: log10(error) falls at least linearly in N."""
     ref = brachistochrone.REFERENCE["objective"]
     degrees = [3, 4, 5, 6]
-    errs = [abs(solve_on(brachistochrone, pu.Mesh.uniform(1, n), tol=1e-12)[1].objective - ref)
-            for n in degrees]
+    errs = [abs(solve_on(brachistochrone, pu.Mesh.uniform(1, n), tol=1e-12)[1].objective - ref) for n in degrees]
     logs = np.log10(errs)
     slope = np.polyfit(degrees, logs, 1)[0]
     assert np.all(np.diff(logs) < -1.0), errs  # every added point wins a digit or more

@@ -1,4 +1,5 @@
 """Shared fixtures of the UCAV model tests: scenario paths and one coarse solve per case."""
+
 from pathlib import Path
 
 import pytest

@@ -1,4 +1,5 @@
 """Task allocation of the general control agent (paper section 2): optimal, and the paper's choice."""
+
 import itertools
 import math
 
@@ -40,8 +41,7 @@ def test_assignment_is_optimal(n_rows, n_cols, capacity, seed):
 def brute_force_partial(costs):
     """Minimum over every injective map aircraft -> target (more targets than aircraft)."""
     n_rows, n_cols = costs.shape
-    return min(sum(costs[r, c] for r, c in enumerate(cols))
-               for cols in itertools.permutations(range(n_cols), n_rows))
+    return min(sum(costs[r, c] for r, c in enumerate(cols)) for cols in itertools.permutations(range(n_cols), n_rows))
 
 
 @settings(max_examples=100, deadline=None, derandomize=True)

@@ -1,4 +1,5 @@
 """Eqs (1)-(2) against Newton's law written with vectors and rotation matrices (ucav_model.md §0, §1.3)."""
+
 import numpy as np
 import pytest
 
@@ -43,11 +44,20 @@ def omega_from_dcm(c_of_t, t, h=1e-6):
 def random_states(n, seed):
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        yield dict(v=rng.uniform(100, 500), gamma=rng.uniform(-1.2, 1.2), psi=rng.uniform(-3, 3),
-                   mu=rng.uniform(-1, 1), alpha=rng.uniform(-0.15, 0.5), beta=rng.uniform(-0.35, 0.35),
-                   m=rng.uniform(13e3, 16e3), lift=rng.uniform(-1e5, 6e5), drag=rng.uniform(1e3, 1e5),
-                   side=rng.uniform(-5e4, 5e4), thrust=rng.uniform(0, 1.7e5),
-                   wind_rate=tuple(rng.uniform(-3, 3, 3)))
+        yield dict(
+            v=rng.uniform(100, 500),
+            gamma=rng.uniform(-1.2, 1.2),
+            psi=rng.uniform(-3, 3),
+            mu=rng.uniform(-1, 1),
+            alpha=rng.uniform(-0.15, 0.5),
+            beta=rng.uniform(-0.35, 0.35),
+            m=rng.uniform(13e3, 16e3),
+            lift=rng.uniform(-1e5, 6e5),
+            drag=rng.uniform(1e3, 1e5),
+            side=rng.uniform(-5e4, 5e4),
+            thrust=rng.uniform(0, 1.7e5),
+            wind_rate=tuple(rng.uniform(-3, 3, 3)),
+        )
 
 
 @pytest.mark.parametrize("with_wind", [False, True])
@@ -56,16 +66,29 @@ def test_eq2_is_newtons_law_in_vectors(with_wind):
     for s in random_states(200, seed=7 + with_wind):
         w_dot = s["wind_rate"] if with_wind else (0.0, 0.0, 0.0)
         v_dot, g_dot, p_dot = dynamics.flight_path_rates(
-            s["v"], s["gamma"], s["psi"], s["mu"], s["alpha"], s["beta"], s["m"], s["lift"],
-            s["drag"], s["side"], s["thrust"], w_dot, G)
+            s["v"],
+            s["gamma"],
+            s["psi"],
+            s["mu"],
+            s["alpha"],
+            s["beta"],
+            s["m"],
+            s["lift"],
+            s["drag"],
+            s["side"],
+            s["thrust"],
+            w_dot,
+            G,
+        )
         cg, sg, cp, sp = np.cos(s["gamma"]), np.sin(s["gamma"]), np.cos(s["psi"]), np.sin(s["psi"])
         e = np.array([cg * cp, cg * sp, -sg])
         de_dgamma = np.array([-sg * cp, -sg * sp, -cg])
         de_dpsi = np.array([-cg * sp, cg * cp, 0.0])
         lhs = v_dot * e + s["v"] * (de_dgamma * g_dot + de_dpsi * p_dot)
         ca, sa, cb, sb = np.cos(s["alpha"]), np.sin(s["alpha"]), np.cos(s["beta"]), np.sin(s["beta"])
-        f_wind = np.array([s["thrust"] * ca * cb - s["drag"], s["side"] - s["thrust"] * ca * sb,
-                           -s["lift"] - s["thrust"] * sa])  # lift along -z_w (z_w down)
+        f_wind = np.array(
+            [s["thrust"] * ca * cb - s["drag"], s["side"] - s["thrust"] * ca * sb, -s["lift"] - s["thrust"] * sa]
+        )  # lift along -z_w (z_w down)
         f_ned = c_wind_ned(s["gamma"], s["psi"], s["mu"]).T @ f_wind
         w_dot_ned = np.array([w_dot[0], w_dot[1], -w_dot[2]])  # paper axes are (N, E, Up)
         rhs = f_ned / s["m"] + np.array([0.0, 0.0, G]) - w_dot_ned
@@ -102,6 +125,7 @@ def test_body_pitch_rate_is_exact_for_sideslip():
 
         def c(t):
             return c_body_wind(*(ab + ab_rates * t)) @ c_wind_ned(*(ang + rates * t))
+
         p_w, q_w, _ = dynamics.wind_axes_rates(ang[0], ang[2], rates[0], rates[1], rates[2])
         q_b = dynamics.body_pitch_rate(ab_rates[0], ab[1], p_w, q_w)
         assert q_b == pytest.approx(omega_from_dcm(c, 0.0)[1], abs=1e-8)

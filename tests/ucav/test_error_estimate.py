@@ -4,6 +4,7 @@ The formation model is the hardest case for the templates: two phase blocks, nam
 Expressions shared between the ODE and the envelope rows, rows skipped at the
 ends of a phase, a scalar phase duration in every row.
 """
+
 import numpy as np
 import pyomo.environ as pyo
 import pytest
@@ -33,14 +34,18 @@ def test_templates_give_the_fine_copy_estimate(solved_case1, bounds):
     from pyomo_ucav.error import estimate_errors
 
     spec, m, res = solved_case1
-    copy = estimate_errors(m, spec.build, method="copy", trajectories=res.trajectories,
-                           bounds=bounds)
+    copy = estimate_errors(m, spec.build, method="copy", trajectories=res.trajectories, bounds=bounds)
     tpl = estimate_errors(m, method="template", trajectories=res.trajectories, bounds=bounds)
     assert sorted(tpl) == ["phase[1].t", "phase[2].t"]
     for name in copy:
         for field in ("integrated", "defect", "path", "curvature_ratio"):
-            np.testing.assert_allclose(getattr(tpl[name], field), getattr(copy[name], field),
-                                       rtol=1e-7, atol=1e-12, err_msg="%s %s" % (name, field))
+            np.testing.assert_allclose(
+                getattr(tpl[name], field),
+                getattr(copy[name], field),
+                rtol=1e-7,
+                atol=1e-12,
+                err_msg="%s %s" % (name, field),
+            )
         assert tpl[name].worst_state == copy[name].worst_state
     # every state with an ODE has its row: 9 (beta is 0 in coordinated flight) x 2 aircraft per phase
     assert all(len(e.per_state) == 18 for e in tpl.values())

@@ -1,4 +1,5 @@
 """Eq (7): the relative motion model agrees with the position difference rotated into the follower's wind frame."""
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -33,6 +34,7 @@ def _controls(seed):
     def u(t):
         w = amp * np.sin(freq * t + phase)
         return {"alpha_dot": w[0], "beta_dot": w[1], "mu_dot": w[2], "delta": 0.5 + w[3]}
+
     return u
 
 
@@ -49,7 +51,7 @@ def _integrate(exact, wind_rate, t_end=60.0):
     wind = (4.0, -3.0, 0.5)
 
     def split(y):
-        return dict(zip(STATES, y[:N])), dict(zip(STATES, y[N:2 * N])), y[2 * N:]
+        return dict(zip(STATES, y[:N])), dict(zip(STATES, y[N : 2 * N])), y[2 * N :]
 
     def rhs(t, y):
         sl, sw, r_d = split(y)
@@ -64,8 +66,9 @@ def _integrate(exact, wind_rate, t_end=60.0):
         p_w, q_w, r_w = dynamics.wind_axes_rates(sw["gamma"], sw["mu"], rw["gamma"], rw["psi"], u["mu_dot"])
         if not exact:  # eq (7) as printed: no thrust or wind terms in the frame rates
             q_w, r_w = formation.paper_frame_rates(sw["v"], sw["gamma"], sw["mu"], sw["m"], f["lift"], f["side"])
-        rd = formation.relative_motion_rates(r_d, sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"],
-                                             sw["psi"], sw["mu"], p_w, q_w, r_w)
+        rd = formation.relative_motion_rates(
+            r_d, sl["v"], sl["gamma"], sl["psi"], sw["v"], sw["gamma"], sw["psi"], sw["mu"], p_w, q_w, r_w
+        )
         return np.concatenate([out[0], out[1], rd])
 
     # at 1-g trim so that 60 s of open-loop flight stays in the envelope
@@ -73,13 +76,12 @@ def _integrate(exact, wind_rate, t_end=60.0):
     sw0 = _trimmed(dict(x=0.0, y=0.0, z=2500.0, v=240.0, gamma=0.0, psi=0.7, m=15600.0, beta=0.0, mu=0.0))
     rd0 = formation.relative_position((0.0, 800.0, 2000.0), (0.0, 0.0, 2500.0), sw0["gamma"], sw0["psi"], sw0["mu"])
     y0 = np.concatenate([[sl0[k] for k in STATES], [sw0[k] for k in STATES], rd0])
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=1e-11, atol=1e-9,
-                    t_eval=np.linspace(0, t_end, 121))
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=1e-11, atol=1e-9, t_eval=np.linspace(0, t_end, 121))
     assert sol.success, sol.message
     y = sol.y
     assert np.all(y[2] > 0) and np.all(y[N + 2] > 0) and np.all(y[3] > 82.0)  # still flying
-    direct = np.array(formation.relative_position(y[0:3], y[N:N + 3], y[N + 4], y[N + 5], y[N + 9]))
-    return float(np.max(np.abs(direct - y[2 * N:])))
+    direct = np.array(formation.relative_position(y[0:3], y[N : N + 3], y[N + 4], y[N + 5], y[N + 9]))
+    return float(np.max(np.abs(direct - y[2 * N :])))
 
 
 @pytest.mark.parametrize("wind_rate", [(0.0, 0.0, 0.0), (0.3, -0.2, 0.1)])

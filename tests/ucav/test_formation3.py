@@ -1,4 +1,5 @@
 """A three-aircraft formation solves: separation, collision and timing run over every pair / member."""
+
 import numpy as np
 import pytest
 
@@ -21,10 +22,20 @@ def test_three_aircraft_solve(formation3):
     assert sol["objective"]["terms"]["time"] < 130.0  # the direct basin (118 s), not a detour
     names = scn.vehicle_names
     for k, a in enumerate(names):
-        for b in names[k + 1:]:
-            d = np.sqrt(sum((np.concatenate([p[c] for p in sol["vehicles"][a]])
-                             - np.concatenate([p[c] for p in sol["vehicles"][b]])) ** 2 for c in "xyz"))
+        for b in names[k + 1 :]:
+            d = np.sqrt(
+                sum(
+                    (
+                        np.concatenate([p[c] for p in sol["vehicles"][a]])
+                        - np.concatenate([p[c] for p in sol["vehicles"][b]])
+                    )
+                    ** 2
+                    for c in "xyz"
+                )
+            )
             assert d.min() >= scn.formation.safe_distance_km - 1e-6, (a, b)
     assert [(r["vehicle"], round(r["mass_before_kg"] - r["mass_after_kg"], 6)) for r in sol["releases"]] == [
-        ("leader", 300.0), ("follower-2", 300.0)]
+        ("leader", 300.0),
+        ("follower-2", 300.0),
+    ]
     assert sol["releases"][0]["time"] <= sol["releases"][1]["time"]

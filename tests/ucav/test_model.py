@@ -1,4 +1,5 @@
 """Structure of the undiscretised multi-phase model, and what discretisation does to it."""
+
 import math
 
 import pyomo.environ as pyo
@@ -18,15 +19,17 @@ def case1(scenario_dir):
 def test_coordinated_flight_has_no_sideslip_variables(case1):
     """Coordinated (default): beta and beta_dot are 0 in every row; "free" gives them an ODE and bounds."""
     from pyomo.core.expr import identify_variables
+
     m = build_model(case1)
-    names = {v.parent_component().local_name
-             for c in m.component_data_objects((pyo.Constraint, pyo.Objective), active=True)
-             for v in identify_variables(c.expr)}
+    names = {
+        v.parent_component().local_name
+        for c in m.component_data_objects((pyo.Constraint, pyo.Objective), active=True)
+        for v in identify_variables(c.expr)
+    }
     assert {"x", "v", "mu", "alpha_dot", "mu_dot", "delta"} <= names
     assert not names & {"beta", "beta_dot", "dbeta"}
     assert "lateral_load_factor" not in m.ENVELOPE
-    free = build_model(case1.model_copy(update={"airframe": case1.airframe.model_copy(
-        update={"sideslip": "free"})}))
+    free = build_model(case1.model_copy(update={"airframe": case1.airframe.model_copy(update={"sideslip": "free"})}))
     assert list(free.STATE) == list(STATES) and "lateral_load_factor" in free.ENVELOPE
     assert isinstance(free.phase[1].dbeta, DerivativeVar)
     assert free.phase[1].beta_dot["leader", 0.0].ub == pytest.approx(math.radians(10.0))  # Table 2
@@ -57,6 +60,7 @@ def test_undiscretised_multiphase_structure(case1):
 
     def residual(con):
         return pyo.value(con.body) - pyo.value(con.upper)
+
     assert residual(m.link[2, "m", "leader"]) == pytest.approx(0.0, abs=1e-12)
     assert abs(residual(m.link[2, "m", "follower"])) == pytest.approx(0.3)
 
@@ -68,8 +72,7 @@ def test_window_form_free_end_fixed_length_relative_releases(case1, end_constrai
     eq (9) only for the releases kept; the objective is the mission cost plus extra_cost."""
     from models.ucav.model import WindowForm
 
-    m = build_model(case1, window=WindowForm(end_constraints=end_constraints, min_phase_s=2.0,
-                                             commanded=(False,)))
+    m = build_model(case1, window=WindowForm(end_constraints=end_constraints, min_phase_s=2.0, commanded=(False,)))
     last = m.phase[2]
     assert not last.x["follower", 1.0].fixed and m.phase[1].x["follower", 0.0].fixed
     assert m.component("final_time") is None and m.component("release_window") is None

@@ -10,6 +10,7 @@ tests assert the solver status and the engine's acceptance.  The synthetic run
 uses a generous budget so that a loaded machine does not turn "late" into a
 failure; the scenario files use the paper's l = 10 s.
 """
+
 import json
 import math
 
@@ -20,9 +21,17 @@ from scipy.optimize import fsolve
 from models.ucav import ScenarioError, load_scenario, scenario_from_dict, vehicle
 from models.ucav.mathops import NUMPY
 from models.ucav.flycheck import POINTS_PER_INTERVAL, check_grid, fly_check
-from models.ucav.online import (OnlinePlanner, OnlineScenario, PiecewiseTrajectory, check_online,
-                                load_online, mission_end_time, plan_releases, replanning_region,
-                                run_online)
+from models.ucav.online import (
+    OnlinePlanner,
+    OnlineScenario,
+    PiecewiseTrajectory,
+    check_online,
+    load_online,
+    mission_end_time,
+    plan_releases,
+    replanning_region,
+    run_online,
+)
 from models.ucav.variables import STATES, si_scale
 
 from .conftest import SCENARIOS, requires_cyipopt
@@ -40,8 +49,7 @@ def synthetic_base():
     for v in doc["vehicles"]:
         y = LANES_KM[v["name"]]
         v.update(target=None, release_time_s=None)
-        v["start"].update(x_km=0.0, y_km=y, z_km=ALTITUDE_KM, v_m_s=1e3 * SPEED_KM_S, gamma_deg=0.0,
-                          psi_deg=0.0)
+        v["start"].update(x_km=0.0, y_km=y, z_km=ALTITUDE_KM, v_m_s=1e3 * SPEED_KM_S, gamma_deg=0.0, psi_deg=0.0)
         v["withdrawal"].update(x_km=18.0, y_km=y, z_km=ALTITUDE_KM)
     return scenario_from_dict(doc, "synthetic")
 
@@ -51,11 +59,22 @@ def trim(base, mass_t):
     params = base.vehicle_params()
 
     def residual(u):
-        s = {"x": 0.0, "y": 0.0, "z": 1e3 * ALTITUDE_KM, "v": 1e3 * SPEED_KM_S, "gamma": 0.0, "psi": 0.0,
-             "m": 1e3 * mass_t, "alpha": u[0], "beta": 0.0, "mu": 0.0}
+        s = {
+            "x": 0.0,
+            "y": 0.0,
+            "z": 1e3 * ALTITUDE_KM,
+            "v": 1e3 * SPEED_KM_S,
+            "gamma": 0.0,
+            "psi": 0.0,
+            "m": 1e3 * mass_t,
+            "alpha": u[0],
+            "beta": 0.0,
+            "mu": 0.0,
+        }
         c = {"alpha_dot": 0.0, "beta_dot": 0.0, "mu_dot": 0.0, "delta": u[1]}
         r = vehicle.state_rates(s, c, vehicle.forces(s, u[1], params, NUMPY), params, (0, 0, 0), (0, 0, 0), NUMPY)
         return [r["v"], r["gamma"]]
+
     return fsolve(residual, [0.05, 0.5])
 
 
@@ -69,23 +88,46 @@ def straight_level_solution(base, duration=70.0):
     for v in base.vehicles:
         m = v.start.m_kg / 1e3
         alpha, delta = trim(base, m)
-        ph = {"t": t, "collocated": colloc, "breaks": breaks, "x": SPEED_KM_S * t,
-              "y": np.full_like(t, LANES_KM[v.name]), "z": np.full_like(t, ALTITUDE_KM),
-              "v": np.full_like(t, SPEED_KM_S), "gamma": 0 * t, "psi": 0 * t, "m": np.full_like(t, m),
-              "alpha": np.full_like(t, alpha), "beta": 0 * t, "mu": 0 * t, "alpha_dot": 0 * t,
-              "beta_dot": 0 * t, "mu_dot": 0 * t, "delta": np.full_like(t, delta)}
+        ph = {
+            "t": t,
+            "collocated": colloc,
+            "breaks": breaks,
+            "x": SPEED_KM_S * t,
+            "y": np.full_like(t, LANES_KM[v.name]),
+            "z": np.full_like(t, ALTITUDE_KM),
+            "v": np.full_like(t, SPEED_KM_S),
+            "gamma": 0 * t,
+            "psi": 0 * t,
+            "m": np.full_like(t, m),
+            "alpha": np.full_like(t, alpha),
+            "beta": 0 * t,
+            "mu": 0 * t,
+            "alpha_dot": 0 * t,
+            "beta_dot": 0 * t,
+            "mu_dot": 0 * t,
+            "delta": np.full_like(t, delta),
+        }
         vehicles[v.name] = [ph]
     return {"vehicles": vehicles, "phases": [{"index": 1, "t0": 0.0, "tf": duration}], "releases": []}
 
 
 def synthetic_spec(base, popup_km=(9.0, 0.0), window=None, **events):
-    spec = OnlineScenario.model_validate({
-        "title": "synthetic", "offline": "(synthetic)",
-        "horizon": {"budget_s": 120.0},  # generous: wall time is reported, not asserted
-        "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
-        **({"window": window} if window else {}),
-        "events": [{"time_s": 5.0, "threats": [{"name": "popup", "type": "SAM-B", "position_km": list(popup_km)}],
-                    **events}]})
+    spec = OnlineScenario.model_validate(
+        {
+            "title": "synthetic",
+            "offline": "(synthetic)",
+            "horizon": {"budget_s": 120.0},  # generous: wall time is reported, not asserted
+            "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
+            **({"window": window} if window else {}),
+            "events": [
+                {
+                    "time_s": 5.0,
+                    "threats": [{"name": "popup", "type": "SAM-B", "position_km": list(popup_km)}],
+                    **events,
+                }
+            ],
+        }
+    )
     check_online(spec, base, "synthetic")
     return spec
 
@@ -134,8 +176,7 @@ def test_flown_controls_never_pass_their_node_values():
     assert poly.max() > 1.05  # what the fly check found in a window: the overshoot is real
     assert flown.min() >= -1e-12 and flown.max() <= 1.0 + 1e-12
     nodes = sol["vehicles"]["leader"][0]["t"][:3]
-    np.testing.assert_allclose(PiecewiseTrajectory(sol, {})(nodes)["leader.alpha_dot"],
-                               [0.0, 1.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(PiecewiseTrajectory(sol, {})(nodes)["leader.alpha_dot"], [0.0, 1.0, 1.0], atol=1e-12)
     with pytest.raises(ValueError, match="controls must be one of"):
         PiecewiseTrajectory(sol, {}, controls="spline")
 
@@ -192,8 +233,12 @@ def test_trigger_fires_for_a_threat_on_the_path_and_not_for_one_far_away(synthet
 
 def test_trigger_fires_when_a_target_moves_or_is_assigned(synthetic):
     base, sol = synthetic
-    spec = synthetic_spec(base, popup_km=(9.0, 40.0), targets=[{"name": "target-1", "position_km": [20.0, 1.0, 0.0]}],
-                          assign={"follower": "target-1"})
+    spec = synthetic_spec(
+        base,
+        popup_km=(9.0, 40.0),
+        targets=[{"name": "target-1", "position_km": [20.0, 1.0, 0.0]}],
+        assign={"follower": "target-1"},
+    )
     pl = planner_for(base, sol, spec)
     ev = pl.trigger(5.0, pl.plan)
     assert [(c.kind, c.vehicle, c.name) for c in ev.causes] == [("target", "follower", "target-1")]
@@ -205,8 +250,11 @@ def test_online_files_load_and_errors_name_file_and_field(tmp_path):
         spec, base = load_online(SCENARIOS / f"online_case{case}.toml")
         assert (spec.horizon.horizon_s, spec.horizon.execution_s, tuple(spec.window.node_range)) == (15.0, 10.0, (3, 5))
     bad = tmp_path / "bad.toml"
-    text = (SCENARIOS / "online_case1.toml").read_text().replace(
-        'offline = "offline_case1.toml"', f'offline = "{SCENARIOS / "offline_case1.toml"}"')
+    text = (
+        (SCENARIOS / "online_case1.toml")
+        .read_text()
+        .replace('offline = "offline_case1.toml"', f'offline = "{SCENARIOS / "offline_case1.toml"}"')
+    )
     bad.write_text(text.replace("horizon_s = 15.0", "horizon_s = -1.0"))
     with pytest.raises(ScenarioError, match=r"bad\.toml: horizon\.horizon_s: value -1\.0 is out of range"):
         load_online(bad)
@@ -284,8 +332,9 @@ def test_sequential_windows_plan_the_leader_first_and_the_follower_against_it(sy
     base, sol = synthetic
     pl = planner_for(base, sol, synthetic_spec(base, window={"architecture": "sequential"}))
     res = pl.run(verbose=False)
-    assert len(res.records) == 2 and all(r.accepted and r.status in ("optimal", "acceptable")
-                                         for r in res.records), [r.reason for r in res.records]
+    assert len(res.records) == 2 and all(r.accepted and r.status in ("optimal", "acceptable") for r in res.records), [
+        r.reason for r in res.records
+    ]
     r_safe = base.formation.safe_distance_km
     for r, w in zip(res.records, pl.windows):
         assert w["architecture"] == "sequential" and list(w["agents"]) == ["leader", "follower"]
@@ -328,12 +377,22 @@ def test_a_target_withdrawn_during_a_region_is_not_attacked(synthetic):
     doc = base.model_dump(mode="json")
     doc["targets"] = []
     base = scenario_from_dict(doc, "synthetic")
-    spec = OnlineScenario.model_validate({
-        "title": "synthetic", "offline": "(synthetic)", "horizon": {"budget_s": 10.0},
-        "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
-        "events": [{"time_s": 5.0, "targets": [{"name": "t-b", "position_km": [19.5, -0.5, 0.0]}],
-                    "assign": {"follower": "t-b"}},
-                   {"time_s": 30.0, "remove_targets": ["t-b"]}]})
+    spec = OnlineScenario.model_validate(
+        {
+            "title": "synthetic",
+            "offline": "(synthetic)",
+            "horizon": {"budget_s": 10.0},
+            "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
+            "events": [
+                {
+                    "time_s": 5.0,
+                    "targets": [{"name": "t-b", "position_km": [19.5, -0.5, 0.0]}],
+                    "assign": {"follower": "t-b"},
+                },
+                {"time_s": 30.0, "remove_targets": ["t-b"]},
+            ],
+        }
+    )
     check_online(spec, base, "synthetic")
     pl = planner_for(base, sol, spec)
     res = pl.run(verbose=False)
@@ -374,8 +433,9 @@ def test_new_targets_are_allocated_online_and_attacked(synthetic):
     doc["targets"] = []  # only the two new ones are open
     base = scenario_from_dict(doc, "synthetic")
     new = {"t-b": (14.0, -0.5, 0.0), "t-a": (15.0, 3.5, 0.0)}
-    spec = synthetic_spec(base, threats=[], allocate=True,
-                          targets=[{"name": n, "position_km": list(p)} for n, p in new.items()])
+    spec = synthetic_spec(
+        base, threats=[], allocate=True, targets=[{"name": n, "position_km": list(p)} for n, p in new.items()]
+    )
     pl = planner_for(base, sol, spec)
     res = pl.run(verbose=False)
     (alloc,) = pl.allocations.values()  # made once, when the event became known
@@ -403,9 +463,12 @@ def test_a_standoff_that_cannot_be_kept_is_cut_not_infeasible(synthetic, standof
     as it can (its slack says by how much) and keeps out of the zone; hard: infeasible."""
     base, sol = synthetic
     spec = synthetic_spec(base)
-    spec = spec.model_copy(update={
-        "region": spec.region.model_copy(update={"standoff_km": 6.0}),
-        "window": spec.window.model_copy(update={"standoff": standoff, "max_refinements": 1})})
+    spec = spec.model_copy(
+        update={
+            "region": spec.region.model_copy(update={"standoff_km": 6.0}),
+            "window": spec.window.model_copy(update={"standoff": standoff, "max_refinements": 1}),
+        }
+    )
     pl = planner_for(base, sol, spec)
     res = pl.run(verbose=False)
     first = res.records[0]
@@ -459,8 +522,10 @@ def test_same_scenario_flies_the_same_trajectory(synthetic):
     import sys
 
     root = SCENARIOS.parents[1]
-    outs = [subprocess.run([sys.executable, "-c", _DIGEST_RUN], cwd=root, capture_output=True, text=True,
-                           timeout=600) for _ in range(2)]
+    outs = [
+        subprocess.run([sys.executable, "-c", _DIGEST_RUN], cwd=root, capture_output=True, text=True, timeout=600)
+        for _ in range(2)
+    ]
     for out in outs:
         assert out.returncode == 0, out.stderr[-2000:]
     assert outs[0].stdout.strip().splitlines()[-1] == outs[1].stdout.strip().splitlines()[-1]
@@ -494,8 +559,9 @@ def test_a_kept_window_model_flies_what_a_fresh_build_flies(synthetic):
     assert len(runs[True][1].records) >= 3 and all(r.accepted for r in runs[True][1].records)
     assert kept.models.hits >= 1
     assert fresh.models.hits == 0 and len(fresh.models) == 0
-    assert [w["mesh_history"][-1]["points"] for w in kept.windows] == \
-        [w["mesh_history"][-1]["points"] for w in fresh.windows]
+    assert [w["mesh_history"][-1]["points"] for w in kept.windows] == [
+        w["mesh_history"][-1]["points"] for w in fresh.windows
+    ]
     for a, b in zip(kept.windows, fresh.windows):
         assert a["nlp_objective"] == pytest.approx(b["nlp_objective"], rel=1e-7, abs=1e-9)
     t = np.linspace(kept.plan.start, mission_end_time(kept.plan), 2001)
@@ -509,7 +575,8 @@ def _check_case(out, new_threat, n_releases):
     res, plan, scn = out.horizon, out.plan, out.base
     assert len(res.events) >= 1 and res.records
     assert all(r.accepted and r.status in ("optimal", "acceptable") for r in res.records), [
-        (r.t0, r.status, r.reason) for r in res.records]
+        (r.t0, r.status, r.reason) for r in res.records
+    ]
     sit = out.planner.situation_at(math.inf)
     th = next(x for x in sit.threats if x.name == new_threat)
     t_det = th.detected_s
@@ -537,8 +604,7 @@ def _check_case(out, new_threat, n_releases):
     assert doc["format"] == "pyomo_ucav.result/1" and len(doc["replans"]) == len(res.records)
     assert all({"status", "wall_time_s", "budget_s", "accepted"} <= set(r) for r in doc["replans"])
     assert all(f.stat().st_size > 20_000 for f in out.figures)
-    print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records],
-          "budget", res.records[0].budget)
+    print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records], "budget", res.records[0].budget)
 
 
 @requires_cyipopt
@@ -558,16 +624,20 @@ def test_online_case1_sudden_threat(case1_coarse, tmp_path):
 @requires_cyipopt
 @pytest.mark.solver
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 8: its first four windows are used (stop 19), the last one does not fly: "
-                   "the follower exceeds the load-factor limit 0.5 s before the window's end (by 0.071, tolerance 0.01; the "
-                   "path error stays at 0.3 however fine the mesh); the previous plan continues and the "
-                   "test asks every window to be used", strict=False)
+@pytest.mark.xfail(
+    reason="issue 8: its first four windows are used (stop 19), the last one does not fly: "
+    "the follower exceeds the load-factor limit 0.5 s before the window's end (by 0.071, tolerance 0.01; the "
+    "path error stays at 0.3 however fine the mesh); the previous plan continues and the "
+    "test asks every window to be used",
+    strict=False,
+)
 def test_online_case2_mission_change(case1_coarse, tmp_path):
     out = run_online(SCENARIOS / "online_case2.toml", out_dir=tmp_path, offline=case1_coarse.solution)
     ev = out.horizon.events[0]
     assert ev[0] == pytest.approx(50.0)  # the new mission and threat at 50 s (paper)
     assert {("target", "leader", "target-2"), ("target", "follower", "target-1")} <= {
-        (c.kind, c.vehicle, c.name) for c in ev[1].causes}
+        (c.kind, c.vehicle, c.name) for c in ev[1].causes
+    }
     _check_case(out, "Threat-7", n_releases=2)
     rels = {r["vehicle"]: r for r in plan_releases(out.plan)}
     assert rels["leader"]["target_km"] == (17.0, 22.0, 0.0) and rels["follower"]["target_km"] == (20.0, 18.5, 0.0)

@@ -1,4 +1,5 @@
 """Scenario files: the three shipped files load; bad files fail with file, field and rule in the message."""
+
 import re
 
 import pytest
@@ -20,8 +21,13 @@ def test_case_contents_follow_the_paper(scenario_dir):
     c2 = load_scenario(scenario_dir / "offline_case2.toml")
     f3 = load_scenario(scenario_dir / "formation3.toml")
     assert [(t.type, t.position_km) for t in c1.threats] == [  # paper Table 1
-        ("Radar-A", (5, 5)), ("SAM-A", (4, 10)), ("Radar-B", (10, 20)), ("Radar-B", (15, 10)),
-        ("SAM-B", (17, 17)), ("SAM-B", (23, 15))]
+        ("Radar-A", (5, 5)),
+        ("SAM-A", (4, 10)),
+        ("Radar-B", (10, 20)),
+        ("Radar-B", (15, 10)),
+        ("SAM-B", (17, 17)),
+        ("SAM-B", (23, 15)),
+    ]
     assert [(t.type, t.position_km) for t in c2.threats[6:]] == [("SAM-A", (8.5, 8.5)), ("SAM-B", (19, 21))]
     assert [t.position_km for t in c2.targets] == [(15, 23, 0), (20, 18, 0)]
     assert [e.vehicle for e in c1.release_events()] == ["leader"]
@@ -107,9 +113,9 @@ def test_members_closer_than_r_safe_are_refused(tmp_path, scenario_dir):
 
 def test_references_and_weights_are_checked(tmp_path, scenario_dir):
     assert "unknown target 'target-9'" in _error(
-        _write(tmp_path, scenario_dir, 'target = "target-1"', 'target = "target-9"'))
-    assert "unknown threat type 'SAM-C'" in _error(
-        _write(tmp_path, scenario_dir, 'type = "SAM-B"', 'type = "SAM-C"'))
+        _write(tmp_path, scenario_dir, 'target = "target-1"', 'target = "target-9"')
+    )
+    assert "unknown threat type 'SAM-C'" in _error(_write(tmp_path, scenario_dir, 'type = "SAM-B"', 'type = "SAM-C"'))
     msg = _error(_write(tmp_path, scenario_dir, "time = 0.25", "time = 0.5"))
     assert "weights" in msg and re.search(r"sum to 1\.25", msg)
     msg = _error(_write(tmp_path, scenario_dir, 'role = "follower"', 'role = "leader"'))
@@ -123,10 +129,13 @@ def test_threat_type_fields_can_be_overridden(tmp_path, scenario_dir):
     assert s.threat_types["SAM-B"].kind == "sam"  # other fields keep their defaults
 
 
-@pytest.mark.parametrize("old, new, field", [
-    ("z_km = 1.8", 'z_km = "1.8"', "vehicles[0].start.z_km"),
-    ("final_time_s = [60.0, 200.0]", 'final_time_s = [60.0, "200"]', "mission.final_time_s"),
-])
+@pytest.mark.parametrize(
+    "old, new, field",
+    [
+        ("z_km = 1.8", 'z_km = "1.8"', "vehicles[0].start.z_km"),
+        ("final_time_s = [60.0, 200.0]", 'final_time_s = [60.0, "200"]', "mission.final_time_s"),
+    ],
+)
 def test_quoted_numbers_are_refused(tmp_path, scenario_dir, old, new, field):
     msg = _error(_write(tmp_path, scenario_dir, old, new))
     assert field in msg and "needs a number" in msg and "remove the quotes" in msg

@@ -9,6 +9,7 @@ the field).  Anything else, a traceback, fails the test.  Files that load are
 built into a model (offline), so a value that passes validation cannot crash
 the model build either.
 """
+
 import copy
 import json
 import math
@@ -30,9 +31,12 @@ ONLINE = ("online_case1", "online_case2")
 BASE = {name: read_toml(SCENARIOS / f"{name}.toml") for name in OFFLINE + ONLINE}
 # derandomized: the same files in every CI run; FUZZ_EXAMPLES=20000 (and a new seed per run with
 # HYPOTHESIS_RANDOM=1) for a deeper local search
-FUZZ = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", 1500)), deadline=None,
-                derandomize=not os.environ.get("HYPOTHESIS_RANDOM"),
-                suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=int(os.environ.get("FUZZ_EXAMPLES", 1500)),
+    deadline=None,
+    derandomize=not os.environ.get("HYPOTHESIS_RANDOM"),
+    suppress_health_check=[HealthCheck.too_slow],
+)
 
 
 # ----------------------------------------------------------------------------- a TOML writer
@@ -82,11 +86,13 @@ def _get(doc, path):
 
 
 SCALARS = st.one_of(
-    st.booleans(), st.integers(-10**12, 10**12), st.text(max_size=6),
+    st.booleans(),
+    st.integers(-(10**12), 10**12),
+    st.text(max_size=6),
     st.floats(allow_nan=True, allow_infinity=True),
-    st.sampled_from([0, -1, 1, 0.0, -0.0, 1e308, -1e308, 5e-324, 1e9, "", "2.0", "nan", "leader", "SAM-B"]))
-VALUES = st.one_of(SCALARS, st.lists(SCALARS, max_size=4),
-                   st.dictionaries(st.text(max_size=4), SCALARS, max_size=2))
+    st.sampled_from([0, -1, 1, 0.0, -0.0, 1e308, -1e308, 5e-324, 1e9, "", "2.0", "nan", "leader", "SAM-B"]),
+)
+VALUES = st.one_of(SCALARS, st.lists(SCALARS, max_size=4), st.dictionaries(st.text(max_size=4), SCALARS, max_size=2))
 POSITIONS = [("vehicles", 0, "start"), ("vehicles", 1, "start"), ("vehicles", 0, "withdrawal")]
 
 
@@ -111,8 +117,11 @@ def mutated(draw, names):
             parent[key] = type(parent[key])()
         elif op == "onto":  # a threat or target moved onto a start point or another threat
             threats = doc.get("threats", [])
-            points = [tuple(t["position_km"][:2]) for t in (threats if isinstance(threats, list) else [])
-                      if isinstance(t, dict) and isinstance(t.get("position_km"), list)]
+            points = [
+                tuple(t["position_km"][:2])
+                for t in (threats if isinstance(threats, list) else [])
+                if isinstance(t, dict) and isinstance(t.get("position_km"), list)
+            ]
             for where in POSITIONS:
                 try:
                     p = _get(doc, where)
@@ -164,8 +173,11 @@ def test_online_files_load_or_are_refused_with_file_and_field(case):
             load_online(path)
         except ScenarioError as exc:
             # an error inside the offline file it names is reported against that file
-            _check_refusal(exc, exc.source if exc.source != str(path) else path,
-                           toml_ok=not exc.problem.startswith("not valid TOML"))
+            _check_refusal(
+                exc,
+                exc.source if exc.source != str(path) else path,
+                toml_ok=not exc.problem.startswith("not valid TOML"),
+            )
 
 
 @pytest.mark.parametrize("name", OFFLINE + ONLINE)

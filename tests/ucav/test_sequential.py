@@ -1,4 +1,5 @@
 """Sequential planning (paper section 2): tracks as data, R_safe kept to them, the command line."""
+
 import json
 
 import numpy as np
@@ -25,8 +26,7 @@ def test_track_fits_and_evaluates_the_same_in_numpy_and_pyomo():
     m = pyo.ConcreteModel()
     m.s = pyo.Var(initialize=37.25)
     expr = track.position(m.s)
-    assert [pyo.value(e) for e in expr] == pytest.approx([float(v) for v in track.position(37.25)],
-                                                         abs=1e-12)
+    assert [pyo.value(e) for e in expr] == pytest.approx([float(v) for v in track.position(37.25)], abs=1e-12)
     with pytest.raises(ValueError, match="cannot be fitted"):
         Track.fit("noise", t, np.random.default_rng(0).normal(size=(t.size, 3)))
 
@@ -63,8 +63,7 @@ def test_follower_keeps_r_safe_to_a_track_on_its_own_path():
     d = np.linalg.norm(_planned_positions(flown, grid) - where, axis=1)
     r_safe = scn.formation.safe_distance_km
     assert d.min() >= r_safe - 5e-3  # at the nodes exactly; between them within 5 m
-    d_free = np.linalg.norm(_planned_positions(free_plan, grid[grid <= sol["phases"][-1]["tf"]])
-                            - where, axis=1)
+    d_free = np.linalg.norm(_planned_positions(free_plan, grid[grid <= sol["phases"][-1]["tf"]]) - where, axis=1)
     assert d_free.min() < 0.01  # the unconstrained plan flew through it (grid step 0.02 s: 6 m)
     assert SequentialPlan([flown]).ok
 
@@ -72,8 +71,20 @@ def test_follower_keeps_r_safe_to_a_track_on_its_own_path():
 @requires_cyipopt
 def test_sequential_command_line_offline_case1(tmp_path):
     out = tmp_path / "seq"
-    assert cli.main(["plan", str(SCENARIOS / "offline_case1.toml"), "--architecture", "sequential",
-                     "--out", str(out), "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "plan",
+                str(SCENARIOS / "offline_case1.toml"),
+                "--architecture",
+                "sequential",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((out / "result.json").read_text())
     model = doc["model"]
     assert doc["architecture"] == "sequential" and model["order"] == ["leader", "follower"]
@@ -90,10 +101,12 @@ def test_sequential_command_line_offline_case1(tmp_path):
     assert (out / "sequential_separation.png").exists() and (out / "follower_trajectories.png").exists()
     assert not (out / "follower_separation.png").exists()  # one aircraft has no pair to plot
     # the formation's terms: the follower arrives last, both agents' threat terms add up
-    assert model["terms"]["time"] == pytest.approx(max(
-        a["solution"]["objective"]["terms"]["time"] for a in model["agents"]))
-    assert model["terms"]["threat"] == pytest.approx(sum(
-        a["solution"]["objective"]["terms"]["threat"] for a in model["agents"]))
+    assert model["terms"]["time"] == pytest.approx(
+        max(a["solution"]["objective"]["terms"]["time"] for a in model["agents"])
+    )
+    assert model["terms"]["threat"] == pytest.approx(
+        sum(a["solution"]["objective"]["terms"]["threat"] for a in model["agents"])
+    )
     # the joint problem has more freedom: its optimum is never worse (paper section 2's price)
     joint = tmp_path / "joint"
     assert cli.main(["plan", str(SCENARIOS / "offline_case1.toml"), "--out", str(joint), "--quiet"]) == 0

@@ -1,4 +1,5 @@
 """Full offline cases on the scenarios' own meshes, and the hp-adaptive planner (``make study``)."""
+
 import numpy as np
 import pytest
 

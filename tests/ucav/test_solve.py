@@ -6,6 +6,7 @@ re-integration error, a quarter of the 100 m zone margin, so the flown path
 keeps >= 75 m of it; bounds between nodes are reported, not asserted, except
 for the states (they are the discretisation error the hp refinement reduces).
 """
+
 import numpy as np
 import pytest
 

@@ -5,6 +5,7 @@ must agree where the model adds nothing, and differ by exactly the added term
 where it does; the re-check built on `specified` must see a departure of the
 physics.
 """
+
 import numpy as np
 import pytest
 
@@ -18,12 +19,24 @@ N = 400
 
 
 def _random_points(beta_scale):
-    s = {"x": RNG.uniform(-1e4, 1e4, N), "y": RNG.uniform(-1e4, 1e4, N), "z": RNG.uniform(200, 11000, N),
-         "v": RNG.uniform(100, 500, N), "gamma": RNG.uniform(-0.6, 0.6, N), "psi": RNG.uniform(-3, 3, N),
-         "m": RNG.uniform(13800, 15700, N), "alpha": RNG.uniform(-0.15, 0.45, N),
-         "beta": beta_scale * RNG.uniform(-0.3, 0.3, N), "mu": RNG.uniform(-1, 1, N)}
-    u = {"alpha_dot": RNG.uniform(-0.5, 0.5, N), "beta_dot": RNG.uniform(-0.17, 0.17, N),
-         "mu_dot": RNG.uniform(-0.5, 0.5, N), "delta": RNG.uniform(0, 1, N)}
+    s = {
+        "x": RNG.uniform(-1e4, 1e4, N),
+        "y": RNG.uniform(-1e4, 1e4, N),
+        "z": RNG.uniform(200, 11000, N),
+        "v": RNG.uniform(100, 500, N),
+        "gamma": RNG.uniform(-0.6, 0.6, N),
+        "psi": RNG.uniform(-3, 3, N),
+        "m": RNG.uniform(13800, 15700, N),
+        "alpha": RNG.uniform(-0.15, 0.45, N),
+        "beta": beta_scale * RNG.uniform(-0.3, 0.3, N),
+        "mu": RNG.uniform(-1, 1, N),
+    }
+    u = {
+        "alpha_dot": RNG.uniform(-0.5, 0.5, N),
+        "beta_dot": RNG.uniform(-0.17, 0.17, N),
+        "mu_dot": RNG.uniform(-0.5, 0.5, N),
+        "delta": RNG.uniform(0, 1, N),
+    }
     return s, u
 
 
@@ -113,6 +126,7 @@ def test_coordinated_turns(case1_coarse):
 
 def test_saturated_controls_stay_in_their_bounds():
     from models.ucav.recheck import PiecewisePolynomial, Saturated
+
     t = np.array([0.0, 0.4, 0.8])  # a parabola through (0, 0), (0.4, 1), (0.8, 0): 1.0 at the nodes' max
     raw = PiecewisePolynomial([0.0, 1.0], t, np.array([[0.0], [1.0], [0.0]]))
     assert raw(0.3)[0] > 0.9 and raw(1.0)[0] < -1.0  # the polynomial leaves [0, 1] after 0.8
@@ -124,6 +138,7 @@ def test_saturated_controls_stay_in_their_bounds():
 def test_piecewise_polynomial_on_pieces_is_each_pieces_own_polynomial():
     """The batched re-integration's evaluation: piece k at t[k], its right end included."""
     from models.ucav.recheck import PiecewisePolynomial
+
     rng = np.random.default_rng(7)
     breaks = np.array([0.0, 1.0, 2.5])
     t = np.array([0.0, 0.3, 0.7, 1.0, 1.4, 1.9, 2.2])  # 3 points, then 4 (LGR: left end collocated)

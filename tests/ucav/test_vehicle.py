@@ -1,4 +1,5 @@
 """Vehicle closed forms (eqs 3-5): fits against the F-4 data, atmosphere, one code for numpy and Pyomo."""
+
 import csv
 import math
 
@@ -70,8 +71,18 @@ def test_ops_dispatch():
 
 def test_same_code_evaluates_numpy_arrays_and_pyomo_expressions():
     rng = np.random.default_rng(1)
-    state = {"x": 0.0, "y": 0.0, "z": 3000.0, "v": 280.0, "gamma": 0.1, "psi": 0.4, "m": 15000.0,
-             "alpha": 0.05, "beta": 0.02, "mu": 0.3}
+    state = {
+        "x": 0.0,
+        "y": 0.0,
+        "z": 3000.0,
+        "v": 280.0,
+        "gamma": 0.1,
+        "psi": 0.4,
+        "m": 15000.0,
+        "alpha": 0.05,
+        "beta": 0.02,
+        "mu": 0.3,
+    }
     control = {"alpha_dot": 0.01, "beta_dot": -0.01, "mu_dot": 0.05, "delta": 0.8}
     m = pyo.ConcreteModel()
     m.s = pyo.Var(list(state), initialize=state)

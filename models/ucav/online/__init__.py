@@ -153,15 +153,85 @@ Modules: `schema` (the scenario file), `situation` (what is known, triggers, reg
 `trajectories` (what is flown), `window` (the window problem: structure, data, guess),
 `planner` (`OnlinePlanner`), `run` (`run_online`, checks, result file), `plots`.
 """
+
 from .schema import HorizonSettings, OnlineScenario, RegionSettings, WindowSettings, check_online, load_online
-from .trajectories import (ContingencyHold, FormationTrajectory, HeldTrajectory, PiecewiseTrajectory, ShiftedTrajectory, arrival_times,
-                           interval_times, mission_end_time, offline_trajectory, plan_releases)
+from .trajectories import (
+    ContingencyHold,
+    FormationTrajectory,
+    HeldTrajectory,
+    PiecewiseTrajectory,
+    ShiftedTrajectory,
+    arrival_times,
+    interval_times,
+    mission_end_time,
+    offline_trajectory,
+    plan_releases,
+)
 from .situation import Cause, Event, RegionSpec, Situation, arc_length, replanning_region
-from .window import (WindowData, build_window_model, initialize_window, reference_polynomials, set_window_data,
-                     window_key, window_scenario)
+from .window import (
+    WindowData,
+    build_window_model,
+    initialize_window,
+    reference_polynomials,
+    set_window_data,
+    window_key,
+    window_scenario,
+)
 from .planner import OnlinePlanner
-from .run import (PAPER, OnlineResult, ensure_offline, executed_checks, executed_objective, load_offline_solution,
-                  resolve_offline_result, run_online, sample, solve_offline)
+from .run import (
+    PAPER,
+    OnlineResult,
+    ensure_offline,
+    executed_checks,
+    executed_objective,
+    load_offline_solution,
+    resolve_offline_result,
+    run_online,
+    sample,
+    solve_offline,
+)
 from .plots import plot_online
 
-__all__ = ["OnlineScenario", "load_online", "check_online", "PiecewiseTrajectory", "offline_trajectory", "HeldTrajectory", "ShiftedTrajectory", "ContingencyHold", "FormationTrajectory", "plan_releases", "ensure_offline", "executed_checks", "Situation", "Cause", "Event", "RegionSpec", "replanning_region", "arc_length", "OnlinePlanner", "OnlineResult", "run_online", "plot_online", "PAPER", "mission_end_time", "arrival_times", "interval_times", "WindowData", "build_window_model", "set_window_data", "window_key", "window_scenario", "reference_polynomials", "initialize_window", "WindowSettings", "HorizonSettings", "RegionSettings", "load_offline_solution", "resolve_offline_result", "solve_offline", "sample", "executed_objective"]
+__all__ = [
+    "OnlineScenario",
+    "load_online",
+    "check_online",
+    "PiecewiseTrajectory",
+    "offline_trajectory",
+    "HeldTrajectory",
+    "ShiftedTrajectory",
+    "ContingencyHold",
+    "FormationTrajectory",
+    "plan_releases",
+    "ensure_offline",
+    "executed_checks",
+    "Situation",
+    "Cause",
+    "Event",
+    "RegionSpec",
+    "replanning_region",
+    "arc_length",
+    "OnlinePlanner",
+    "OnlineResult",
+    "run_online",
+    "plot_online",
+    "PAPER",
+    "mission_end_time",
+    "arrival_times",
+    "interval_times",
+    "WindowData",
+    "build_window_model",
+    "set_window_data",
+    "window_key",
+    "window_scenario",
+    "reference_polynomials",
+    "initialize_window",
+    "WindowSettings",
+    "HorizonSettings",
+    "RegionSettings",
+    "load_offline_solution",
+    "resolve_offline_result",
+    "solve_offline",
+    "sample",
+    "executed_objective",
+]

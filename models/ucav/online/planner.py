@@ -2,6 +2,7 @@
 
 Part of `models.ucav.online` (the package doc describes the method).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,10 +20,28 @@ from ..flycheck import fly_check
 from ..solution import extract
 from ..variables import STATES, bounds
 from .situation import Cause, Event, Situation, release_matches, replanning_region
-from .trajectories import (ContingencyHold, FormationTrajectory, HeldTrajectory, PiecewiseTrajectory,
-                           ShiftedTrajectory, mission_end_time, plan_releases, segment_owner, without_holds)
-from .window import (WindowData, build_window_model, continuous_guess, initial_intervals, initialize_window,
-                     reference_polynomials, set_window_data, window_key, window_scenario)
+from .trajectories import (
+    ContingencyHold,
+    FormationTrajectory,
+    HeldTrajectory,
+    PiecewiseTrajectory,
+    ShiftedTrajectory,
+    mission_end_time,
+    plan_releases,
+    segment_owner,
+    without_holds,
+)
+from .window import (
+    WindowData,
+    build_window_model,
+    continuous_guess,
+    initial_intervals,
+    initialize_window,
+    reference_polynomials,
+    set_window_data,
+    window_key,
+    window_scenario,
+)
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -67,24 +86,42 @@ class OnlinePlanner:
         the decision does not move with later plans. Returns the record kept in the result."""
         from ..allocation import assign, leg_costs, relative_threat_weight
 
-        sit = Situation.build(self.spec, self.base, ev.time_s,
-                              {j: a["targets"] for j, a in self.allocations.items()})
+        sit = Situation.build(self.spec, self.base, ev.time_s, {j: a["targets"] for j, a in self.allocations.items()})
         attacked = {r["target"] for r in plan_releases(self.plan) if r["time"] < ev.time_s}
         open_targets = [name for name in sit.targets if name not in attacked]
         at = self.plan(np.array([ev.time_s]))
         starts = [tuple(float(at[f"{v}.{c}"][0]) for c in "xyz") for v in self.vehicles]
         ends = [(w.x_km, w.y_km, w.z_km) for w in (self.base.vehicle(v).withdrawal for v in self.vehicles)]
         sites = [self.base.threat_site(th.name, th.type, th.position_km) for th in sit.threats]
-        costs = leg_costs(starts, ends, [sit.targets[n] for n in open_targets], sites,
-                          self.base.mission.cruise_speed_guess_m_s, relative_threat_weight(self.base.weights))
+        costs = leg_costs(
+            starts,
+            ends,
+            [sit.targets[n] for n in open_targets],
+            sites,
+            self.base.mission.cruise_speed_guess_m_s,
+            relative_threat_weight(self.base.weights),
+        )
         per_row, total = assign(costs, partial=True) if open_targets else ([[] for _ in starts], 0.0)
         targets = {v: (open_targets[cols[0]] if cols else None) for v, cols in zip(self.vehicles, per_row)}
         left = [n for n in open_targets if n not in targets.values()]
-        logger.info("t=%.1f s: task allocation (event %d): %s%s", ev.time_s, k, targets,
-                    f"; left unassigned: {left}" if left else "")
-        return {"event": k, "time_s": ev.time_s, "targets": targets, "open_targets": open_targets,
-                "attacked": sorted(attacked), "costs_s": costs, "cost_s": total, "left": left,
-                "positions_km": dict(zip(self.vehicles, starts))}
+        logger.info(
+            "t=%.1f s: task allocation (event %d): %s%s",
+            ev.time_s,
+            k,
+            targets,
+            f"; left unassigned: {left}" if left else "",
+        )
+        return {
+            "event": k,
+            "time_s": ev.time_s,
+            "targets": targets,
+            "open_targets": open_targets,
+            "attacked": sorted(attacked),
+            "costs_s": costs,
+            "cost_s": total,
+            "left": left,
+            "positions_km": dict(zip(self.vehicles, starts)),
+        }
 
     def violations(self, plan, t, sit):
         """Causes (`Cause`) for which the plan from t on violates ``sit``."""
@@ -104,22 +141,57 @@ class OnlinePlanner:
                 if bad.any():
                     # the window enforces clearance + the model's zone margin: time the violation by it
                     near = d < th.clearance_km + (self.base.threat_model.zone_margin_km if th.standoff_km else 0.0)
-                    causes.append(Cause("threat", v, th.name, (*th.position_km, 0.0), th.zone_radius_km,
-                                        th.standoff_km or self.base.threat_model.zone_margin_km,
-                                        float(tt[near][0]), float(tt[near][-1]), float(tt[np.argmin(d)]),
-                                        float(d.min()), th.clearance_km))
+                    causes.append(
+                        Cause(
+                            "threat",
+                            v,
+                            th.name,
+                            (*th.position_km, 0.0),
+                            th.zone_radius_km,
+                            th.standoff_km or self.base.threat_model.zone_margin_km,
+                            float(tt[near][0]),
+                            float(tt[near][-1]),
+                            float(tt[np.argmin(d)]),
+                            float(d.min()),
+                            th.clearance_km,
+                        )
+                    )
             a = sit.assignments.get(v)
             r_d = self.spec.region.target_radius_km or self.weapon_range_max
             if a is not None and not any(release_matches(r, a) for r in rels):
                 dh = np.hypot(x - a.position_km[0], y - a.position_km[1])
-                causes.append(Cause("target", v, a.target, a.position_km, r_d, 0.0, float(t), float(t),
-                                    float(tt[np.argmin(dh)]), float(dh.min())))
+                causes.append(
+                    Cause(
+                        "target",
+                        v,
+                        a.target,
+                        a.position_km,
+                        r_d,
+                        0.0,
+                        float(t),
+                        float(t),
+                        float(tt[np.argmin(dh)]),
+                        float(dh.min()),
+                    )
+                )
             stale = [r for r in rels if r["vehicle"] == v and r["time"] >= t and a is None]
             if stale:  # a release the member has no target for any more (a task allocation moved it)
                 r = stale[0]
                 dh = np.hypot(x - r["target_km"][0], y - r["target_km"][1])
-                causes.append(Cause("target", v, r["target"], r["target_km"], r_d, 0.0, float(t), float(t),
-                                    float(tt[np.argmin(dh)]), float(dh.min())))
+                causes.append(
+                    Cause(
+                        "target",
+                        v,
+                        r["target"],
+                        r["target_km"],
+                        r_d,
+                        0.0,
+                        float(t),
+                        float(t),
+                        float(tt[np.argmin(dh)]),
+                        float(dh.min()),
+                    )
+                )
         return causes
 
     def trigger(self, t, plan):
@@ -164,28 +236,42 @@ class OnlinePlanner:
                 a, b = min(a, c.t_first - rs.edge_margin_s), max(b, c.t_last + rs.rejoin_room_s)
             else:  # ours: start before a release of the plan the new assignment makes obsolete
                 asg = event.situation.assignments[c.vehicle]
-                stale = [r["time"] for r in plan_releases(plan) if r["vehicle"] == c.vehicle
-                         and r["time"] >= t + self.tau0 + rs.edge_margin_s
-                         and (asg is None or not release_matches(r, asg))]
+                stale = [
+                    r["time"]
+                    for r in plan_releases(plan)
+                    if r["vehicle"] == c.vehicle
+                    and r["time"] >= t + self.tau0 + rs.edge_margin_s
+                    and (asg is None or not release_matches(r, asg))
+                ]
                 if stale:
                     a = min(a, min(stale) - rs.edge_margin_s)
             parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
         t_s = max(min(p["t_start"] for p in parts), t + self.tau0)
         t_e = max(max(p["t_end"] for p in parts), t_s + rs.min_length_s)
         t_e = min(t_e, mission_end_time(plan))  # a window must not fly past the withdrawal point
-        late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat"
-                and p["cause"]["t_first"] < t_s]
-        rec = {"event_time": t, "attempt": event.attempt, "t_start": t_s, "t_end": t_e,
-               "tau0_s": self.tau0, "parts": parts, "starts_inside_violation": late,
-               "no_room": t_s >= t_e - 1e-9}
+        late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat" and p["cause"]["t_first"] < t_s]
+        rec = {
+            "event_time": t,
+            "attempt": event.attempt,
+            "t_start": t_s,
+            "t_end": t_e,
+            "tau0_s": self.tau0,
+            "parts": parts,
+            "starts_inside_violation": late,
+            "no_room": t_s >= t_e - 1e-9,
+        }
         self.regions.append(rec)
         if rec["no_room"]:  # no window: the horizon's loop runs none for it
-            logger.warning("event at %.1f s (attempt %d): no replanning region, it would start at "
-                           "%.1f s, after the mission's end at %.1f s; the plan continues",
-                           t, event.attempt, t_s, t_e)
+            logger.warning(
+                "event at %.1f s (attempt %d): no replanning region, it would start at "
+                "%.1f s, after the mission's end at %.1f s; the plan continues",
+                t,
+                event.attempt,
+                t_s,
+                t_e,
+            )
         if late:
-            logger.warning("region [%.1f, %.1f]: starts after the plan already violates %s",
-                           t_s, t_e, late)
+            logger.warning("region [%.1f, %.1f]: starts after the plan already violates %s", t_s, t_e, late)
         return t_s, t_e
 
     # ------------------------------------------------------------------ replan (window problem)
@@ -258,15 +344,29 @@ class OnlinePlanner:
         info.update(agent.info)
         info["wall_s"] = time.perf_counter() - start
         if not agent.ok:
-            return pyomo_ucav.WindowPlan(False, None, status=agent.status, iterations=agent.iterations,
-                                         info=info, reason=agent.reason, meshes=agent.meshes)
+            return pyomo_ucav.WindowPlan(
+                False,
+                None,
+                status=agent.status,
+                iterations=agent.iterations,
+                info=info,
+                reason=agent.reason,
+                meshes=agent.meshes,
+            )
         # past t1 the window holds course until a later window (or, for the last, the rejoined
         # plan's tail, `settle`) takes over: a refused window then leaves no gap
         held = ContingencyHold(agent.traj, executing.end)
         info["trajectory"] = held
-        return pyomo_ucav.WindowPlan(True, held, status=agent.status, objective=agent.objective,
-                                     iterations=agent.iterations, info=info, meshes=agent.meshes,
-                                     valid_until=executing.end)
+        return pyomo_ucav.WindowPlan(
+            True,
+            held,
+            status=agent.status,
+            objective=agent.objective,
+            iterations=agent.iterations,
+            info=info,
+            meshes=agent.meshes,
+            valid_until=executing.end,
+        )
 
     def _replan_sequential(self, ctx, executing, info, start):
         """The window planned agent by agent (paper section 2, `sequential`): the leader's window
@@ -291,11 +391,14 @@ class OnlinePlanner:
                 break
             missions[name] = mission_of(agent.hp, agent.sol, [name])
         info["architecture"] = "sequential"
-        info["agents"] = {name: {k: v for k, v in a.info.items() if k != "solution"}  # in info["solution"]
-                          for name, a in agents.items()}
+        info["agents"] = {
+            name: {k: v for k, v in a.info.items() if k != "solution"}  # in info["solution"]
+            for name, a in agents.items()
+        }
         info["meshes"] = sum(a.meshes for a in agents.values())
-        info["mesh_history"] = [{"agent": name, **h} for name, a in agents.items()
-                                for h in a.info.get("mesh_history", [])]
+        info["mesh_history"] = [
+            {"agent": name, **h} for name, a in agents.items() for h in a.info.get("mesh_history", [])
+        ]
         info["hp_s"] = sum(a.info.get("hp_s") or 0.0 for a in agents.values())
         info["hp_reason"] = {name: a.info.get("hp_reason") for name, a in agents.items()}
         iterations = sum(a.iterations for a in agents.values())
@@ -303,15 +406,27 @@ class OnlinePlanner:
         failed = next(((n, a) for n, a in agents.items() if not a.ok), None)
         if failed is not None:
             info["wall_s"] = time.perf_counter() - start
-            return pyomo_ucav.WindowPlan(False, None, status=failed[1].status, iterations=iterations,
-                                         info=info, reason=f"agent {failed[0]}: "
-                                         + (failed[1].reason or f"solver status {failed[1].status!r}"),
-                                         meshes=meshes)
+            return pyomo_ucav.WindowPlan(
+                False,
+                None,
+                status=failed[1].status,
+                iterations=iterations,
+                info=info,
+                reason=f"agent {failed[0]}: " + (failed[1].reason or f"solver status {failed[1].status!r}"),
+                meshes=meshes,
+            )
         # the formation's window: every agent's plan, checked together (separation between them)
         traj = FormationTrajectory([a.traj for a in agents.values()], "replan@%.1f" % ctx.t0)
         t_c = time.perf_counter()
-        fly = fly_check(traj, ctx.scenario, ctx.t0, ctx.t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
-                        interval_times=traj.interval_times())
+        fly = fly_check(
+            traj,
+            ctx.scenario,
+            ctx.t0,
+            ctx.t1,
+            threats=sit.threats,
+            envelope_tol=w.fly_tolerance,
+            interval_times=traj.interval_times(),
+        )
         info["fly_s"] = sum(a.info.get("fly_s", 0.0) for a in agents.values()) + time.perf_counter() - t_c
         info["fly_check"] = _fly_record(fly)
         # the formation's eq (12) over the window: the window's length once, the other terms summed
@@ -319,30 +434,50 @@ class OnlinePlanner:
         terms = formation_terms(list(objs.values()))
         wts = self.base.weights
         info.update(
-            objective={"J": formation_objective(terms, wts), "terms": terms, "agents": objs,
-                       "J_paper": weighted_objective(wts, terms["time"], terms["threat"], terms["collision"],
-                                                     terms["cooperative_time"], 1.0)},
+            objective={
+                "J": formation_objective(terms, wts),
+                "terms": terms,
+                "agents": objs,
+                "J_paper": weighted_objective(
+                    wts, terms["time"], terms["threat"], terms["collision"], terms["cooperative_time"], 1.0
+                ),
+            },
             nlp_objective=sum(a.objective for a in agents.values()),
             terminal_cost=sum(a.info["terminal_cost"] for a in agents.values()),
             shift_s={v: x for a in agents.values() for v, x in a.info["shift_s"].items()},
             standoff_cut={k: x for a in agents.values() for k, x in a.info["standoff_cut"].items()},
-            solution={"architecture": "sequential",
-                      "vehicles": {v: ph for a in agents.values() for v, ph in a.sol["vehicles"].items()},
-                      "agents": {name: a.sol for name, a in agents.items()},
-                      "releases": sorted((r for a in agents.values() for r in a.sol["releases"]),
-                                         key=lambda r: r["time"])})
+            solution={
+                "architecture": "sequential",
+                "vehicles": {v: ph for a in agents.values() for v, ph in a.sol["vehicles"].items()},
+                "agents": {name: a.sol for name, a in agents.items()},
+                "releases": sorted((r for a in agents.values() for r in a.sol["releases"]), key=lambda r: r["time"]),
+            },
+        )
         info["release_result"] = info["solution"]["releases"]
         info["wall_s"] = time.perf_counter() - start
         status = agents[next(iter(agents))].status
         if not fly.ok:
-            return pyomo_ucav.WindowPlan(False, None, status=status, iterations=iterations, info=info,
-                                         reason="the agents' plans together do not fly: "
-                                         + "; ".join(fly.failures), meshes=meshes)
+            return pyomo_ucav.WindowPlan(
+                False,
+                None,
+                status=status,
+                iterations=iterations,
+                info=info,
+                reason="the agents' plans together do not fly: " + "; ".join(fly.failures),
+                meshes=meshes,
+            )
         held = ContingencyHold(traj, executing.end)
         info["trajectory"] = held
-        return pyomo_ucav.WindowPlan(True, held, status=status, objective=info["nlp_objective"],
-                                     iterations=iterations, info=info, meshes=meshes,
-                                     valid_until=executing.end)
+        return pyomo_ucav.WindowPlan(
+            True,
+            held,
+            status=status,
+            objective=info["nlp_objective"],
+            iterations=iterations,
+            info=info,
+            meshes=meshes,
+            valid_until=executing.end,
+        )
 
     def _solve_members(self, ctx, members, escort=None):
         """The window problem of ``members`` (all of them: the joint window; one agent in
@@ -383,31 +518,48 @@ class OnlinePlanner:
         # the structure is built once per key; each window writes its data (pyomo_ucav.reuse).
         # An agent planned against others' window plans has their tracks in its expressions:
         # its structure is its own (never kept)
-        data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t,
-                          track=lambda tt: continuous_guess(plan, tt, t0, t1))
+        data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t, track=lambda tt: continuous_guess(plan, tt, t0, t1))
         key = window_key(wscn, hard, weight, popups, radius, commanded)
         build = lambda: build_window_model(  # noqa: E731
-            wscn, hard, weight, popups, radius, commanded, w, escort=escort)
-        reuse = pyomo_ucav.Reuse(self.models if w.reuse_models and escort is None else None, key,
-                                 lambda m: set_window_data(m, data))
+            wscn, hard, weight, popups, radius, commanded, w, escort=escort
+        )
+        reuse = pyomo_ucav.Reuse(
+            self.models if w.reuse_models and escort is None else None, key, lambda m: set_window_data(m, data)
+        )
         # the d/dtau start values only for a solver that sees them (cyipopt eliminates them)
-        guess = lambda m: initialize_window(m, wscn, plan, bounds_t, releases, t0,  # noqa: E731
-                                            derivatives=self.base.solver.name != "cyipopt")
+        guess = lambda m: initialize_window(
+            m,
+            wscn,
+            plan,
+            bounds_t,
+            releases,
+            t0,  # noqa: E731
+            derivatives=self.base.solver.name != "cyipopt",
+        )
         # the first mesh: the last window's of the same structure (its final mesh, in normalised
         # phase time), else uniform; the meshes depend on the problem sequence, not the clock
         meshes = self.last_mesh.get(key) if w.start_mesh == "previous" and escort is None else None
         if meshes is None:
-            meshes = {f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
-                      for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))}
+            meshes = {
+                f"phase[{p + 1}].t": pyomo_ucav.Mesh.uniform(k, w.degree)
+                for p, k in enumerate(initial_intervals(bounds_t, w.interval_s))
+            }
         info["start_mesh"] = "previous" if meshes is self.last_mesh.get(key) else "uniform"
         options = {**self.base.solver.options, **w.solver_options}
         # meshes decided by the error and the refinement budget alone (deterministic); the wall
         # clock only enforces the deadline (IPOPT's max_wall_time, and the engine's budget check)
         config = pyomo_ucav.HPConfig(
-            tol=w.tol, degree_range=tuple(w.node_range), strategy="curvature",
-            max_iterations=w.max_refinements + 1, solver=self.base.solver.name, options=options,
-            path_points=w.path_points, warm_options={**self.base.solver.warm_options, **w.warm_options},
-            select=_WindowSelection(w.accept_tol), nlp=w.nlp)
+            tol=w.tol,
+            degree_range=tuple(w.node_range),
+            strategy="curvature",
+            max_iterations=w.max_refinements + 1,
+            solver=self.base.solver.name,
+            options=options,
+            path_points=w.path_points,
+            warm_options={**self.base.solver.warm_options, **w.warm_options},
+            select=_WindowSelection(w.accept_tol),
+            nlp=w.nlp,
+        )
         checks = {}  # mesh iteration -> (solution, trajectory, fly check, its seconds)
 
         def check(model, iteration):  # the plan of a solved mesh, flown (`flycheck.fly_check`)
@@ -415,44 +567,96 @@ class OnlinePlanner:
                 t_c = time.perf_counter()
                 sol = extract(model, wscn)
                 traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
-                fly = fly_check(traj, wscn, t0, t1, threats=sit.threats, envelope_tol=w.fly_tolerance,
-                                interval_times=traj.interval_times())
+                fly = fly_check(
+                    traj,
+                    wscn,
+                    t0,
+                    t1,
+                    threats=sit.threats,
+                    envelope_tol=w.fly_tolerance,
+                    interval_times=traj.interval_times(),
+                )
                 checks[iteration] = (sol, traj, fly, time.perf_counter() - t_c)
             return checks[iteration]
+
         # refine_until = "flies": a mesh whose dynamics error passes acceptance and whose plan
         # flies is used as it is (more refinement would only buy accuracy the check does not need)
-        accept = (lambda model, row: row.max_dynamics <= w.accept_tol and check(model, row.iteration)[2].ok) \
-            if w.refine_until == "flies" else None
-        hp = pyomo_ucav.solve_hp(build, mesh=meshes, config=config, initialize=guess, accept=accept,
-                                 verbose=False, deadline=ctx.deadline, reuse=reuse)
+        accept = (
+            (lambda model, row: row.max_dynamics <= w.accept_tol and check(model, row.iteration)[2].ok)
+            if w.refine_until == "flies"
+            else None
+        )
+        hp = pyomo_ucav.solve_hp(
+            build,
+            mesh=meshes,
+            config=config,
+            initialize=guess,
+            accept=accept,
+            verbose=False,
+            deadline=ctx.deadline,
+            reuse=reuse,
+        )
         res = hp.result
         if res is not None and res.ok and escort is None:
             self.last_mesh[key] = dict(hp.meshes)
         info["hp_s"] = hp.total_time
-        info.update({"rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
-                "releases": [{"vehicle": v, "target": a.target, "target_km": a.position_km,
-                              "commanded_time_s": a.commanded_time_s, "guess_s": tg} for v, a, tg in releases],
-                "standoff_skipped": skipped, "hp_reason": hp.reason, "meshes": len(hp.history),
-                "mesh_history": [{"iteration": h.iteration, "points": h.n_collocation,
-                                  "variables": h.n_variables, "constraints": h.n_constraints,
-                                  "status": h.status, "max_error": h.max_error, "max_dynamics": h.max_dynamics,
-                                  "max_path": h.max_path, "ipopt": h.ipopt_iterations,
-                                  "build_s": h.build_time, "solve_s": h.solve_time, "error_s": h.error_time}
-                                 for h in hp.history],
-                "state0": {v: x0[v] for v in members}, "reference_label": getattr(ctx.ref_traj, "label", ""),
-                "reference_fit_error": ref["fit_error"], "shift_range_s": ref["range"]})
+        info.update(
+            {
+                "rejoin_mode": ("hard" if hard else "soft") if rejoin else None,
+                "releases": [
+                    {
+                        "vehicle": v,
+                        "target": a.target,
+                        "target_km": a.position_km,
+                        "commanded_time_s": a.commanded_time_s,
+                        "guess_s": tg,
+                    }
+                    for v, a, tg in releases
+                ],
+                "standoff_skipped": skipped,
+                "hp_reason": hp.reason,
+                "meshes": len(hp.history),
+                "mesh_history": [
+                    {
+                        "iteration": h.iteration,
+                        "points": h.n_collocation,
+                        "variables": h.n_variables,
+                        "constraints": h.n_constraints,
+                        "status": h.status,
+                        "max_error": h.max_error,
+                        "max_dynamics": h.max_dynamics,
+                        "max_path": h.max_path,
+                        "ipopt": h.ipopt_iterations,
+                        "build_s": h.build_time,
+                        "solve_s": h.solve_time,
+                        "error_s": h.error_time,
+                    }
+                    for h in hp.history
+                ],
+                "state0": {v: x0[v] for v in members},
+                "reference_label": getattr(ctx.ref_traj, "label", ""),
+                "reference_fit_error": ref["fit_error"],
+                "shift_range_s": ref["range"],
+            }
+        )
         if escort is not None:
             info["against"] = list(escort.names)
             info["track_fit_error_km"] = {tr.name: tr.fit_error_km for tr in escort.tracks}
-        out = _Solved(members, hp=hp, info=info, iterations=sum(h.ipopt_iterations or 0 for h in hp.history),
-                      meshes=len(hp.history))
+        out = _Solved(
+            members,
+            hp=hp,
+            info=info,
+            iterations=sum(h.ipopt_iterations or 0 for h in hp.history),
+            meshes=len(hp.history),
+        )
         if res is None or not res.ok:
             out.status = res.status if res else "error"  # the engine reports the status
             return out
         out.status = res.status
         # the worst relative cut 1 - d^2/r^2 of each sudden threat's standoff (0: kept)
-        info["standoff_cut"] = {f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k]))
-                                for i in members for k in hp.model.POPUP}
+        info["standoff_cut"] = {
+            f"{i}/{k}": float(pyo.value(hp.model.standoff_slack[i, k])) for i in members for k in hp.model.POPUP
+        }
         # used only if it flies: dynamics error within tolerance, bounds and eq (6) between the nodes
         selected = hp.selected if hp.selected is not None else len(hp.history) - 1
         inside = sum(c[3] for c in checks.values())  # fly checks run by `accept` (in hp_s)
@@ -466,16 +670,19 @@ class OnlinePlanner:
         # limits on its fine grid (the window's own envelope rows are backed off)
         err = max((float(np.max(e.dynamics)) for e in (hp.errors or {}).values()), default=math.nan)
         if not err <= w.accept_tol:
-            why.append("dynamics error %.2e > window.accept_tol %g after %d meshes" % (
-                err, w.accept_tol, out.meshes))
+            why.append("dynamics error %.2e > window.accept_tol %g after %d meshes" % (err, w.accept_tol, out.meshes))
         why += fly.failures
         if why:
             out.reason = "does not fly: " + "; ".join(why)
             return out
-        info.update(objective=sol["objective"], nlp_objective=res.objective,
-                    terminal_cost=pyo.value(hp.model.window_terminal),
-                    shift_s={v: pyo.value(hp.model.shift[v]) for v in members},
-                    solution=sol, release_result=sol["releases"])
+        info.update(
+            objective=sol["objective"],
+            nlp_objective=res.objective,
+            terminal_cost=pyo.value(hp.model.window_terminal),
+            shift_s={v: pyo.value(hp.model.shift[v]) for v in members},
+            solution=sol,
+            release_result=sol["releases"],
+        )
         out.ok, out.sol, out.traj, out.objective = True, sol, traj, res.objective
         return out
 
@@ -485,9 +692,18 @@ class OnlinePlanner:
         from pyomo_ucav.horizon import RollingHorizon
 
         h = self.spec.horizon
-        rh = RollingHorizon(self.plan, self.trigger, self.region, self.replan, horizon=h.horizon_s,
-                            execution=h.execution_s, budget=self.budget, check_every=h.check_every_s,
-                            verbose=verbose, interrupt=self.interrupt)
+        rh = RollingHorizon(
+            self.plan,
+            self.trigger,
+            self.region,
+            self.replan,
+            horizon=h.horizon_s,
+            execution=h.execution_s,
+            budget=self.budget,
+            check_every=h.check_every_s,
+            verbose=verbose,
+            interrupt=self.interrupt,
+        )
         res = rh.run()
         self.settle(self.plan)
         return res
@@ -508,8 +724,9 @@ class OnlinePlanner:
             w["settled"] = True
             t1, ref = w["t1"], w["reference"]
             end = traj(np.array([t1]))
-            dm = {v: float(end[f"{v}.m"][0] - ref(np.array([t1 - w["shift_s"][v]]))[f"{v}.m"][0])
-                  for v in self.vehicles}
+            dm = {
+                v: float(end[f"{v}.m"][0] - ref(np.array([t1 - w["shift_s"][v]]))[f"{v}.m"][0]) for v in self.vehicles
+            }
             w["mass_offset_kg"] = {v: 1e3 * x for v, x in dm.items()}
             tail = ShiftedTrajectory(ref, w["shift_s"], dm, t1)
             w["tail"] = tail.label
@@ -568,7 +785,11 @@ class _Solved:
 
 
 def _fly_record(fly):
-    return {"ok": fly.ok, "excess": fly.excess, "failures": fly.failures,
-            "position_departure_m": fly.position_departure_m,
-            "min_zone_clearance_km": fly.min_zone_clearance_km,
-            "min_separation_km": fly.min_separation_km}
+    return {
+        "ok": fly.ok,
+        "excess": fly.excess,
+        "failures": fly.failures,
+        "position_departure_m": fly.position_departure_m,
+        "min_zone_clearance_km": fly.min_zone_clearance_km,
+        "min_separation_km": fly.min_separation_km,
+    }

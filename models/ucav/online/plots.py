@@ -2,6 +2,7 @@
 
 Part of `models.ucav.online` (the package doc describes the method).
 """
+
 from __future__ import annotations
 
 import logging
@@ -62,12 +63,26 @@ def plot_online(out, out_dir):
         new = th.detected_s is not None
         for ax in (ax2, axz):
             ax.add_patch(Circle(th.position_km, th.zone_radius_km, fill=True, alpha=0.10, color=col))
-            ax.add_patch(Circle(th.position_km, th.zone_radius_km, fill=False, color=col,
-                                    ls=":" if new else ("--" if tt.kind == "radar" else "-"), lw=1.6 if new else 1.0))
+            ax.add_patch(
+                Circle(
+                    th.position_km,
+                    th.zone_radius_km,
+                    fill=False,
+                    color=col,
+                    ls=":" if new else ("--" if tt.kind == "radar" else "-"),
+                    lw=1.6 if new else 1.0,
+                )
+            )
             if new:
                 ax.add_patch(Circle(th.position_km, th.clearance_km, fill=False, color="k", ls=":", lw=0.8))
-            ax.annotate(th.name + (f" (new, {th.detected_s:g} s)" if new else ""), th.position_km,
-                        ha="center", va="center", fontsize=7, color=col)
+            ax.annotate(
+                th.name + (f" (new, {th.detected_s:g} s)" if new else ""),
+                th.position_km,
+                ha="center",
+                va="center",
+                fontsize=7,
+                color=col,
+            )
         hemisphere(ax3, th.position_km, th.zone_radius_km, col, ":" if new else "-")
     old_targets = {tg.name: tg.position_km for tg in base.targets}
     for ax in (ax2, axz):
@@ -84,8 +99,13 @@ def plot_online(out, out_dir):
             xe, ye = np.where(rep, ex[f"{v}.x"], np.nan), np.where(rep, ex[f"{v}.y"], np.nan)
             ax.plot(xe, ye, color=c_on[v], lw=2.2, label=f"{v} replanned (executed)")
         ax3.plot(off[f"{v}.x"], off[f"{v}.y"], off[f"{v}.z"], color=c_off[v], lw=1.4)
-        ax3.plot(np.where(rep, ex[f"{v}.x"], np.nan), np.where(rep, ex[f"{v}.y"], np.nan),
-                 np.where(rep, ex[f"{v}.z"], np.nan), color=c_on[v], lw=2.2)
+        ax3.plot(
+            np.where(rep, ex[f"{v}.x"], np.nan),
+            np.where(rep, ex[f"{v}.y"], np.nan),
+            np.where(rep, ex[f"{v}.z"], np.nan),
+            color=c_on[v],
+            lw=2.2,
+        )
     for w in planner.windows:  # every window's whole plan (dotted), in the zoom
         if "solution" not in w:
             continue
@@ -98,8 +118,15 @@ def plot_online(out, out_dir):
         v = r["vehicle"]
         p = plan(np.array([r["time"] - 1e-9]))
         for ax in (ax2, axz):
-            ax.plot(p[f"{v}.x"][0], p[f"{v}.y"][0], "*", color=c_on[v] if r["segment"].startswith("replan")
-                    else c_off[v], ms=13, mec="k", label=f"release {v} -> {r['target']} ({r['time']:.1f} s)")
+            ax.plot(
+                p[f"{v}.x"][0],
+                p[f"{v}.y"][0],
+                "*",
+                color=c_on[v] if r["segment"].startswith("replan") else c_off[v],
+                ms=13,
+                mec="k",
+                label=f"release {v} -> {r['target']} ({r['time']:.1f} s)",
+            )
     for ax in (ax2, axz):
         ax.set(xlabel="x (North) [km]", ylabel="y (East) [km]")
         ax.set_aspect("equal")
@@ -124,28 +151,41 @@ def plot_online(out, out_dir):
 
     # -- Figs 18 / 22 and 19 / 23: controls and states
     spans = [(g["t_start"], g["t_end"]) for g in planner.regions]
-    panels_u = [("alpha_dot", "(a) alpha rate [deg/s]", np.degrees), ("beta_dot", "(b) beta rate [deg/s]", np.degrees),
-                ("mu_dot", "(c) mu rate [deg/s]", np.degrees), ("delta", "(d) throttle [-]", lambda a: a)]
-    panels_x = [("v", "(a) v [m/s]", lambda a: 1e3 * a), ("gamma", "(b) gamma [deg]", np.degrees),
-                ("psi", "(c) psi [deg]", np.degrees), ("m", "(d) m [kg]", lambda a: 1e3 * a),
-                ("alpha", "(e) alpha [deg]", np.degrees), ("beta", "(f) beta [deg]", np.degrees),
-                ("mu", "(g) mu [deg]", np.degrees), ("z", "(h) z [km]", lambda a: a)]
-    for name, panels, shape, fname in (("controls", panels_u, (2, 2), "online_controls.png"),
-                                       ("states", panels_x, (2, 4), "online_states.png")):
+    panels_u = [
+        ("alpha_dot", "(a) alpha rate [deg/s]", np.degrees),
+        ("beta_dot", "(b) beta rate [deg/s]", np.degrees),
+        ("mu_dot", "(c) mu rate [deg/s]", np.degrees),
+        ("delta", "(d) throttle [-]", lambda a: a),
+    ]
+    panels_x = [
+        ("v", "(a) v [m/s]", lambda a: 1e3 * a),
+        ("gamma", "(b) gamma [deg]", np.degrees),
+        ("psi", "(c) psi [deg]", np.degrees),
+        ("m", "(d) m [kg]", lambda a: 1e3 * a),
+        ("alpha", "(e) alpha [deg]", np.degrees),
+        ("beta", "(f) beta [deg]", np.degrees),
+        ("mu", "(g) mu [deg]", np.degrees),
+        ("z", "(h) z [km]", lambda a: a),
+    ]
+    for name, panels, shape, fname in (
+        ("controls", panels_u, (2, 2), "online_controls.png"),
+        ("states", panels_x, (2, 4), "online_states.png"),
+    ):
         fig = Figure(figsize=(max(14, 5 * shape[1]), 3.8 * shape[0]))
         axes = fig.subplots(*shape, sharex=True)
         for ax, (key, ttl, conv) in zip(np.atleast_1d(axes).flat, panels):
             for v in planner.vehicles:
                 ax.plot(t, conv(off[f"{v}.{key}"]), color=c_off[v], lw=1.2, label=f"{v} offline")
-                ax.plot(t, conv(np.where(rep, ex[f"{v}.{key}"], np.nan)), color=c_on[v], lw=1.6,
-                        label=f"{v} replanned")
+                ax.plot(t, conv(np.where(rep, ex[f"{v}.{key}"], np.nan)), color=c_on[v], lw=1.6, label=f"{v} replanned")
             for a, b in spans:
                 ax.axvspan(a, b, color="grey", alpha=0.1)
             ax.set(title=ttl)
             ax.grid(alpha=0.3)
         np.atleast_1d(axes).flat[0].legend(fontsize=7)
-        fig.suptitle(f"{title}\n{name} (grey: replanning region; cf. paper Fig {18 if name == 'controls' else 19}"
-                     f" / {22 if name == 'controls' else 23})")
+        fig.suptitle(
+            f"{title}\n{name} (grey: replanning region; cf. paper Fig {18 if name == 'controls' else 19}"
+            f" / {22 if name == 'controls' else 23})"
+        )
         paths.append(save_figure(fig, out_dir / fname))
 
     # -- Fig 20 / 24: relative distance with R_safe
@@ -156,12 +196,17 @@ def plot_online(out, out_dir):
         d_ex = np.sqrt(sum((ex[f"{a}.{k}"] - ex[f"{b}.{k}"]) ** 2 for k in "xyz"))
         ax.plot(t, d_off, color="tab:blue", lw=1.4, label=f"|{a} - {b}| offline")
         ax.plot(t, np.where(rep, d_ex, np.nan), color="red", lw=2.0, label=f"|{a} - {b}| replanned (executed)")
-    ax.axhline(base.formation.safe_distance_km, color="tab:blue", ls="--",
-               label=f"R_safe = {base.formation.safe_distance_km} km")
+    ax.axhline(
+        base.formation.safe_distance_km,
+        color="tab:blue",
+        ls="--",
+        label=f"R_safe = {base.formation.safe_distance_km} km",
+    )
     for a, b in spans:
         ax.axvspan(a, b, color="grey", alpha=0.1)
-    ax.set(xlabel="time [s]", ylabel="relative distance [km]",
-           title=f"{title}: relative distance (cf. paper Fig 20 / 24)")
+    ax.set(
+        xlabel="time [s]", ylabel="relative distance [km]", title=f"{title}: relative distance (cf. paper Fig 20 / 24)"
+    )
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

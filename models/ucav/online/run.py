@@ -3,6 +3,7 @@ flown mission, the result file.
 
 Part of `models.ucav.online` (the package doc describes the method).
 """
+
 from __future__ import annotations
 
 import logging
@@ -18,21 +19,29 @@ from .. import formation, threats as thr
 from .. import objective as obj_terms
 from ..flycheck import fly_check
 from ..mathops import NUMPY
-from ..scenario import (Scenario)
+from ..scenario import Scenario
 from ..solution import extract
 from .planner import OnlinePlanner
 from .plots import plot_online
 from .schema import OnlineScenario, load_online
 from .situation import release_matches
-from .trajectories import (arrival_times, interval_times, mission_end_time, offline_trajectory,
-                           plan_releases, segment_owner)
+from .trajectories import (
+    arrival_times,
+    interval_times,
+    mission_end_time,
+    offline_trajectory,
+    plan_releases,
+    segment_owner,
+)
 
 logger = logging.getLogger("pyomo_ucav")
 
 
 #: the paper's reported online results (§5.3): replanning runtime [s] and objective value
-PAPER = {"online_case1": {"runtime_s": 14.74, "objective": 56.34, "region_s": (25.0, 45.0)},
-         "online_case2": {"runtime_s": 14.67, "objective": 56.37, "region_s": (65.0, 85.0)}}
+PAPER = {
+    "online_case1": {"runtime_s": 14.74, "objective": 56.34, "region_s": (25.0, 45.0)},
+    "online_case2": {"runtime_s": 14.67, "objective": 56.37, "region_s": (65.0, 85.0)},
+}
 
 STANDOFF_TOL_KM = 2e-3  # a flown path may cut a sudden threat's standoff by 2 m (the windows' node tolerance)
 
@@ -64,8 +73,9 @@ class OnlineResult:
         """What the executed (flown) trajectory breaks: zones, standoffs, separation, envelope, assignments."""
         c, out = self.checks, []
         out += [f"inside the zone of {k} by {-v:.3f} km" for k, v in c["zone_clearance_km"].items() if v <= 0.0]
-        out += [f"standoff of {k} short by {-v:.3f} km" for k, v in c["standoff_margin_km"].items()
-                if v < -STANDOFF_TOL_KM]
+        out += [
+            f"standoff of {k} short by {-v:.3f} km" for k, v in c["standoff_margin_km"].items() if v < -STANDOFF_TOL_KM
+        ]
         if c["min_separation_km"] < c["safe_distance_km"]:
             out.append(f"separation {c['min_separation_km']:.3f} km < R_safe {c['safe_distance_km']} km")
         out += c["envelope_failures"]
@@ -155,12 +165,21 @@ def executed_checks(planner, res, dt=0.05):
     t = np.append(np.arange(plan.start, mission_end, dt), mission_end)
     vals = plan(t)
     sit = planner.situation_at(math.inf)
-    out = {"grid_step_s": dt, "mission_end_s": mission_end, "offline_end_s": planner.offline.t1,
-           "zone_clearance_km": {}, "standoff_margin_km": {},
-           "events_after_mission": [k for k, ev in enumerate(planner.spec.events) if ev.time_s >= mission_end]}
+    out = {
+        "grid_step_s": dt,
+        "mission_end_s": mission_end,
+        "offline_end_s": planner.offline.t1,
+        "zone_clearance_km": {},
+        "standoff_margin_km": {},
+        "events_after_mission": [k for k, ev in enumerate(planner.spec.events) if ev.time_s >= mission_end],
+    }
     for k in out["events_after_mission"]:
-        logger.warning("event %d at %.1f s comes after the mission's end (%.1f s): nothing to replan",
-                       k, planner.spec.events[k].time_s, mission_end)
+        logger.warning(
+            "event %d at %.1f s comes after the mission's end (%.1f s): nothing to replan",
+            k,
+            planner.spec.events[k].time_s,
+            mission_end,
+        )
     for v in planner.vehicles:
         x, y, z = (vals[f"{v}.{k}"] for k in "xyz")
         for th in sit.threats:
@@ -183,11 +202,16 @@ def executed_checks(planner, res, dt=0.05):
         a, b = plan(np.array([tb - 1e-7])), plan(np.array([tb]))
         g = {"t": tb, "from": plan.label_at(tb - 1e-7), "to": plan.label_at(tb)}
         for v in planner.vehicles:
-            g[v] = {"position_m": 1e3 * float(math.sqrt(sum((a[f"{v}.{k}"][0] - b[f"{v}.{k}"][0]) ** 2 for k in "xyz"))),
-                    "speed_m_s": 1e3 * abs(float(a[f"{v}.v"][0] - b[f"{v}.v"][0])),
-                    "angle_deg": float(np.degrees(max(abs(a[f"{v}.{k}"][0] - b[f"{v}.{k}"][0])
-                                                      for k in ("gamma", "psi", "alpha", "beta", "mu")))),
-                    "mass_kg": 1e3 * abs(float(a[f"{v}.m"][0] - b[f"{v}.m"][0]))}
+            g[v] = {
+                "position_m": 1e3 * float(math.sqrt(sum((a[f"{v}.{k}"][0] - b[f"{v}.{k}"][0]) ** 2 for k in "xyz"))),
+                "speed_m_s": 1e3 * abs(float(a[f"{v}.v"][0] - b[f"{v}.v"][0])),
+                "angle_deg": float(
+                    np.degrees(
+                        max(abs(a[f"{v}.{k}"][0] - b[f"{v}.{k}"][0]) for k in ("gamma", "psi", "alpha", "beta", "mu"))
+                    )
+                ),
+                "mass_kg": 1e3 * abs(float(a[f"{v}.m"][0] - b[f"{v}.m"][0])),
+            }
         gaps.append(g)
     out["splices"] = gaps
     out["max_splice_position_gap_m"] = max((g[v]["position_m"] for g in gaps for v in planner.vehicles), default=0.0)
@@ -202,12 +226,21 @@ def executed_checks(planner, res, dt=0.05):
     # the mission's assignments as flown
     flown = plan_releases(plan)
     out["releases"] = flown
-    out["assignments_met"] = {v: (a is None or any(release_matches(r, a) for r in flown))
-                              for v, a in sit.assignments.items()}
+    out["assignments_met"] = {
+        v: (a is None or any(release_matches(r, a) for r in flown)) for v, a in sit.assignments.items()
+    }
     out["objective"] = executed_objective(planner, t, vals, flown, sit)
     # bounds and the specified eq (6) envelope on the same grid (the windows were checked as flown)
-    fly = fly_check(plan, base, plan.start, mission_end, threats=sit.threats, dt=dt, integrate=False,
-                    interval_times=interval_times(plan))
+    fly = fly_check(
+        plan,
+        base,
+        plan.start,
+        mission_end,
+        threats=sit.threats,
+        dt=dt,
+        integrate=False,
+        interval_times=interval_times(plan),
+    )
     out["envelope_excess"] = fly.excess
     out["envelope_where"] = fly.where
     out["envelope_failures"] = fly.limit_failures  # zones and separation are checked above
@@ -225,15 +258,26 @@ def executed_objective(planner, t, vals, flown, sit):
 
     def terms(mask):
         tm = t[mask]
-        p_thr = sum(thr.joint_probability(sites, 1e3 * vals[f"{v}.x"][mask], 1e3 * vals[f"{v}.y"][mask],
-                                          1e3 * vals[f"{v}.z"][mask], 1e3 * vals[f"{v}.v"][mask], NUMPY)
-                    for v in planner.vehicles)
+        p_thr = sum(
+            thr.joint_probability(
+                sites,
+                1e3 * vals[f"{v}.x"][mask],
+                1e3 * vals[f"{v}.y"][mask],
+                1e3 * vals[f"{v}.z"][mask],
+                1e3 * vals[f"{v}.v"][mask],
+                NUMPY,
+            )
+            for v in planner.vehicles
+        )
         col = 0.0
         for a, b in formation.member_pairs(planner.vehicles):
             dsq = 1e6 * sum((vals[f"{a}.{k}"][mask] - vals[f"{b}.{k}"][mask]) ** 2 for k in "xyz")
             col = col + obj_terms.collision_indicator(dsq, r_safe, width, NUMPY)
-        return {"time": float(tm[-1] - tm[0]), "threat": float(trapezoid(p_thr, tm)),
-                "collision": float(trapezoid(col, tm))}
+        return {
+            "time": float(tm[-1] - tm[0]),
+            "threat": float(trapezoid(p_thr, tm)),
+            "collision": float(trapezoid(col, tm)),
+        }
 
     whole = terms(np.ones_like(t, bool))
     coop = 0.0
@@ -243,8 +287,13 @@ def executed_objective(planner, t, vals, flown, sit):
             coop += abs(r["time"] - a.commanded_time_s)
     whole["cooperative_time"] = coop
     weights = {"time": w.time, "threat": w.threat, "collision": w.collision, "cooperative_time": w.cooperative_time}
-    out = {"mission": {"terms": whole, "J_paper": sum(weights[k] * whole[k] for k in whole),
-                       "J": sum(weights[k] * whole[k] for k in whole) / w.time_scale_s}}
+    out = {
+        "mission": {
+            "terms": whole,
+            "J_paper": sum(weights[k] * whole[k] for k in whole),
+            "J": sum(weights[k] * whole[k] for k in whole) / w.time_scale_s,
+        }
+    }
     regions = []
     for reg in planner.regions:
         mask = (t >= reg["t_start"]) & (t <= reg["t_end"])
@@ -252,8 +301,14 @@ def executed_objective(planner, t, vals, flown, sit):
             continue
         rt = terms(mask)
         rt["cooperative_time"] = 0.0
-        regions.append({"t_start": reg["t_start"], "t_end": reg["t_end"], "terms": rt,
-                        "J_paper": sum(weights[k] * rt[k] for k in rt)})
+        regions.append(
+            {
+                "t_start": reg["t_start"],
+                "t_end": reg["t_end"],
+                "terms": rt,
+                "J_paper": sum(weights[k] * rt[k] for k in rt),
+            }
+        )
     out["regions"] = regions
     return out
 
@@ -265,20 +320,43 @@ def threat_sites(base, sit):
     out = []
     for th in sit.threats:
         tt = types[th.type]
-        out.append(ThreatSite(name=th.name, kind=tt.kind, x=1e3 * th.position_km[0], y=1e3 * th.position_km[1],
-                              zone_radius=1e3 * tt.zone_radius_km, r50=1e3 * tt.r50_km if tt.r50_km else None,
-                              exponent=tt.exponent_c1, p_max=tt.p_max, width=1e3 * tt.width_km,
-                              speed_scale=tt.speed_scale_m_s))
+        out.append(
+            ThreatSite(
+                name=th.name,
+                kind=tt.kind,
+                x=1e3 * th.position_km[0],
+                y=1e3 * th.position_km[1],
+                zone_radius=1e3 * tt.zone_radius_km,
+                r50=1e3 * tt.r50_km if tt.r50_km else None,
+                exponent=tt.exponent_c1,
+                p_max=tt.p_max,
+                width=1e3 * tt.width_km,
+                speed_scale=tt.speed_scale_m_s,
+            )
+        )
     return out
 
 
 def _record_dict(r, window):
-    return {"event": repr(r.event), "t0": r.t0, "t1": r.t1, "executed_until": r.executed_until,
-            "status": r.status, "accepted": r.accepted, "wall_time_s": r.wall_time, "budget_s": r.budget,
-            "faster_than_budget": r.wall_time <= r.budget, "ipopt_iterations": r.iterations,
-            "nlp_objective": r.objective, "reason": r.reason,
-            "window": {k: v for k, v in (window or {}).items()
-                       if k not in ("reference", "trajectory") and (k != "solution" or r.accepted)}}
+    return {
+        "event": repr(r.event),
+        "t0": r.t0,
+        "t1": r.t1,
+        "executed_until": r.executed_until,
+        "status": r.status,
+        "accepted": r.accepted,
+        "wall_time_s": r.wall_time,
+        "budget_s": r.budget,
+        "faster_than_budget": r.wall_time <= r.budget,
+        "ipopt_iterations": r.iterations,
+        "nlp_objective": r.objective,
+        "reason": r.reason,
+        "window": {
+            k: v
+            for k, v in (window or {}).items()
+            if k not in ("reference", "trajectory") and (k != "solution" or r.accepted)
+        },
+    }
 
 
 def run_online(scenario_path, out_dir=None, offline=None, verbose=True, figures=True, overrides=None):
@@ -310,7 +388,7 @@ def _run_online(scenario_path, out_dir, offline, verbose, figures, overrides=Non
     t_start = time.perf_counter()
     if offline is None:
         path = resolve_offline_result(spec, scenario_path)
-        solution, why = (load_offline_solution(path, offline_toml) if path else (None, "no offline result file"))
+        solution, why = load_offline_solution(path, offline_toml) if path else (None, "no offline result file")
         if solution is None:
             if verbose:
                 print(f"offline plan: {why}; solving {offline_toml} with the hp planner")
@@ -331,25 +409,38 @@ def _run_online(scenario_path, out_dir, offline, verbose, figures, overrides=Non
     walls = [r.wall_time for r in res.records]
     key = scenario_path.stem
     summary = {
-        "events": len(res.events), "windows": len(res.records),
+        "events": len(res.events),
+        "windows": len(res.records),
         "accepted": sum(r.accepted for r in res.records),
         "all_accepted": all(r.accepted for r in res.records),
-        "replan_wall_time_total_s": float(sum(walls)), "replan_wall_time_max_s": max(walls, default=0.0),
-        "budget_s": planner.budget, "all_within_budget": all(r.wall_time <= r.budget for r in res.records),
+        "replan_wall_time_total_s": float(sum(walls)),
+        "replan_wall_time_max_s": max(walls, default=0.0),
+        "budget_s": planner.budget,
+        "all_within_budget": all(r.wall_time <= r.budget for r in res.records),
         "regions": [(g["t_start"], g["t_end"]) for g in planner.regions],
         "window_objective_sum": float(sum(w["objective"]["J"] for w in planner.windows if "objective" in w)),
-        "window_objective_paper_sum": float(sum(w["objective"]["J_paper"] for w in planner.windows
-                                                if "objective" in w)),
+        "window_objective_paper_sum": float(
+            sum(w["objective"]["J_paper"] for w in planner.windows if "objective" in w)
+        ),
         "paper": PAPER.get(key),
     }
-    doc = {"online_scenario_file": str(scenario_path), "online_scenario": scenario_path.read_text(),
-           "offline_scenario_file": str(offline_toml), "offline_source": why, "offline_time_s": offline_time,
-           "settings": spec.model_dump(mode="json"), "summary": summary,
-           "events": [{"time": t, "event": repr(e), "causes": [asdict(c) for c in e.causes]} for t, e in res.events],
-           "regions": planner.regions, "allocations": list(planner.allocations.values()),
-           "replans": recs, "checks": checks,
-           "flown_segments": _flown_segments(planner), "offline_solution": solution,
-           "executed": _executed_samples(planner)}
+    doc = {
+        "online_scenario_file": str(scenario_path),
+        "online_scenario": scenario_path.read_text(),
+        "offline_scenario_file": str(offline_toml),
+        "offline_source": why,
+        "offline_time_s": offline_time,
+        "settings": spec.model_dump(mode="json"),
+        "summary": summary,
+        "events": [{"time": t, "event": repr(e), "causes": [asdict(c) for c in e.causes]} for t, e in res.events],
+        "regions": planner.regions,
+        "allocations": list(planner.allocations.values()),
+        "replans": recs,
+        "checks": checks,
+        "flown_segments": _flown_segments(planner),
+        "offline_solution": solution,
+        "executed": _executed_samples(planner),
+    }
     out = OnlineResult(spec, base, planner, res, checks, doc, [], Path(out_dir) if out_dir else None)
     if verbose:
         _print_summary(out)
@@ -394,29 +485,40 @@ def _executed_samples(planner, dt=0.5):
     t = np.append(np.arange(plan.start, end, dt), end)
     vals = plan(t)
     labels = [plan.label_at(x) for x in t]
-    return {"t": t, "segment": labels, "units": {s: u for s, u in (("x", "km"), ("y", "km"), ("z", "km"),
-                                                                   ("v", "km/s"), ("m", "t"))},
-            "values": {k: vals[k] for k in vals}}
+    return {
+        "t": t,
+        "segment": labels,
+        "units": {s: u for s, u in (("x", "km"), ("y", "km"), ("z", "km"), ("v", "km/s"), ("m", "t"))},
+        "values": {k: vals[k] for k in vals},
+    }
 
 
 def _print_summary(out):
     s, c = out.doc["summary"], out.checks
-    print(f"windows: {s['windows']} ({s['accepted']} accepted), replanning wall time total "
-          f"{s['replan_wall_time_total_s']:.2f} s, max {s['replan_wall_time_max_s']:.2f} s "
-          f"(budget {s['budget_s']:.1f} s per window)")
+    print(
+        f"windows: {s['windows']} ({s['accepted']} accepted), replanning wall time total "
+        f"{s['replan_wall_time_total_s']:.2f} s, max {s['replan_wall_time_max_s']:.2f} s "
+        f"(budget {s['budget_s']:.1f} s per window)"
+    )
     for reg in out.planner.regions:
         if reg.get("no_room"):
-            print(f"  no region for the event at {reg['event_time']:.1f} s (attempt {reg['attempt']}): it would "
-                  f"start at {reg['t_start']:.2f} s, after the mission's end at {reg['t_end']:.2f} s")
+            print(
+                f"  no region for the event at {reg['event_time']:.1f} s (attempt {reg['attempt']}): it would "
+                f"start at {reg['t_start']:.2f} s, after the mission's end at {reg['t_end']:.2f} s"
+            )
         else:
             print(f"  region [{reg['t_start']:.2f}, {reg['t_end']:.2f}] s from the event at {reg['event_time']:.1f} s")
-    print(f"  executed: min separation {c['min_separation_km']:.3f} km (R_safe {c['safe_distance_km']}), "
-          f"min standoff margin {min(c['standoff_margin_km'].values(), default=math.nan):.3f} km, "
-          f"min zone clearance {min(c['zone_clearance_km'].values()):.3f} km, "
-          f"max splice gap {c['max_splice_position_gap_m']:.3g} m")
+    print(
+        f"  executed: min separation {c['min_separation_km']:.3f} km (R_safe {c['safe_distance_km']}), "
+        f"min standoff margin {min(c['standoff_margin_km'].values(), default=math.nan):.3f} km, "
+        f"min zone clearance {min(c['zone_clearance_km'].values()):.3f} km, "
+        f"max splice gap {c['max_splice_position_gap_m']:.3g} m"
+    )
     mo = c["objective"]["mission"]
-    print(f"  objective of the executed mission: J_paper (T_ref = 1 s) {mo['J_paper']:.3f}; "
-          f"windows: sum J_paper {s['window_objective_paper_sum']:.3f}")
+    print(
+        f"  objective of the executed mission: J_paper (T_ref = 1 s) {mo['J_paper']:.3f}; "
+        f"windows: sum J_paper {s['window_objective_paper_sum']:.3f}"
+    )
     if s.get("paper"):
         print(f"  paper: replanning runtime {s['paper']['runtime_s']} s, objective {s['paper']['objective']}")
 
@@ -429,14 +531,21 @@ def run_example(case, description, argv=None):
     import argparse
 
     ap = argparse.ArgumentParser(description=description)
-    ap.add_argument("--architecture", choices=("joint", "sequential"), default="joint",
-                    help="who plans a window (paper section 2): every aircraft in one NLP, or the "
-                         "leader first and each follower against it (results in runs/%s_sequential/)"
-                         % case)
+    ap.add_argument(
+        "--architecture",
+        choices=("joint", "sequential"),
+        default="joint",
+        help="who plans a window (paper section 2): every aircraft in one NLP, or the "
+        "leader first and each follower against it (results in runs/%s_sequential/)" % case,
+    )
     args = ap.parse_args(argv)
     scenario = repo_root() / "models" / "scenarios" / f"{case}.toml"
     offline = ensure_offline(scenario)
     name = case + ("" if args.architecture == "joint" else "_" + args.architecture)
-    out = run_online(scenario, out_dir=repo_root() / "runs" / name, offline=offline,
-                     overrides={"window": {"architecture": args.architecture}})
+    out = run_online(
+        scenario,
+        out_dir=repo_root() / "runs" / name,
+        offline=offline,
+        overrides={"window": {"architecture": args.architecture}},
+    )
     return 0 if out.doc["summary"]["all_accepted"] else 1

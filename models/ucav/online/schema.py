@@ -2,6 +2,7 @@
 
 Part of `models.ucav.online` (the package doc describes the method).
 """
+
 from __future__ import annotations
 
 import logging
@@ -13,8 +14,7 @@ from pydantic import Field, ValidationError
 
 
 from ..flycheck import ENVELOPE_TOL
-from ..scenario import (Name, ScenarioError, _Section, describe_error, load_scenario,
-                        out_of_range, read_toml)
+from ..scenario import Name, ScenarioError, _Section, describe_error, load_scenario, out_of_range, read_toml
 from .situation import Situation
 
 logger = logging.getLogger("pyomo_ucav")
@@ -171,10 +171,9 @@ def load_online(path, overrides=None):
         if len(exc.errors()) > 1:
             message += f" (and {len(exc.errors()) - 1} more error(s))"
         raise ScenarioError(path, field_, message) from None
-    offline_path = (path.parent / spec.offline)
+    offline_path = path.parent / spec.offline
     if not offline_path.is_file():
-        raise ScenarioError(path, "offline", f"offline scenario {spec.offline!r} not found "
-                            f"(looked for {offline_path})")
+        raise ScenarioError(path, "offline", f"offline scenario {spec.offline!r} not found (looked for {offline_path})")
     base = load_scenario(offline_path)
     check_online(spec, base, path)
     return spec, base
@@ -182,6 +181,7 @@ def load_online(path, overrides=None):
 
 def check_online(spec, base, source="<online>"):
     """Refuse online settings the planner cannot use (names, types, ranges); `ScenarioError`."""
+
     def fail(field_, message):
         raise ScenarioError(source, field_, message)
 
@@ -190,8 +190,14 @@ def check_online(spec, base, source="<online>"):
         fail("horizon.execution_s", out_of_range(h.execution_s, f"<= horizon.horizon_s = {h.horizon_s}"))
     w = spec.window
     if 2.0 * w.min_phase_s >= h.horizon_s:
-        fail("window.min_phase_s", out_of_range(w.min_phase_s, f"< horizon.horizon_s / 2 = {h.horizon_s / 2:g} "
-                                                "(a window must hold a release min_phase_s from both ends)"))
+        fail(
+            "window.min_phase_s",
+            out_of_range(
+                w.min_phase_s,
+                f"< horizon.horizon_s / 2 = {h.horizon_s / 2:g} "
+                "(a window must hold a release min_phase_s from both ends)",
+            ),
+        )
     if w.node_range[0] > w.node_range[1]:
         fail("window.node_range", out_of_range(list(w.node_range), "lower bound <= upper bound"))
     if not w.node_range[0] <= w.degree <= w.node_range[1]:
@@ -207,8 +213,13 @@ def check_online(spec, base, source="<online>"):
             fail(f"{f}.time_s", f"events must be in time order ({ev.time_s} < {last})")
         t_lo, t_hi = base.mission.start_time_s, base.mission.final_time_s[1]
         if not t_lo <= ev.time_s < t_hi:
-            fail(f"{f}.time_s", out_of_range(ev.time_s, f"inside the mission [{t_lo:g}, {t_hi:g}) s "
-                                             "(the offline scenario's start_time_s, final_time_s)"))
+            fail(
+                f"{f}.time_s",
+                out_of_range(
+                    ev.time_s,
+                    f"inside the mission [{t_lo:g}, {t_hi:g}) s (the offline scenario's start_time_s, final_time_s)",
+                ),
+            )
         last = ev.time_s
         for j, t in enumerate(ev.threats):
             if t.type not in base.threat_types:
@@ -229,8 +240,11 @@ def check_online(spec, base, source="<online>"):
                 fail(f"{f}.remove_targets[{j}]", f"unknown target {name!r}; known then: {sorted(targets)}")
             targets.discard(name)
         if ev.allocate and ev.assign:
-            fail(f"{f}.allocate", "an event either assigns targets (assign) or lets the general control "
-                 "agent allocate them (allocate = true), not both")
+            fail(
+                f"{f}.allocate",
+                "an event either assigns targets (assign) or lets the general control "
+                "agent allocate them (allocate = true), not both",
+            )
         for vname, tname in ev.assign.items():
             if vname not in vehicles:
                 fail(f"{f}.assign.{vname}", f"unknown vehicle {vname!r}; known: {sorted(vehicles)}")

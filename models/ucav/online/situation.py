@@ -3,6 +3,7 @@ region (eqs 13-15).
 
 Part of `models.ucav.online` (the package doc describes the method).
 """
+
 from __future__ import annotations
 
 import logging
@@ -10,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 
 
 logger = logging.getLogger("pyomo_ucav")
@@ -64,11 +64,15 @@ class Situation:
         the event becomes known: `OnlinePlanner.situation_at`); an event not in it leaves the
         assignments as they were."""
         types = base.threat_types
-        threats = [ThreatInfo(th.name, th.type, types[th.type].kind, tuple(th.position_km),
-                              types[th.type].zone_radius_km) for th in base.threats]
+        threats = [
+            ThreatInfo(th.name, th.type, types[th.type].kind, tuple(th.position_km), types[th.type].zone_radius_km)
+            for th in base.threats
+        ]
         targets = {tg.name: tuple(tg.position_km) for tg in base.targets}
-        assignments = {v.name: (Assignment(v.name, v.target, targets[v.target], v.release_time_s)
-                                if v.target else None) for v in base.vehicles}
+        assignments = {
+            v.name: (Assignment(v.name, v.target, targets[v.target], v.release_time_s) if v.target else None)
+            for v in base.vehicles
+        }
         detected = []
         for k, ev in enumerate(spec.events):
             if ev.time_s > t:
@@ -76,8 +80,17 @@ class Situation:
             detected.append(k)
             for th in ev.threats:
                 dr = th.standoff_km if th.standoff_km is not None else spec.region.standoff_km
-                threats.append(ThreatInfo(th.name, th.type, types[th.type].kind, tuple(th.position_km),
-                                          types[th.type].zone_radius_km, dr, ev.time_s))
+                threats.append(
+                    ThreatInfo(
+                        th.name,
+                        th.type,
+                        types[th.type].kind,
+                        tuple(th.position_km),
+                        types[th.type].zone_radius_km,
+                        dr,
+                        ev.time_s,
+                    )
+                )
             for tg in ev.targets:
                 targets[tg.name] = tuple(tg.position_km)
             for name in ev.remove_targets:  # withdrawn: an assignment on it ends
@@ -94,8 +107,9 @@ class Situation:
                     assignments[vname] = None
                     continue
                 keep_tic = old is not None and old.target == tname and old.position_km == targets[tname]
-                assignments[vname] = Assignment(vname, tname, targets[tname],
-                                                old.commanded_time_s if keep_tic else None)
+                assignments[vname] = Assignment(
+                    vname, tname, targets[tname], old.commanded_time_s if keep_tic else None
+                )
             # a target that moved moves every assignment on it; t_ic no longer applies
             for vname, a in list(assignments.items()):
                 if a is not None and targets[a.target] != a.position_km:
@@ -104,8 +118,9 @@ class Situation:
 
 
 def release_matches(release, assignment):
-    return (release["vehicle"] == assignment.vehicle
-            and math.dist(release["target_km"], assignment.position_km) < MATCH_KM)
+    return (
+        release["vehicle"] == assignment.vehicle and math.dist(release["target_km"], assignment.position_km) < MATCH_KM
+    )
 
 
 # ============================================================================== region, eqs 13-15
@@ -184,8 +199,7 @@ class Event:
     attempt: int
 
     def __repr__(self):
-        return "Event(t=%.1f, %s)" % (self.time, ", ".join(
-            f"{c.kind} {c.name} for {c.vehicle}" for c in self.causes))
+        return "Event(t=%.1f, %s)" % (self.time, ", ".join(f"{c.kind} {c.name} for {c.vehicle}" for c in self.causes))
 
     def __str__(self):
         return "%.1f s %s" % (self.time, ",".join(sorted({c.name for c in self.causes})))

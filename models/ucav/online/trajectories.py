@@ -2,6 +2,7 @@
 
 Part of `models.ucav.online` (the package doc describes the method).
 """
+
 from __future__ import annotations
 
 import logging
@@ -115,15 +116,20 @@ class PiecewiseTrajectory:
                 mask = np.asarray(ph["collocated"], bool)
                 xs = np.column_stack([np.asarray(ph[s], float) for s in STATES])
                 us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
-                u = (_Lagrange(ph["breaks"], t, us, mask, False) if controls == "polynomial"
-                     else _Pchip(t, us, mask))
-                self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True), u,
-                                     float(t[mask].max()))
-        self.releases = [{"time": float(r["time"]), "vehicle": r["vehicle"], "target": r["target"],
-                          "target_km": tuple(float(c) for c in target_positions[r["target"]])}
-                         for r in solution["releases"]]
-        self._breaks = np.unique(np.concatenate([np.asarray(ph["breaks"], float)
-                                                 for v in self.vehicles for ph in solution["vehicles"][v]]))
+                u = _Lagrange(ph["breaks"], t, us, mask, False) if controls == "polynomial" else _Pchip(t, us, mask)
+                self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True), u, float(t[mask].max()))
+        self.releases = [
+            {
+                "time": float(r["time"]),
+                "vehicle": r["vehicle"],
+                "target": r["target"],
+                "target_km": tuple(float(c) for c in target_positions[r["target"]]),
+            }
+            for r in solution["releases"]
+        ]
+        self._breaks = np.unique(
+            np.concatenate([np.asarray(ph["breaks"], float) for v in self.vehicles for ph in solution["vehicles"][v]])
+        )
 
     def interval_times(self):
         """The mesh intervals' end points of every member and phase (real time, sorted): where
@@ -133,8 +139,10 @@ class PiecewiseTrajectory:
     def smooth_interval(self, t):
         """(start, end) of the phase containing t: the states are smooth inside it."""
         p = int(np.clip(np.searchsorted(self.phase_t0, t, side="right") - 1, 0, len(self.phase_t0) - 1))
-        return (float(self.phase_t0[p]) if p else -math.inf,
-                float(self.phase_t0[p + 1]) if p + 1 < len(self.phase_t0) else self.t1)
+        return (
+            float(self.phase_t0[p]) if p else -math.inf,
+            float(self.phase_t0[p + 1]) if p + 1 < len(self.phase_t0) else self.t1,
+        )
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, float))
@@ -221,8 +229,11 @@ class HeldTrajectory:
                     g = 0.0
                     out[f"{v}.gamma"][late] = 0.0
                     out[f"{v}.mu"][late] = 0.0
-                for k, rate in (("x", spd * math.cos(g) * math.cos(p)), ("y", spd * math.cos(g) * math.sin(p)),
-                                ("z", spd * math.sin(g))):
+                for k, rate in (
+                    ("x", spd * math.cos(g) * math.cos(p)),
+                    ("y", spd * math.cos(g) * math.sin(p)),
+                    ("z", spd * math.sin(g)),
+                ):
                     out[f"{v}.{k}"][late] = self._last[f"{v}.{k}"][0] + rate * dt
                 for c in ("alpha_dot", "beta_dot", "mu_dot"):
                     out[f"{v}.{c}"][late] = 0.0
@@ -266,14 +277,19 @@ class ShiftedTrajectory:
 
     def __init__(self, base, shift, mass_offset, t_from):
         self.base, self.shift, self.mass_offset = base, {v: float(x) for v, x in shift.items()}, dict(mass_offset)
-        self.releases = [{**r, "time": r["time"] + self.shift[r["vehicle"]]} for r in getattr(base, "releases", [])
-                         if r["time"] + self.shift[r["vehicle"]] >= t_from]
+        self.releases = [
+            {**r, "time": r["time"] + self.shift[r["vehicle"]]}
+            for r in getattr(base, "releases", [])
+            if r["time"] + self.shift[r["vehicle"]] >= t_from
+        ]
         self.vehicles = base.vehicles
         end = getattr(base, "arrival", None) or {v: getattr(base, "t_end", base.t1) for v in self.vehicles}
         self.arrival = {v: end[v] + self.shift[v] for v in self.vehicles}  # at the withdrawal point
         self.t_end = max(self.arrival.values())
-        self.label = "%s shifted %s" % (getattr(base, "label", "plan"), ", ".join(
-            f"{v} {x:+.2f} s" for v, x in self.shift.items()))
+        self.label = "%s shifted %s" % (
+            getattr(base, "label", "plan"),
+            ", ".join(f"{v} {x:+.2f} s" for v, x in self.shift.items()),
+        )
 
     def interval_times(self):
         base = interval_times(self.base)
@@ -315,8 +331,9 @@ def interval_times(traj):
 
 def offline_trajectory(solution, scenario):
     """The offline plan's trajectory (from `solution.extract` or the ``model.solution`` of a result file)."""
-    return PiecewiseTrajectory(solution, {t.name: t.position_km for t in scenario.targets}, "offline",
-                               control_bounds=bounds(scenario))
+    return PiecewiseTrajectory(
+        solution, {t.name: t.position_km for t in scenario.targets}, "offline", control_bounds=bounds(scenario)
+    )
 
 
 def segment_owner(plan, t):

@@ -18,6 +18,7 @@ Its components split in two (`pyomo_ucav.reuse`):
   for the first window of a structure serves every later one on the same
   mesh: only its bounds change.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,9 +36,21 @@ from ..scenario import Scenario, scenario_from_dict
 from ..variables import CONTROLS, STATES, bounds, si_scale
 from .trajectories import plan_releases
 
-__all__ = ["WindowData", "window_key", "window_scenario", "build_window_model", "set_window_data",
-           "reference_polynomials", "initial_intervals", "TERMINAL_SCALE", "TRACKING_SCALE",
-           "REJOIN_STATES", "SHIFT_DEGREE", "continuous_guess", "initialize_window"]
+__all__ = [
+    "WindowData",
+    "window_key",
+    "window_scenario",
+    "build_window_model",
+    "set_window_data",
+    "reference_polynomials",
+    "initial_intervals",
+    "TERMINAL_SCALE",
+    "TRACKING_SCALE",
+    "REJOIN_STATES",
+    "SHIFT_DEGREE",
+    "continuous_guess",
+    "initialize_window",
+]
 
 # terminal-cost scales (model units: km, km/s, rad)
 TERMINAL_SCALE = {"x": 1.0, "y": 1.0, "z": 1.0, "v": 0.05, "gamma": 0.2, "psi": 0.2}
@@ -70,12 +83,20 @@ def window_scenario(base, sit, t0, t1, releases, w):
         veh["target"] = a.target if a else None
         veh["release_time_s"] = (a.commanded_time_s if a.commanded_time_s is not None else tg) if a else None
     ms = w.min_phase_s
-    d["mission"].update(start_time_s=t0, final_time_s=[t0 + 0.5 * (t1 - t0), t1 + 1.0], final_time_guess_s=t1,
-                        release_window_s=[t0 + ms, t1 - ms])
+    d["mission"].update(
+        start_time_s=t0,
+        final_time_s=[t0 + 0.5 * (t1 - t0), t1 + 1.0],
+        final_time_guess_s=t1,
+        release_window_s=[t0 + ms, t1 - ms],
+    )
     cuts = [t0] + [tg for _, _, tg in releases] + [t1]
-    d["mesh"] = {"intervals": initial_intervals(list(zip(cuts[:-1], cuts[1:])), w.interval_s),
-                 "degree": w.degree, "node_range": list(w.node_range), "tol": w.tol,
-                 "max_refinements": w.max_refinements}
+    d["mesh"] = {
+        "intervals": initial_intervals(list(zip(cuts[:-1], cuts[1:])), w.interval_s),
+        "degree": w.degree,
+        "node_range": list(w.node_range),
+        "tol": w.tol,
+        "max_refinements": w.max_refinements,
+    }
     scn = scenario_from_dict(d, source=f"window [{t0:.2f}, {t1:.2f}] s")
     # the model orders the phases by release_time_s, then file order: follow it
     order = [e.vehicle for e in scn.release_events()]
@@ -116,8 +137,11 @@ def reference_polynomials(traj, t1, max_shift, vehicles, max_delay):
             if hi - lo < 1e-9:
                 c = np.array([vals[f"{v}.{st}"][0]])
             else:
-                c = np.polynomial.Chebyshev.fit(shifts / scale, vals[f"{v}.{st}"], SHIFT_DEGREE,
-                                                domain=[-1, 1]).convert(kind=np.polynomial.Polynomial).coef
+                c = (
+                    np.polynomial.Chebyshev.fit(shifts / scale, vals[f"{v}.{st}"], SHIFT_DEGREE, domain=[-1, 1])
+                    .convert(kind=np.polynomial.Polynomial)
+                    .coef
+                )
             coef[v, st] = c
             e = np.abs(np.polynomial.polynomial.polyval(fine / scale, c) - check[f"{v}.{st}"]).max()
             err[st] = max(err.get(st, 0.0), float(e))
@@ -148,11 +172,20 @@ class WindowData:
 def window_key(wscn, hard, weight, popups, radius, commanded) -> tuple:
     """A hashable name of a window's structure: windows with equal keys build the same components."""
     threats = tuple((th.name, th.type, tuple(th.position_km)) for th in wscn.threats)
-    events = tuple((e.vehicle, e.target, tuple(wscn.target(e.target).position_km), e.commanded_time_s)
-                   for e in wscn.release_events())
-    return (tuple(wscn.vehicle_names), threats, events, bool(hard), float(weight),
-            tuple((th.name, tuple(th.position_km)) for th in popups), tuple(sorted(radius)),
-            tuple(commanded))
+    events = tuple(
+        (e.vehicle, e.target, tuple(wscn.target(e.target).position_km), e.commanded_time_s)
+        for e in wscn.release_events()
+    )
+    return (
+        tuple(wscn.vehicle_names),
+        threats,
+        events,
+        bool(hard),
+        float(weight),
+        tuple((th.name, tuple(th.position_km)) for th in popups),
+        tuple(sorted(radius)),
+        tuple(commanded),
+    )
 
 
 def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=None):
@@ -181,8 +214,9 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
     # one slack per member and threat (window.standoff = "soft", online module doc) or hard
     m.POPUP = pyo.Set(initialize=[th.name for th in popups], ordered=True)
     where = {th.name: th.position_km for th in popups}
-    m.standoff_slack = pyo.Var(m.V, m.POPUP, bounds=(0.0, 1.0), initialize=0.0,
-                               doc="worst relative cut 1 - d^2/r^2 of each standoff (0: kept)")
+    m.standoff_slack = pyo.Var(
+        m.V, m.POPUP, bounds=(0.0, 1.0), initialize=0.0, doc="worst relative cut 1 - d^2/r^2 of each standoff (0: kept)"
+    )
     if w.standoff == "hard":
         m.standoff_slack.fix(0.0)
     m.STANDOFF = pyo.Set(initialize=sorted(radius), dimen=2, ordered=True)
@@ -191,17 +225,23 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
 
     def standoff(b, i, k, t):
         p = b.index()
-        if (i, k) not in radius or (p == m.P.first() and t == b.t.first()) or (
-                hard and p == m.P.last() and t == b.t.last()):
+        if (
+            (i, k) not in radius
+            or (p == m.P.first() and t == b.t.first())
+            or (hard and p == m.P.last() and t == b.t.last())
+        ):
             return pyo.Constraint.Skip
         cx, cy = where[k]
-        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / m.standoff_radius[i, k] ** 2 \
-            + m.standoff_slack[i, k] >= 1.0
+        return ((b.x[i, t] - cx) ** 2 + (b.y[i, t] - cy) ** 2 + b.z[i, t] ** 2) / m.standoff_radius[
+            i, k
+        ] ** 2 + m.standoff_slack[i, k] >= 1.0
+
     for p in m.P:
         b = m.phase[p]
         b.standoff = pyo.Constraint(m.V, m.POPUP, b.t, rule=standoff)
-    m.window_standoff = pyo.Expression(expr=w.standoff_weight * pyo.quicksum(
-        m.standoff_slack[i, k] for i in m.V for k in m.POPUP))
+    m.window_standoff = pyo.Expression(
+        expr=w.standoff_weight * pyo.quicksum(m.standoff_slack[i, k] for i in m.V for k in m.POPUP)
+    )
     # the end of the window on the following plan's path, shift seconds late: the plan's states
     # there as polynomials in u = shift / scale (coefficients and 1 / scale are data)
     m.shift = pyo.Var(m.V, initialize=0.0, doc="delay of each member's rejoin along the plan [s]")
@@ -209,8 +249,9 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
     m.shift_bound = pyo.Constraint(m.V, rule=lambda m, i: m.shift[i] <= m.shift_max)
     m.REJOIN = pyo.Set(initialize=REJOIN_STATES, ordered=True)
     m.COEF = pyo.RangeSet(0, SHIFT_DEGREE)
-    m.ref_coef = pyo.Var(m.V, m.REJOIN, m.COEF, initialize=0.0,
-                         doc="power-basis coefficients of the plan at t1 - shift (model units)")
+    m.ref_coef = pyo.Var(
+        m.V, m.REJOIN, m.COEF, initialize=0.0, doc="power-basis coefficients of the plan at t1 - shift (model units)"
+    )
     m.ref_coef.fix()
     m.ref_inv_scale = pyo.Var(initialize=1.0, doc="1 / the shift's scale [1/s]")
     m.ref_inv_scale.fix()
@@ -221,17 +262,24 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
         for j in range(SHIFT_DEGREE - 1, -1, -1):
             expr = expr * u + m.ref_coef[i, s, j]
         return expr
+
     m.window_reference = pyo.Expression(m.V, m.REJOIN, rule=horner)
     # states without an ODE (beta in coordinated flight) are held at 0: nothing to rejoin
     equal = tuple(s for s in w.rejoin_states if s in m.STATE) if hard else ()
     if equal:
         m.REJOIN_EQUAL = pyo.Set(initialize=equal, ordered=True)
-        m.window_rejoin = pyo.Constraint(m.V, m.REJOIN_EQUAL, rule=lambda m, i, s: (
-            getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s] == 0.0)
+        m.window_rejoin = pyo.Constraint(
+            m.V,
+            m.REJOIN_EQUAL,
+            rule=lambda m, i, s: (getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s] == 0.0,
+        )
     soft = [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal and s in m.STATE]
-    m.window_terminal = pyo.Expression(expr=weight * sum(
-        ((getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s]) ** 2
-        for i in m.V for s in soft))
+    m.window_terminal = pyo.Expression(
+        expr=weight
+        * sum(
+            ((getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s]) ** 2 for i in m.V for s in soft
+        )
+    )
     wts = wscn.weights
     m.window_delay = pyo.Expression(expr=wts.time * m.shift_max / wts.time_scale_s)  # eq (12): t_f grows
     # tracking: int sum ((x - plan) / scale)^2 dt, the plan (data) at every node of the guessed phases
@@ -245,9 +293,15 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
             b.track_ref.fix()
             # T inside the sum: one small term per state (T times the whole sum made one dense
             # Hessian block of every state and reference of the node: 3x the NLP's Hessian)
-            b.J_track = Integral(b.t, wrt=b.t, rule=lambda b, t: sum(
-                b.T * ((getattr(b, s)[i, t] - b.track_ref[i, s, t]) / TRACKING_SCALE[s]) ** 2
-                for i in m.V for s in tracked))
+            b.J_track = Integral(
+                b.t,
+                wrt=b.t,
+                rule=lambda b, t: sum(
+                    b.T * ((getattr(b, s)[i, t] - b.track_ref[i, s, t]) / TRACKING_SCALE[s]) ** 2
+                    for i in m.V
+                    for s in tracked
+                ),
+            )
             total = total + b.J_track
         total = w.tracking_weight * total / wts.time_scale_s
     m.window_tracking = pyo.Expression(expr=total)
@@ -349,8 +403,9 @@ def initialize_window(m, wscn, plan, spans, releases, t0, derivatives=True):
                     if s == "m":
                         val = val + drop * jumps[j] - drop * done
                     lo, hi = lim[s]
-                    var.set_value(float(np.clip(val, lo if lo is not None else -np.inf,
-                                                hi if hi is not None else np.inf)))
+                    var.set_value(
+                        float(np.clip(val, lo if lo is not None else -np.inf, hi if hi is not None else np.inf))
+                    )
                 for c in CONTROLS:
                     lo, hi = lim[c]
                     getattr(b, c)[v, tau].set_value(float(np.clip(vals[f"{v}.{c}"][j], lo, hi)))
