@@ -38,7 +38,7 @@ def main():
     for method in ("dae.collocation", "pyomo_ucav.lgr"):
         for solver in ("cyipopt", "ripopt"):
             if not pu.solver_available(solver):
-                print("%-16s %-8s not installed: %s" % (method, solver, pu.solve_module.SETUP_HINT[solver]))
+                print("%-16s %-8s not installed: %s" % (method, solver, pu.solver.SETUP_HINT[solver]))
                 continue
             res = pu.solve(discretise(method), solver=solver, options={"tol": 1e-10})
             print(

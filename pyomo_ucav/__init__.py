@@ -4,7 +4,8 @@
 exposes the public API:
 
 * :class:`Mesh` -- breakpoints and per-interval degree;
-* :func:`solve` -- solve a discretised model, returning a :class:`SolveResult`;
+* :func:`solve` -- solve a discretised model, returning a :class:`SolveResult`
+  (the module is :mod:`pyomo_ucav.solver`);
 * :func:`solve_hp` -- hp-adaptive mesh refinement driver;
 * :class:`Reuse`, :class:`ModelCache`, :class:`ReusableNLP` -- build once and
   solve with other data (:mod:`pyomo_ucav.reuse`).
@@ -17,8 +18,7 @@ defer_eager_imports()  # before anything imports scipy or matplotlib (pyomo_ucav
 from .mesh import Grid, Mesh
 from .results import SolveResult, SolverUnavailable, Trajectory
 from .transformation import LGRTransformation, get_grid, lgr_sets
-from . import solve as solve_module  # noqa: F401 (the module; `pyomo_ucav.solve` is the function)
-from .solve import solve, solver_available
+from .solver import solve, solver_available
 from .costate import estimate_costates
 from .hpconfig import HPConfig
 from .mission import MissionPhase, MissionTrajectory

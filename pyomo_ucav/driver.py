@@ -25,7 +25,7 @@ from .refine import refine
 from .reuse import Reuse
 from .residuals import ConstraintTemplates, NotCompilable
 from .results import SolveResult, SolverUnavailable
-from .solve import solve
+from .solver import solve
 from .warmstart import load_trajectories
 
 logger = logging.getLogger("pyomo_ucav")

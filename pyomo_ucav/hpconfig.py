@@ -30,7 +30,7 @@ ERROR_MEASURES = ("integrated", "defect")
 #: which variable bounds count as path constraints
 BOUND_MODES = ("states", "all", "none")
 
-#: how cyipopt's NLP is evaluated (:attr:`HPConfig.nlp`; :data:`pyomo_ucav.solve.BACKENDS`)
+#: how cyipopt's NLP is evaluated (:attr:`HPConfig.nlp`; :data:`pyomo_ucav.solver.BACKENDS`)
 NLP_BACKENDS = ("auto", "template", "asl")
 
 #: what an unconverged hp run returns (:attr:`HPConfig.select`)
@@ -68,7 +68,7 @@ class HPConfig:
         smallest key (a tuple ranks lexicographically; the online windows rank
         first by whether the dynamics error passes their acceptance, then by the
         path error).
-    nlp : how cyipopt's NLP is evaluated, one of :data:`pyomo_ucav.solve.BACKENDS`:
+    nlp : how cyipopt's NLP is evaluated, one of :data:`pyomo_ucav.solver.BACKENDS`:
         ``'auto'`` (from the compiled templates where the model allows it, else an NL
         file), ``'template'`` or ``'asl'`` (:func:`pyomo_ucav.solve`'s ``backend``).
     """

@@ -52,7 +52,16 @@ from .mesh import Mesh
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["RefineConfig", "Decision", "STRATEGIES", "plan", "apply_plan", "refine", "refine_curvature", "refine_ph"]
+__all__ = [
+    "RefineConfig",
+    "Decision",
+    "STRATEGIES",
+    "decide",
+    "apply_decisions",
+    "refine",
+    "refine_curvature",
+    "refine_ph",
+]
 
 STRATEGIES = ("curvature", "ph")
 
@@ -188,7 +197,7 @@ def _reduce_decision(n, e, cfg) -> Decision:
     return Decision("lower", new) if new < n else Decision("keep", n)
 
 
-# -- planning and applying --------------------------------------------------------------
+# -- deciding and applying --------------------------------------------------------------
 def _as_arrays(mesh, errors, curvature):
     """``(e, ratio)`` arrays of length K from an ErrorEstimate-like object or arrays."""
     if hasattr(errors, "interval_error"):
@@ -205,7 +214,7 @@ def _as_arrays(mesh, errors, curvature):
     return e, ratio
 
 
-def plan(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> list:
+def decide(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> list:
     """One :class:`Decision` per interval.
 
     Parameters
@@ -266,7 +275,7 @@ def _guard_width(dec, width, n, cfg) -> Decision:
     return Decision("raise", n_max) if n < n_max else Decision("keep", n)
 
 
-def apply_plan(mesh: Mesh, decisions) -> Mesh:
+def apply_decisions(mesh: Mesh, decisions) -> Mesh:
     """The new :class:`Mesh`: equal-width subintervals where split (algorithms.md §1.1-1.2)."""
     bp, deg = [0.0], []
     for k, dec in enumerate(decisions):
@@ -282,8 +291,8 @@ def apply_plan(mesh: Mesh, decisions) -> Mesh:
 
 
 def refine(mesh: Mesh, errors, config: RefineConfig, curvature=None) -> Mesh:
-    """The next mesh under ``config.strategy`` (see :func:`plan`)."""
-    return apply_plan(mesh, plan(mesh, errors, config, curvature))
+    """The next mesh under ``config.strategy`` (see :func:`decide`)."""
+    return apply_decisions(mesh, decide(mesh, errors, config, curvature))
 
 
 def refine_curvature(mesh: Mesh, errors, curvature, tol: float = 1e-6, degree_range=(3, 10), **options) -> Mesh:

@@ -144,7 +144,7 @@ class ReusableNLP:
         # data still fixed (one unfixed since the build stays in the NLP with its bounds)
         held = self._data[fixed[self._data]]
         if self._held is None or not np.array_equal(held, self._held):
-            from .solve import eliminated_nlp
+            from .solver import eliminated_nlp
 
             reduced = eliminated_nlp(self, self.model, fixed=held, collocation=self.eliminate)
             self.reduced = None if reduced is self else reduced
@@ -191,7 +191,7 @@ class ReusableTemplateNLP:
         self._build()
 
     def _build(self):
-        from .solve import eliminated_nlp
+        from .solver import eliminated_nlp
         from .templatenlp import TemplateNLP
 
         self._nlp = TemplateNLP(self.model, self._templates)

@@ -25,14 +25,14 @@ The variables and rows are those ``PyomoNLP`` would have (the active rows,
 the unfixed variables they use; fixed variables and mutable parameters are
 data), in another order; the object implements the part of PyNumero's NLP
 interface that ``CyIpoptNLP``, :class:`~pyomo_ucav.elimination.EliminatedNLP`
-and :func:`pyomo_ucav.solve.solve` use, and :meth:`refresh` re-reads the
+and :func:`pyomo_ucav.solver.solve` use, and :meth:`refresh` re-reads the
 data, bounds and start point from the model for another solve.
 
 Rows that are the same functions of other inputs (one aircraft's rows and
 another's, :func:`_blocks`) are evaluated as one function on all their nodes.
 
 Assumptions, checked on every mesh (a failure raises :class:`NotCompilable`
-and :func:`pyomo_ucav.solve.solve` falls back to ``PyomoNLP``): a template
+and :func:`pyomo_ucav.solver.solve` falls back to ``PyomoNLP``): a template
 row is the same function of the variables at ``t`` at every ``t`` where it
 exists, and so is an integrand (checked by structure, exact and cheaper than
 Pyomo's own evaluation: at :data:`CHECK_NODES` nodes of every row and

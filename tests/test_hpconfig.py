@@ -115,7 +115,7 @@ def test_nlp_backends_are_the_solvers_and_the_scenarios():
     from models.ucav.online.schema import WindowSettings
     from models.ucav.scenario import Solver
     from pyomo_ucav.hpconfig import NLP_BACKENDS
-    from pyomo_ucav.solve import BACKENDS
+    from pyomo_ucav.solver import BACKENDS
 
     assert NLP_BACKENDS == BACKENDS
     for section in (Solver, WindowSettings):

@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 
 from pyomo_ucav.mesh import Mesh
-from pyomo_ucav.refine import STRATEGIES, Decision, RefineConfig, apply_plan, plan, refine, refine_curvature, refine_ph
+from pyomo_ucav.refine import (
+    STRATEGIES,
+    Decision,
+    RefineConfig,
+    apply_decisions,
+    decide,
+    refine,
+    refine_curvature,
+    refine_ph,
+)
 
 TOL = 1e-6
 #: the paper's node ranges (section 5.2.2) and the GPOPS-II default
@@ -50,42 +59,42 @@ def test_curvature_keeps_converged_intervals():
 
 def test_curvature_raises_smooth_interval_by_L():
     # L = ceil(log10(3e-4 / 1e-6)) = 3 -> N = 4 + 3 = 7
-    decisions = plan(Mesh.uniform(1, 4), [3e-4], curv(), curvature=[1.5])
+    decisions = decide(Mesh.uniform(1, 4), [3e-4], curv(), curvature=[1.5])
     assert decisions == [Decision("raise", 7)]
 
 
 def test_curvature_splits_curved_interval():
     # r = 2.5 >= 2: split into max(2, ceil(1.2 * L)) = ceil(3.6) = 4 pieces at N_min
-    decisions = plan(Mesh.uniform(1, 4), [3e-4], curv(), curvature=[2.5])
+    decisions = decide(Mesh.uniform(1, 4), [3e-4], curv(), curvature=[2.5])
     assert decisions == [Decision("split", 3, 4)]
-    new = apply_plan(Mesh.uniform(1, 4), decisions)
+    new = apply_decisions(Mesh.uniform(1, 4), decisions)
     np.testing.assert_allclose(new.breakpoints, [0, 0.25, 0.5, 0.75, 1])
     assert new.degrees == (3, 3, 3, 3)
 
 
 def test_curvature_minimum_two_pieces():
     # e just above tol: L = 1 -> max(2, ceil(1.2)) = 2
-    assert plan(Mesh.uniform(1, 4), [2e-6], curv(), curvature=[9.0]) == [Decision("split", 3, 2)]
+    assert decide(Mesh.uniform(1, 4), [2e-6], curv(), curvature=[9.0]) == [Decision("split", 3, 2)]
 
 
 def test_curvature_splits_when_degree_would_pass_upper_bound():
     # L = 5, N = 8: 13 > 10 -> split (the brief's rule) ...
-    decisions = plan(Mesh.uniform(1, 8), [1e-1 * 0.9], curv(), curvature=[1.0])
+    decisions = decide(Mesh.uniform(1, 8), [1e-1 * 0.9], curv(), curvature=[1.0])
     assert decisions[0].action == "split" and decisions[0].degree == 3
     # ... while GPOPS 4 caps the degree at N_max first
-    decisions = plan(Mesh.uniform(1, 8), [1e-1 * 0.9], curv(overflow="cap"), curvature=[1.0])
+    decisions = decide(Mesh.uniform(1, 8), [1e-1 * 0.9], curv(overflow="cap"), curvature=[1.0])
     assert decisions == [Decision("raise", 10)]
     # at N_max already: split in both variants
-    assert plan(Mesh.uniform(1, 10), [1e-4], curv(overflow="cap"), curvature=[1.0])[0].action == "split"
+    assert decide(Mesh.uniform(1, 10), [1e-4], curv(overflow="cap"), curvature=[1.0])[0].action == "split"
 
 
 def test_curvature_raises_to_at_least_n_min():
-    assert plan(Mesh.uniform(1, 2), [2e-6], curv(degree_range=(5, 8)), curvature=[1.0]) == [Decision("raise", 5)]
+    assert decide(Mesh.uniform(1, 2), [2e-6], curv(degree_range=(5, 8)), curvature=[1.0]) == [Decision("raise", 5)]
 
 
 def test_curvature_needs_ratios():
     with pytest.raises(ValueError, match="curvature ratio"):
-        plan(Mesh.uniform(2, 4), [1.0, 1.0], curv())
+        decide(Mesh.uniform(2, 4), [1.0, 1.0], curv())
 
 
 def test_refine_curvature_wrapper_matches_config():
@@ -97,18 +106,18 @@ def test_refine_curvature_wrapper_matches_config():
 # -- Patterson-Hager-Rao ph rule ------------------------------------------------------------
 def test_ph_raises_by_predicted_P():
     # P = ceil(log(1e-3/1e-6) / log(4)) = ceil(4.98) = 5 -> 9 <= 10
-    assert plan(Mesh.uniform(1, 4), [1e-3], ph()) == [Decision("raise", 9)]
+    assert decide(Mesh.uniform(1, 4), [1e-3], ph()) == [Decision("raise", 9)]
 
 
 def test_ph_minimum_increase_is_one():
     # log(1.01) / log(6) < 1 -> P = 1
-    assert plan(Mesh.uniform(1, 6), [1.01e-6], ph()) == [Decision("raise", 7)]
+    assert decide(Mesh.uniform(1, 6), [1.01e-6], ph()) == [Decision("raise", 7)]
 
 
 def test_ph_splits_into_ceil_of_N_plus_P_over_Nmin():
     # N = 8, e = 1e-2: P = ceil(log(1e4)/log(8)) = ceil(4.43) = 5; 13 > 10
     # -> max(ceil(13/3), 2) = 5 pieces with 3 points
-    assert plan(Mesh.uniform(1, 8), [1e-2], ph()) == [Decision("split", 3, 5)]
+    assert decide(Mesh.uniform(1, 8), [1e-2], ph()) == [Decision("split", 3, 5)]
     expected_p = math.ceil(math.log(1e-2 / TOL) / math.log(8))
     assert expected_p == 5
 
@@ -116,7 +125,7 @@ def test_ph_splits_into_ceil_of_N_plus_P_over_Nmin():
 def test_ph_at_least_two_pieces():
     # N = 10 at N_max, P = 1: max(ceil(11/8), 2) = 2 pieces
     cfg = ph(degree_range=(8, 10))
-    assert plan(Mesh.uniform(1, 10), [2e-6], cfg) == [Decision("split", 8, 2)]
+    assert decide(Mesh.uniform(1, 10), [2e-6], cfg) == [Decision("split", 8, 2)]
 
 
 def test_refine_ph_wrapper_matches_config():
@@ -152,22 +161,22 @@ def test_error_estimate_like_object_and_nan():
         interval_error = np.array([np.nan, 1e-9])
         curvature_ratio = np.array([1.0, 1.0])
 
-    decisions = plan(Mesh.uniform(2, 4), Est(), curv())
+    decisions = decide(Mesh.uniform(2, 4), Est(), curv())
     assert decisions[0].action in ("raise", "split")  # an unknown error is refined
     assert decisions[1] == Decision("keep", 4)
 
 
 def test_wrong_length_raises():
     with pytest.raises(ValueError, match="2 intervals"):
-        plan(Mesh.uniform(2, 4), [1.0, 1.0, 1.0], ph())
+        decide(Mesh.uniform(2, 4), [1.0, 1.0, 1.0], ph())
 
 
 def test_min_width_guard():
     mesh = Mesh([0, 1e-9, 1], [3, 3])
     cfg = ph(min_width=1e-9)
-    decisions = plan(mesh, [1.0, 1e-9], cfg)
+    decisions = decide(mesh, [1.0, 1e-9], cfg)
     assert decisions[0] == Decision("raise", 10)  # cannot split, raise instead
-    new = apply_plan(mesh, decisions)
+    new = apply_decisions(mesh, decisions)
     assert min(new.widths) >= 1e-9 * (1 - 1e-12)
 
 
@@ -175,7 +184,7 @@ def test_reduce_lowers_only_very_accurate_intervals():
     mesh = Mesh.uniform(3, 10)
     cfg = ph(reduce=True)
     # e = 1e-12: floor(log(1e-6 / 1e-11) / log(10)) = 5 -> 10 - 5 = 5
-    decisions = plan(mesh, [1e-12, 5e-7, 1e-3], cfg)
+    decisions = decide(mesh, [1e-12, 5e-7, 1e-3], cfg)
     assert decisions[0] == Decision("lower", 5)
     assert decisions[1] == Decision("keep", 10)  # not far enough below tol
     assert decisions[2].action == "split"
@@ -263,7 +272,7 @@ def test_converged_intervals_ignore_their_path_location():
 def test_path_split_respects_min_width():
     mesh = Mesh([0.0, 1e-6, 1.0], [4, 4])
     cfg = RefineConfig(tol=1e-4, degree_range=(3, 8), min_width=1e-6)
-    dec = plan(mesh, _PathErrors([1e-2, 0.0], [5e-7, np.nan]), cfg)
+    dec = decide(mesh, _PathErrors([1e-2, 0.0], [5e-7, np.nan]), cfg)
     assert dec[0].action == "raise" and dec[0].degree == 8  # cannot split below min_width
 
 

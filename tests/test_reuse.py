@@ -94,7 +94,7 @@ def test_kept_nlp_solves_new_data_as_a_fresh_build(kind):
     from pyomo.common.collections import ComponentSet
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
 
-    from pyomo_ucav.solve import eliminated_nlp
+    from pyomo_ucav.solver import eliminated_nlp
 
     written = ComponentSet(nlp.variables)
     assert m.T.fixed and m.x[0.0].fixed and m.T in written and m.x[0.0] in written

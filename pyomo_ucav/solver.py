@@ -1,4 +1,4 @@
-"""Solve a discretised model and report honestly: ``pyomo_ucav.solve``.
+"""Solve a discretised model and report honestly: :func:`pyomo_ucav.solve` (this module is `pyomo_ucav.solver`).
 
 Two back ends behind one call:
 

@@ -149,3 +149,14 @@ def test_noncollocated_controls_get_their_polynomial_value():
         assert comp[ds.last()].value == pytest.approx(
             res.trajectories[ds.name].evaluate(name, [ds.last()])[0], rel=1e-12
         )
+
+
+def test_the_module_and_the_function_have_their_own_names():
+    """``pyomo_ucav.solve`` is the function, ``pyomo_ucav.solver`` the module that defines it."""
+    import types
+
+    import pyomo_ucav
+    import pyomo_ucav.solver
+
+    assert isinstance(pyomo_ucav.solver, types.ModuleType)
+    assert callable(pyomo_ucav.solve) and pyomo_ucav.solve is pyomo_ucav.solver.solve
