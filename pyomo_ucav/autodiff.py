@@ -33,6 +33,7 @@ import dataclasses
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from pyomo.core.expr import numeric_expr as ne
@@ -72,7 +73,7 @@ class CompiledDerivatives:
     source: str = field(repr=False)
     n_outputs: int = 0
     n_operations: int = 0
-    _fn: object = field(default=None, repr=False)
+    _fn: Any = field(default=None, repr=False)  # the compiled function
     _into: object = field(default=None, repr=False)
 
     def into(self, values, out):
@@ -453,7 +454,9 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
     w = _Writer()
     names, tags, ders, deps = {}, {}, {}, {}
     keep = []
-    inputs, input_name, differentiable = [], {}, []
+    inputs: list = []
+    input_name: dict = {}
+    differentiable: list = []
 
     def add_input(key, diff):
         if key not in input_name:
@@ -514,7 +517,12 @@ def _generate(exprs, leaf_key, extra) -> CompiledDerivatives:
             )
             keep.append(node)
 
-    outputs, values, gradients, hessians, leaf_times, depends = [], [], [], [], [], []
+    outputs: list = []
+    values: list = []
+    gradients: list = []
+    hessians: list = []
+    leaf_times: list = []
+    depends: list = []
     for e in exprs:
         if hasattr(e, "is_expression_type"):
             visit(e)

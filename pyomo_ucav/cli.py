@@ -99,6 +99,10 @@ def load_model_module(scenario_path: Path, protocol=PLAN_PROTOCOL, follow: str |
             path = (base / name).resolve()
             if path.exists():
                 spec = importlib.util.spec_from_file_location(path.stem, path)
+                if spec is None or spec.loader is None:
+                    raise CLIError(
+                        "%s: field 'model.module': cannot load %s as a Python module" % (scenario_path, path)
+                    )
                 module = importlib.util.module_from_spec(spec)
                 spec.loader.exec_module(module)
                 return module

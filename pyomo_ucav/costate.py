@@ -35,7 +35,7 @@ def estimate_costates(model) -> dict:
             eq = collocation_rows(d)
             state = d.get_state_var()
             loc = state._contset[ds]
-            rows = {}
+            rows: dict = {}
             for idx, con in eq.items():
                 idx = idx if isinstance(idx, tuple) else (idx,)
                 rest = idx[:loc] + idx[loc + 1 :]

@@ -463,11 +463,13 @@ def solve_hp(
     reason = "max_iterations"
     prev = None  # (result, model) to warm start from
     templates = None  # the model's constraints compiled on the first solved mesh
-    solved = []  # the models of this run's meshes (a kept one is not reused within the run)
+    solved: list = []  # the models of this run's meshes (a kept one is not reused within the run)
     # the kept NLPs are PyNumero's: other solvers write their own files (update still runs)
-    keep = solver == "cyipopt" and reuse is not None and reuse.cache is not None
-    if keep:
-        templates = reuse.cache.templates.get(reuse.key)
+    cache = reuse.cache if solver == "cyipopt" and reuse is not None else None
+    cache_key = reuse.key if reuse is not None else None
+    keep = cache is not None
+    if cache is not None:
+        templates = cache.templates.get(cache_key)
     if verbose:
         print(_HEADER)
         print(_RULE)
@@ -475,7 +477,7 @@ def solve_hp(
         if deadline is not None and it > 0 and time.perf_counter() >= deadline:
             reason = "deadline"
             break
-        clock = {}
+        clock: dict = {}
         t0 = time.perf_counter()
         model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
         t_init = time.perf_counter()
@@ -501,8 +503,8 @@ def solve_hp(
         solved.append(model)
         t2 = time.perf_counter()
         errors, templates = _estimate(model, build, res, templates, error_measure, bounds, path_points)
-        if keep and templates is not None:
-            reuse.cache.templates[reuse.key] = templates
+        if cache is not None and templates is not None:
+            cache.templates[cache_key] = templates
         clock["error"] = time.perf_counter() - t2
         row = _record(it, meshes, res, errors, (t1 - t0, t2 - t1, time.perf_counter() - t2), warm)
         row.timings = clock
@@ -540,6 +542,7 @@ def solve_hp(
         selected = None
     else:
         selected = len(history) - 1
+    assert good is not None, "the first mesh is always solved (HPConfig.max_iterations >= 1)"
     res, model, final_meshes, errors = good
     out = HPResult(
         reason=reason,

@@ -111,7 +111,7 @@ class ErrorEstimate:
     points: list = field(repr=False, default_factory=list)
     scale: dict = field(default_factory=dict)
     elapsed: float = 0.0
-    path_where: np.ndarray = None
+    path_where: np.ndarray | None = None
     path_rows: list = field(default_factory=list)
     method: str = "copy"
 
@@ -338,7 +338,7 @@ def curvature_ratio(tau, values, samples: int = CURVATURE_SAMPLES) -> float:
 # -- the estimate ---------------------------------------------------------------------------
 def _residuals(copy, ds, odes, colloc_map) -> dict:
     """``{state key: {t: dX/dt - f}}`` at the fine collocation points (eq 34)."""
-    states = {}
+    states: dict = {}
     for d in derivative_vars(copy, ds):
         loc = time_location(d, ds)
         state = d.get_state_var()

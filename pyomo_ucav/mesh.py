@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import numpy.typing as npt
+
 import numpy as np
 
 from . import quadrature as q
@@ -42,7 +44,7 @@ class Mesh:
     breakpoints: tuple
     degrees: tuple
 
-    def __init__(self, breakpoints: Sequence[float], degrees: Sequence[int] | int):
+    def __init__(self, breakpoints: Sequence[float] | npt.NDArray[np.float64], degrees: Sequence[int] | int):
         bp = tuple(float(b) for b in breakpoints)
         if isinstance(degrees, (int, np.integer)):
             degrees = [int(degrees)] * (len(bp) - 1)

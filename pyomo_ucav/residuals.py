@@ -36,6 +36,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from pyomo.common.collections import ComponentSet
@@ -155,8 +156,8 @@ class SetTemplate:
     set_name: str
     rows: list
     slots: list
-    bodies: object = field(repr=False)
-    coefficients: object = field(repr=False)
+    bodies: Any = field(repr=False)  # a compiled vectorize/autodiff function
+    coefficients: Any = field(repr=False)
     coefficient_rows: list = field(default_factory=list)
     derivative_of: dict = field(default_factory=dict)  # ODE row index -> its derivative's slot key
     integrals: list = field(default_factory=list)  # [(Integral name, index)] over the set
@@ -316,7 +317,8 @@ def _build_set(model, ds) -> SetTemplate:
     derivs = derivative_vars(model, ds)
     disc = ComponentSet(collocation_rows(d) for d in derivs)
     states = state_keys(model, ds)
-    slots, slot_of = [], {}
+    slots: list = []
+    slot_of: dict = {}
     locs = {}
     breaks = set(float(b) for b in grid.breaks)
 
@@ -383,7 +385,7 @@ def _build_set(model, ds) -> SetTemplate:
     # the ODE rows alone, for d body / d (dx/dt) by central differences
     coefficients = compile_expressions([reps[i][3].body for i in coef_rows], leaf_key)
     t_rep = _representative_time(grid, breaks)
-    integrals = []
+    integrals: list = []
     for name, rule, loc in integrands(ds):
         comp = model.find_component(name)
         integrals.extend(
@@ -471,7 +473,7 @@ def _existence(model, ds, rows, times) -> list:
     has_interior = np.array([len(grid.support[k]) > 2 for k in range(K)])
     k_of = grid.locate(times)
     at_node = np.array([column.get(float(t), -1) for t in times])
-    by_component = {}
+    by_component: dict = {}
     for row in rows:
         by_component.setdefault(row.component, []).append(row)
     out = {}

@@ -205,7 +205,7 @@ def _series(var, ds, times) -> dict:
     loc = time_position(var, ds)
     if loc is None:
         return {}
-    rows = {}
+    rows: dict = {}
     for idx, vd in var.items():
         idx = idx if isinstance(idx, tuple) else (idx,)
         rest = idx[:loc] + idx[loc + 1 :]
@@ -221,7 +221,7 @@ def _series(var, ds, times) -> dict:
 # -- reading a solved model back (post-solve; was in transformation) ---------------------
 def state_keys(model, ds) -> set:
     """Trajectory keys (see :mod:`pyomo_ucav.results`) of the states differentiated wrt ``ds``."""
-    keys = set()
+    keys: set = set()
     for d in derivative_vars(model, ds):
         keys.update(_series(d.get_state_var(), ds, []).keys())
     return keys

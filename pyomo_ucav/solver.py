@@ -162,7 +162,7 @@ def solve(
         if model.component(name) is None:
             model.add_component(name, Suffix(direction=Suffix.IMPORT))
     t0 = time.perf_counter()
-    timings = {}
+    timings: dict = {}
     if solver == "cyipopt":
         out = _solve_cyipopt(
             model, options, tee, warm_start, time_limit, progress, timings, eliminate, nlp, backend, templates

@@ -56,7 +56,7 @@ def defer_eager_imports() -> list:
             continue
         indicator = getattr(deps, indicator_name, None)
         original = getattr(deps, original_name, None)
-        if original is None or getattr(indicator, "_callback", None) is not original:
+        if original is None or indicator is None or getattr(indicator, "_callback", None) is not original:
             continue
         indicator._callback = replacement
         changed.append(module)

@@ -46,6 +46,7 @@ import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -84,7 +85,7 @@ class Study:
     vary: list = field(default_factory=list)
 
 
-def _fail(path, fld, message):
+def _fail(path, fld, message) -> NoReturn:
     raise StudyError(f"{path}: field '{fld}': {message}")
 
 
@@ -202,7 +203,7 @@ def expand(study: Study) -> list:
 
     points = [sum(p, ()) for p in itertools.product(*[[settings(v, x) for x in v["values"]] for v in grid])] or [()]
     rng = np.random.default_rng(study.seed)
-    runs = []
+    runs: list = []
     for point in points:
         for _ in range(study.draws if rand else 1):
             values = dict(point)

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -133,7 +134,7 @@ def _same_functions(parts) -> list:
     derivative code (one structure, `compile_derivatives`' cache: another phase's rows)
     and the same value code, its inputs in the same order. A group is evaluated as one
     call on all its parts' nodes (fewer numpy operations on longer arrays)."""
-    groups = {}
+    groups: dict = {}
     for i, part in enumerate(parts):
         d, v = part["derivs"], part["values"]
         pos = tuple(d.inputs.index(k) for k in v.inputs)
@@ -207,19 +208,29 @@ class TemplateNLP:
             raise NotCompilable("TemplateNLP needs exactly one active objective, found %d" % len(objs))
         self._objective = objs[0]
         self._sign = -1.0 if self._objective.sense == maximize else 1.0
-        self._vars, self._col = [], {}
-        self._cons, self._row = [], {}
-        self._glb, self._gub = [], []
+        self._vars: list = []
+        self._col: dict = {}
+        self._cons: list = []
+        self._row: dict = {}
+        self._glb: list = []
+        self._gub: list = []
         # Jacobian entries: row, column, and where the value is in the stacked outputs
-        self._jr, self._jc, self._js = [], [], []
+        self._jr: list = []
+        self._jc: list = []
+        self._js: list = []
         # Hessian entries: lower-triangle row and column, output, multiplier kind and
         # index (a row, OBJECTIVE, or an integral), weight
-        self._hr, self._hc, self._hs, self._hk, self._hm, self._hw = [], [], [], [], [], []
-        self._objgrad = []  # (column, output) of the objective's direct gradient
-        self._data_vars = {}  # the fixed variables the NLP reads as constants
+        self._hr: list = []
+        self._hc: list = []
+        self._hs: list = []
+        self._hk: list = []
+        self._hm: list = []
+        self._hw: list = []
+        self._objgrad: list = []  # (column, output) of the objective's direct gradient
+        self._data_vars: dict = {}  # the fixed variables the NLP reads as constants
         self._src_offset = 0  # where the next part's outputs start
         self._n_integrals = 0
-        covered = set()
+        covered: set = set()
         self._sets = [part for ds in lgr_sets(model) for part in self._set_parts(model, ds, covered)]
         self._linear = self._linear_part(model, covered)
         self._scalar = self._scalar_part(model, covered)
@@ -265,7 +276,7 @@ class TemplateNLP:
         nrow = len(tpl.rows)
         exists = np.zeros((nrow, P), bool)
         row_cds = [[None] * P for _ in range(nrow)]
-        by_comp = {}
+        by_comp: dict = {}
         for r, row in enumerate(tpl.rows):
             by_comp.setdefault(row.component, []).append(r)
         for name, rs in by_comp.items():
@@ -276,12 +287,11 @@ class TemplateNLP:
             want = {tpl.rows[r].rest: r for r in rs}
             for idx, cd in con.items():
                 rest, t = split_time(idx, loc)
-                r = want.get(rest)
-                p = column.get(t)
-                if r is None or p is None or not cd.active:
+                row_at, p_at = want.get(rest), column.get(t)
+                if row_at is None or p_at is None or not cd.active:
                     continue
-                exists[r, p] = True
-                row_cds[r][p] = cd
+                exists[row_at, p_at] = True
+                row_cds[row_at][p_at] = cd
         times_q, weights = grid.quadrature()
         wq = np.zeros(P)
         for t, wt in zip(times_q, weights):
@@ -685,7 +695,9 @@ class TemplateNLP:
             return hit
         x = self._x
         n_sets = len(self._sets)
-        chunks, set_vals, integrals = [None] * n_sets, [None] * n_sets, []
+        chunks: list[Any] = [None] * n_sets  # per set part: its Jacobian entries, its row values
+        set_vals: list[Any] = [None] * n_sets
+        integrals: list[np.ndarray] = []
         for group in self._groups:  # parts of one function (another phase's rows): one call
             parts = [self._sets[i] for i in group]
             derivs, values = parts[0]["derivs"], parts[0]["values"]

@@ -26,6 +26,7 @@ zero) the compiled function gives NaN at that point, and the NaN propagates
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from pyomo.core.expr import numeric_expr as ne
@@ -78,7 +79,7 @@ class CompiledExpressions:
     leaf_times: list
     source: str = field(repr=False)
     n_operations: int = 0
-    _fn: object = field(default=None, repr=False)
+    _fn: Any = field(default=None, repr=False)  # the compiled function
 
     def __call__(self, values) -> list:
         """Evaluate every expression: ``values`` in the order of :attr:`inputs`.
@@ -102,10 +103,12 @@ def compile_expressions(exprs, leaf_key) -> CompiledExpressions:
     :attr:`CompiledExpressions.leaf_times` (None is not collected). It may raise
     :class:`NotCompilable`.
     """
-    names, tags = {}, {}  # id(node) -> code name / frozenset of tags
+    names: dict = {}  # id(node) -> code name / frozenset of tags
+    tags: dict = {}
     keep = []  # nodes whose id is memoised stay alive
-    inputs, input_name = [], {}
-    lines = []
+    inputs: list = []
+    input_name: dict = {}
+    lines: list = []
 
     def leaf(node):
         key, tag = leaf_key(node)

@@ -1,4 +1,4 @@
-"""The layers hold: import-linter's contracts (setup.cfg) and ruff's error rules pass on the tree."""
+"""The layers hold: import-linter's contracts (setup.cfg), ruff's lint and format and mypy's types (pyproject.toml) pass on the tree."""
 
 import subprocess
 import sys
@@ -32,4 +32,10 @@ def test_ruff_finds_no_errors():
 def test_ruff_format_is_kept():
     """Every source file is as ``ruff format`` writes it (pyproject.toml's ``[tool.ruff]``)."""
     proc = run([sys.executable, "-m", "ruff", "format", "--check", *SOURCES])
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+
+
+def test_the_engine_type_checks():
+    """mypy finds no type error in the engine (pyproject.toml's ``[tool.mypy]``: ``pyomo_ucav``)."""
+    proc = run([sys.executable, "-m", "mypy", "--no-error-summary"])
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
