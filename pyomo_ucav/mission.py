@@ -13,11 +13,12 @@ rebuilt from the mesh, exactly) for result files and the agents' messages.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from .mesh import Mesh
-from .results import Trajectory
+from .results import Trajectory, key_of
 
 __all__ = ["MissionPhase", "MissionTrajectory"]
 
@@ -78,20 +79,37 @@ class MissionTrajectory:
         ]
         return [k for k in first if all(k in s for s in sets)]
 
-    def evaluate(self, key, t):
-        """The polynomials of ``key`` at real times ``t`` (a phase end belongs to the
-        phase before it; times outside the mission extrapolate the first/last phase)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+    def phase_of(self, t, side: Literal["left", "right"] = "left") -> np.ndarray:
+        """Index of the phase holding each real time ``t``. On a phase boundary ``side``
+        decides, as :func:`numpy.searchsorted`'s: ``'left'``, the phase that ends there;
+        ``'right'``, the phase that starts there (e.g. the mass after a release). Times
+        outside the mission belong to the first or last phase."""
+        if side not in ("left", "right"):
+            raise ValueError("side must be 'left' or 'right', got %r" % (side,))
         ends = np.array([ph.t1 for ph in self.phases[:-1]])
-        which = np.searchsorted(ends, t, side="left")
-        out = np.empty_like(t)
+        return np.searchsorted(ends, np.atleast_1d(np.asarray(t, dtype=float)), side=side)
+
+    def evaluate(self, key, t, side: Literal["left", "right"] = "left") -> np.ndarray:
+        """The polynomials of ``key`` (a key such as ``'x[leader]'`` or a Pyomo variable of
+        any phase, ``m.phase[1].x['leader', :]``: :func:`~pyomo_ucav.results.key_of`) at
+        real times ``t``; ``side`` as :meth:`phase_of`, outside the mission the first or
+        last phase extrapolates."""
+        return self.sample([key], t, side)[:, 0]
+
+    def sample(self, keys, t, side: Literal["left", "right"] = "left") -> np.ndarray:
+        """``(len(t), len(keys))``: :meth:`evaluate` of every key, one interpolation per
+        phase and interval for all of them."""
+        keys = [key_of(k, local=True) for k in keys]
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        which = self.phase_of(t, side)
+        out = np.empty((t.size, len(keys)))
         for p in np.unique(which):
             ph = self.phases[p]
             sel = which == p
-            out[sel] = ph.trajectory.evaluate(ph.prefix + key, ph.local(t[sel]))
+            out[sel] = ph.trajectory.sample([ph.prefix + k for k in keys], ph.local(t[sel]))
         return out
 
-    def final(self, key):
+    def final(self, key) -> float:
         """The value of ``key`` at the mission's end."""
         return float(self.evaluate(key, [self.t1])[0])
 

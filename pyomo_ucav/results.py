@@ -22,9 +22,11 @@ from pyomo.dae import DerivativeVar
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .transformation import GRID_KEY, index_tuple, derivative_vars, get_grid, lgr_sets, time_position
+from pyomo.core.base.indexed_component_slice import IndexedComponent_slice
 
-__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories", "scalar_values"]
+from .transformation import GRID_KEY, derivative_vars, get_grid, index_subsets, index_tuple, lgr_sets, time_position
+
+__all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories", "scalar_values", "key_of"]
 
 
 class SolverUnavailable(RuntimeError):
@@ -32,7 +34,54 @@ class SolverUnavailable(RuntimeError):
 
 
 def component_key(name: str, rest: tuple) -> str:
+    """The trajectory key of a variable ``name`` with its non-time indices ``rest``: ``'x[2,a]'``."""
     return name if not rest else "%s[%s]" % (name, ",".join(str(r) for r in rest))
+
+
+def key_of(item, local: bool = False) -> str:
+    """The trajectory key of ``item``: a key (``str``) is itself; a Pyomo variable is
+    addressed as pyomo.dae's users write it, the time index left open or at any time:
+
+    * a Var indexed by its ContinuousSet only: ``b.y``;
+    * a slice with the time position open: ``b.x['leader', :]``;
+    * one of its items, at any time: ``b.x['leader', 0]``.
+
+    The key is the variable's name with its other indices (:func:`component_key`);
+    ``local`` drops the block path (``'x[leader]'`` instead of ``'phase[1].x[leader]'``:
+    the keys of a :class:`~pyomo_ucav.mission.MissionTrajectory`). A variable indexed by
+    no ContinuousSet, or by two, has no key: ValueError.
+    """
+    if isinstance(item, str):
+        return item
+    if isinstance(item, IndexedComponent_slice):
+        item = next(iter(item), None)
+        if item is None:
+            raise ValueError("the slice matches no variable")
+    comp = item.parent_component() if hasattr(item, "parent_component") else item
+    if not isinstance(comp, Var):
+        raise ValueError("a trajectory key is a str or a Pyomo Var, slice or VarData, got %r" % (item,))
+    sets = [i for i, st in enumerate(_flat_subsets(comp)) if isinstance(st, ContinuousSet)]
+    if len(sets) != 1:
+        raise ValueError(
+            "%s is indexed by %d ContinuousSets; a trajectory key needs exactly one" % (comp.name, len(sets))
+        )
+    name = comp.local_name if local else comp.name
+    if item is comp:
+        if comp.index_set().dimen != 1:
+            raise ValueError(
+                "%s has indices besides time: address one series, e.g. %s[..., :] or an item of it" % (name, name)
+            )
+        return name
+    idx = index_tuple(item.index())
+    return component_key(name, idx[: sets[0]] + idx[sets[0] + 1 :])
+
+
+def _flat_subsets(comp) -> list:
+    """The index sets of ``comp``, one entry per position of its flattened index tuple."""
+    out = []
+    for st in index_subsets(comp):
+        out.extend([st] * (st.dimen if isinstance(st.dimen, int) else 1))
+    return out
 
 
 @dataclass
@@ -59,8 +108,9 @@ class Trajectory:
     values: dict
     states: set = field(default_factory=set)
 
-    def __getitem__(self, key: str) -> np.ndarray:
-        return self.values[key]
+    def __getitem__(self, key) -> np.ndarray:
+        """The node values of ``key`` (a key or a Pyomo variable: :func:`key_of`)."""
+        return self.values[key_of(key)]
 
     @property
     def column(self) -> dict:
@@ -75,25 +125,34 @@ class Trajectory:
     def keys(self):
         return self.values.keys()
 
-    def evaluate(self, key: str, t) -> np.ndarray:
-        """The interpolating polynomial of ``key`` at times ``t`` (eq 26/27)."""
+    def evaluate(self, key, t) -> np.ndarray:
+        """The interpolating polynomial of ``key`` (a key or a Pyomo variable:
+        :func:`key_of`) at times ``t`` (eq 26/27)."""
+        return self.sample([key], t)[:, 0]
+
+    def sample(self, keys, t) -> np.ndarray:
+        """``(len(t), len(keys))``: the polynomials of ``keys`` at times ``t`` (eqs 26-27),
+        one interpolation matrix per interval for all states and one for all others. A
+        time outside the span extrapolates the first or last interval."""
+        keys = [key_of(k) for k in keys]
         t = np.atleast_1d(np.asarray(t, dtype=float))
         g = self.grid
         k_of = g.locate(t)
-        vals = self.values[key]
         index = self.column
-        out = np.empty_like(t)
+        is_state = np.array([k in self.states for k in keys], dtype=bool)
+        vals = np.array([self.values[k] for k in keys], dtype=float).reshape(len(keys), -1)
+        out = np.empty((t.size, len(keys)))
         for k in np.unique(k_of):
             sel = k_of == k
-            sup = g.support[k]
-            if key in self.states:
-                pts, tau = sup, g.tau[k]
-            else:
-                pts, tau = sup[g.collocated[k]], g.tau[k][g.collocated[k]]
-            y = vals[[index[float(p)] for p in pts]]
             a, b = g.breaks[k], g.breaks[k + 1]
             s = 2.0 * (t[sel] - a) / (b - a) - 1.0
-            out[sel] = interpolation_matrix(tau, s) @ y
+            sup, tau, ci = g.support[k], g.tau[k], g.collocated[k]
+            for state, cols in ((True, np.flatnonzero(is_state)), (False, np.flatnonzero(~is_state))):
+                if cols.size == 0:
+                    continue
+                pts, nodes = (sup, tau) if state else (sup[ci], tau[ci])
+                y = vals[np.ix_(cols, [index[float(p)] for p in pts])]
+                out[np.ix_(np.flatnonzero(sel), cols)] = interpolation_matrix(nodes, s) @ y.T
         return out
 
     def __call__(self, t) -> dict:

@@ -65,3 +65,30 @@ def test_joined_phases_evaluate_round_trip_and_refuse_malformed_data():
         MissionTrajectory.from_dict(doc)
     with pytest.raises(ValueError, match="malformed"):
         MissionTrajectory.from_dict({"phases": [{"set": "t"}]})
+
+
+@requires_cyipopt
+def test_addressed_by_component_and_the_side_of_a_phase_boundary():
+    """A Pyomo variable of any phase addresses the mission's series (``b.x`` for ``'x'``);
+    ``sample`` is ``evaluate`` of every key; on a phase boundary ``side`` picks the phase
+    that ends there or the one that starts there (the control jumps there)."""
+    durations = (0.7, 1.3)
+    m = two_phase(durations)
+    res = pu.solve(m, options={"tol": 1e-10})
+    assert res.ok
+    spans = [("phase[1].t", 0.0, durations[0]), ("phase[2].t", durations[0], durations[1])]
+    mission = MissionTrajectory.from_trajectories(res.trajectories, spans)
+    t = np.linspace(0.0, 2.0, 23)
+    np.testing.assert_array_equal(mission.evaluate(m.phase[2].x, t), mission.evaluate("x", t))
+    np.testing.assert_array_equal(mission.evaluate(m.phase[1].u[0.0], t), mission.evaluate("u", t))
+    both = mission.sample(["x", m.phase[1].u], t)
+    np.testing.assert_array_equal(both[:, 0], mission.evaluate("x", t))
+    np.testing.assert_array_equal(both[:, 1], mission.evaluate("u", t))
+    # at the boundary: phase 1's control polynomial at its end, phase 2's at its start
+    end1 = res.trajectories["phase[1].t"].evaluate("phase[1].u", [1.0])[0]
+    start2 = res.trajectories["phase[2].t"].evaluate("phase[2].u", [0.0])[0]
+    assert abs(end1 - start2) > 1e-6  # two polynomials: they differ there (by 2e-5), beyond the 1e-12 below
+    assert mission.evaluate("u", [0.7], side="left")[0] == pytest.approx(end1, abs=1e-12)
+    assert mission.evaluate("u", [0.7], side="right")[0] == pytest.approx(start2, abs=1e-12)
+    with pytest.raises(ValueError, match="side"):
+        mission.evaluate("u", [0.7], side="middle")
