@@ -19,6 +19,10 @@ one array per state and control in model units (km, km/s, t, rad, rad/s; see
 `variables.UNITS`), plus "collocated" (bool mask of the collocated points: a
 control value elsewhere belongs to no interpolating polynomial) and "breaks"
 (mesh interval boundaries, s).
+
+`mission` turns it (or its JSON) into the engine's trajectory type, a
+`pyomo_ucav.MissionTrajectory` in real time with keys ``'x[leader]'``: the
+interpolating polynomials of eqs 26-27 that everything else evaluates.
 """
 
 import numpy as np
@@ -106,6 +110,41 @@ def extract(model, scenario=None):
         },
         "units": dict(UNITS),
     }
+
+
+def mission(solution, vehicles=None):
+    """The solution (`extract`, or its JSON) as a `pyomo_ucav.MissionTrajectory`: phase ``p``
+    spans ``[t0, t0 + duration]`` of real time, its mesh rebuilt from the phase's breaks and
+    the number of collocated nodes in each interval (checked against the node times), keys
+    ``'<state or control>[<vehicle>]'`` for ``vehicles`` (default all); raises ValueError
+    when the nodes are not the LGR nodes of their mesh."""
+    from pyomo_ucav import Mesh, MissionPhase, MissionTrajectory, Trajectory
+
+    names = list(solution["vehicles"]) if vehicles is None else list(vehicles)
+    phases = []
+    for p, ph in enumerate(solution["phases"]):
+        t0 = float(ph["t0"])
+        duration = float(ph["duration"]) if "duration" in ph else float(ph["tf"]) - t0
+        first = solution["vehicles"][names[0]][p]
+        t = np.asarray(first["t"], float)
+        breaks = np.asarray(first["breaks"], float)
+        fractions = (breaks - t0) / duration
+        fractions[0], fractions[-1] = 0.0, 1.0
+        nodes = t[np.asarray(first["collocated"], bool)]
+        k_of = np.clip(np.searchsorted(breaks, nodes, side="right") - 1, 0, breaks.size - 2)
+        grid = Mesh(fractions, np.bincount(k_of, minlength=breaks.size - 1)).grid(0.0, 1.0, "LGR")
+        tau = (t - t0) / duration
+        if grid.points.shape != tau.shape or np.max(np.abs(grid.points - tau)) > 1e-9:
+            raise ValueError("solution phase %d: its node times are not the LGR nodes of its breaks" % (p + 1))
+        values = {
+            f"{name}[{v}]": np.asarray(solution["vehicles"][v][p][name], float)
+            for v in names
+            for name in STATES + CONTROLS
+        }
+        states = {f"{name}[{v}]" for v in names for name in STATES}
+        trajectory = Trajectory(f"phase[{p + 1}].t", grid, grid.points, values, states)
+        phases.append(MissionPhase(trajectory, t0, duration))
+    return MissionTrajectory(phases)
 
 
 def joined(solution, vehicle, name):

@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
+import pyomo_ucav as pu
+
 from models.ucav import ScenarioError, load_scenario, scenario_from_dict, vehicle
 from models.ucav.mathops import NUMPY
 from models.ucav.flycheck import POINTS_PER_INTERVAL, check_grid, fly_check
@@ -79,9 +81,10 @@ def trim(base, mass_t):
 
 
 def straight_level_solution(base, duration=70.0):
-    """An extracted-solution-like dict of steady straight level flight (positions linear in time)."""
-    t = np.linspace(0.0, duration, 29)
-    breaks = t[::4]
+    """An extracted-solution-like dict of steady straight level flight (positions linear in time)
+    on the LGR nodes of 7 intervals of degree 4."""
+    grid = pu.Mesh.uniform(7, 4).grid(0.0, duration)
+    t, breaks = grid.points, grid.breaks
     colloc = np.ones_like(t, bool)
     colloc[-1] = False
     vehicles = {}

@@ -11,45 +11,13 @@ import math
 import numpy as np
 
 
+from ..solution import mission
 from ..variables import CONTROLS, STATES, bounds
 
 logger = logging.getLogger("pyomo_ucav")
 
 
 # ============================================================================== trajectories
-class _Lagrange:
-    """Per mesh interval, the polynomial through given nodes (barycentric form), vectorised."""
-
-    def __init__(self, breaks, t, values, use, closed):
-        self.breaks = np.asarray(breaks, float)
-        eps = 1e-9 * max(1.0, abs(self.breaks[-1]))
-        self.pieces = []
-        for a, b in zip(self.breaks[:-1], self.breaks[1:]):
-            sel = use & (t >= a - eps) & ((t <= b + eps) if closed else (t < b - eps))
-            nodes, vals = t[sel], values[sel]
-            nodes, first = np.unique(nodes, return_index=True)
-            vals = vals[first]
-            diff = nodes[:, None] - nodes[None, :]
-            np.fill_diagonal(diff, 1.0)
-            self.pieces.append((nodes, 1.0 / diff.prod(axis=1), vals))
-
-    def __call__(self, tq):
-        tq = np.asarray(tq, float)
-        k_of = np.clip(np.searchsorted(self.breaks, tq, side="right") - 1, 0, len(self.pieces) - 1)
-        out = np.empty((tq.size, self.pieces[0][2].shape[1]))
-        for k in np.unique(k_of):
-            sel = k_of == k
-            nodes, w, vals = self.pieces[k]
-            d = tq[sel][:, None] - nodes[None, :]
-            hit = d == 0.0
-            d[hit] = 1.0
-            q = w[None, :] / d
-            rows = hit.any(axis=1)
-            q[rows] = hit[rows].astype(float)
-            out[sel] = (q @ vals) / q.sum(axis=1, keepdims=True)
-        return out
-
-
 class _Pchip:
     """PCHIP (monotone piecewise cubic, Fritsch-Carlson) through the collocated nodes of a
     phase, all its intervals at once (an LGR interval's first point is a node, so the curve
@@ -101,23 +69,26 @@ class PiecewiseTrajectory:
     def __init__(self, solution, target_positions, label="", control_bounds=None, controls="pchip"):
         if controls not in CONTROL_INTERPOLATIONS:
             raise ValueError("controls must be one of %s, got %r" % (CONTROL_INTERPOLATIONS, controls))
-        self.label = label
+        self.label, self.controls = label, controls
         cb = control_bounds or {}
         self._u_lo = np.array([cb.get(c, (-np.inf, np.inf))[0] for c in CONTROLS], float)
         self._u_hi = np.array([cb.get(c, (-np.inf, np.inf))[1] for c in CONTROLS], float)
         self.vehicles = list(solution["vehicles"])
-        phases = solution["phases"]
-        self.phase_t0 = np.array([ph["t0"] for ph in phases], float)
-        self.t0, self.t1 = float(phases[0]["t0"]), float(phases[-1]["tf"])
-        self.pieces = {}
+        #: the plan as the engine's trajectory (real time, phases joined): its polynomials
+        self.mission = mission(solution)
+        self.phase_t0 = np.array([ph.t0 for ph in self.mission.phases], float)
+        self.t0, self.t1 = self.mission.t0, self.mission.t1
+        self._state_keys = [f"{s}[{v}]" for v in self.vehicles for s in STATES]
+        self._control_keys = {v: [f"{c}[{v}]" for c in CONTROLS] for v in self.vehicles}
+        self._last, self._pchip = {}, {}  # per (vehicle, phase): last collocated node, PCHIP
         for v in self.vehicles:
             for p, ph in enumerate(solution["vehicles"][v]):
                 t = np.asarray(ph["t"], float)
                 mask = np.asarray(ph["collocated"], bool)
-                xs = np.column_stack([np.asarray(ph[s], float) for s in STATES])
-                us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
-                u = _Lagrange(ph["breaks"], t, us, mask, False) if controls == "polynomial" else _Pchip(t, us, mask)
-                self.pieces[v, p] = (_Lagrange(ph["breaks"], t, xs, np.ones_like(mask), True), u, float(t[mask].max()))
+                self._last[v, p] = float(t[mask].max())
+                if controls == "pchip":
+                    us = np.column_stack([np.asarray(ph[c], float) for c in CONTROLS])
+                    self._pchip[v, p] = _Pchip(t, us, mask)
         self.releases = [
             {
                 "time": float(r["time"]),
@@ -146,15 +117,23 @@ class PiecewiseTrajectory:
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, float))
-        p_of = np.clip(np.searchsorted(self.phase_t0, t, side="right") - 1, 0, len(self.phase_t0) - 1)
-        out = {f"{v}.{n}": np.empty(t.shape) for v in self.vehicles for n in STATES + CONTROLS}
+        xs = self.mission.sample(self._state_keys, t, side="right")  # eq 26, a release to the later phase
+        pairs = [(v, n) for v in self.vehicles for n in STATES]
+        out = {f"{v}.{n}": xs[:, i].copy() for i, (v, n) in enumerate(pairs)}
+        for n in CONTROLS:
+            for v in self.vehicles:
+                out[f"{v}.{n}"] = np.empty(t.shape)
+        p_of = self.mission.phase_of(t, side="right")
         for p in np.unique(p_of):
             sel = p_of == p
+            phase = self.mission.phases[p]
             for v in self.vehicles:
-                xs, us, last = self.pieces[v, p]
-                xv, uv = xs(t[sel]), np.clip(us(np.minimum(t[sel], last)), self._u_lo, self._u_hi)
-                for j, s in enumerate(STATES):
-                    out[f"{v}.{s}"][sel] = xv[:, j]
+                held = np.minimum(t[sel], self._last[v, p])  # held after the phase's last node
+                if self.controls == "pchip":
+                    uv = self._pchip[v, p](held)
+                else:  # eq 27: the interval's polynomial through its collocated nodes
+                    uv = phase.trajectory.sample(self._control_keys[v], phase.local(held))
+                uv = np.clip(uv, self._u_lo, self._u_hi)
                 for j, c in enumerate(CONTROLS):
                     out[f"{v}.{c}"][sel] = uv[:, j]
         return out
