@@ -56,7 +56,8 @@ def _agent_main(name, scenario_path, inbound, outbound, settings):
     from pyomo_ucav.mission import MissionTrajectory
     from pyomo_ucav.plan import run_plan
 
-    from .escort import Escort, mission_of
+    from .escort import Escort
+    from .solution import mission
     from .protocol import plan_spec
     from .scenario import load_scenario
     from .solution import extract
@@ -97,13 +98,13 @@ def _agent_main(name, scenario_path, inbound, outbound, settings):
             }
             if ok:
                 sol = extract(hp.model, sub)
-                mission = mission_of(hp, sol, [name])
+                planned = mission(sol, [name])
                 body.update(
-                    mission=mission.to_dict(),
-                    valid_from_s=mission.t0,
-                    valid_until_s=mission.t1,
+                    mission=planned.to_dict(),
+                    valid_from_s=planned.t0,
+                    valid_until_s=planned.t1,
                     objective=sol["objective"],
-                    units={k: UNITS.get(k.split("[")[0]) for k in mission.keys()},
+                    units={k: UNITS.get(k.split("[")[0]) for k in planned.keys()},
                 )
         body["refused"] = [reason for reason, _ in inbox.refused]
         seq += 1

@@ -124,19 +124,6 @@ class Escort:
         return cls(tuple(track_of(name, mission) for name, mission in missions.items()))
 
 
-def mission_of(hp_result, solution, names=None):
-    """The `pyomo_ucav.MissionTrajectory` of a solved plan (``solution``: `solution.extract`),
-    restricted to the members ``names`` (default all)."""
-    from pyomo_ucav.mission import MissionTrajectory
-
-    spans = [(f"phase[{p}].t", ph["t0"], ph["duration"]) for p, ph in enumerate(solution["phases"], start=1)]
-    mission = MissionTrajectory.from_trajectories(hp_result.result.trajectories, spans)
-    if names is None:
-        return mission
-    keep = [k for k in mission.keys() if any(k.endswith(f"[{n}]") for n in names)]
-    return MissionTrajectory.from_dict(mission.to_dict(keep))
-
-
 def track_of(name, mission, hold_s=None):
     """The `Track` of ``name`` from its planned `pyomo_ucav.MissionTrajectory`: the state
     polynomials (eq 26) sampled densely on every phase in real time, then ``hold_s``
@@ -144,7 +131,7 @@ def track_of(name, mission, hold_s=None):
     and heading)."""
     hold_s = HOLD_S if hold_s is None else hold_s
     t = np.concatenate([np.linspace(ph.t0, ph.t1, SAMPLES_PER_PHASE) for ph in mission.phases])
-    xyz = np.column_stack([mission.evaluate(f"{c}[{name}]", t) for c in ("x", "y", "z")])
+    xyz = mission.sample([f"{c}[{name}]" for c in ("x", "y", "z")], t)
     if hold_s > 0:
         v, gam, psi = (mission.final(f"{c}[{name}]") for c in ("v", "gamma", "psi"))  # km/s, rad
         direction = np.array([np.cos(gam) * np.cos(psi), np.cos(gam) * np.sin(psi), np.sin(gam)])

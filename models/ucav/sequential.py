@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .escort import Escort, mission_of
+from .escort import Escort
 from .objective import weighted_objective
-from .solution import extract
+from .solution import extract, mission
 
 __all__ = [
     "AgentPlan",
@@ -139,7 +139,7 @@ def plan_sequential(scenario, settings=(), verbose=True):
         solution = extract(hp.model, sub) if ok else {}
         agent = AgentPlan(name, sub, hp, solution, wall, escort)
         if ok:
-            agent.mission = mission_of(hp, solution, [name])
+            agent.mission = mission(solution, [name])
         plan.agents.append(agent)
         if not ok:
             break
@@ -148,11 +148,11 @@ def plan_sequential(scenario, settings=(), verbose=True):
 
 def _planned_positions(agent, t):
     """(n, 3) km: the agent's state polynomials at absolute times ``t`` (NaN outside its plan)."""
-    mission = agent.mission if agent.mission is not None else mission_of(agent.hp, agent.solution)
+    planned = agent.mission if agent.mission is not None else mission(agent.solution)
     out = np.full((t.size, 3), np.nan)
-    sel = (t >= mission.t0) & (t <= mission.t1)
+    sel = (t >= planned.t0) & (t <= planned.t1)
     if sel.any():
-        out[sel] = np.column_stack([mission.evaluate(f"{c}[{agent.name}]", t[sel]) for c in ("x", "y", "z")])
+        out[sel] = planned.sample([f"{c}[{agent.name}]" for c in ("x", "y", "z")], t[sel])
     return out
 
 

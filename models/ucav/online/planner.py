@@ -17,7 +17,7 @@ import pyomo.environ as pyo
 from pyomo_ucav.reuse import ModelCache
 
 from ..flycheck import fly_check
-from ..solution import extract
+from ..solution import extract, mission
 from ..variables import STATES, bounds
 from .situation import Cause, Event, Situation, release_matches, replanning_region
 from .trajectories import (
@@ -376,7 +376,7 @@ class OnlinePlanner:
         the formation: separation between the agents included)."""
         import pyomo_ucav
 
-        from ..escort import Escort, mission_of
+        from ..escort import Escort
         from ..objective import weighted_objective
         from ..sequential import agent_order, formation_objective, formation_terms
 
@@ -389,7 +389,7 @@ class OnlinePlanner:
                 agent.info["against_plans"] = {n: m.to_dict() for n, m in missions.items()}
             if not agent.ok:
                 break
-            missions[name] = mission_of(agent.hp, agent.sol, [name])
+            missions[name] = mission(agent.sol, [name])
         info["architecture"] = "sequential"
         info["agents"] = {
             name: {k: v for k, v in a.info.items() if k != "solution"}  # in info["solution"]
