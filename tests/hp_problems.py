@@ -3,6 +3,8 @@
 Builders return an undiscretised pyomo.dae model on a normalised ContinuousSet
 in [0, 1]. :func:`benchmark` prefers ``models.benchmarks.<name>`` (the
 project's benchmark modules) and falls back to the minimal builders here.
+:func:`discretised` and :func:`solved` put a builder on one LGR mesh (and solve it),
+for the tests of the modules that work on a single solved mesh.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ import pyomo.environ as pyo
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from scipy.linalg import expm
 
-__all__ = ["benchmark", "lq", "lq_optimum", "bryson_denham_indexed", "two_sets"]
+import pyomo_ucav as pu
+
+__all__ = ["benchmark", "discretised", "solved", "lq", "lq_optimum", "bryson_denham_indexed", "two_sets"]
 
 #: published / analytic optima (algorithms.md §3.1, §3.4)
 HYPERSENSITIVE_J = 3.36206  # GPOPS-II value in pycollo's test, rtol 1e-5; 3.3620569 asymptotic
@@ -71,6 +75,23 @@ def benchmark(name: str) -> SimpleNamespace:
     return SimpleNamespace(
         build=mod.build, initialize=getattr(mod, "initialize", None), objective=mod.REFERENCE["objective"]
     )
+
+
+def discretised(build, mesh, scheme="LGR"):
+    """``build()`` discretised by ``pyomo_ucav.lgr`` on ``mesh`` (its set ``t``)."""
+    m = build()
+    pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh={"t": mesh}, scheme=scheme)
+    return m
+
+
+def solved(build, mesh, initialize=None, **opts):
+    """``(model, SolveResult)`` of ``build()`` on ``mesh``, solved with IPOPT ``opts``."""
+    m = discretised(build, mesh)
+    if initialize is not None:
+        initialize(m)
+    res = pu.solve(m, options=opts)
+    assert res.ok, res
+    return m, res
 
 
 # -- problems of our own --------------------------------------------------------------------

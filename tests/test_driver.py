@@ -1,20 +1,17 @@
-"""hp driver, error estimate and warm starts, against published and analytic optima.
+"""hp driver (solve_hp, HPResult), against published and analytic optima.
 
 Problems: the hyper-sensitive problem (J* = 3.36206, algorithms.md §3.1), Bryson-Denham
 with x <= 1/9 (J* = 4, §3.4), and a smooth LQ problem x' = a x + u whose J* = ½ λ(0)
-follows from the Hamiltonian system (tests/hp_problems.py, §2.1).
+follows from the Hamiltonian system (tests/hp_problems.py, §2.1). The warm starts across
+meshes are in tests/test_warmstart.py, the error estimate in tests/test_error.py.
 """
 
 import numpy as np
 import pyomo.environ as pyo
 import pytest
-from scipy.linalg import expm
 
 import pyomo_ucav as pu
-import pyomo_ucav.error as error_mod
 from pyomo_ucav.driver import HPResult, solve_hp
-from pyomo_ucav.error import estimate_errors
-from pyomo_ucav.warmstart import interpolation_operator, load_trajectories
 
 from .conftest import requires_cyipopt
 from .hp_problems import benchmark, bryson_denham_indexed, lq, lq_optimum, two_sets
@@ -23,21 +20,6 @@ pytestmark = requires_cyipopt
 
 HS = benchmark("hypersensitive")
 BD = benchmark("bryson_denham")
-
-
-def discretised(build, mesh, scheme="LGR"):
-    m = build()
-    pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(m, mesh={"t": mesh}, scheme=scheme)
-    return m
-
-
-def solved(build, mesh, initialize=None, **opts):
-    m = discretised(build, mesh)
-    if initialize is not None:
-        initialize(m)
-    res = pu.solve(m, options=opts)
-    assert res.ok, res
-    return m, res
 
 
 # -- the driver on the three problems ----------------------------------------------------------
@@ -325,192 +307,3 @@ def test_rejects_bad_arguments():
         solve_hp(lq, strategy="h", verbose=False)
     with pytest.raises(TypeError, match="callable"):
         solve_hp(42, verbose=False)
-
-
-# -- warm starts ----------------------------------------------------------------------------------
-def test_interpolation_operator_is_exact_on_the_grid():
-    m = discretised(lq, pu.Mesh([0, 0.3, 1], [4, 6]))
-    grid = pu.get_grid(m.t)
-    op = interpolation_operator(grid, grid.points, "state").toarray()
-    np.testing.assert_allclose(op, np.eye(len(grid.points)), atol=1e-14)
-    # a cubic is reproduced exactly by the degree-4/6 polynomials, derivative too
-    f = grid.points**3 - grid.points
-    t = np.linspace(0, 1, 37)
-    np.testing.assert_allclose(interpolation_operator(grid, t, "state") @ f, t**3 - t, atol=1e-13)
-    np.testing.assert_allclose(interpolation_operator(grid, t, "derivative") @ f, 3 * t**2 - 1, atol=1e-11)
-
-
-def test_reload_on_the_same_mesh_is_exact():
-    mesh = pu.Mesh.uniform(16, 4)
-    a, ra = solved(HS.build, mesh, HS.initialize)
-    b = discretised(HS.build, mesh)
-    report = load_trajectories(b, ra, previous=a)
-    assert report.missing == 0 and report.values > 0
-    reloaded = pu.results.extract_trajectories(b)["t"]
-    for key, vals in ra.trajectory.values.items():
-        np.testing.assert_allclose(reloaded[key], vals, rtol=1e-12, atol=1e-12, err_msg=key)
-    res = pu.solve(b, warm_start=True)
-    # at most the free non-collocated pair (u, dx/dt at t_f) to re-tie
-    assert res.ok and res.iterations <= 2
-
-
-@pytest.mark.parametrize("problem, warm", [("goddard", "full"), ("brachistochrone", "full"), ("bryson_denham", "full")])
-def test_warm_start_beats_cold_start_on_the_same_mesh(problem, warm):
-    """Measured (16x4 -> 16x6): Goddard 24 -> 16, brachistochrone 22 -> 15,
-    Bryson-Denham 14 -> 9 IPOPT iterations. A primal-only warm start gains little
-    here (IPOPT's barrier start pushes the point off its bounds again)."""
-    bench = benchmark(problem)
-    coarse, fine = pu.Mesh.uniform(16, 4), pu.Mesh.uniform(16, 6)
-    a, ra = solved(bench.build, coarse, bench.initialize)
-    cold = pu.solve(discretised_init(bench, fine))
-    b = discretised(bench.build, fine)
-    load_trajectories(b, ra, previous=a, multipliers=(warm == "full"))
-    hot = pu.solve(b, warm_start=(warm == "full"))
-    assert cold.ok and hot.ok
-    assert hot.objective == pytest.approx(cold.objective, rel=1e-6)  # IPOPT tol 1e-8
-    assert hot.iterations < 0.8 * cold.iterations, (hot.iterations, cold.iterations)
-
-
-def discretised_init(bench, mesh):
-    m = discretised(bench.build, mesh)
-    if bench.initialize is not None:
-        bench.initialize(m)
-    return m
-
-
-# 'primal' is not in the list: on Bryson-Denham's path-split mesh sequence it
-# takes 44 iterations after the first mesh against cold's 43 (values alone do
-# not help IPOPT there; with multipliers: 38)
-@pytest.mark.parametrize("warm", ["full", "auto"])
-def test_warm_started_hp_run_needs_fewer_iterations(warm):
-    kw = dict(tol=1e-6, verbose=False, initialize=BD.initialize)
-    cold = solve_hp(BD.build, warm_start="cold", **kw)
-    hot = solve_hp(BD.build, warm_start=warm, **kw)
-    assert cold.converged and hot.converged
-    assert [h.meshes for h in hot.history] == [h.meshes for h in cold.history]
-    total = lambda hp: sum(h.ipopt_iterations for h in hp.history[1:])  # noqa: E731
-    assert total(hot) < total(cold), (total(hot), total(cold))
-
-
-def test_multipliers_move_as_quadrature_densities():
-    """Transferred duals of the ODE and collocation rows match the solved ones on a new mesh."""
-    a, ra = solved(lq, pu.Mesh.uniform(2, 6), tol=1e-12)
-    b = discretised(lq, pu.Mesh([0, 0.2, 0.6, 1], [7, 5, 8]))  # other widths and degrees
-    report = load_trajectories(b, ra, previous=a)
-    assert report.duals > 0
-    guess = {c.name: b.dual[c] for c in b.dual}
-    assert pu.solve(b, options={"tol": 1e-12}).ok
-    for name in ("ode", "dxdt_disc_eq"):
-        con = b.component(name)
-        g = np.array([guess[c.name] for c in con.values() if c.name in guess])
-        s = np.array([b.dual[c] for c in con.values() if c.name in guess])
-        assert np.abs(g - s).max() < 1e-3 * np.abs(s).max(), name
-
-
-def test_scalar_variables_are_copied():
-    def build():
-        m = lq()
-        m.z = pyo.Var(initialize=0.0)
-        m.z_def = pyo.Constraint(expr=m.z == m.x[1.0])
-        return m
-
-    a, ra = solved(build, pu.Mesh.uniform(2, 4))
-    b = discretised(build, pu.Mesh.uniform(3, 5))
-    assert load_trajectories(b, ra, previous=a).scalars == 1
-    assert b.z.value == pytest.approx(a.z.value, rel=1e-14) and b.z.value != 0.0
-    assert b.dual[b.z_def] == pytest.approx(a.dual[a.z_def])
-
-
-def test_source_may_be_the_solved_model():
-    a, ra = solved(bryson_denham_indexed, pu.Mesh.uniform(4, 4))
-    b = discretised(bryson_denham_indexed, pu.Mesh.uniform(5, 5))
-    report = load_trajectories(b, a)
-    assert report.missing == 0 and report.scalars == 0 and report.bound_multipliers > 0
-    x = np.array([b.s[1, t].value for t in b.t])
-    assert x.max() <= 1.0 / 9.0  # clipped into the Var bound
-
-
-# -- the error estimate --------------------------------------------------------------------------
-def test_error_estimate_follows_the_true_error():
-    """On x' = a x + u the integrated estimate tracks the true state error.
-
-    Measured: estimate / true = 0.28 (2 x 4 points) and 0.27 (3 x 5): the local
-    estimate sees the defect, not its propagation through the costate.
-    """
-    T, c, a = 2.0, 2.0, 1.0
-    M = np.array([[a, -1.0], [-1.0, -a]])
-    phi = expm(M * T)
-    lam0 = (c * phi[0, 0] - phi[1, 0]) / (phi[1, 1] - c * phi[0, 1])
-    s = np.linspace(0, 1, 201)
-    x_star = np.array([(expm(M * T * si) @ [1.0, lam0])[0] for si in s])
-    for mesh in (pu.Mesh.uniform(2, 4), pu.Mesh.uniform(3, 5)):
-        m, res = solved(lq, mesh, tol=1e-12)
-        est = estimate_errors(m, lq)["t"]
-        true = np.abs(res.trajectory.evaluate("x", s) - x_star).max() / (1 + np.abs(x_star).max())
-        assert true / 10 < est.integrated.max() < true, (est.integrated.max(), true)
-        assert est.defect.max() > est.integrated.max()
-
-
-def test_error_is_zero_when_the_dynamics_are_polynomial():
-    """x' = u: the state derivative and the control polynomial have the same degree.
-
-    A known blind spot of residual-based estimates: the defect vanishes identically.
-    """
-    m, _ = solved(lambda: lq(a=0.0), pu.Mesh.uniform(2, 3))
-    est = estimate_errors(m, lambda: lq(a=0.0))["t"]
-    assert est.max_error < 1e-13
-
-
-def test_error_uses_the_constraint_as_written():
-    """Scaling the ODE row (2 x' == 2 f) leaves the errors unchanged: r = body / coefficient."""
-
-    def scaled():
-        m = lq()
-        m.ode.deactivate()
-        m.ode2 = pyo.Constraint(m.t, rule=lambda m, t: 2 * m.dxdt[t] == 2 * 2.0 * (m.x[t] + m.u[t]))
-        return m
-
-    m1, _ = solved(lq, pu.Mesh.uniform(2, 4), tol=1e-12)
-    m2, _ = solved(scaled, pu.Mesh.uniform(2, 4), tol=1e-12)
-    e1, e2 = estimate_errors(m1, lq)["t"], estimate_errors(m2, scaled)["t"]
-    assert e1.integrated.max() > 1e-8
-    np.testing.assert_allclose(e2.integrated, e1.integrated, rtol=1e-5)
-    np.testing.assert_allclose(e2.defect, e1.defect, rtol=1e-5)
-
-
-def test_numeric_and_symbolic_evaluation_agree(monkeypatch):
-    m, _ = solved(BD.build, pu.Mesh.uniform(4, 4), BD.initialize)
-    numeric = estimate_errors(m, BD.build)["t"]
-
-    def unavailable(*args):
-        raise RuntimeError("no ASL")
-
-    monkeypatch.setattr(error_mod, "_rows_numeric", unavailable)
-    symbolic = estimate_errors(m, BD.build)["t"]
-    for field in ("integrated", "defect", "path", "curvature_ratio"):
-        np.testing.assert_allclose(
-            getattr(symbolic, field), getattr(numeric, field), rtol=1e-8, atol=1e-15, err_msg=field
-        )
-
-
-def test_bryson_denham_path_violation_where_the_corners_are():
-    m, _ = solved(BD.build, pu.Mesh.uniform(4, 4), BD.initialize)
-    est = estimate_errors(m, BD.build)["t"]
-    # x <= 1/9 holds at the nodes but the state polynomial crosses it between them
-    # in the intervals holding the junctions t = 1/3 and 2/3
-    assert est.path[1] > 1e-5 and est.path[2] > 1e-5
-    assert est.path[0] == 0.0 and est.path[3] == 0.0
-    assert est.worst_state[1] in ("x", "v")
-    with pytest.raises(ValueError, match="measure"):
-        estimate_errors(m, BD.build, measure="max")
-
-
-def test_flipped_scheme_error_estimate():
-    mesh = pu.Mesh.uniform(2, 4)
-    m = discretised(lq, mesh, scheme="LGR-flipped")
-    assert pu.solve(m, options={"tol": 1e-12}).ok
-    e_flip = estimate_errors(m, lq)["t"]
-    m2, _ = solved(lq, mesh, tol=1e-12)
-    e_lgr = estimate_errors(m2, lq)["t"]
-    # both orientations discretise to the same accuracy order
-    assert 0.1 < e_flip.integrated.max() / e_lgr.integrated.max() < 10

@@ -1,5 +1,5 @@
 """HPConfig: one typed set of hp settings, refused with its name when out of range,
-carried whole from a PlanSpec and the command line to the driver."""
+carried whole from the command line to the driver (from a PlanSpec: tests/test_plan.py)."""
 
 import pytest
 
@@ -54,24 +54,6 @@ def test_assignments_are_toml_values_and_merge_option_tables():
     assert base.options["max_iter"] == 100  # the original is not changed
     with pytest.raises(ValueError, match="NAME=VALUE"):
         base.with_assignments(["tol"])
-
-
-@requires_cyipopt
-def test_the_driver_runs_with_every_setting_of_the_plan():
-    """run_plan hands the whole config over: the run's config is the spec's, and two
-    settings whose effect is visible (max_iterations, path_tol) take effect."""
-    spec = pu.PlanSpec(
-        build=lq,
-        mesh=pu.Mesh.uniform(2, 3),
-        config=HPConfig(tol=1e-12, max_iterations=2, strategy="ph", warm_start="primal", options={"tol": 1e-10}),
-    )
-    hp = pu.run_plan(spec, verbose=False)
-    assert hp.config == spec.config
-    assert len(hp.history) == 2 and hp.reason == "max_iterations"
-    assert [h.warm_start for h in hp.history] == ["cold", "primal"]
-    assert pu.run_plan(spec, verbose=False, max_iterations=1).config.max_iterations == 1
-    # the defaults are one set: solve_hp without settings runs with HPConfig()
-    assert pu.solve_hp(lq, mesh=pu.Mesh.uniform(2, 4), verbose=False).config == HPConfig()
 
 
 @requires_cyipopt

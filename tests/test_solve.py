@@ -1,4 +1,4 @@
-"""solve(): honest statuses, solver swap, scaling, costates, trajectories."""
+"""solve(): honest statuses, solver swap, costates, trajectories (scaling: tests/test_scaling.py)."""
 
 import numpy as np
 import pyomo.dae as dae
@@ -93,25 +93,6 @@ def test_solver_swap_ripopt_gives_same_optimum():
     assert ra.ok and rb.ok, rb.message
     assert rb.objective == pytest.approx(ra.objective, rel=1e-8)
     np.testing.assert_allclose(rb.trajectory["x"], ra.trajectory["x"], atol=1e-7)
-
-
-@requires_cyipopt
-def test_user_scaling_keeps_the_optimum():
-    """Badly scaled copy: x in mm. Scaling by characteristic values recovers it."""
-    m = pe.ConcreteModel()
-    m.t = dae.ContinuousSet(bounds=(0, 100.0))
-    m.x = pe.Var(m.t, initialize=1e3)
-    m.u = pe.Var(m.t)
-    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
-    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
-    m.x[0].fix(1000.0)
-    m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: 0.5e-6 * (m.x[t] ** 2 + 1e4 * m.u[t] ** 2))
-    m.obj = pe.Objective(expr=m.L)
-    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 8))
-    res = pu.solve(m, scaling={"x": 1000.0, "u": 10.0, "dx": 10.0})
-    assert res.ok
-    # infinite-horizon-like LQ: x = 1000 exp(-t/100) approx; J -> ½ x0² 1e-6 * 100
-    assert res.objective == pytest.approx(0.5e-6 * 1e6 * 100 * np.tanh(1.0), rel=1e-6)
 
 
 @requires_cyipopt
