@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .formation import member_pairs
+from .solution import mission
 from .variables import bounds
 
 AIRCRAFT_COLOURS = ("tab:blue", "tab:cyan", "tab:orange", "tab:green", "tab:purple", "tab:brown")
@@ -40,14 +41,46 @@ def aircraft_colours(scenario):
     return {n: AIRCRAFT_COLOURS[k % len(AIRCRAFT_COLOURS)] for k, n in enumerate(names)}
 
 
+#: samples of a state's polynomial per mesh interval in the figures (eq 26 between the nodes)
+SAMPLES_PER_INTERVAL = 8
+
+
 def series(solution, name, key, collocated_only=False):
-    """Concatenated (t, values) of one vehicle over all phases."""
+    """Concatenated (t, values) of one vehicle over all phases.
+
+    A state: its interpolating polynomial (eq 26, through `solution.mission`) sampled
+    ``SAMPLES_PER_INTERVAL`` times per mesh interval and at each phase's end, so a release
+    time appears twice (the values before and after it). ``collocated_only``: the values at
+    the collocated points (a control: elsewhere it belongs to no interpolating polynomial).
+    """
+    if collocated_only:
+        ts, vs = [], []
+        for ph in solution["vehicles"][name]:
+            mask = np.asarray(ph["collocated"], bool)
+            ts.append(np.asarray(ph["t"], float)[mask])
+            vs.append(np.asarray(ph[key], float)[mask])
+        return np.concatenate(ts), np.concatenate(vs)
     ts, vs = [], []
-    for ph in solution["vehicles"][name]:
-        mask = ph["collocated"] if collocated_only else np.ones_like(ph["t"], bool)
-        ts.append(ph["t"][mask])
-        vs.append(ph[key][mask])
+    for ph in _mission(solution, name).phases:
+        g = ph.trajectory.grid
+        inner = [np.linspace(a, b, SAMPLES_PER_INTERVAL, endpoint=False) for a, b in zip(g.breaks[:-1], g.breaks[1:])]
+        s = np.concatenate(inner + [g.breaks[-1:]])
+        ts.append(ph.t0 + ph.duration * (s - g.lower) / (g.upper - g.lower))
+        vs.append(ph.trajectory.evaluate(f"{key}[{name}]", s))
     return np.concatenate(ts), np.concatenate(vs)
+
+
+_MISSIONS: dict = {}  # the last solution's missions, per vehicle (a figure reads several series)
+
+
+def _mission(solution, name):
+    cached = _MISSIONS.get("solution")
+    if cached is not solution:
+        _MISSIONS.clear()
+        _MISSIONS["solution"] = solution
+    if name not in _MISSIONS:
+        _MISSIONS[name] = mission(solution, [name])
+    return _MISSIONS[name]
 
 
 def _release_lines(ax, solution, colours):
