@@ -10,6 +10,7 @@ tolerance, the iteration limit is reached, or a solve fails.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -20,6 +21,7 @@ from pyomo.core import TransformationFactory
 
 from .error import estimate_errors, fresh_model as _fresh, path_location
 from .hpconfig import WARM_STARTS, HPConfig
+from .io import measured
 from .mesh import Mesh
 from .refine import refine
 from .reuse import Reuse
@@ -86,6 +88,16 @@ class MeshIteration:
     @property
     def n_intervals(self) -> int:
         return sum(len(d) for _, d in self.meshes.values())
+
+    def as_record(self) -> dict:
+        """The row as result-file data: a number that was not obtained (the objective
+        of a failed solve, the error of a mesh not estimated, an interval's unknown
+        error) is None, not NaN (:mod:`pyomo_ucav.io`)."""
+        row = dataclasses.asdict(self)
+        for key in ("objective", "max_error", "max_dynamics", "max_path"):
+            row[key] = measured(row[key])
+        row["errors"] = {name: [measured(e) for e in np.ravel(err)] for name, err in self.errors.items()}
+        return row
 
 
 @dataclass

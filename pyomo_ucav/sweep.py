@@ -50,6 +50,8 @@ from typing import NoReturn
 
 import numpy as np
 
+from .io import to_jsonable
+
 __all__ = ["Study", "Run", "load_study", "expand", "run_study", "summarise", "StudyError", "INSTALL_HINT"]
 
 INSTALL_HINT = (
@@ -219,6 +221,12 @@ def expand(study: Study) -> list:
 
 
 # -- one run (on a worker) ------------------------------------------------------------------
+def _dumps(doc) -> str:
+    """A study's table as JSON: a failed run has no number there, written as null (the
+    NaN token is not JSON); objects JSON has no type for as their text."""
+    return json.dumps(to_jsonable(doc, nonfinite="null"), indent=1, default=str, allow_nan=False)
+
+
 def _write_atomic(path: Path, text: str):
     tmp = path.with_name("." + path.name + ".tmp")
     tmp.write_text(text)
@@ -269,7 +277,7 @@ def run_one(run_dir, scenario_text, command, time_limit_s, values, pythonpath=No
                 doc["replan_budget_s"] = [r.get("budget_s") for r in replans]
         except ValueError:
             pass
-    _write_atomic(run_dir / STATUS_FILE, json.dumps(doc, indent=1, default=str))
+    _write_atomic(run_dir / STATUS_FILE, _dumps(doc))
     return doc
 
 
@@ -384,7 +392,7 @@ def run_study(study: Study, out_dir, scheduler=None, workers=None, limit=None, p
             except Exception as err:  # the worker itself failed: recorded, not lost
                 doc = {"status": "error", "message": "%s: %s" % (type(err).__name__, err), "values": r.values}
                 (out / r.id).mkdir(parents=True, exist_ok=True)
-                _write_atomic(out / r.id / STATUS_FILE, json.dumps(doc, indent=1, default=str))
+                _write_atomic(out / r.id / STATUS_FILE, _dumps(doc))
             failed += doc["status"] != "ok"
             if bar is not None:
                 bar.set_postfix(failed=failed, elapsed="%.0fs" % (time.perf_counter() - t0))
@@ -508,7 +516,7 @@ def summarise(study: Study, out_dir) -> dict:
         "wall_time_s": wall.tolist(),
         "replan_wall_s": replan.tolist(),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    (out / "summary.json").write_text(_dumps(summary))
     if wall.size:
         from matplotlib.figure import Figure
 

@@ -307,3 +307,28 @@ def test_rejects_bad_arguments():
         solve_hp(lq, strategy="h", verbose=False)
     with pytest.raises(TypeError, match="callable"):
         solve_hp(42, verbose=False)
+
+
+def test_a_mesh_row_is_written_with_none_where_nothing_was_obtained(tmp_path):
+    """A failed mesh has no objective and no error estimate (NaN in memory, an interval's
+    unknown error inf): its result-file row says None, and the result file takes it."""
+    import math
+
+    from pyomo_ucav.driver import MeshIteration
+    from pyomo_ucav.io import read_json, write_json
+
+    row = MeshIteration(
+        iteration=1,
+        meshes={"t": ((0.0, 0.5, 1.0), (4, 4))},
+        n_collocation=8,
+        n_variables=None,
+        n_constraints=None,
+        status="restoration_failed",
+        objective=math.nan,
+        errors={"t": np.array([1e-3, np.inf])},
+    )
+    rec = row.as_record()
+    assert rec["objective"] is None and rec["max_error"] is None and rec["errors"] == {"t": [1e-3, None]}
+    assert rec["status"] == "restoration_failed" and rec["iteration"] == 1
+    back = read_json(write_json(tmp_path / "r.json", {"mesh_history": [row]}))
+    assert back["mesh_history"][0]["objective"] is None and back["mesh_history"][0]["errors"]["t"] == [1e-3, None]

@@ -97,8 +97,11 @@ class RecheckReport:
 
     def as_dict(self):
         """The report as result-file data: worst values, violations and the detail tables."""
+        from pyomo_ucav.io import measured
+
+        worst = {k: measured(v) if isinstance(v, float) else v for k, v in self.worst().items()}
         return {
-            "worst": self.worst(),
+            "worst": worst,  # None: nothing to measure (no threat zone, no pair of members)
             "violations": self.violations(),
             "state_error": self.state_error,
             "releases": self.releases,

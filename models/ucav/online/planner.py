@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pyomo.environ as pyo
 
+from pyomo_ucav.io import measured
 from pyomo_ucav.reuse import ModelCache
 
 from ..flycheck import fly_check
@@ -623,9 +624,9 @@ class OnlinePlanner:
                         "variables": h.n_variables,
                         "constraints": h.n_constraints,
                         "status": h.status,
-                        "max_error": h.max_error,
-                        "max_dynamics": h.max_dynamics,
-                        "max_path": h.max_path,
+                        "max_error": measured(h.max_error),  # None: not estimated
+                        "max_dynamics": measured(h.max_dynamics),
+                        "max_path": measured(h.max_path),
                         "ipopt": h.ipopt_iterations,
                         "build_s": h.build_time,
                         "solve_s": h.solve_time,
@@ -790,6 +791,6 @@ def _fly_record(fly):
         "excess": fly.excess,
         "failures": fly.failures,
         "position_departure_m": fly.position_departure_m,
-        "min_zone_clearance_km": fly.min_zone_clearance_km,
-        "min_separation_km": fly.min_separation_km,
+        "min_zone_clearance_km": measured(fly.min_zone_clearance_km),  # None: no zone
+        "min_separation_km": measured(fly.min_separation_km),  # None: one member
     }

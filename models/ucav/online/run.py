@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pyomo_ucav.io import measured
 
 
 from .. import formation, threats as thr
@@ -76,7 +77,7 @@ class OnlineResult:
         out += [
             f"standoff of {k} short by {-v:.3f} km" for k, v in c["standoff_margin_km"].items() if v < -STANDOFF_TOL_KM
         ]
-        if c["min_separation_km"] < c["safe_distance_km"]:
+        if c["min_separation_km"] is not None and c["min_separation_km"] < c["safe_distance_km"]:
             out.append(f"separation {c['min_separation_km']:.3f} km < R_safe {c['safe_distance_km']} km")
         out += c["envelope_failures"]
         out += [f"{v}'s assignment not met" for v, ok in c["assignments_met"].items() if not ok]
@@ -192,7 +193,7 @@ def executed_checks(planner, res, dt=0.05):
     for a, b in formation.member_pairs(planner.vehicles):
         d = np.sqrt(sum((vals[f"{a}.{k}"] - vals[f"{b}.{k}"]) ** 2 for k in "xyz"))
         sep.append(float(d.min()))
-    out["min_separation_km"] = min(sep) if sep else math.inf
+    out["min_separation_km"] = min(sep) if sep else None  # a formation of one has no pair
     out["safe_distance_km"] = base.formation.safe_distance_km
     # jumps of the executed trajectory where its owner changes
     gaps = []
@@ -337,6 +338,10 @@ def threat_sites(base, sit):
     return out
 
 
+def _km(value):
+    return "-" if value is None else "%.3f" % value
+
+
 def _record_dict(r, window):
     return {
         "event": repr(r.event),
@@ -349,7 +354,7 @@ def _record_dict(r, window):
         "budget_s": r.budget,
         "faster_than_budget": r.wall_time <= r.budget,
         "ipopt_iterations": r.iterations,
-        "nlp_objective": r.objective,
+        "nlp_objective": measured(r.objective),  # None: the window's solve gave none
         "reason": r.reason,
         "window": {
             k: v
@@ -509,7 +514,7 @@ def _print_summary(out):
         else:
             print(f"  region [{reg['t_start']:.2f}, {reg['t_end']:.2f}] s from the event at {reg['event_time']:.1f} s")
     print(
-        f"  executed: min separation {c['min_separation_km']:.3f} km (R_safe {c['safe_distance_km']}), "
+        f"  executed: min separation {_km(c['min_separation_km'])} km (R_safe {c['safe_distance_km']}), "
         f"min standoff margin {min(c['standoff_margin_km'].values(), default=math.nan):.3f} km, "
         f"min zone clearance {min(c['zone_clearance_km'].values()):.3f} km, "
         f"max splice gap {c['max_splice_position_gap_m']:.3g} m"
