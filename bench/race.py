@@ -46,8 +46,12 @@ Tools (each where its environment has it; a missing one is said so, with how to 
 ``--hp``: the hp race, from 4 intervals x 4 points to mesh tolerance 1e-6, ours (the ph
 rule) against the peers that refine -- pycollo (its mesh refinement) and mpopt
 (``mpopt_h_adaptive``) -- each with its own error measure, so the table's error against
-the published optimum is what compares them; written to ``bench/results_race_hp.md``,
-``.csv`` and ``bench/race_hp.png``.
+the published optimum is what compares them (with each tool's mesh count, summed IPOPT
+iterations and final own error); on the four problems above and the minimum time to climb
+(``HP_PROBLEMS``: the F-4 of ``models/benchmarks/min_time_climb.py``, whose fits pycollo and
+mpopt rebuild from ours through ``bench/peers/f4_fits.py``); written to
+``bench/results_race_hp.md``, ``.csv`` and ``bench/race_hp.png`` (``--out``, ``--csv``,
+``--plot`` for other paths, e.g. for a partial race).
 
 All tools solve to IPOPT tol 1e-8 (SLSQP: its own 1e-8); the objectives are compared
 with the published optima of ``bench/bench_peers.py``'s ``REFERENCE``.
@@ -78,6 +82,9 @@ MPOPT_PINS = ("mpopt==1.0.2", "casadi==3.8.2", "pyomo==6.11.0")
 
 #: (problem, K intervals, N points); K None: the graded hyper-sensitive mesh (bench_peers)
 PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6), ("hypersensitive", None, 8)]
+#: the hp race's problems (``--hp``; each from 4 x 4, the K x N here unused): the fixed-mesh
+#: race's and the minimum time to climb (written for pycollo and mpopt only)
+HP_PROBLEMS = PROBLEMS + [("min_time_climb", 4, 4)]
 TOOLS = ("ours", "pyomo.dae", "yapss", "mpopt", "pycollo", "rockit", "dymos+ipopt", "dymos+slsqp")
 #: the tools with mesh refinement, raced by ``--hp``
 HP_TOOLS = ("ours", "pycollo", "mpopt")
@@ -158,6 +165,8 @@ def run_hp(problem, tool, tol=1e-6):
             objective=hp.objective,
             iterations=sum(h.ipopt_iterations or 0 for h in hp.history),
             meshes=len(hp.history),
+            mesh_error=float(last.max_error),
+            mesh_ok=bool(hp.converged),
             n_vars=last.n_variables,
             n_cons=last.n_constraints,
             points=last.n_collocation,
@@ -176,19 +185,32 @@ def run_hp(problem, tool, tol=1e-6):
         st.derivative_level = 2
         st.display_mesh_result_info = st.display_mesh_result_graph = False
         ocp.initialise()
+        backend, per_mesh = ocp._backend, []
+        solve_nlp = backend.solve_nlp
+
+        def counted():  # every mesh's IPOPT statistics (pycollo keeps only the last solver)
+            out = solve_nlp()
+            per_mesh.append(backend.nlp_solver.stats())
+            return out
+
+        backend.solve_nlp = counted
         ocp.solve()
         sol = ocp.solution
         solver = sol.backend.nlp_solver  # the last mesh's NLP: its IPOPT's statistics
         stats = solver.stats()
+        last = backend.mesh_iterations[-1]
+        errors = last.solution.mesh_refinement.maximum_relative_mesh_errors  # per phase, per section
         return dict(
             ok=bool(stats.get("success")),
             status=str(stats.get("return_status")),
             objective=sign * float(sol.objective),
-            iterations=None,
-            meshes=None,
+            iterations=sum(int(r.get("iter_count", 0)) for r in per_mesh),
+            meshes=len(per_mesh),
+            mesh_error=max(float(max(e)) for e in errors),
+            mesh_ok=bool(ocp.mesh_tolerance_met),
             n_vars=int(solver.nnz_in("x0")),
             n_cons=int(solver.nnz_in("lbg")),
-            points=None,
+            points=int(sum(last.mesh.N)),
             build=0.0,
             solve=time.perf_counter() - t0,
             total=time.perf_counter() - t0,
@@ -201,18 +223,33 @@ def run_hp(problem, tool, tol=1e-6):
         ocp.validate()
         opt = mp.mpopt_h_adaptive(ocp, 4, [4] * 4)
         opt.tol_residual = [tol] * ocp.n_phases
-        sol = opt.solve(
-            max_iter=20, nlp_solver_options={"ipopt.tol": 1e-8, "ipopt.print_level": 0, "print_time": False}
-        )
-        stats = opt.nlp_solver.stats()
+        opt.create_solver(options={"ipopt.tol": 1e-8, "ipopt.print_level": 0, "print_time": False})
+        per_mesh, nlp = [], opt.nlp_solver
+
+        class Counted:  # every NLP solve's IPOPT statistics (one solver, new widths each time)
+            def __call__(self, **kw):
+                out = nlp(**kw)
+                per_mesh.append(nlp.stats())
+                return out
+
+            def __getattr__(self, name):
+                return getattr(nlp, name)
+
+        opt.nlp_solver = Counted()
+        sol = opt.solve(max_iter=20)  # the solver made above: its options
+        stats = nlp.stats()
+        error = opt.iter_info.get(opt.iter_count)  # mpopt's own max residual after the last solve
+        error = None if error is None else float(error)
         return dict(
             ok=bool(stats.get("success")),
             status=str(stats.get("return_status")),
             objective=sign * float(sol["f"]),
-            iterations=None,
-            meshes=None,
-            n_vars=int(opt.nlp_solver.nnz_in("x0")),
-            n_cons=int(opt.nlp_solver.nnz_in("lbg")),
+            iterations=sum(int(r.get("iter_count", 0)) for r in per_mesh),
+            meshes=len(per_mesh),
+            mesh_error=error,
+            mesh_ok=error is not None and error < tol,
+            n_vars=int(nlp.nnz_in("x0")),
+            n_cons=int(nlp.nnz_in("lbg")),
             points=None,
             build=0.0,
             solve=time.perf_counter() - t0,
@@ -358,6 +395,10 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                 "iterations",
                 "n_vars",
                 "n_cons",
+                "meshes",
+                "points",
+                "mesh_error",
+                "mesh_ok",
                 "script_s",
                 "warm_s",
             ]
@@ -374,6 +415,10 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                     r.get("iterations"),
                     r.get("n_vars"),
                     r.get("n_cons"),
+                    r.get("meshes"),
+                    r.get("points"),
+                    r.get("mesh_error"),
+                    r.get("mesh_ok"),
                     r.get("script"),
                     r.get("warm"),
                 ]
@@ -393,6 +438,9 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                 "objective": last.get("objective"),
                 "iterations": last.get("iterations"),
                 "size": "%sx%s" % (last.get("n_vars"), last.get("n_cons")),
+                "meshes": last.get("meshes"),
+                "mesh_error": last.get("mesh_error"),
+                "mesh_ok": last.get("mesh_ok"),
                 "script": _median([r.get("script") for r in good]),
                 "script_range": (
                     min((r["script"] for r in good), default=math.nan),
@@ -400,8 +448,9 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                 ),
                 "warm": _median([r.get("warm") for r in good if r.get("warm_ok")]),
             }
+    hp = any(K == -1 for _, K, _ in problems)
     lines = [
-        "# The race (`bench/race.py`)",
+        "# The hp race (`bench/race.py --hp`)" if hp else "# The race (`bench/race.py`)",
         "",
         "Every run a fresh process in the peers' environment (`bench/peers/.venv`), "
         "interleaved tool by tool, %d rounds; medians over the runs that reached an optimal "
@@ -411,9 +460,21 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
         "(`bench/bench_peers.py` `REFERENCE`). A pair that failed or took over %.0f s in its "
         "first round ran once (runs column)." % (rounds, slow),
         "",
-        "| problem | tool | runs | objective | error | NLP | IPOPT it | script s (min-max) | warm s "
-        "| script / ours | warm / ours |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    if hp:
+        lines += [
+            "hp: from 4 intervals x 4 points to mesh tolerance 1e-6, each tool's own refinement "
+            "and error measure. **IPOPT it**: summed over the meshes; **meshes**: NLPs solved; "
+            "**own error**: the tool's final mesh error by its own measure, *met* if below 1e-6 "
+            "(ours: `HPResult.converged`; pycollo: its `mesh_tolerance_met`; mpopt: its last "
+            "max residual); **NLP**: the last mesh's variables x constraints.",
+            "",
+        ]
+    lines += [
+        "| problem | tool | runs | objective | error | NLP | IPOPT it | "
+        + ("meshes | own error | " if hp else "")
+        + "script s (min-max) | warm s | script / ours | warm / ours |",
+        "|---|---|---|---|---|---|---|" + ("---|---|" if hp else "") + "---|---|---|---|",
     ]
     for problem, K, N in problems:
         mesh = (
@@ -430,16 +491,23 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                 continue
             if not s["ok"]:
                 lines.append(
-                    "| %s %s | %s | %d | failed: %s | | | | | | | |"
-                    % (problem, mesh, tool, s["runs"], str(s["status"])[:70])
+                    "| %s %s | %s | %d | failed: %s | | | | %s| | | |"
+                    % (problem, mesh, tool, s["runs"], str(s["status"])[:70], "| | " if hp else "")
                 )
                 continue
             ref = bp.REFERENCE[problem][0]
             err = abs(s["objective"] - ref) / abs(ref)
             rs = s["script"] / ours["script"] if ours and ours["ok"] else math.nan
             rw = s["warm"] / ours["warm"] if ours and ours["ok"] else math.nan
+            own = ""
+            if hp:
+                e = s["mesh_error"]
+                own = "%s | %s | " % (
+                    s["meshes"],
+                    "n/a" if e is None else "%.1e %s" % (e, "met" if s["mesh_ok"] else "**not met**"),
+                )
             lines.append(
-                "| %s %s | %s | %d | %.10g | %.1e | %s | %s | %.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |"
+                "| %s %s | %s | %d | %.10g | %.1e | %s | %s | %s%.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |"
                 % (
                     problem,
                     mesh,
@@ -449,6 +517,7 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                     err,
                     s["size"],
                     s["iterations"],
+                    own,
                     s["script"],
                     *s["script_range"],
                     s["warm"],
@@ -463,8 +532,9 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
         % (host, os.getloadavg()[0], vers, _more_versions()),
         "",
     ]
+    if hp:
+        lines += _hp_notes(summary, [p for p, _, _ in problems], tools)
     Path(out_md).write_text("\n".join(lines) + "\n")
-    hp = any(K == -1 for _, K, _ in problems)
     _plot(
         summary,
         problems,
@@ -475,6 +545,43 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
         else "pyomo_ucav against its peers, same K x N points, IPOPT tol 1e-8",
     )
     return lines
+
+
+def _hp_notes(summary, problems, tools):
+    """Notes under the hp table."""
+    notes = [
+        "Notes:",
+        "",
+        "* mpopt's `mpopt_h_adaptive` keeps the number of segments and their order (here 4 x 4) "
+        "and moves only the segment widths; it stops after 20 NLPs or when the residual or the "
+        "widths change by less than 5 %, so its final residual can stay far above 1e-6 (own "
+        "error column); its last NLP's status is what the status says.",
+    ]
+    if "min_time_climb" in problems:
+        from models.benchmarks.min_time_climb import REFERENCE as MTC
+
+        opt = MTC["model_optimum"]
+        dist = ", ".join(
+            "%s %.1e" % (t, abs(summary[p, t]["objective"] - opt) / opt)
+            for p in ("min_time_climb",)
+            for t in tools
+            if summary.get((p, t), {}).get("ok")
+        )
+        notes.append(
+            "* min_time_climb (F-4, yapss flat-Earth variant, `models/benchmarks/min_time_climb.py`) "
+            "starts from the same 4 x 4 mesh (ours converges from it) and each tool's straight-line "
+            "guess (h, v linear, gamma = alpha = 0, mass 1, t_f = 300 s). All three tools use the "
+            "same fits: ours, and pycollo (sympy) and mpopt (CasADi) rebuild them from our "
+            "coefficients (`bench/peers/f4_fits.py`, `f4_fits.json`; their right-hand sides agree "
+            "with our model's within 2e-12 relative at random points, `python bench/peers/f4_fits.py "
+            "--check` in each peer's environment). The error column is against yapss's published "
+            "320.45 s; those fits' converged optimum is %.3f s (%.1e below it: the atmosphere "
+            "table, see the model's docstring), so their floor is 1.6e-4. Relative distance to "
+            "%.3f s: %s. mpopt's formulation is not the cause of its gap: on fixed meshes "
+            "(`mpopt_problems.solve`) it gives 323.013 s at 10 x 6 and 320.403 s at 40 x 6."
+            % (opt, (320.45 - opt) / 320.45, opt, dist or "none converged")
+        )
+    return notes + [""]
 
 
 def _more_versions():
@@ -513,7 +620,7 @@ def _plot(summary, problems, tools, path, title):
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
     width = 0.8 / max(len(tools), 1)
     x = np.arange(len(problems))
-    for ax, key, title in (
+    for ax, key, subtitle in (
         (axes[0], "script", "as a script (start-up to answer)"),
         (axes[1], "warm", "warm (second build + solve in the process)"),
     ):
@@ -526,7 +633,7 @@ def _plot(summary, problems, tools, path, title):
         ax.set_xticks(x, [p for p, _, _ in problems], rotation=15)
         ax.set_yscale("log")
         ax.set_ylabel("seconds (median)")
-        ax.set_title(title)
+        ax.set_title(subtitle)
         ax.grid(axis="y", which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle(title)
@@ -555,7 +662,7 @@ def main(argv=None):
         "--hp",
         action="store_true",
         help="the hp race: from 4 x 4 to mesh tolerance 1e-6, ours against the peers "
-        "that refine (pycollo, mpopt); bench/results_race_hp.md",
+        "that refine (pycollo, mpopt), HP_PROBLEMS; bench/results_race_hp.md",
     )
     ap.add_argument("--child", nargs=4, metavar=("PROBLEM", "TOOL", "K", "N"))
     args = ap.parse_args(argv)
@@ -577,7 +684,7 @@ def main(argv=None):
             ],
         )
     sys.path[:0] = [str(ROOT), str(HERE), str(PEERS)]
-    problems = [p for p in PROBLEMS if not args.only or p[0] in args.only]
+    problems = [p for p in (HP_PROBLEMS if args.hp else PROBLEMS) if not args.only or p[0] in args.only]
     if args.hp:
         problems = [(p, -1, 4) for p, _, _ in problems]  # K = -1: the child runs the hp race
         args.tools = [t for t in args.tools if t in HP_TOOLS]

@@ -11,6 +11,11 @@ into the problem's objective. Transcribed by ``mp.mpopt(ocp, K, [N] * K, scheme=
 exact derivatives, tol 1e-8. Written for this bench from mpopt's documented ``OCP``
 interface.
 
+``build_min_time_climb`` (raced by ``bench/race.py --hp`` only) states the F-4 minimum time to
+climb of ``models/benchmarks/min_time_climb.py`` with our fits rebuilt on CasADi symbols by
+``f4_fits`` (``python bench/peers/f4_fits.py --check`` compares its right-hand sides with our
+model's).
+
 mpopt's initial guess is its own: states linear from ``x00`` to ``xf0``, controls
 ``u00``, final time ``tf0`` (the guesses below are those values of the other tools'
 guesses), not the other tools' time series.
@@ -96,11 +101,45 @@ def build_hypersensitive(K, N, tf=10000.0, x0=1.0, xf=1.5, fractions=None):
     return ocp, widths, 1.0
 
 
+def build_min_time_climb(K, N):
+    """The F-4 minimum time to climb of ``models/benchmarks/min_time_climb.py``: same units
+    (kft, kft/s, rad, m/m0, forces in W0; time in s), bounds, boundary conditions and fits --
+    our closed forms rebuilt on CasADi symbols by ``f4_fits`` from our coefficients.
+    Guess: our ``initialize()`` (h, v linear, gamma = alpha = 0, mass 1, tf 300 s)."""
+    import f4_fits
+
+    f = f4_fits.closed_forms(sqrt=ca.sqrt)
+    bd = f.bounds
+    ocp = mp.OCP(n_states=4, n_controls=1, n_phases=1)
+    ocp.dynamics[0] = lambda x, u, t: list(f4_fits.rhs(f, x[0], x[1], x[2], x[3], u[0], ca.sin, ca.cos))
+    ocp.terminal_costs[0] = lambda xf, tf, x0, t0: tf
+    ocp.terminal_constraints[0] = lambda xf, tf, x0, t0: [xf[0] - bd.HF, xf[1] - bd.VF, xf[2]]
+    ocp.x00[0] = [bd.H0, bd.V0, 0.0, 1.0]
+    ocp.xf0[0] = [bd.HF, bd.VF, 0.0, 1.0]
+    ocp.u00[0] = [0.0]
+    ocp.lbx[0] = [0.0, bd.V_MIN, -bd.GAMMA_MAX, bd.MASS_MIN]
+    ocp.ubx[0] = [bd.H_MAX, bd.V_MAX, bd.GAMMA_MAX, bd.MASS_MAX]
+    ocp.lbu[0], ocp.ubu[0] = [-bd.ALPHA_MAX], [bd.ALPHA_MAX]
+    ocp.lbtf[0], ocp.ubtf[0] = bd.TF_BOUNDS
+    ocp.tf0[0] = bd.TF_GUESS
+    return ocp, None, 1.0
+
+
+def min_time_climb_rhs(points):
+    """mpopt's right-hand sides of ``build_min_time_climb`` at ``points`` (rows h, v, gamma,
+    mass, alpha): its ``ocp.dynamics`` on CasADi SX symbols, as mpopt calls it."""
+    ocp, _, _ = build_min_time_climb(4, 4)
+    x, u, t = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("t")
+    fn = ca.Function("rhs", [x, u, t], [ca.vertcat(*ocp.dynamics[0](x, u, t))])
+    return [np.asarray(fn(p[:4], p[4:], 0.0)).ravel().tolist() for p in points]
+
+
 PROBLEMS = {
     "brachistochrone": build_brachistochrone,
     "bryson_denham": build_bryson_denham,
     "goddard": build_goddard,
     "hypersensitive": build_hypersensitive,
+    "min_time_climb": build_min_time_climb,
 }
 
 

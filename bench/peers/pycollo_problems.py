@@ -8,6 +8,11 @@ hyper-sensitive mesh as ``mesh_section_sizes``), one mesh iteration (no refineme
 exact second derivatives (``derivative_level = 2``), NLP tolerance 1e-8. Its guesses are
 pycollo's: straight lines between the end values given. Written for this bench from
 pycollo's documented interface.
+
+``build_min_time_climb`` (raced by ``bench/race.py --hp`` only) states the F-4 minimum time to
+climb of ``models/benchmarks/min_time_climb.py`` with our fits rebuilt in sympy by
+``f4_fits`` (``python bench/peers/f4_fits.py --check`` compares its right-hand sides, as
+pycollo processes them, with our model's).
 """
 
 from __future__ import annotations
@@ -122,11 +127,85 @@ def build_hypersensitive(K, N, tf=10000.0, x0=1.0, xf=1.5):
     return ocp, ph, 1.0
 
 
+def build_min_time_climb(K, N):
+    """The F-4 minimum time to climb of ``models/benchmarks/min_time_climb.py``: same units
+    (kft, kft/s, rad, m/m0, forces in W0; time in s), bounds, boundary conditions and fits --
+    our closed forms rebuilt in sympy by ``f4_fits`` from our coefficients, constants as
+    20-digit Floats (pycollo prints sympy expressions as text for CasADi: a Python float would
+    be printed with 15 digits, 5e-12 relative off ours instead of 3e-13). The intermediate
+    quantities are pycollo auxiliary data, so that CasADi shares them."""
+    import f4_fits
+
+    f = f4_fits.closed_forms(sqrt=sym.sqrt, num=lambda c: sym.Float(c, 20))
+    bd = f.bounds
+    h, v, gamma, mass, alpha = sym.symbols("h v gamma mass alpha")
+    a, rho, M, qs, cla, lift, drag, thrust = sym.symbols("a rho M qs cla lift drag thrust")
+    g, num = sym.Float(f.g0 / 1000.0, 20), lambda c: sym.Float(c, 20)  # kft/s^2
+    ocp, ph = _new("min_time_climb")
+    ph.state_variables = [h, v, gamma, mass]
+    ph.control_variables = [alpha]
+    ph.auxiliary_data = {
+        a: f.sound(h),
+        rho: f.rho(h),
+        M: v / a,
+        qs: num(0.5e3) * rho * v**2 * num(f.S) / num(f.w0),
+        cla: f.cla(M),
+        lift: qs * cla * alpha,
+        drag: qs * (f.cd0(M) + f.eta(M) * cla * alpha**2),
+        thrust: num(1000.0) * f.thrust(M, h) / num(f.w0),
+    }
+    ph.state_equations = [
+        v * sym.sin(gamma),
+        g * ((thrust * sym.cos(alpha) - drag) / mass - sym.sin(gamma)),
+        g / v * ((thrust * sym.sin(alpha) + lift) / mass - sym.cos(gamma)),
+        -thrust / num(f.isp),
+    ]
+    b = ph.bounds
+    b.initial_time = 0.0
+    b.final_time = list(bd.TF_BOUNDS)
+    b.state_variables = [
+        [0.0, bd.H_MAX],
+        [bd.V_MIN, bd.V_MAX],
+        [-bd.GAMMA_MAX, bd.GAMMA_MAX],
+        [bd.MASS_MIN, bd.MASS_MAX],
+    ]
+    b.control_variables = [[-bd.ALPHA_MAX, bd.ALPHA_MAX]]
+    b.initial_state_constraints = [[bd.H0, bd.H0], [bd.V0, bd.V0], [0.0, 0.0], [1.0, 1.0]]
+    b.final_state_constraints = [[bd.HF, bd.HF], [bd.VF, bd.VF], [0.0, 0.0], [bd.MASS_MIN, bd.MASS_MAX]]
+    ph.guess.time = np.array([0.0, bd.TF_GUESS])  # our initialize(): lines, gamma = alpha = 0, mass 1
+    ph.guess.state_variables = np.array([[bd.H0, bd.HF], [bd.V0, bd.VF], [0.0, 0.0], [1.0, 1.0]])
+    ph.guess.control_variables = np.array([[0.0, 0.0]])
+    ocp.objective_function = ph.final_time_variable
+    return ocp, ph, 1.0
+
+
+def min_time_climb_rhs(points):
+    """pycollo's right-hand sides of ``build_min_time_climb`` at ``points`` (rows h, v, gamma,
+    mass, alpha), as pycollo computes them: its CasADi state equations after
+    ``initialise()`` (the sympy -> CasADi conversion, auxiliary data substituted), with its
+    variable scaling set to the identity (V = 1, r = 0)."""
+    import casadi as ca
+
+    ocp, ph, _ = build_min_time_climb(4, 4)
+    ph.mesh.number_mesh_sections, ph.mesh.number_mesh_section_nodes = 4, 4
+    ocp.settings.display_mesh_result_info = ocp.settings.display_mesh_result_graph = False
+    ocp.initialise()
+    y_eqn = ca.vertcat(*ocp._backend.p[0].y_eqn)
+    syms = {s.name(): s for s in ca.symvar(y_eqn)}
+    unit = [s for n, s in syms.items() if n.startswith("_V_")]
+    zero = [s for n, s in syms.items() if n.startswith("_r_")]
+    y_eqn = ca.substitute(y_eqn, ca.vertcat(*unit, *zero), ca.vertcat(*[1.0] * len(unit), *[0.0] * len(zero)))
+    args = [syms.get(n, ca.SX.sym(n)) for n in ("_y0_P0", "_y1_P0", "_y2_P0", "_y3_P0", "_u0_P0")]
+    fn = ca.Function("rhs", args, [y_eqn])
+    return [np.asarray(fn(*p)).ravel().tolist() for p in points]
+
+
 PROBLEMS = {
     "brachistochrone": build_brachistochrone,
     "bryson_denham": build_bryson_denham,
     "goddard": build_goddard,
     "hypersensitive": build_hypersensitive,
+    "min_time_climb": build_min_time_climb,
 }
 
 
