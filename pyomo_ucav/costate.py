@@ -22,7 +22,7 @@ __all__ = ["estimate_costates"]
 
 def estimate_costates(model) -> dict:
     """``{set name: {state key: (times, costate)}}`` from the ``dual`` suffix."""
-    from .results import component_key
+    from .indexing import component_key
 
     dual = model.component("dual")
     if dual is None or len(dual) == 0:

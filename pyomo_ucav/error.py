@@ -58,9 +58,10 @@ from pyomo.common.collections import ComponentMap, ComponentSet
 from .mesh import Mesh
 from .residuals import ConstraintTemplates, NotCompilable, relative_violation, variable_bounds
 from .quadrature import interpolation_derivative_matrix
-from .results import component_key, extract_trajectories
+from .indexing import component_key, rows_by_rest, split_time, time_position
+from .results import extract_trajectories
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
-from .warmstart import interpolation_operator, load_trajectories, time_location, rows_by_rest, split_time
+from .warmstart import interpolation_operator, load_trajectories
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -207,7 +208,7 @@ def _candidates(copy, ds, times):
     times = set(times)
     out = []
     for con in copy.component_objects(Constraint, active=True, descend_into=True):
-        loc = time_location(con, ds)
+        loc = time_position(con, ds)
         if loc is None or con in disc:
             continue
         out.extend(cd for idx, cd in con.items() if cd.active and split_time(idx, loc)[1] in times)
@@ -340,7 +341,7 @@ def _residuals(copy, ds, odes, colloc_map) -> dict:
     """``{state key: {t: dX/dt - f}}`` at the fine collocation points (eq 34)."""
     states: dict = {}
     for d in derivative_vars(copy, ds):
-        loc = time_location(d, ds)
+        loc = time_position(d, ds)
         state = d.get_state_var()
         for idx, vd in d.items():
             rest, t = split_time(idx, loc)
@@ -382,7 +383,7 @@ def _path_errors(path_rows, ds, interval_of, K) -> np.ndarray:
     """(K,) relative violation of the path constraints at the fine points (eq 35)."""
     path = np.zeros(K)
     for cd, row in path_rows:
-        t = split_time(cd.index(), time_location(cd.parent_component(), ds))[1]
+        t = split_time(cd.index(), time_position(cd.parent_component(), ds))[1]
         # bounds as written by the user set the scale (PyNumero shifts constants)
         v = _violation(row.lower, row.body, row.upper, value(cd.lower), value(cd.upper))
         k = interval_of[t]
@@ -437,7 +438,7 @@ def _bound_violations(copy, ds, interval_of, bounds, traj, path):
     """Bounds of the Vars indexed by ``ds`` at the fine collocation points (eq 35)."""
     derivs = ComponentSet(derivative_vars(copy, ds))
     for var in copy.component_objects(Var, descend_into=True):
-        loc = time_location(var, ds)
+        loc = time_position(var, ds)
         if loc is None or var in derivs:
             continue
         for idx, vd in var.items():
@@ -451,7 +452,8 @@ def _bound_violations(copy, ds, interval_of, bounds, traj, path):
 
 
 def _interval_curvature(traj, key, grid, k, index) -> float:
-    y = traj.values[key][[index[float(p)] for p in grid.support[k]]]
+    at = traj.support_positions(k) if grid is traj.grid else [index[float(p)] for p in grid.support[k]]
+    y = traj.values[key][at]
     return curvature_ratio(grid.tau[k], y)
 
 

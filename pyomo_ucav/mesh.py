@@ -208,6 +208,17 @@ class Grid:
             cached = self.__dict__["_column"] = {float(p): i for i, p in enumerate(self.points)}
         return cached
 
+    @property
+    def support_index(self) -> list:
+        """Per interval, the positions in :attr:`points` of its ``N_k + 1`` support times
+        (integer arrays; ``support_index[k][collocated[k]]`` are its collocation points):
+        what reads an interval's values out of an array over ``points`` (built once)."""
+        cached = self.__dict__.get("_support_index")
+        if cached is None:
+            cached = [np.searchsorted(self.points, s) for s in self.support]
+            self.__dict__["_support_index"] = cached
+        return cached
+
     def locate(self, t) -> np.ndarray:
         """Index of the interval holding each time ``t`` (in the set's units): a break belongs
         to the interval it starts, the span's end (and beyond) to the last, a time before the

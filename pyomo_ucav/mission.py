@@ -18,7 +18,8 @@ from typing import Literal
 import numpy as np
 
 from .mesh import Mesh
-from .results import Trajectory, key_of
+from .indexing import key_of
+from .results import Trajectory
 
 __all__ = ["MissionPhase", "MissionTrajectory"]
 

@@ -43,18 +43,11 @@ from pyomo.common.collections import ComponentSet
 from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
-from .results import component_key, state_keys
-from .transformation import (
-    index_subsets,
-    collocation_rows,
-    derivative_vars,
-    get_grid,
-    integrands,
-    lgr_sets,
-    time_position,
-)
+from .indexing import component_key, index_subsets, join_time, rows_by_rest, split_time, time_position
+from .results import state_keys
+from .transformation import collocation_rows, derivative_vars, get_grid, integrands, lgr_sets
 from .vectorize import NotCompilable, compile_expressions
-from .warmstart import interpolation_operator, join_time, rows_by_rest, split_time
+from .warmstart import interpolation_operator
 
 logger = logging.getLogger("pyomo_ucav")
 

@@ -22,66 +22,14 @@ from pyomo.dae import DerivativeVar
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from pyomo.core.base.indexed_component_slice import IndexedComponent_slice
-
-from .transformation import GRID_KEY, derivative_vars, get_grid, index_subsets, index_tuple, lgr_sets, time_position
+from .indexing import component_key, index_tuple, key_of, time_position
+from .transformation import GRID_KEY, derivative_vars, get_grid, lgr_sets
 
 __all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories", "scalar_values", "key_of"]
 
 
 class SolverUnavailable(RuntimeError):
     """The requested solver is not installed; the message says how to install it."""
-
-
-def component_key(name: str, rest: tuple) -> str:
-    """The trajectory key of a variable ``name`` with its non-time indices ``rest``: ``'x[2,a]'``."""
-    return name if not rest else "%s[%s]" % (name, ",".join(str(r) for r in rest))
-
-
-def key_of(item, local: bool = False) -> str:
-    """The trajectory key of ``item``: a key (``str``) is itself; a Pyomo variable is
-    addressed as pyomo.dae's users write it, the time index left open or at any time:
-
-    * a Var indexed by its ContinuousSet only: ``b.y``;
-    * a slice with the time position open: ``b.x['leader', :]``;
-    * one of its items, at any time: ``b.x['leader', 0]``.
-
-    The key is the variable's name with its other indices (:func:`component_key`);
-    ``local`` drops the block path (``'x[leader]'`` instead of ``'phase[1].x[leader]'``:
-    the keys of a :class:`~pyomo_ucav.mission.MissionTrajectory`). A variable indexed by
-    no ContinuousSet, or by two, has no key: ValueError.
-    """
-    if isinstance(item, str):
-        return item
-    if isinstance(item, IndexedComponent_slice):
-        item = next(iter(item), None)
-        if item is None:
-            raise ValueError("the slice matches no variable")
-    comp = item.parent_component() if hasattr(item, "parent_component") else item
-    if not isinstance(comp, Var):
-        raise ValueError("a trajectory key is a str or a Pyomo Var, slice or VarData, got %r" % (item,))
-    sets = [i for i, st in enumerate(_flat_subsets(comp)) if isinstance(st, ContinuousSet)]
-    if len(sets) != 1:
-        raise ValueError(
-            "%s is indexed by %d ContinuousSets; a trajectory key needs exactly one" % (comp.name, len(sets))
-        )
-    name = comp.local_name if local else comp.name
-    if item is comp:
-        if comp.index_set().dimen != 1:
-            raise ValueError(
-                "%s has indices besides time: address one series, e.g. %s[..., :] or an item of it" % (name, name)
-            )
-        return name
-    idx = index_tuple(item.index())
-    return component_key(name, idx[: sets[0]] + idx[sets[0] + 1 :])
-
-
-def _flat_subsets(comp) -> list:
-    """The index sets of ``comp``, one entry per position of its flattened index tuple."""
-    out = []
-    for st in index_subsets(comp):
-        out.extend([st] * (st.dimen if isinstance(st.dimen, int) else 1))
-    return out
 
 
 @dataclass
@@ -125,6 +73,14 @@ class Trajectory:
     def keys(self):
         return self.values.keys()
 
+    def support_positions(self, k: int) -> np.ndarray:
+        """Positions in :attr:`time` of interval ``k``'s support times (the grid's
+        :attr:`~pyomo_ucav.mesh.Grid.support_index` when ``time`` is its points)."""
+        if self.time is self.grid.points:
+            return self.grid.support_index[k]
+        column = self.column
+        return np.array([column[float(p)] for p in self.grid.support[k]], dtype=np.intp)
+
     def evaluate(self, key, t) -> np.ndarray:
         """The interpolating polynomial of ``key`` (a key or a Pyomo variable:
         :func:`key_of`) at times ``t`` (eq 26/27)."""
@@ -138,7 +94,6 @@ class Trajectory:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         g = self.grid
         k_of = g.locate(t)
-        index = self.column
         is_state = np.array([k in self.states for k in keys], dtype=bool)
         vals = np.array([self.values[k] for k in keys], dtype=float).reshape(len(keys), -1)
         out = np.empty((t.size, len(keys)))
@@ -146,12 +101,12 @@ class Trajectory:
             sel = k_of == k
             a, b = g.breaks[k], g.breaks[k + 1]
             s = 2.0 * (t[sel] - a) / (b - a) - 1.0
-            sup, tau, ci = g.support[k], g.tau[k], g.collocated[k]
+            pos, tau, ci = self.support_positions(k), g.tau[k], g.collocated[k]
             for state, cols in ((True, np.flatnonzero(is_state)), (False, np.flatnonzero(~is_state))):
                 if cols.size == 0:
                     continue
-                pts, nodes = (sup, tau) if state else (sup[ci], tau[ci])
-                y = vals[np.ix_(cols, [index[float(p)] for p in pts])]
+                at, nodes = (pos, tau) if state else (pos[ci], tau[ci])
+                y = vals[np.ix_(cols, at)]
                 out[np.ix_(np.flatnonzero(sel), cols)] = interpolation_matrix(nodes, s) @ y.T
         return out
 
@@ -313,7 +268,6 @@ def fill_noncollocated(model, trajectories, used=None) -> int:
         loose = set(grid.non_collocated)
         if traj is None:
             continue
-        column = traj.column
         for var in model.component_objects(Var, descend_into=True):
             loc = time_position(var, ds)
             if loc is None:
@@ -328,7 +282,7 @@ def fill_noncollocated(model, trajectories, used=None) -> int:
                 if state_of is not None:
                     key = component_key(state_of.name, rest)
                     k = int(grid.locate(t))
-                    ys = traj.values[key][[column[float(p)] for p in grid.support[k]]]
+                    ys = traj.values[key][traj.support_positions(k)]
                     s = 2.0 * (t - grid.breaks[k]) / (grid.breaks[k + 1] - grid.breaks[k]) - 1.0
                     val = float(interpolation_derivative_matrix(grid.tau[k], [s])[0] @ ys / grid.half_widths[k])
                 else:

@@ -55,8 +55,8 @@ from pyomo.core.expr.numeric_expr import LinearExpression
 
 from .autodiff import compile_derivatives, structure_key
 from .residuals import ConstraintTemplates, NotCompilable
-from .warmstart import join_time, split_time
-from .transformation import get_grid, integrands, lgr_sets, time_position
+from .indexing import join_time, split_time, time_position
+from .transformation import get_grid, integrands, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
 

@@ -44,6 +44,7 @@ from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.dae.diffvar import DAE_Error
 from pyomo.dae.misc import expand_components
 
+from .indexing import index_tuple, time_position
 from .mesh import SCHEMES, Grid, Mesh
 
 logger = logging.getLogger("pyomo_ucav")
@@ -79,10 +80,6 @@ def lgr_sets(model):
         for ds in model.component_objects(ContinuousSet, descend_into=True)
         if GRID_KEY in ds.get_discretization_info()
     ]
-
-
-def index_tuple(idx):
-    return idx if isinstance(idx, tuple) else (idx,)
 
 
 @TransformationFactory.register(
@@ -325,29 +322,3 @@ def collocation_pairs(model):
             if eq is not None:
                 out.extend((cd, d[idx]) for idx, cd in eq.items())
     return out
-
-
-def time_position(component, ds):
-    """Position of ``ds`` in the flattened index tuple of ``component``, or None.
-
-    Counts the dimension of every set before it (a 2-D set before ``t`` takes
-    two places), by identity (equal sets compare equal in Pyomo).
-    """
-    if not component.is_indexed():
-        return None
-    pos = 0
-    for st in index_subsets(component):
-        if st is ds:
-            return pos
-        pos += st.dimen if isinstance(st.dimen, int) else 1
-    return None
-
-
-def _has(component, ds) -> bool:
-    """Whether ``ds`` indexes ``component`` (by identity: equal sets compare equal)."""
-    return any(s is ds for s in index_subsets(component))
-
-
-def index_subsets(component):
-    index = component.index_set()
-    return list(index.subsets()) if index.dimen != 1 else [index]

@@ -40,9 +40,10 @@ from pyomo.core import Block, Constraint, Suffix, Var
 from pyomo.dae import ContinuousSet
 from scipy import sparse
 
+from .indexing import component_key, index_subsets, rows_by_rest, time_position
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .results import SolveResult, Trajectory, component_key, extract_trajectories
+from .results import SolveResult, Trajectory, extract_trajectories
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
@@ -51,10 +52,6 @@ __all__ = [
     "load_trajectories",
     "WarmStartReport",
     "interpolation_operator",
-    "time_location",
-    "split_time",
-    "join_time",
-    "rows_by_rest",
     "MULTIPLIER_SUFFIXES",
 ]
 
@@ -73,42 +70,6 @@ class WarmStartReport:
     bound_multipliers: int = 0
 
 
-# -- indexing helpers -------------------------------------------------------------
-def index_subsets(component):
-    iset = component.index_set()
-    return list(iset.subsets()) if iset.dimen != 1 else [iset]
-
-
-def time_location(component, ds):
-    """Position of ContinuousSet ``ds`` in the index of ``component``, or None."""
-    from .transformation import time_position
-
-    return time_position(component, ds)
-
-
-def split_time(idx, loc):
-    """``(rest, t)`` of an index tuple, ``t`` at position ``loc``."""
-    idx = idx if isinstance(idx, tuple) else (idx,)
-    return idx[:loc] + idx[loc + 1 :], float(idx[loc])
-
-
-def join_time(rest, loc, t):
-    """The component index of ``rest`` with time ``t`` inserted at ``loc`` (inverse of
-    :func:`split_time`)."""
-    idx = rest[:loc] + (t,) + rest[loc:]
-    return idx[0] if len(idx) == 1 else idx
-
-
-def rows_by_rest(component, ds, loc=None):
-    """``{rest: [(t, data), ...]}`` of a component indexed by ``ds``."""
-    loc = time_location(component, ds) if loc is None else loc
-    rows = {}
-    for idx, cd in component.items():
-        rest, t = split_time(idx, loc)
-        rows.setdefault(rest, []).append((t, cd))
-    return rows
-
-
 # -- interpolation operators ----------------------------------------------------------
 def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr_matrix:
     """Sparse ``(len(times), len(grid.points))`` matrix evaluating the polynomials.
@@ -119,7 +80,6 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
     Times outside the span are clamped to it.
     """
     times = np.clip(np.atleast_1d(np.asarray(times, dtype=float)), grid.lower, grid.upper)
-    column = grid.column
     k_of = grid.locate(times)
     rows, cols, vals = [], [], []
     memo = {}  # intervals of one degree at the same reference points share a matrix
@@ -128,14 +88,14 @@ def interpolation_operator(grid: Grid, times, kind: str = "state") -> sparse.csr
         a, b = grid.breaks[k], grid.breaks[k + 1]
         s = 2.0 * (times[sel] - a) / (b - a) - 1.0
         pick = slice(None) if kind in ("state", "derivative") else grid.collocated[k]
-        pts, tau = grid.support[k][pick], grid.tau[k][pick]
+        tau = grid.tau[k][pick]
         key = (tau.tobytes(), np.round(s, 13).tobytes())
         if key not in memo:
             memo[key] = (
                 interpolation_derivative_matrix(tau, s) if kind == "derivative" else interpolation_matrix(tau, s)
             )
         mat = memo[key] * (2.0 / (b - a)) if kind == "derivative" else memo[key]
-        idx = [column[float(p)] for p in pts]
+        idx = grid.support_index[k][pick]
         rows.append(np.repeat(sel, len(idx)))
         cols.append(np.tile(idx, len(sel)))
         vals.append(mat.ravel())
@@ -242,7 +202,7 @@ def _assign(vd, val, clip=True) -> bool:
 def _load_indexed(model, ds, traj, smap, report, clip):
     """Interpolate every Var indexed by ``ds`` from ``traj`` at the new node times."""
     for var in model.component_objects(Var, descend_into=True):
-        loc = time_location(var, ds)
+        loc = time_position(var, ds)
         if loc is None:
             continue
         for rest, items in rows_by_rest(var, ds, loc).items():
@@ -258,7 +218,7 @@ def _load_scalars(model, previous, report):
     """Copy every Var not indexed by an LGR set from ``previous`` by name."""
     sets = lgr_sets(model)
     for var in model.component_objects(Var, descend_into=True):
-        if any(time_location(var, ds) is not None for ds in sets):
+        if any(time_position(var, ds) is not None for ds in sets):
             continue
         old = previous.find_component(var.name)
         if old is None:

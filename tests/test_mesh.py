@@ -50,3 +50,14 @@ def test_lgr_leaves_only_the_span_end_without_collocation():
     g = Mesh([0.0, 0.5, 1.0], [3, 3]).grid(0.0, 10.0)
     assert g.non_collocated == [10.0]
     assert g.collocation_times().size == 6 and g.points.size == 7
+
+
+def test_support_index_reads_each_interval_out_of_the_points():
+    """``points[support_index[k]]`` is interval k's support, exactly; its collocated subset
+    and the non-collocated end partition the grid's times."""
+    g = Mesh([0.0, 0.2, 0.7, 1.0], [3, 5, 2]).grid(-1.0, 4.0)
+    for k in range(3):
+        np.testing.assert_array_equal(g.points[g.support_index[k]], g.support[k])
+        assert g.support_index[k].dtype.kind == "i"
+    coll = np.concatenate([g.support_index[k][g.collocated[k]] for k in range(3)])
+    assert sorted(coll.tolist() + [len(g.points) - 1]) == list(range(len(g.points)))

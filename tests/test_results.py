@@ -1,10 +1,10 @@
 """pyomo_ucav.results: a set's trajectory and its polynomials (eqs 26-27)."""
 
 import numpy as np
-import pytest
 
 from pyomo_ucav.mesh import Mesh
-from pyomo_ucav.results import Trajectory, component_key
+from pyomo_ucav.indexing import component_key
+from pyomo_ucav.results import Trajectory
 
 
 def _trajectory(state_poly, control_poly):
@@ -40,29 +40,3 @@ def test_values_at_the_nodes_are_the_nodes_values():
 def test_component_key_names_the_other_indices():
     assert component_key("x", ()) == "x"
     assert component_key("x", ("leader", 2)) == "x[leader,2]"
-
-
-def test_key_of_addresses_variables_as_pyomo_dae_users_write_them():
-    """A Var indexed by time only, a slice with time open, or an item at any time give the
-    trajectory key; the block path is dropped only when asked; no ContinuousSet is an error."""
-    import pyomo.dae as dae
-    import pyomo.environ as pe
-
-    from pyomo_ucav.results import key_of
-
-    m = pe.ConcreteModel()
-    m.phase = pe.Block([1])
-    b = m.phase[1]
-    b.V = pe.Set(initialize=["leader", "f1"])
-    b.t = dae.ContinuousSet(bounds=(0, 1))
-    b.x = pe.Var(b.V, b.t)
-    b.y = pe.Var(b.t)
-    b.z = pe.Var(b.V)
-    assert key_of("anything") == "anything"
-    assert key_of(b.y) == "phase[1].y" and key_of(b.y, local=True) == "y"
-    assert key_of(b.x["f1", :]) == "phase[1].x[f1]"
-    assert key_of(b.x["leader", 1], local=True) == "x[leader]"
-    with pytest.raises(ValueError, match="indices besides time"):
-        key_of(b.x)
-    with pytest.raises(ValueError, match="0 ContinuousSets"):
-        key_of(b.z["f1"])
