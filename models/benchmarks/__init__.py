@@ -14,7 +14,10 @@ module                    problem                                reference optim
 Every module exposes ``build(**params)`` (an undiscretised ``ConcreteModel``),
 ``initialize(m)`` (a guess on the discretised model) and ``REFERENCE`` (``objective``,
 ``rtol``, ``source``, ``notes``); problems with a Lagrange cost also expose
-``running_cost(m, t)``, the rule of their ``Integral`` ``m.J``.
+``running_cost(m, t)``, the rule of their ``Integral`` ``m.J``, and build the same cost in
+Mayer form with ``build(cost='mayer')``: a state ``m.cost`` with ``m.dcostdt == running_cost``,
+``m.cost[0] = 0``, and ``m.cost[1]`` in the objective (``_common.add_cost``; ``initialize``
+sets it to the cumulative integral of the guess).
 
 Conventions of the models:
 

@@ -14,13 +14,14 @@ and :math:`J^* = 4/(9\ell)`, i.e. **J* = 4** for the default :math:`\ell = 1/9`
 Model: dimensionless; the final time is fixed, ``m.tf = 1`` (a fixed Var), and the
 time is the normalised ``t in [0, 1]``, so every right-hand side carries ``m.tf``.
 Components: states ``x, v``, control ``u``, path constraint ``x_max``,
-Lagrange cost ``m.J`` (rule :func:`running_cost`), objective ``m.obj = m.J``.
+Lagrange cost ``m.J`` (rule :func:`running_cost`), objective ``m.obj = m.J``; with
+``build(cost='mayer')`` the cost is the state ``m.cost`` and ``m.obj = m.cost[1]``.
 """
 
-from pyomo.dae import ContinuousSet, DerivativeVar, Integral
+from pyomo.dae import ContinuousSet, DerivativeVar
 from pyomo.environ import ConcreteModel, Constraint, Objective, Param, Var
 
-from ._common import set_derivatives
+from ._common import add_cost, initialize_cost, set_derivatives
 
 __all__ = ["build", "initialize", "running_cost", "optimum", "REFERENCE"]
 
@@ -51,8 +52,12 @@ def running_cost(m, t):
     return 0.5 * m.tf * m.u[t] ** 2
 
 
-def build(ell=1.0 / 9.0):
-    """Undiscretised Bryson-Denham model with state bound ``x <= ell``."""
+def build(ell=1.0 / 9.0, cost="lagrange"):
+    """Undiscretised Bryson-Denham model with state bound ``x <= ell``.
+
+    ``cost``: ``'lagrange'`` (``m.J``) or ``'mayer'`` (the state ``m.cost``, objective
+    ``m.cost[1]``; :func:`models.benchmarks._common.add_cost`).
+    """
     m = ConcreteModel(name="bryson_denham")
     m.t = ContinuousSet(bounds=(0.0, 1.0))
     m.tf = Var(initialize=1.0)
@@ -75,16 +80,17 @@ def build(ell=1.0 / 9.0):
     m.x_final = Constraint(expr=m.x[1] == 0.0)
     m.v_final = Constraint(expr=m.v[1] == -1.0)
 
-    m.J = Integral(m.t, wrt=m.t, rule=running_cost)
-    m.obj = Objective(expr=m.J)
+    m.obj = Objective(expr=add_cost(m, running_cost, cost))
     return m
 
 
 def initialize(m):
-    """Unconstrained optimum x = t(1 - t), v = 1 - 2t, u = -2, with x clipped at ell."""
+    """Unconstrained optimum x = t(1 - t), v = 1 - 2t, u = -2, with x clipped at ell (a Mayer
+    cost state: the integral of its running cost, 2t)."""
     ell = m.ell.value
     for t in m.t:
         m.x[t].set_value(min(t * (1.0 - t), ell))
         m.v[t].set_value(1.0 - 2.0 * t)
         m.u[t].set_value(-2.0)
     set_derivatives(m, _rhs)
+    initialize_cost(m, running_cost)

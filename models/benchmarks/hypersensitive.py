@@ -14,17 +14,19 @@ each end, so J(t_f) equals that limit to double precision for every t_f ≳ 40:
 (on the same real-time mesh, t_f = 50 and 10000 give J equal to 1e-9).
 
 Model: dimensionless, fixed ``m.tf`` (a fixed Var), normalised time ``t = time / tf``, so the
-ODE reads ``dxdt == tf (-x^3 + u)``; Lagrange cost ``m.J`` (rule :func:`running_cost`).
+ODE reads ``dxdt == tf (-x^3 + u)``; Lagrange cost ``m.J`` (rule :func:`running_cost`), or
+with ``build(cost='mayer')`` the state ``m.cost``, ``dcost/dt = running_cost`` (of order
+tf = 1e4 in the boundary layers while the cost reaches 3.36), objective ``m.cost[1]``.
 :func:`boundary_layer_mesh` gives element boundaries graded towards both ends; pass them as
 ``build(time_points=...)`` to make them finite-element boundaries for ``dae.collocation``.
 """
 
 import math
 
-from pyomo.dae import ContinuousSet, DerivativeVar, Integral
+from pyomo.dae import ContinuousSet, DerivativeVar
 from pyomo.environ import ConcreteModel, Constraint, Objective, Param, Var
 
-from ._common import set_derivatives
+from ._common import add_cost, initialize_cost, set_derivatives
 
 __all__ = ["build", "initialize", "running_cost", "boundary_layer_mesh", "REFERENCE"]
 
@@ -61,8 +63,12 @@ def boundary_layer_mesh(tf=10000.0, first=0.2, ratio=1.2):
     return [s / tf for s in times]
 
 
-def build(tf=10000.0, x0=1.0, xf=1.5, time_points=None):
-    """Undiscretised hyper-sensitive model; ``time_points`` (in [0, 1]) initialise ``m.t``."""
+def build(tf=10000.0, x0=1.0, xf=1.5, time_points=None, cost="lagrange"):
+    """Undiscretised hyper-sensitive model; ``time_points`` (in [0, 1]) initialise ``m.t``.
+
+    ``cost``: ``'lagrange'`` (``m.J``) or ``'mayer'`` (the state ``m.cost``, objective
+    ``m.cost[1]``; :func:`models.benchmarks._common.add_cost`).
+    """
     m = ConcreteModel(name="hypersensitive")
     m.t = ContinuousSet(bounds=(0.0, 1.0), initialize=time_points)
     m.tf = Var(initialize=tf)
@@ -76,15 +82,15 @@ def build(tf=10000.0, x0=1.0, xf=1.5, time_points=None):
     m.x[0].fix(x0)
     m.x_final = Constraint(expr=m.x[1] == m.xf)
 
-    m.J = Integral(m.t, wrt=m.t, rule=running_cost)
-    m.obj = Objective(expr=m.J)
+    m.obj = Objective(expr=add_cost(m, running_cost, cost))
     return m
 
 
 def initialize(m):
     """Two decoupled boundary layers: x = x0 e^{-s} + xf e^{-(tf - s)}, u = x' + x^3.
 
-    ``s`` is the real time ``t * tf``.
+    ``s`` is the real time ``t * tf``; a Mayer cost state is the cumulative integral of the
+    running cost of this guess.
     """
     tf, x0, xf = m.tf.value, m.x0.value, m.xf.value
     for t in m.t:
@@ -94,3 +100,4 @@ def initialize(m):
         m.x[t].set_value(x)
         m.u[t].set_value(-left + right + x**3)
     set_derivatives(m, _rhs)
+    initialize_cost(m, running_cost)

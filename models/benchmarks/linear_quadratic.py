@@ -31,14 +31,15 @@ Radau-quadrature cost and cyipopt's duals it is λ(t_i) = −dual(ode_x[t_i]) / 
 (checked in ``tests/models/test_benchmarks_dae.py``).
 
 Model: dimensionless, fixed final time ``m.tf = T`` (a fixed Var), normalised time
-``t = time / T``; Lagrange cost ``m.J`` (rule :func:`running_cost`), ``m.obj = Φ + m.J``.
+``t = time / T``; Lagrange cost ``m.J`` (rule :func:`running_cost`), ``m.obj = Φ + m.J``, or
+with ``build(cost='mayer')`` the state ``m.cost`` and ``m.obj = Φ + m.cost[1]``.
 """
 
 import numpy as np
-from pyomo.dae import ContinuousSet, DerivativeVar, Integral
+from pyomo.dae import ContinuousSet, DerivativeVar
 from pyomo.environ import ConcreteModel, Constraint, Objective, Param, Var
 
-from ._common import set_derivatives
+from ._common import add_cost, initialize_cost, set_derivatives
 
 __all__ = ["build", "initialize", "running_cost", "analytic", "optimum", "REFERENCE"]
 
@@ -78,8 +79,12 @@ def running_cost(m, t):
     return 0.5 * m.tf * (m.x[t] ** 2 + m.u[t] ** 2)
 
 
-def build(T=1.0, c=2.0, x0=1.0):
-    """Undiscretised LQ model on normalised time with ``m.tf = T`` fixed."""
+def build(T=1.0, c=2.0, x0=1.0, cost="lagrange"):
+    """Undiscretised LQ model on normalised time with ``m.tf = T`` fixed.
+
+    ``cost``: ``'lagrange'`` (``m.J``) or ``'mayer'`` (the running cost as the state
+    ``m.cost``, objective ``Φ + m.cost[1]``; :func:`models.benchmarks._common.add_cost`).
+    """
     m = ConcreteModel(name="linear_quadratic")
     m.t = ContinuousSet(bounds=(0.0, 1.0))
     m.tf = Var(initialize=T)
@@ -93,15 +98,16 @@ def build(T=1.0, c=2.0, x0=1.0):
     m.ode_x = Constraint(m.t, rule=lambda m, t: m.dxdt[t] == _rhs(m, t)["x"])
     m.x[0].fix(x0)
 
-    m.J = Integral(m.t, wrt=m.t, rule=running_cost)
-    m.obj = Objective(expr=0.5 * m.c * m.x[1] ** 2 + m.J)
+    m.obj = Objective(expr=0.5 * m.c * m.x[1] ** 2 + add_cost(m, running_cost, cost))
     return m
 
 
 def initialize(m):
-    """x from x0 linearly to 0, u = -x0/T (the slope of that line)."""
+    """x from x0 linearly to 0, u = -x0/T (the slope of that line); a Mayer cost state is
+    the cumulative integral of its running cost."""
     x0, T = m.x0.value, m.tf.value
     for t in m.t:
         m.x[t].set_value(x0 * (1.0 - t))
         m.u[t].set_value(-x0 / T)
     set_derivatives(m, _rhs)
+    initialize_cost(m, running_cost)
