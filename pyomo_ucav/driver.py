@@ -59,7 +59,8 @@ class MeshIteration:
     warm_start : how this mesh was initialised.
     timings : seconds by stage: ``build`` (the builder), ``transform``
         (``pyomo_ucav.lgr``), ``initialize`` (callback or warm start),
-        ``nlp_setup`` (NL writing, PyNumero set-up), ``ipopt`` (evaluations
+        ``nlp_setup`` (NL writing, PyNumero set-up), ``quadrature`` (the quadrature
+        states' multipliers of a start without multipliers), ``ipopt`` (evaluations
         included), ``evaluations`` (function and derivative calls), ``post``
         (trajectories, costates), ``error`` (eqs 34-35, templates included on
         the first mesh), ``refine``; a retried solve adds to its stages.
@@ -441,10 +442,12 @@ def solve_hp(
         cyipopt only and with a ``cache`` (other solvers, or ``cache=None``:
         every mesh is built, ``update`` still runs).
 
-    A failed ``'full'`` warm start is retried ``'primal'``; ``warm_options``
-    replace ``options``' on the warm-started meshes (e.g. ``{'mu_init': 1e-6}``:
-    a start near the previous optimum needs no large barrier parameter,
-    measured in ``bench/bench_ipopt.py``).
+    A start without multipliers (the first mesh, ``'cold'``, ``'primal'``) begins from the
+    multipliers of the model's quadrature states, if it has any (a cost written as a state
+    with its own ODE; :func:`pyomo_ucav.solve`'s ``quadrature``). A failed ``'full'`` warm
+    start is retried ``'primal'``; ``warm_options`` replace ``options``' on the
+    warm-started meshes (e.g. ``{'mu_init': 1e-6}``: a start near the previous optimum
+    needs no large barrier parameter, measured in ``bench/bench_ipopt.py``).
 
     Returns
     -------

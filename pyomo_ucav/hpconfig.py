@@ -20,7 +20,8 @@ from .refine import STRATEGIES, RefineConfig
 __all__ = ["HPConfig", "WARM_STARTS", "ERROR_MEASURES", "BOUND_MODES", "SELECTIONS"]
 
 #: ``'cold'``: the builder's initial values (or the callback) every time;
-#: ``'primal'``: interpolated values, IPOPT's default start;
+#: ``'primal'``: interpolated values, IPOPT's default start (the quadrature states'
+#: multipliers where the model has them, :func:`pyomo_ucav.costate.quadrature_multipliers`);
 #: ``'full'``: values and multipliers, IPOPT's warm start (``mu_init`` 1e-6);
 #: ``'auto'``: ``'full'`` when the previous mesh was accurate, else ``'primal'``
 #: (see :data:`pyomo_ucav.driver.FULL_WARM_BELOW`).

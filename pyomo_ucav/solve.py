@@ -29,7 +29,7 @@ from pyomo.core import Objective, Suffix, maximize, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
 from .results import SolveResult, SolverUnavailable, extract_trajectories, fill_noncollocated, scalar_values
-from .costate import estimate_costates
+from .costate import estimate_costates, quadrature_multipliers
 from .scaling import apply_scaling
 
 logger = logging.getLogger("pyomo_ucav")
@@ -116,6 +116,7 @@ def solve(
     nlp=None,
     backend: str = "auto",
     templates=None,
+    quadrature: bool = True,
 ) -> SolveResult:
     """Solve ``model`` and return a :class:`SolveResult`.
 
@@ -150,6 +151,15 @@ def solve(
         otherwise, logged), else ASL. Both give the same NLP.
     templates : :class:`~pyomo_ucav.residuals.ConstraintTemplates` of a model of
         this structure (any mesh) for the template backend; built here if None.
+    quadrature : cyipopt only, a start without ``warm_start``: if the model has
+        quadrature states (a cost written as a state with its own ODE, the objective
+        its final value: :func:`pyomo_ucav.costate.quadrature_multipliers`), IPOPT
+        starts from their rows' multipliers, which the primal point determines, and
+        zero for the other rows, in its warm-start mode set to its cold start's
+        pushes and ``mu_init``; without them its least-squares estimate leaves the
+        Lagrangian without the running cost's curvature (the hyper-sensitive problem
+        in that form failed on the second mesh of its hp run). No effect on models
+        without them; the seconds are ``timings['quadrature']``.
     """
     if backend not in BACKENDS:
         raise ValueError("solve: backend must be one of %s, got %r" % (BACKENDS, backend))
@@ -165,7 +175,18 @@ def solve(
     timings = {}
     if solver == "cyipopt":
         out = _solve_cyipopt(
-            model, options, tee, warm_start, time_limit, progress, timings, eliminate, nlp, backend, templates
+            model,
+            options,
+            tee,
+            warm_start,
+            time_limit,
+            progress,
+            timings,
+            eliminate,
+            nlp,
+            backend,
+            templates,
+            quadrature,
         )
     else:
         if nlp is not None:
@@ -274,6 +295,7 @@ def _solve_cyipopt(
     reusable=None,
     backend="auto",
     templates=None,
+    quadrature=True,
 ):
     from pyomo.contrib.pynumero.interfaces.cyipopt_interface import CyIpoptNLP
 
@@ -318,6 +340,8 @@ def _solve_cyipopt(
             progress(iter_count, obj_value, inf_pr)
         return deadline is None or time.perf_counter() < deadline
 
+    # before CyIpoptNLP, which caches the point it last gave the NLP
+    quad = {} if warm_start or not quadrature else _quadrature_start(model, full, nlp, timings)
     try:
         problem = _timed_problem(CyIpoptNLP, timings)(nlp, intermediate_callback=intermediate)
     except Exception as err:
@@ -344,10 +368,19 @@ def _solve_cyipopt(
         opts.setdefault("warm_start_bound_push", 1e-9)
         opts.setdefault("warm_start_mult_bound_push", 1e-9)
         opts.setdefault("mu_init", 1e-6)
+    elif quad:
+        for k, v in _cold_start_as_warm(opts).items():
+            opts.setdefault(k, v)
     for k, v in opts.items():
         problem.add_option(k, v)
-    lagrange, zl, zu = _initial_multipliers(model, full) if warm_start else ([], [], [])
-    if warm_start and nlp is not full:
+    if warm_start:
+        lagrange, zl, zu = _initial_multipliers(model, full)
+    elif quad:
+        lagrange, zl, zu = np.zeros(full.n_constraints()), np.zeros(full.n_primals()), np.zeros(full.n_primals())
+        lagrange[list(quad)] = list(quad.values())
+    else:
+        lagrange, zl, zu = [], [], []
+    if (warm_start or quad) and nlp is not full:
         lagrange, zl, zu = nlp.restrict_duals(lagrange), nlp.restrict(zl), nlp.restrict(zu)
     buf = io.StringIO()
     t1 = time.perf_counter()
@@ -389,6 +422,43 @@ def _solve_cyipopt(
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
     return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(), full.get_pyomo_variables(), objective)
+
+
+#: IPOPT's defaults for its own (cold) start, which :func:`_cold_start_as_warm` gives its warm
+#: start: the primal push from the bounds and the bound multipliers' initial value
+#: (IPOPT's options ``bound_push``, ``bound_frac``, ``slack_bound_push``,
+#: ``slack_bound_frac``: 1e-2; ``bound_mult_init_val``: 1)
+_IPOPT_COLD = {"bound_push": 1e-2, "bound_frac": 1e-2, "slack_bound_push": 1e-2, "slack_bound_frac": 1e-2}
+
+
+def _cold_start_as_warm(opts) -> dict:
+    """IPOPT options for a start from the primal point and given constraint multipliers
+    that is otherwise IPOPT's cold start: its warm-start mode (the only way to pass
+    multipliers) with the cold start's pushes, every bound multiplier at
+    ``bound_mult_init_val`` (the warm start's ``mult_bound_push`` lifts the zeros given),
+    and ``mu_init`` left at the user's or IPOPT's default (0.1), not the warm 1e-6."""
+    out = {"warm_start_init_point": "yes"}
+    for name, default in _IPOPT_COLD.items():
+        out["warm_start_" + name] = opts.get(name, default)
+    out["warm_start_mult_bound_push"] = opts.get("bound_mult_init_val", 1.0)
+    return out
+
+
+def _quadrature_start(model, full, nlp, timings) -> dict:
+    """The quadrature states' multipliers (:func:`pyomo_ucav.costate.quadrature_multipliers`)
+    of ``full`` at the point where IPOPT starts ``nlp`` (``full`` or its reduction), for a
+    start without multipliers; ``{}`` if none."""
+    t0 = time.perf_counter()
+    try:
+        full.set_primals(full.init_primals() if nlp is full else nlp.full_primals(nlp.init_primals()))
+        quad = quadrature_multipliers(model, full)
+    except Exception as err:  # an evaluation error at the start: IPOPT's own start reports it
+        logger.info("solve: no quadrature-state multipliers (%s: %s)", type(err).__name__, err)
+        quad = {}
+    timings["quadrature"] = time.perf_counter() - t0
+    if quad:
+        logger.info("solve: IPOPT starts from the multipliers of %d quadrature-state rows", len(quad))
+    return quad
 
 
 def eliminated_nlp(nlp, model, fixed=(), collocation=True):
