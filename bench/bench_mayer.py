@@ -29,7 +29,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import pyomo_ucav as pu  # noqa: E402
 import pyomo_ucav.driver as driver  # noqa: E402
-from pyomo_ucav.solve import solve  # noqa: E402
+from pyomo_ucav.solver import solve  # noqa: E402
 
 #: the modules of ``models/benchmarks`` and the cost forms each has (``'-'``: no running cost)
 PROBLEMS = {

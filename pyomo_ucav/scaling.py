@@ -10,10 +10,15 @@ user-scaling``:
 * constraints: each row is divided by its largest scaled Jacobian entry
   ``max_j |dc/dx_j| c_j`` at the initial point, so every row is O(1) in the
   scaled variables;
-* objective: divided by its largest scaled gradient entry (at least 1e-8).
+* objective: divided by its largest scaled gradient entry (at least 1e-8), never
+  multiplied: the factor is at most 1, as IPOPT's tolerances are relative to it.
 
-Derivative variables take the scale of their state divided by the span of
-the ContinuousSet unless given by name.
+A derivative variable not given by name whose state is given by name takes the
+state's value divided by the span of the ContinuousSet. Otherwise (``'auto'``,
+or the state not given) it is a variable like any other: its bounds, else its
+initial value (what ``initialize`` computed from the dynamics, its actual
+magnitude, which the state over the span can miss by orders: the
+hyper-sensitive problem's dx/dt is t_f = 1e4 times its state), else 1.
 """
 
 from __future__ import annotations

@@ -34,7 +34,7 @@ from .scaling import apply_scaling
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["solve", "solver_available", "eliminated_nlp", "full_nlp", "BACKENDS", "SETUP_HINT"]
+__all__ = ["solve", "solver_available", "eliminated_nlp", "full_nlp", "cold_start_as_warm", "BACKENDS", "SETUP_HINT"]
 
 #: how cyipopt's NLP is evaluated (:func:`solve`)
 BACKENDS = ("auto", "template", "asl")
@@ -369,7 +369,7 @@ def _solve_cyipopt(
         opts.setdefault("warm_start_mult_bound_push", 1e-9)
         opts.setdefault("mu_init", 1e-6)
     elif quad:
-        for k, v in _cold_start_as_warm(opts).items():
+        for k, v in cold_start_as_warm(opts).items():
             opts.setdefault(k, v)
     for k, v in opts.items():
         problem.add_option(k, v)
@@ -424,14 +424,14 @@ def _solve_cyipopt(
     return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(), full.get_pyomo_variables(), objective)
 
 
-#: IPOPT's defaults for its own (cold) start, which :func:`_cold_start_as_warm` gives its warm
+#: IPOPT's defaults for its own (cold) start, which :func:`cold_start_as_warm` gives its warm
 #: start: the primal push from the bounds and the bound multipliers' initial value
 #: (IPOPT's options ``bound_push``, ``bound_frac``, ``slack_bound_push``,
 #: ``slack_bound_frac``: 1e-2; ``bound_mult_init_val``: 1)
 _IPOPT_COLD = {"bound_push": 1e-2, "bound_frac": 1e-2, "slack_bound_push": 1e-2, "slack_bound_frac": 1e-2}
 
 
-def _cold_start_as_warm(opts) -> dict:
+def cold_start_as_warm(opts) -> dict:
     """IPOPT options for a start from the primal point and given constraint multipliers
     that is otherwise IPOPT's cold start: its warm-start mode (the only way to pass
     multipliers) with the cold start's pushes, every bound multiplier at

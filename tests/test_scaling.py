@@ -84,17 +84,18 @@ def test_derivative_takes_its_states_value_over_the_span():
     assert dx(characteristic_values(m, {"x": 1000.0, "dx": 3.0})) == {3.0}
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="scaling.py's docstring: 'Derivative variables take the scale of their state divided "
-    "by the span of the ContinuousSet unless given by name'; with 'auto' (the state not given) "
-    "characteristic_values gives dx/dt its own value (here 1) instead of 1000 / 100",
-)
-def test_auto_derivative_takes_its_states_value_over_the_span():
+def test_auto_derivative_is_a_variable_like_any_other():
+    """With ``'auto'`` (the state not given) dx/dt takes its own initial value, not the state's
+    over the span (scaling.py's doc): here the state's 1000 and dx/dt's given start 250."""
     m = dae_model(span=100.0)
+    for vd in m.dx.values():
+        vd.set_value(250.0)
     chars = characteristic_values(m, "auto")
     assert {c for v, c in chars.items() if v.parent_component() is m.x} == {1000.0}
-    assert {c for v, c in chars.items() if v.parent_component() is m.dx} == {10.0}
+    assert {c for v, c in chars.items() if v.parent_component() is m.dx} == {250.0}
+    for vd in m.dx.values():
+        vd.set_value(None)
+    assert {c for v, c in characteristic_values(m, "auto").items() if v.parent_component() is m.dx} == {1.0}
 
 
 @requires_cyipopt

@@ -17,7 +17,7 @@ from pyomo.dae import ContinuousSet, DerivativeVar
 import pyomo_ucav as pu
 from models.benchmarks import brachistochrone, bryson_denham, goddard, hypersensitive, linear_quadratic
 from pyomo_ucav.costate import quadrature_multipliers
-from pyomo_ucav.solve import _cold_start_as_warm, full_nlp
+from pyomo_ucav.solver import cold_start_as_warm, full_nlp
 
 from ..conftest import requires_cyipopt
 
@@ -133,8 +133,8 @@ def test_no_quadrature_multipliers_without_a_quadrature_state(mod, build):
     assert quadrature_multipliers(m, full_nlp(m, "asl")) == {}
 
 
-def test_cold_start_as_warm_keeps_ipopts_cold_pushes_and_the_users():
-    opts = _cold_start_as_warm({})
+def testcold_start_as_warm_keeps_ipopts_cold_pushes_and_the_users():
+    opts = cold_start_as_warm({})
     assert opts == {
         "warm_start_init_point": "yes",
         "warm_start_bound_push": 1e-2,
@@ -144,7 +144,7 @@ def test_cold_start_as_warm_keeps_ipopts_cold_pushes_and_the_users():
         "warm_start_mult_bound_push": 1.0,
     }
     assert "mu_init" not in opts  # IPOPT's (or the user's) barrier start, not the warm 1e-6
-    assert _cold_start_as_warm({"bound_push": 1e-5})["warm_start_bound_push"] == 1e-5
+    assert cold_start_as_warm({"bound_push": 1e-5})["warm_start_bound_push"] == 1e-5
 
 
 # -- the failure this fixes -------------------------------------------------------------------
