@@ -33,14 +33,20 @@ def two_phase(durations=(0.7, 1.3)):
     return m
 
 
-@requires_cyipopt
-def test_joined_phases_evaluate_round_trip_and_refuse_malformed_data():
+@pytest.fixture(scope="module")
+def solved():
+    """The two-phase model solved, and its mission (phases of 0.7 s and 1.3 s)."""
     durations = (0.7, 1.3)
     m = two_phase(durations)
     res = pu.solve(m, options={"tol": 1e-10})
     assert res.ok
     spans = [("phase[1].t", 0.0, durations[0]), ("phase[2].t", durations[0], durations[1])]
-    mission = MissionTrajectory.from_trajectories(res.trajectories, spans)
+    return m, res, MissionTrajectory.from_trajectories(res.trajectories, spans)
+
+
+@requires_cyipopt
+def test_joined_phases_evaluate_round_trip_and_refuse_malformed_data(solved):
+    m, res, mission = solved
     assert {"x", "u"} <= set(mission.keys()) and mission.t1 == pytest.approx(2.0)
     t = np.linspace(0.0, 2.0, 37)
     x = mission.evaluate("x", t)
@@ -68,16 +74,11 @@ def test_joined_phases_evaluate_round_trip_and_refuse_malformed_data():
 
 
 @requires_cyipopt
-def test_addressed_by_component_and_the_side_of_a_phase_boundary():
+def test_addressed_by_component_and_the_side_of_a_phase_boundary(solved):
     """A Pyomo variable of any phase addresses the mission's series (``b.x`` for ``'x'``);
     ``sample`` is ``evaluate`` of every key; on a phase boundary ``side`` picks the phase
     that ends there or the one that starts there (the control jumps there)."""
-    durations = (0.7, 1.3)
-    m = two_phase(durations)
-    res = pu.solve(m, options={"tol": 1e-10})
-    assert res.ok
-    spans = [("phase[1].t", 0.0, durations[0]), ("phase[2].t", durations[0], durations[1])]
-    mission = MissionTrajectory.from_trajectories(res.trajectories, spans)
+    m, res, mission = solved
     t = np.linspace(0.0, 2.0, 23)
     np.testing.assert_array_equal(mission.evaluate(m.phase[2].x, t), mission.evaluate("x", t))
     np.testing.assert_array_equal(mission.evaluate(m.phase[1].u[0.0], t), mission.evaluate("u", t))
