@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .indexing import component_key, split_time, time_position
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 
 __all__ = ["estimate_costates", "quadrature_multipliers"]
@@ -26,8 +27,6 @@ __all__ = ["estimate_costates", "quadrature_multipliers"]
 
 def estimate_costates(model) -> dict:
     """``{set name: {state key: (times, costate)}}`` from the ``dual`` suffix."""
-    from .indexing import component_key
-
     dual = model.component("dual")
     if dual is None or len(dual) == 0:
         return {}
@@ -38,12 +37,11 @@ def estimate_costates(model) -> dict:
         for d in derivative_vars(model, ds):
             eq = collocation_rows(d)
             state = d.get_state_var()
-            loc = state._contset[ds]
+            loc = time_position(state, ds)
             rows: dict = {}
             for idx, con in eq.items():
-                idx = idx if isinstance(idx, tuple) else (idx,)
-                rest = idx[:loc] + idx[loc + 1 :]
-                rows.setdefault(rest, {})[idx[loc]] = dual.get(con, np.nan)
+                rest, t = split_time(idx, loc)
+                rows.setdefault(rest, {})[t] = dual.get(con, np.nan)
             for rest, lam_by_t in rows.items():
                 times, lam = [], []
                 for k in range(grid.mesh.intervals):
@@ -67,11 +65,11 @@ def _state_series(model):
     for ds in lgr_sets(model):
         for d in derivative_vars(model, ds):
             state = d.get_state_var()
-            loc = state._contset[ds]
+            loc = time_position(state, ds)
             for comp in (state, d):
                 for idx, vd in comp.items():
-                    idx = idx if isinstance(idx, tuple) else (idx,)
-                    series.setdefault((id(state), idx[:loc] + idx[loc + 1 :]), []).append(vd)
+                    rest, _ = split_time(idx, loc)
+                    series.setdefault((id(state), rest), []).append(vd)
     return list(series.values())
 
 

@@ -43,7 +43,7 @@ from pyomo.common.collections import ComponentSet
 from pyomo.core import Constraint, Var, value
 from pyomo.dae import ContinuousSet, DerivativeVar
 
-from .indexing import component_key, index_subsets, join_time, rows_by_rest, split_time, time_position
+from .indexing import component_key, index_subsets, index_tuple, join_time, rows_by_rest, split_time, time_position
 from .results import state_keys
 from .transformation import collocation_rows, derivative_vars, get_grid, integrands, lgr_sets
 from .vectorize import NotCompilable, compile_expressions
@@ -383,7 +383,7 @@ def _build_set(model, ds) -> SetTemplate:
         comp = model.find_component(name)
         integrals.extend(
             (name, rest, rule, loc, comp.parent_block())
-            for rest in (() if idx is None else _tuple(idx) for idx in comp.keys())
+            for rest in (() if idx is None else index_tuple(idx) for idx in comp.keys())
         )
 
     def nlp_source():
@@ -405,10 +405,6 @@ def _build_set(model, ds) -> SetTemplate:
     )
     _check(model, ds, tpl, reps, leaf_key)
     return tpl
-
-
-def _tuple(idx):
-    return idx if isinstance(idx, tuple) else (idx,)
 
 
 def _representative_time(grid, breaks) -> float:

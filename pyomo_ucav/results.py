@@ -22,7 +22,7 @@ from pyomo.dae import DerivativeVar
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .indexing import component_key, index_tuple, key_of, time_position
+from .indexing import component_key, index_tuple, key_of, split_time, time_position
 from .transformation import GRID_KEY, derivative_vars, get_grid, lgr_sets
 
 __all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories", "scalar_values", "key_of"]
@@ -221,9 +221,8 @@ def _series(var, ds, times) -> dict:
         return {}
     rows: dict = {}
     for idx, vd in var.items():
-        idx = idx if isinstance(idx, tuple) else (idx,)
-        rest = idx[:loc] + idx[loc + 1 :]
-        rows.setdefault(rest, {})[idx[loc]] = vd.value
+        rest, t = split_time(idx, loc)
+        rows.setdefault(rest, {})[t] = vd.value
     out = {}
     for rest, d in rows.items():
         out[component_key(var.name, rest)] = np.array(
