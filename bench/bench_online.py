@@ -36,7 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {"case1": "online_case1.toml", "case2": "online_case2.toml"}
 #: window settings compared by ``--variants`` (an A/B in one interleaved run)
 VARIANTS = {
-    "default": {},  # kept models, every window from its uniform mesh
+    "default": {},  # kept models, every window from its uniform mesh, the next window built ahead
+    "no-prepare": {"prepare_ahead": False},  # every window built when its computation starts
     "rebuilt": {"reuse_models": False},  # every mesh built and written
     "kept-previous-mesh": {"start_mesh": "previous"},  # kept models, from the last window's final mesh
     "rebuilt-previous-mesh": {"reuse_models": False, "start_mesh": "previous"},
@@ -85,6 +86,8 @@ def child(case, variant="default"):
                 "error_s": sum(h["error_s"] for h in hist),
                 "hp_s": w.get("hp_s"),
                 "fly_s": w.get("fly_s"),
+                "prepare_s": r.prepare_time,
+                "waited_s": r.waited,
             }
         )
     t = np.linspace(out.plan.start, mission_end_time(out.plan), 4001)
@@ -163,10 +166,12 @@ def tables(results, reps):
         "",
         "Split of a window, seconds (medians over windows and runs): the hp loop is build + "
         "transformation + initialisation (`build`), NLP set-up and IPOPT (`solve`), error estimate "
-        "(`error`); `rest` = wall - hp loop - fly check (window set-up, extraction).",
+        "(`error`); `rest` = wall - hp loop - fly check (window set-up, extraction). `built ahead`: "
+        "the window's model, NLP and templates built after the window before it was decided, in "
+        "that window's slack (`window.prepare_ahead`); not in `wall`.",
         "",
-        "| case | wall | hp loop | build | solve | error | fly check | rest |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | wall | hp loop | build | solve | error | fly check | rest | built ahead (before the window) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for case, runs in results.items():
         ws = [w for r in runs if "error" not in r for w in r["windows"]]
@@ -174,7 +179,7 @@ def tables(results, reps):
             continue
         rest = [w["wall_s"] - (w["hp_s"] or 0.0) - (w["fly_s"] or 0.0) for w in ws]
         lines.append(
-            "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |"
+            "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |"
             % (
                 case,
                 _med([w["wall_s"] for w in ws]),
@@ -184,25 +189,27 @@ def tables(results, reps):
                 _med([w["error_s"] for w in ws]),
                 _med([w["fly_s"] for w in ws]),
                 _med(rest),
+                _med([w.get("prepare_s", 0.0) for w in ws]),
             )
         )
     lines += [
         "",
         "Windows of the first run of each case:",
         "",
-        "| case | t0 s | used | wall s | meshes | IPOPT it | reason |",
-        "|---|---|---|---|---|---|---|",
+        "| case | t0 s | used | wall s | built ahead s | meshes | IPOPT it | reason |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for case, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         for w in ok[0]["windows"] if ok else []:
             lines.append(
-                "| %s | %.2f | %s | %.2f | %d | %s | %s |"
+                "| %s | %.2f | %s | %.2f | %.2f | %d | %s | %s |"
                 % (
                     case,
                     w["t0"],
                     "yes" if w["accepted"] else "no",
                     w["wall_s"],
+                    w.get("prepare_s", 0.0),
                     w["meshes"],
                     w["ipopt_iterations"],
                     w["reason"] or "-",

@@ -24,7 +24,7 @@ from .hpconfig import HPConfig
 from .mission import MissionPhase, MissionTrajectory
 from .messages import Inbox, Message, MessageError
 from .plan import PlanSpec, run_plan
-from .driver import HPResult, MeshIteration, solve_hp
+from .driver import HPResult, MeshIteration, prepare_hp, solve_hp
 from .reuse import ModelCache, Reuse, ReusableNLP
 from .error import ErrorEstimate, estimate_errors
 from .refine import RefineConfig, refine
@@ -54,6 +54,7 @@ __all__ = [
     "PlanSpec",
     "run_plan",
     "solve_hp",
+    "prepare_hp",
     "HPResult",
     "MeshIteration",
     "Reuse",

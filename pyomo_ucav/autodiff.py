@@ -350,58 +350,87 @@ _CACHE: OrderedDict = OrderedDict()
 CACHE_SIZE = 64
 
 
+#: node type -> whether it is a unary function (its name is part of its structure)
+_UNARY: dict = {}
+
+
+def _is_unary(kind) -> bool:
+    u = _UNARY.get(kind)
+    if u is None:
+        u = _UNARY[kind] = issubclass(kind, ne.UnaryFunctionExpression)
+    return u
+
+
 def _signature(exprs, leaf_key, extra, with_tags=True):
     """``(key, inputs, leaves, leaf_times)``: the structure of ``exprs`` as a hashable key
     (node types, constants, functions, how nodes are shared; each leaf by the position of
     its input), the input keys in that order, ``{id(leaf): (key, tag)}`` and each
     expression's tags -- one walk, without generating code."""
-    index, tokens, tagset = {}, [], {}
-    inputs, position, leaves = [], {}, {}
+    index: dict = {}  # id(node) -> its reference in the key
+    tokens: list = []
+    tagset: dict = {}  # id(node) -> the tags of the leaves under it (only non-empty ones kept)
+    inputs: list = []
+    position: dict = {}
+    leaves: dict = {}
+    empty: frozenset = frozenset()
 
     def ref(a):
-        if not hasattr(a, "is_expression_type"):
+        r = index.get(id(a))
+        if r is None:  # a native number (every expression node is indexed before its parents)
             return ("c", native_code(a))
-        return index[id(a)]
+        return r
+
+    def leaf(node, nid):
+        if nid in extra:
+            key, tag, kind = extra[nid], None, "x"
+        elif node.is_variable_type() or (node.is_parameter_type() and node.mutable):
+            key, tag = leaf_key(node)
+            kind = "v" if node.is_variable_type() else "p"
+            leaves[nid] = (key, tag)
+        else:
+            index[nid] = ("k", repr(float(node.value)))
+            return
+        if key not in position:
+            position[key] = len(inputs)
+            inputs.append(key)
+        index[nid] = (kind, position[key])
+        if tag is not None:
+            tagset[nid] = frozenset([tag])
 
     def visit(root):
         stack = [(root, False)]
+        pop, push, get = stack.pop, stack.append, index.get
         while stack:
-            node, ready = stack.pop()
-            if not hasattr(node, "is_expression_type") or id(node) in index:
+            node, ready = pop()
+            nid = id(node)
+            if ready:
+                args = node.args
+                extra_attr = node.getname() if _is_unary(type(node)) else getattr(node, "strict", None)
+                tokens.append((type(node).__name__, extra_attr, tuple([get(id(a)) or ref(a) for a in args])))
+                index[nid] = ("n", len(tokens) - 1)
+                if with_tags:
+                    acc = empty
+                    for a in args:
+                        s = tagset.get(id(a))
+                        if s and not s <= acc:
+                            acc = s if not acc else acc | s
+                    if acc:
+                        tagset[nid] = acc
                 continue
-            if id(node) in extra or not node.is_expression_type():
-                if id(node) in extra:
-                    key, tag, kind = extra[id(node)], None, "x"
-                elif node.is_variable_type() or (node.is_parameter_type() and node.mutable):
-                    key, tag = leaf_key(node)
-                    kind = "v" if node.is_variable_type() else "p"
-                    leaves[id(node)] = (key, tag)
-                else:
-                    index[id(node)] = ("k", repr(float(node.value)))
-                    tagset[id(node)] = frozenset()
-                    continue
-                if key not in position:
-                    position[key] = len(inputs)
-                    inputs.append(key)
-                index[id(node)] = (kind, position[key])
-                tagset[id(node)] = frozenset() if tag is None else frozenset([tag])
+            if nid in index or not hasattr(node, "is_expression_type"):
                 continue
-            if not ready:
-                stack.append((node, True))
-                stack.extend((a, False) for a in node.args)
+            if nid in extra or not node.is_expression_type():
+                leaf(node, nid)
                 continue
-            extra_attr = (
-                node.getname() if isinstance(node, ne.UnaryFunctionExpression) else getattr(node, "strict", None)
-            )
-            tokens.append((type(node).__name__, extra_attr, tuple(ref(a) for a in node.args)))
-            index[id(node)] = ("n", len(tokens) - 1)
-            if with_tags:
-                tagset[id(node)] = frozenset().union(*(tagset.get(id(a), frozenset()) for a in node.args))
+            push((node, True))
+            for a in node.args:
+                if id(a) not in index and hasattr(a, "is_expression_type"):
+                    push((a, False))
 
     for e in exprs:
         visit(e)
     key = (tuple(tokens), tuple(ref(e) for e in exprs))
-    leaf_times = [set(tagset.get(id(e), frozenset())) if hasattr(e, "is_expression_type") else set() for e in exprs]
+    leaf_times = [set(tagset.get(id(e), empty)) if hasattr(e, "is_expression_type") else set() for e in exprs]
     return key, inputs, leaves, leaf_times
 
 

@@ -584,6 +584,36 @@ def solve_hp(
     return out
 
 
+def prepare_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *, reuse: Reuse, **settings) -> dict:
+    """Build ahead what :func:`solve_hp`'s first mesh will need, into ``reuse``'s cache:
+    the discretised model (kept, its data written by ``reuse.update``), the constraint
+    templates of ``reuse.key`` (the NLP's where ``nlp`` allows, and the error estimate's)
+    and the model's NLP. A later :func:`solve_hp` with the same key and first mesh then
+    starts at the solve: the preparation phase of real-time iteration
+    (:mod:`pyomo_ucav.horizon`'s ``prepare``). Nothing is solved.
+
+    Arguments as :func:`solve_hp`'s. Returns the seconds of each stage (``build``,
+    ``transform``, ``reuse``, ``templates``, ``nlp_setup``); empty when there is
+    nothing to do: that model is kept already, there is no cache, or the solver is
+    not cyipopt (only PyNumero's NLPs are kept)."""
+    hp = (config if config is not None else HPConfig()).replace(**settings)
+    clock: dict = {}
+    cache = reuse.cache
+    if cache is None or hp.solver != "cyipopt":
+        return clock
+    named = isinstance(mesh, dict) and all(isinstance(k, str) and isinstance(m, Mesh) for k, m in mesh.items())
+    if named and cache.holds(reuse.key, mesh):
+        return clock
+    model, meshes, kept = _discretise(build, None, mesh, hp.scheme, clock, reuse, (), True)
+    templates = cache.templates.get(reuse.key)
+    if templates is None:
+        templates = cache.templates[reuse.key] = _templates(model, clock)
+    t0 = time.perf_counter()
+    kept.nlp(templates=templates if hp.nlp != "asl" else None)
+    clock["nlp_setup"] = time.perf_counter() - t0
+    return clock
+
+
 def _templates(model, clock):
     """The model's constraints compiled (:class:`ConstraintTemplates`), once per run, before
     the first solve: the NLP and every error estimate use them; False if they cannot be."""

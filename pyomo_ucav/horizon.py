@@ -24,6 +24,15 @@ asked before each later window of a region, at the time its computation starts
 (``t0 - budget``, not before the region's event); a new event (something else
 became known) ends the region there and is handled as a trigger's, from that
 time (ours: the paper's steps say nothing of an event during a region).
+Optionally ``prepare(event, t0, t1, state0, plan, rejoin)``: called right
+after a window is decided, for the next window of the region, with the plan
+as it now stands (so ``state0`` is the state that window will start from). The
+model may build that window's problem ahead (its structure, transcription, NLP)
+so that the window's own computation is only the solve: the preparation and
+feedback phases of real-time iteration (Diehl, Bock, Schloeder 2005, SIAM J.
+Control Optim. 43(5)). It runs in the slack of the window before
+(``budget - wall``); time it takes past that slack delays the next window's
+computation and counts against that window's budget (``ReplanRecord.waited``).
 """
 
 from __future__ import annotations
@@ -114,6 +123,11 @@ class ReplanRecord:
     objective: float
     reason: str = ""
     meshes: int | None = None
+    # seconds of the model's ``prepare`` for this window, run after the window before it
+    prepare_time: float = 0.0
+    # seconds this window's computation started late: the preparation ran past the slack of
+    # the window before (``wall_time + waited`` is judged against the budget)
+    waited: float = 0.0
 
 
 @dataclass
@@ -144,6 +158,8 @@ class RollingHorizon:
     verbose : print one line per replan.
     interrupt : the model's callable (module docstring), or None: a region's
         windows then all belong to the event that started it.
+    prepare : the model's callable (module docstring), or None: every window
+        is computed from nothing.
     """
 
     def __init__(
@@ -158,11 +174,12 @@ class RollingHorizon:
         check_every: float = 1.0,
         verbose: bool = True,
         interrupt=None,
+        prepare=None,
     ):
         if not 0 < execution <= horizon:
             raise ValueError("need 0 < execution (%g) <= horizon (%g)" % (execution, horizon))
         self.plan, self.trigger, self.region, self.replan = plan, trigger, region, replan
-        self.interrupt = interrupt
+        self.interrupt, self.prepare = interrupt, prepare
         self.horizon, self.execution = float(horizon), float(execution)
         self.budget = float(execution if budget is None else budget)
         self.check_every = float(check_every)
@@ -175,8 +192,20 @@ class RollingHorizon:
         t = self.plan.start
         if self.verbose:
             print(
-                "%8s %8s %8s %-22s %-12s %6s %6s %8s %8s %s"
-                % ("t0 [s]", "t1 [s]", "exec to", "trigger", "status", "meshes", "iter", "wall s", "budget", "used")
+                "%8s %8s %8s %-22s %-12s %6s %6s %8s %8s %8s %s"
+                % (
+                    "t0 [s]",
+                    "t1 [s]",
+                    "exec to",
+                    "trigger",
+                    "status",
+                    "meshes",
+                    "iter",
+                    "wall s",
+                    "prep s",
+                    "budget",
+                    "used",
+                )
             )
         pending = None  # an event that ended the region before it
         while t < t_end:
@@ -189,14 +218,9 @@ class RollingHorizon:
             t_s, t_e = max(t_s, t), min(t_e, t_end)
             logger.info("event %r at t=%.2f: replanning region [%.2f, %.2f]", event, t, t_s, t_e)
             w0 = t_s
+            prepared, ready_at = 0.0, None  # the preparation of this window, when it ended
             while w0 < t_e - 1e-9:
-                # the last window ends on the region's end and rejoins the plan there; a
-                # remainder shorter than T - l is folded into the window before it (a last
-                # window of a few seconds cannot get back onto the plan)
-                w1 = min(w0 + self.horizon, t_e)
-                if 0.0 < t_e - w1 < self.horizon - self.execution:
-                    w1 = t_e
-                ex = w1 if w1 >= t_e else w0 + self.execution
+                w1, ex = self._span(w0, t_e)
                 # the first window is computed while the formation flies from the event to
                 # the region's start (eq 14 puts that start tau_0 ahead); the others while
                 # the window before them is flown: l
@@ -207,12 +231,34 @@ class RollingHorizon:
                     if pending is not None:  # something new: a region of its own from now on
                         logger.info("event %r at t=%.2f ends the region of %r", pending, now, event)
                         break
-                records.append(self._window(event, w0, w1, ex, rejoin=w1 >= t_e, budget=budget))
+                waited = 0.0 if ready_at is None else max(ready_at - now, 0.0)
+                rec = self._window(event, w0, w1, ex, w1 >= t_e, budget, prepared, waited)
+                records.append(rec)
                 w0 = ex
+                prepared, ready_at = 0.0, None
+                if self.prepare is not None and w0 < t_e - 1e-9:
+                    nw1, _ = self._span(w0, t_e)
+                    start = time.perf_counter()
+                    try:
+                        self.prepare(event, w0, nw1, self.plan(w0), self.plan, nw1 >= t_e)
+                    except Exception:  # a failed preparation only means the window is built from nothing
+                        logger.exception("preparing the window [%.2f, %.2f] raised", w0, nw1)
+                    prepared = time.perf_counter() - start
+                    ready_at = now + rec.waited + rec.wall_time + prepared
             t = now if pending is not None else max(t_e, t + self.check_every)
         return HorizonResult(self.plan, records, events)
 
-    def _window(self, event, t0, t1, executed_until, rejoin, budget=None) -> ReplanRecord:
+    def _span(self, w0: float, t_e: float) -> tuple[float, float]:
+        """``(t1, executed until)`` of the window starting at ``w0`` in a region ending at
+        ``t_e``: the last window ends on the region's end and rejoins the plan there; a
+        remainder shorter than T - l is folded into the window before it (a last window of
+        a few seconds cannot get back onto the plan)."""
+        w1 = min(w0 + self.horizon, t_e)
+        if 0.0 < t_e - w1 < self.horizon - self.execution:
+            w1 = t_e
+        return w1, (w1 if w1 >= t_e else w0 + self.execution)
+
+    def _window(self, event, t0, t1, executed_until, rejoin, budget=None, prepared=0.0, waited=0.0) -> ReplanRecord:
         budget = self.budget if budget is None else budget
         state0 = self.plan(t0)
         start = time.perf_counter()
@@ -223,10 +269,12 @@ class RollingHorizon:
             logger.exception("replan of [%.2f, %.2f] raised", t0, t1)
             out, reason = WindowPlan(False, None, status="error"), "%s: %s" % (type(err).__name__, err)
         wall = time.perf_counter() - start
-        late = wall > budget
+        late = wall + waited > budget
         accepted = out.ok and not late
         if late and out.ok:
             reason = "late: %.2f s > budget %.2f s" % (wall, budget)
+            if waited:
+                reason = "late: %.2f s + %.2f s waiting for its preparation > budget %.2f s" % (wall, waited, budget)
         if accepted:
             # the whole window is the plan until the next window replaces its tail
             end = t1 if out.valid_until is None else min(max(t1, out.valid_until), self.plan.end)
@@ -246,10 +294,12 @@ class RollingHorizon:
             out.objective,
             reason,
             out.meshes,
+            prepared,
+            waited,
         )
         if self.verbose:
             print(
-                "%8.2f %8.2f %8.2f %-22s %-12s %6s %6s %8.3f %8.2f %s"
+                "%8.2f %8.2f %8.2f %-22s %-12s %6s %6s %8.3f %8.3f %8.2f %s"
                 % (
                     t0,
                     t1,
@@ -259,6 +309,7 @@ class RollingHorizon:
                     "-" if out.meshes is None else out.meshes,
                     out.iterations,
                     wall,
+                    prepared,
                     budget,
                     "yes" if accepted else "NO: " + reason,
                 ),

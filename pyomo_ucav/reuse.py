@@ -286,6 +286,10 @@ class ModelCache:
         self.hits += 1
         return entry
 
+    def holds(self, key, meshes) -> bool:
+        """Whether a model of ``(key, meshes)`` is kept (not counted as a lookup)."""
+        return (key, mesh_signature(meshes)) in self._entries
+
     def put(self, key, meshes, model) -> _Entry:
         entry = _Entry(model)
         self._entries[(key, mesh_signature(meshes))] = entry

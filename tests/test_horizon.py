@@ -153,3 +153,61 @@ def test_failed_or_late_or_raising_replans_keep_previous_plan(caplog):
 def test_plan_refuses_times_outside():
     with pytest.raises(ValueError, match="outside"):
         Plan(0, 1, offline)(2.0)
+
+
+def test_next_window_is_prepared_from_the_plan_it_will_start_from():
+    """`prepare` is asked after each window but the region's last, with the next window's
+    times and the state the spliced plan gives there; its time shows on the next record."""
+    asked = []
+
+    def prepare(event, t0, t1, state0, plan, rejoin):
+        asked.append((event, t0, t1, rejoin, float(state0["y"][0]), float(plan(t0)["y"][0])))
+        time.sleep(0.05)
+
+    rh, plan = make(detour, prepare=prepare)
+    res = rh.run()
+    assert [a[:4] for a in asked] == [("threat", 35.0, 45.0, True)]
+    assert asked[0][4] == asked[0][5] and asked[0][4] != 0.0  # the first window's plan, spliced
+    first, second = res.records
+    assert first.prepare_time == 0.0 and second.prepare_time >= 0.05
+    assert second.waited == 0.0 and all(r.accepted for r in res.records)  # well inside the slack
+
+
+def test_preparation_past_the_slack_counts_against_the_next_window():
+    """A preparation longer than what the window before left of its budget delays the next
+    window: that window is late although its own computation is short."""
+
+    def prepare(event, t0, t1, state0, plan, rejoin):
+        time.sleep(0.3)
+
+    plan = Plan(0.0, 60.0, offline)
+    fired = []
+
+    def trigger(t, plan):
+        if t >= 10 and not fired:
+            fired.append(t)
+            return "threat"
+        return None
+
+    # windows of 1 s, 0.25 s of each flown, 0.2 s to compute each: the second window's
+    # computation starts at 10.05 s, 0.05 s after the first's began; its preparation ends ~10.3 s
+    rh = RollingHorizon(
+        plan, trigger, lambda ev, t, p: (10.0, 13.0), detour, horizon=1.0, execution=0.25, budget=0.2,
+        verbose=False, prepare=prepare,
+    )  # fmt: skip
+    res = rh.run()
+    first, second = res.records[:2]
+    assert first.accepted and first.waited == 0.0
+    assert second.waited == pytest.approx(first.wall_time + second.prepare_time - 0.05, abs=1e-9)
+    assert not second.accepted and "waiting for its preparation" in second.reason
+    assert plan.label_at(10.3) == "replan@10.0"  # the previous plan continues
+
+
+def test_a_raising_preparation_leaves_the_window_to_be_built_by_itself(caplog):
+    def prepare(event, t0, t1, state0, plan, rejoin):
+        raise RuntimeError("no room")
+
+    rh, plan = make(detour, prepare=prepare)
+    with caplog.at_level(logging.ERROR, logger="pyomo_ucav"):
+        res = rh.run()
+    assert all(r.accepted for r in res.records) and "preparing the window" in caplog.text

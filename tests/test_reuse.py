@@ -190,3 +190,23 @@ def test_kept_template_nlp_follows_structural_changes():
     assert pyo.value(m.T) == pytest.approx(pyo.value(fresh_model.T), rel=1e-7)
     nlp.refresh()
     assert nlp.rebuilds == 2  # nothing changed since
+
+
+def test_prepared_model_is_the_next_runs_first_mesh():
+    """`prepare_hp` builds the first mesh's model, NLP and templates without solving; the run
+    that follows with that key and mesh solves it without a build, to a fresh run's optimum."""
+    cache = ModelCache()
+    mesh = {"t": pu.Mesh.uniform(2, 3)}
+    prepared = pu.prepare_hp(lambda: build(2.0, 1.0), mesh=mesh, reuse=Reuse(cache, "lq", update))
+    assert {"build", "transform", "nlp_setup"} <= set(prepared) and "lq" in cache.templates
+    assert cache.holds("lq", mesh) and cache.hits == 0
+    assert pu.prepare_hp(lambda: build(2.0, 1.0), mesh=mesh, reuse=Reuse(cache, "lq", update)) == {}  # kept
+    reuse = Reuse(cache, "lq", lambda m: update(m, 2.5, 0.7))  # the run's own data, not the prepared
+    kept = pu.solve_hp(lambda: build(2.5, 0.7), mesh=mesh, tol=1e-8, options=TOL, verbose=False, reuse=reuse)
+    first = kept.history[0].timings
+    assert "reuse" in first and "build" not in first and "transform" not in first and "templates" not in first
+    assert kept.reason == "converged"
+    assert kept.objective == pytest.approx(0.7**2 * lq_optimum(2.5, C, A), rel=1e-7)
+    # nothing to keep: no cache, or a solver whose NLP is not PyNumero's
+    assert pu.prepare_hp(lambda: build(), mesh=mesh, reuse=Reuse(None, "lq", update)) == {}
+    assert pu.prepare_hp(lambda: build(), mesh=mesh, solver="ipopt", reuse=Reuse(ModelCache(), "lq", update)) == {}

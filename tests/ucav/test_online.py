@@ -561,7 +561,12 @@ def test_a_kept_window_model_flies_what_a_fresh_build_flies(synthetic):
     kept, fresh = runs[True][0], runs[False][0]
     assert len(runs[True][1].records) >= 3 and all(r.accepted for r in runs[True][1].records)
     assert kept.models.hits >= 1
-    assert fresh.models.hits == 0 and len(fresh.models) == 0
+    assert fresh.models.hits == 0 and len(fresh.models) == 0 and fresh.prepared == []
+    # each later window was built ahead from the plan it then started from: its first mesh kept
+    assert [p["t0"] for p in kept.prepared] == [r.t0 for r in runs[True][1].records[1:]]
+    assert kept.models.hits >= len(kept.prepared)
+    for w in kept.windows[1:]:
+        assert w["mesh_history"][0]["build_s"] < 0.5 * fresh.windows[1]["mesh_history"][0]["build_s"]
     assert [w["mesh_history"][-1]["points"] for w in kept.windows] == [
         w["mesh_history"][-1]["points"] for w in fresh.windows
     ]

@@ -67,6 +67,7 @@ class OnlinePlanner:
         # window models and NLPs kept by structure and mesh, and the last mesh of each structure
         self.models = ModelCache(size=spec.window.kept_models)
         self.last_mesh = {}
+        self.prepared = []  # the windows built ahead (`prepare`): times and seconds by stage
         self.allocations = {}  # event index -> the general control agent's decision (`allocate`)
 
     # ------------------------------------------------------------------ trigger (Definition 3)
@@ -321,7 +322,21 @@ class OnlinePlanner:
             info.update(error=f"{type(err).__name__}: {err}", wall_s=time.perf_counter() - start)
             raise
 
-    def _replan(self, event, t0, t1, state0, plan, budget, rejoin, info, start):
+    def prepare(self, event, t0, t1, state0, plan, rejoin):
+        """`RollingHorizon`'s prepare: the next window's problem built ahead, from the plan as it
+        stands once the window before is decided (the state at ``t0`` that window will start
+        from): its model on its first mesh, its NLP and templates go into the kept models
+        (`pyomo_ucav.prepare_hp`), so the window itself only writes its data and solves.
+        Sequential planning prepares the first agent's (the others plan against its result).
+        Deterministic: what is built depends on the plan alone. Returns the seconds by stage."""
+        start = time.perf_counter()
+        if not self.spec.window.reuse_models:
+            return {}
+        clock = self._replan(event, t0, t1, state0, plan, self.budget, rejoin, {}, start, prepare=True)
+        self.prepared.append({"t0": t0, "t1": t1, "seconds": clock, "wall_s": time.perf_counter() - start})
+        return clock
+
+    def _replan(self, event, t0, t1, state0, plan, budget, rejoin, info, start, prepare=False):
         import pyomo_ucav
 
         w = self.spec.window
@@ -339,6 +354,11 @@ class OnlinePlanner:
         wscn, spans, releases = window_scenario(self.base, event.situation, t0, t1, releases, w)
         ctx = _Window(event, t0, t1, rejoin, x0, plan, ref_traj, wscn, spans, releases, start + budget)
         info["reference"] = ref_traj
+        if prepare:
+            from ..sequential import agent_order
+
+            first = agent_order(self.base)[:1] if w.architecture == "sequential" else self.vehicles
+            return self._solve_members(ctx, first, prepare=True)
         if w.architecture == "sequential":
             return self._replan_sequential(ctx, executing, info, start)
         agent = self._solve_members(ctx, self.vehicles)
@@ -480,10 +500,11 @@ class OnlinePlanner:
             valid_until=executing.end,
         )
 
-    def _solve_members(self, ctx, members, escort=None):
+    def _solve_members(self, ctx, members, escort=None, prepare=False):
         """The window problem of ``members`` (all of them: the joint window; one agent in
         sequential planning, with the ``escort`` of the agents before it) solved and judged:
-        accepted only if its dynamics error passes ``window.accept_tol`` and its plan flies."""
+        accepted only if its dynamics error passes ``window.accept_tol`` and its plan flies.
+        ``prepare``: only built ahead (`prepare`); returns `pyomo_ucav.prepare_hp`'s seconds."""
         import pyomo_ucav
 
         sit, w, t0, t1 = ctx.event.situation, self.spec.window, ctx.t0, ctx.t1
@@ -561,6 +582,8 @@ class OnlinePlanner:
             select=_WindowSelection(w.accept_tol),
             nlp=w.nlp,
         )
+        if prepare:
+            return pyomo_ucav.prepare_hp(build, mesh=meshes, config=config, reuse=reuse) if reuse.cache else {}
         checks = {}  # mesh iteration -> (solution, trajectory, fly check, its seconds)
 
         def check(model, iteration):  # the plan of a solved mesh, flown (`flycheck.fly_check`)
@@ -704,6 +727,7 @@ class OnlinePlanner:
             check_every=h.check_every_s,
             verbose=verbose,
             interrupt=self.interrupt,
+            prepare=self.prepare if self.spec.window.prepare_ahead else None,
         )
         res = rh.run()
         self.settle(self.plan)

@@ -351,8 +351,12 @@ def _record_dict(r, window):
         "status": r.status,
         "accepted": r.accepted,
         "wall_time_s": r.wall_time,
+        # built ahead after the window before (pyomo_ucav.horizon's prepare), in its slack;
+        # waited: the part past that slack, which delayed this window (judged with its wall time)
+        "prepare_time_s": r.prepare_time,
+        "waited_s": r.waited,
         "budget_s": r.budget,
-        "faster_than_budget": r.wall_time <= r.budget,
+        "faster_than_budget": r.wall_time + r.waited <= r.budget,
         "ipopt_iterations": r.iterations,
         "nlp_objective": measured(r.objective),  # None: the window's solve gave none
         "reason": r.reason,
@@ -420,8 +424,9 @@ def _run_online(scenario_path, out_dir, offline, verbose, figures, overrides=Non
         "all_accepted": all(r.accepted for r in res.records),
         "replan_wall_time_total_s": float(sum(walls)),
         "replan_wall_time_max_s": max(walls, default=0.0),
+        "prepare_time_total_s": float(sum(r.prepare_time for r in res.records)),
         "budget_s": planner.budget,
-        "all_within_budget": all(r.wall_time <= r.budget for r in res.records),
+        "all_within_budget": all(r.wall_time + r.waited <= r.budget for r in res.records),
         "regions": [(g["t_start"], g["t_end"]) for g in planner.regions],
         "window_objective_sum": float(sum(w["objective"]["J"] for w in planner.windows if "objective" in w)),
         "window_objective_paper_sum": float(
@@ -503,7 +508,7 @@ def _print_summary(out):
     print(
         f"windows: {s['windows']} ({s['accepted']} accepted), replanning wall time total "
         f"{s['replan_wall_time_total_s']:.2f} s, max {s['replan_wall_time_max_s']:.2f} s "
-        f"(budget {s['budget_s']:.1f} s per window)"
+        f"(budget {s['budget_s']:.1f} s per window); built ahead between windows {s['prepare_time_total_s']:.2f} s"
     )
     for reg in out.planner.regions:
         if reg.get("no_room"):

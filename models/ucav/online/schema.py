@@ -118,6 +118,11 @@ class WindowSettings(_Section):
     # window's model and NLP with its own data (pyomo_ucav.reuse); at most kept_models are kept
     reuse_models: bool = True
     kept_models: int = Field(12, ge=1, le=200)
+    # build ahead: once a window is decided, the next window of the region is built (model on its
+    # first mesh, NLP, templates) from the plan as it then stands, in the slack of the window
+    # before (pyomo_ucav.horizon's prepare; real-time iteration's preparation phase). Time past
+    # that slack counts against the next window's budget. Needs reuse_models
+    prepare_ahead: bool = True
     # the first mesh of a window: uniform, or the final mesh of the last window of the same structure
     # (uniform measured faster with refine_until = "flies": its coarse mesh often flies, and it is
     # the kept model of every window of the structure; bench/results_online.md)
