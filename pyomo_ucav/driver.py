@@ -441,9 +441,11 @@ def solve_hp(
         that did not converge: True ends the run with this mesh, which is returned
         (reason ``'accepted'``; e.g. a plan that already passes an independent
         check needs no more refinement).
-    deadline : a :func:`time.perf_counter` time: no mesh is started after it
-        (reason ``'deadline'``) and IPOPT's ``max_wall_time`` is cut to what is
-        left of it. The meshes depend on the clock only once it has passed.
+    deadline : a :func:`time.perf_counter` time: no mesh is started after it, nor
+        one that cannot end by it as the mesh before took (a refined mesh is larger:
+        it would only run into the deadline; reason ``'deadline'``), and IPOPT's
+        ``max_wall_time`` is cut to what is left of it. The meshes depend on the
+        clock only where the deadline would have cut them.
     verbose : print the mesh report line by line.
     reuse : a :class:`~pyomo_ucav.reuse.Reuse` (cache, structure key, data
         update): ``update(model)`` writes this run's data into every
@@ -488,8 +490,9 @@ def solve_hp(
     if verbose:
         print(_HEADER)
         print(_RULE)
+    last = 0.0  # seconds of the mesh iteration before (build to refinement)
     for it in range(max_iterations):
-        if deadline is not None and it > 0 and time.perf_counter() >= deadline:
+        if deadline is not None and it > 0 and time.perf_counter() + last >= deadline:
             reason = "deadline"
             break
         clock: dict = {}
@@ -551,6 +554,7 @@ def solve_hp(
             reason = "stalled"
             break
         meshes = new
+        last = time.perf_counter() - t0
     if reason not in ("converged", "accepted") and best is not None:
         good = best
     elif best is None:

@@ -261,6 +261,27 @@ def test_no_mesh_starts_after_the_deadline():
     assert hp.reason == "deadline" and len(hp.history) == 1 and hp.history[0].status == "optimal"
 
 
+def test_no_mesh_starts_that_the_last_mesh_says_cannot_end_by_the_deadline():
+    """The first mesh (with its callback) takes over 1.6 s and ends before the 3 s deadline:
+    a second mesh, at least as long, would run into it, so none starts."""
+    import time
+
+    deadline = time.perf_counter() + 3.0
+    hp = solve_hp(
+        HS.build,
+        tol=1e-12,
+        max_iterations=4,
+        initialize=HS.initialize,
+        verbose=False,
+        deadline=deadline,
+        callback=lambda row: time.sleep(1.6),
+    )
+    assert hp.reason == "deadline" and len(hp.history) == 1 and hp.history[0].status == "optimal"
+    # without the deadline the same run goes on refining
+    free = solve_hp(HS.build, tol=1e-12, max_iterations=2, initialize=HS.initialize, verbose=False)
+    assert len(free.history) == 2
+
+
 def test_callback_stops():
     hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False, callback=lambda row: True)
     assert hp.reason == "callback" and len(hp.history) == 1
