@@ -198,19 +198,15 @@ class ReusableTemplateNLP:
         self._templates = self._nlp.templates
         reduced = eliminated_nlp(self._nlp, self.model, collocation=self.eliminate)
         self.reduced = None if reduced is self._nlp else reduced
-        self._fresh = True
 
     def refresh(self):
-        """The NLP with the model's data, bounds and start now."""
-        if self._fresh:  # just built from the model as it is
-            self._fresh = False
-            return self._nlp
+        """The NLP with the model's data, bounds and start now (read again even at the first
+        solve: a model built ahead gets its start and data after the build)."""
         why = self._nlp.stale()
         if why is not None:
             logger.info("ReusableTemplateNLP of %r: %s; assembled again", self.model.name, why)
             self.rebuilds += 1
             self._build()
-            self._fresh = False
             return self._nlp
         self._nlp.refresh()
         if self.reduced is not None:

@@ -7,6 +7,7 @@ x0² J*(T) (tests/hp_problems.lq_optimum, the Riccati value); a solve on a kept
 NLP must equal a fresh build's solve with the same data.
 """
 
+import numpy as np
 import pyomo.environ as pyo
 import pytest
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
@@ -190,6 +191,26 @@ def test_kept_template_nlp_follows_structural_changes():
     assert pyo.value(m.T) == pytest.approx(pyo.value(fresh_model.T), rel=1e-7)
     nlp.refresh()
     assert nlp.rebuilds == 2  # nothing changed since
+
+
+def test_kept_template_nlp_reads_what_changed_after_its_build():
+    """An NLP built ahead (`prepare_hp`) is refreshed at its first solve: data, bounds and
+    start written after the build are the NLP's, not the values it was built from."""
+    from pyomo_ucav.reuse import ReusableTemplateNLP
+
+    m = discretised()
+    nlp = ReusableTemplateNLP(m)
+    update(m, T=1.5, x0=0.5, u_min=-0.3)
+    for k, t in enumerate(m.t):
+        m.x[t].set_value(0.5 - 0.01 * k)
+    fresh = ReusableTemplateNLP(m).refresh()
+    first = nlp.refresh()
+    assert np.array_equal(first.init_primals(), fresh.init_primals())
+    assert np.array_equal(first.primals_lb(), fresh.primals_lb())
+    kept = pu.solve(m, options=TOL, nlp=nlp)
+    assert kept.ok and kept.objective == pytest.approx(
+        pu.solve(discretised(T=1.5, x0=0.5, u_min=-0.3), options=TOL, backend="asl").objective, rel=1e-9
+    )
 
 
 def test_prepared_model_is_the_next_runs_first_mesh():
