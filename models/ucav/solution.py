@@ -35,8 +35,10 @@ from .transcribe import collocated_points
 from .variables import CONTROLS, STATES, UNITS, si_scale
 
 
-def extract(model, scenario=None):
-    """Numpy view of a solved model (see module doc)."""
+def extract(model, scenario=None, objective=True):
+    """Numpy view of a solved model (see module doc); without ``objective`` no
+    ``"objective"`` entry (`objective_terms`: evaluating the cost Expressions is most of
+    the time of an extract, and a plan that is only checked does not need them)."""
     scenario = scenario or model.ucav.scenario
     data = model.ucav
     t_start = scenario.mission.start_time_s
@@ -85,7 +87,22 @@ def extract(model, scenario=None):
                 "mass_after_kg": 1e3 * after["m"][0],
             }
         )
-    w = scenario.weights
+    out = {
+        "scenario": scenario.title,
+        "vehicles": vehicles,
+        "phases": phases,
+        "releases": releases,
+        "units": dict(UNITS),
+    }
+    if objective:
+        out["objective"] = objective_terms(model, scenario)
+    return out
+
+
+def objective_terms(model, scenario=None):
+    """The ``"objective"`` entry of `extract`: J, eq (12)'s J_paper, its terms (eqs 8-11)
+    and their weighted values, and the control-smoothing term."""
+    w = (scenario or model.ucav.scenario).weights
     terms = {
         "time": pyo.value(model.J_time),
         "threat": pyo.value(model.J_threat),
@@ -93,22 +110,14 @@ def extract(model, scenario=None):
         "cooperative_time": pyo.value(model.J_cooperative) if len(model.E_TIMED) else 0.0,
     }
     weight = {"time": w.time, "threat": w.threat, "collision": w.collision, "cooperative_time": w.cooperative_time}
-    weighted = {k: weight[k] * v / w.time_scale_s for k, v in terms.items()}
     smoothing = pyo.value(model.J_smoothing)
     return {
-        "scenario": scenario.title,
-        "vehicles": vehicles,
-        "phases": phases,
-        "releases": releases,
-        "objective": {
-            "J": pyo.value(model.mission_cost),
-            "J_paper": sum(weight[k] * v for k, v in terms.items()),
-            "terms": terms,
-            "weighted": weighted,
-            "smoothing": smoothing,
-            "smoothing_weighted": w.control_smoothing * smoothing / w.time_scale_s,
-        },
-        "units": dict(UNITS),
+        "J": pyo.value(model.mission_cost),
+        "J_paper": sum(weight[k] * v for k, v in terms.items()),
+        "terms": terms,
+        "weighted": {k: weight[k] * v / w.time_scale_s for k, v in terms.items()},
+        "smoothing": smoothing,
+        "smoothing_weighted": w.control_smoothing * smoothing / w.time_scale_s,
     }
 
 

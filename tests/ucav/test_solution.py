@@ -50,3 +50,24 @@ def test_nodes_that_are_not_lgr_nodes_are_refused():
     sol = {"vehicles": {"leader": [ph]}, "phases": [{"t0": 0.0, "tf": 10.0}], "releases": []}
     with pytest.raises(ValueError, match="not the LGR nodes"):
         mission(sol)
+
+
+@requires_cyipopt
+def test_extract_without_objective_is_the_same_data(case1_coarse):
+    """`extract(objective=False)` (the online fly checks) leaves out only the cost, and
+    `objective_terms` is the entry it leaves out: eq (12)'s J_paper the weighted sum of eqs 8-11."""
+    from models.ucav.solution import extract, objective_terms
+
+    model, full = case1_coarse.model, case1_coarse.solution
+    lean = extract(model, objective=False)
+    assert "objective" not in lean and set(full) - set(lean) == {"objective"}
+    for v, phases in full["vehicles"].items():
+        for p, ph in enumerate(phases):
+            for k, a in ph.items():
+                np.testing.assert_array_equal(lean["vehicles"][v][p][k], a)
+    terms = objective_terms(model)
+    assert terms == full["objective"]
+    w = model.ucav.scenario.weights
+    weights = {"time": w.time, "threat": w.threat, "collision": w.collision, "cooperative_time": w.cooperative_time}
+    assert terms["J_paper"] == pytest.approx(sum(weights[k] * terms["terms"][k] for k in weights), rel=1e-12)
+    assert terms["terms"]["time"] > 0 and terms["J_paper"] > 0

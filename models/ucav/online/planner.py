@@ -18,7 +18,7 @@ from pyomo_ucav.io import measured
 from pyomo_ucav.reuse import ModelCache
 
 from ..flycheck import fly_check
-from ..solution import extract, mission
+from ..solution import extract, mission, objective_terms
 from ..variables import STATES, bounds
 from .situation import Cause, Event, Situation, release_matches, replanning_region
 from .trajectories import (
@@ -589,7 +589,7 @@ class OnlinePlanner:
         def check(model, iteration):  # the plan of a solved mesh, flown (`flycheck.fly_check`)
             if iteration not in checks:
                 t_c = time.perf_counter()
-                sol = extract(model, wscn)
+                sol = extract(model, wscn, objective=False)  # the cost only for the plan used
                 traj = PiecewiseTrajectory(sol, sit.targets, "replan@%.1f" % t0, control_bounds=bounds(wscn))
                 fly = fly_check(
                     traj,
@@ -699,6 +699,7 @@ class OnlinePlanner:
         if why:
             out.reason = "does not fly: " + "; ".join(why)
             return out
+        sol["objective"] = objective_terms(hp.model, wscn)
         info.update(
             objective=sol["objective"],
             nlp_objective=res.objective,
