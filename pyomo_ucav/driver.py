@@ -506,9 +506,10 @@ def solve_hp(
         if deadline is not None and solver == "cyipopt":
             left = max(deadline - time.perf_counter(), 0.01)
             opts = {**(opts or {}), "max_wall_time": min(float((opts or {}).get("max_wall_time", left)), left)}
-        if templates is None and solver == "cyipopt" and hp.nlp != "asl":
+        backend = hp.backend(it)
+        if templates is None and solver == "cyipopt" and backend != "asl":
             templates = _templates(model, clock)
-        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept, hp.nlp, templates)
+        res = _solve(model, solver, opts, scaling, warm == "full" and solver == "cyipopt", kept, backend, templates)
         _add(clock, res.timings)
         if not res.ok and warm == "full":
             # IPOPT's warm start can fail where its own start does not (e.g. a
@@ -516,7 +517,7 @@ def solve_hp(
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
             model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
-            res = _solve(model, solver, opts, scaling, False, kept, hp.nlp, templates)
+            res = _solve(model, solver, opts, scaling, False, kept, backend, templates)
             _add(clock, res.timings)
         solved.append(model)
         t2 = time.perf_counter()
@@ -613,7 +614,7 @@ def prepare_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *
     if templates is None:
         templates = cache.templates[reuse.key] = _templates(model, clock)
     t0 = time.perf_counter()
-    kept.nlp(templates=templates if hp.nlp != "asl" else None)
+    kept.nlp(templates=templates if hp.backend(0) != "asl" else None)
     clock["nlp_setup"] = time.perf_counter() - t0
     return clock
 

@@ -32,7 +32,7 @@ ERROR_MEASURES = ("integrated", "defect")
 BOUND_MODES = ("states", "all", "none")
 
 #: how cyipopt's NLP is evaluated (:attr:`HPConfig.nlp`; :data:`pyomo_ucav.solver.BACKENDS`)
-NLP_BACKENDS = ("auto", "template", "asl")
+NLP_BACKENDS = ("auto", "template", "asl", "asl-first")
 
 #: what an unconverged hp run returns (:attr:`HPConfig.select`)
 SELECTIONS = ("error", "dynamics", "last")
@@ -71,7 +71,10 @@ class HPConfig:
         path error).
     nlp : how cyipopt's NLP is evaluated, one of :data:`pyomo_ucav.solver.BACKENDS`:
         ``'auto'`` (from the compiled templates where the model allows it, else an NL
-        file), ``'template'`` or ``'asl'`` (:func:`pyomo_ucav.solve`'s ``backend``).
+        file), ``'template'`` or ``'asl'`` (:func:`pyomo_ucav.solve`'s ``backend``), or
+        ``'asl-first'``: the first mesh's NLP from an NL file, the refined meshes' as
+        ``'auto'`` (:meth:`backend`; a first mesh kept and solved again is evaluated
+        faster by ASL, a refined mesh solved once is set up faster from templates).
     """
 
     tol: float = 1e-6
@@ -147,6 +150,13 @@ class HPConfig:
     def names(cls) -> tuple:
         """The setting names, in declaration order."""
         return tuple(f.name for f in dataclasses.fields(cls))
+
+    def backend(self, iteration: int) -> str:
+        """:func:`pyomo_ucav.solve`'s ``backend`` for mesh ``iteration`` (0: the first), from
+        :attr:`nlp`."""
+        if self.nlp == "asl-first":
+            return "asl" if iteration == 0 else "auto"
+        return self.nlp
 
     def replace(self, **settings) -> "HPConfig":
         """A copy with ``settings`` changed; an unknown name is refused with the list."""

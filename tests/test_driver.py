@@ -282,6 +282,32 @@ def test_no_mesh_starts_that_the_last_mesh_says_cannot_end_by_the_deadline():
     assert len(free.history) == 2
 
 
+def test_asl_first_solves_the_first_mesh_from_an_nl_file_and_the_refined_from_templates(monkeypatch):
+    """``nlp='asl-first'``: mesh 0 through ASL, the refined meshes from templates; the same
+    meshes, iterations and objectives as either backend alone (the same NLP)."""
+    import pyomo_ucav.driver as driver
+
+    seen = []
+    solve = driver._solve
+
+    def spy(model, solver, options, scaling, warm, kept=None, backend="auto", templates=None):
+        seen.append(backend)
+        return solve(model, solver, options, scaling, warm, kept, backend, templates)
+
+    monkeypatch.setattr(driver, "_solve", spy)
+    runs = {
+        nlp: solve_hp(HS.build, tol=1e-9, max_iterations=3, initialize=HS.initialize, verbose=False, nlp=nlp)
+        for nlp in ("asl-first", "asl")
+    }
+    assert seen[:3] == ["asl", "auto", "auto"] and seen[3:] == ["asl"] * 3
+    mixed, asl = runs["asl-first"], runs["asl"]
+    assert [h.ipopt_iterations for h in mixed.history] == [h.ipopt_iterations for h in asl.history]
+    for a, b in zip(mixed.history, asl.history):
+        assert list(a.meshes["t"][1]) == list(b.meshes["t"][1])
+        np.testing.assert_allclose(a.meshes["t"][0], b.meshes["t"][0], rtol=0, atol=1e-12)
+        assert a.objective == pytest.approx(b.objective, rel=1e-9)
+
+
 def test_callback_stops():
     hp = solve_hp(lq, mesh=pu.Mesh.uniform(2, 3), tol=1e-12, verbose=False, callback=lambda row: True)
     assert hp.reason == "callback" and len(hp.history) == 1

@@ -91,7 +91,7 @@ def test_select_is_a_name_or_a_ranking_function():
 
 def test_nlp_backends_are_the_solvers_and_the_scenarios():
     """The three places that name the NLP backends (hpconfig imports no Pyomo, so it keeps
-    its own tuple) name the same ones."""
+    its own tuple) name the same ones: the solver's, and the hp runs' per-mesh choice."""
     import typing
 
     from models.ucav.online.schema import WindowSettings
@@ -99,8 +99,11 @@ def test_nlp_backends_are_the_solvers_and_the_scenarios():
     from pyomo_ucav.hpconfig import NLP_BACKENDS
     from pyomo_ucav.solver import BACKENDS
 
-    assert NLP_BACKENDS == BACKENDS
+    assert NLP_BACKENDS == BACKENDS + ("asl-first",)
     for section in (Solver, WindowSettings):
-        assert set(typing.get_args(section.model_fields["nlp"].annotation)) == set(BACKENDS)
+        assert set(typing.get_args(section.model_fields["nlp"].annotation)) == set(NLP_BACKENDS)
+    for nlp in BACKENDS:
+        assert HPConfig(nlp=nlp).backend(0) == HPConfig(nlp=nlp).backend(3) == nlp
+    assert (HPConfig(nlp="asl-first").backend(0), HPConfig(nlp="asl-first").backend(1)) == ("asl", "auto")
     with pytest.raises(ValueError, match="nlp"):
         HPConfig(nlp="ampl")

@@ -262,7 +262,7 @@ class Solver(_Section):
     warm_options: dict[str, float | int | str] = {}
     # how cyipopt's NLP is evaluated (pyomo_ucav.HPConfig.nlp): from the compiled templates,
     # an NL file through ASL, or "auto" (the templates where the model allows them)
-    nlp: Literal["auto", "template", "asl"] = "auto"
+    nlp: Literal["auto", "template", "asl", "asl-first"] = "auto"
 
 
 class AllocationSection(_Section):

@@ -134,7 +134,7 @@ class WindowSettings(_Section):
     # the model allows). ASL by measurement: a window's few IPOPT iterations do not pay for
     # assembling and checking the template NLP (0.9 s per window mesh; median window 1.04 against
     # 2.40 s on case 1, 2.98 against 5.75 s on case 2; bench/results_online_templatenlp.md)
-    nlp: Literal["auto", "template", "asl"] = "asl"
+    nlp: Literal["auto", "template", "asl", "asl-first"] = "asl"
 
 
 class OnlineScenario(_Section):
