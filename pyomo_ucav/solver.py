@@ -34,10 +34,44 @@ from .scaling import apply_scaling
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["solve", "solver_available", "eliminated_nlp", "full_nlp", "cold_start_as_warm", "BACKENDS", "SETUP_HINT"]
+__all__ = [
+    "solve",
+    "solver_available",
+    "eliminated_nlp",
+    "full_nlp",
+    "cold_start_as_warm",
+    "ipopt_options",
+    "BACKENDS",
+    "IPOPT_DEFAULTS",
+    "SETUP_HINT",
+]
 
 #: how cyipopt's NLP is evaluated (:func:`solve`)
 BACKENDS = ("auto", "template", "asl")
+
+#: the engine's IPOPT settings under the caller's options, for the solvers that are IPOPT
+#: (``'cyipopt'``, ``'ipopt'``): the adaptive barrier update with Mehrotra's probing
+#: (IPOPT's ``mu_strategy``, ``mu_oracle``), unless the caller names a ``mu_strategy``
+#: (the UCAV scenario files name ``monotone``). IPOPT's own default (monotone) took 19, 14,
+#: 22 iterations on the fixed-mesh brachistochrone, Bryson-Denham and Goddard problems
+#: of the race, these 11, 13, 22 (yapss, adaptive with the quality function: 11, 12, 70);
+#: over hp runs from 4 x 4 to 1e-6 of the benchmark problems, equal or fewer iterations
+#: on every one but the minimum time to climb with the curvature rule (129 -> 212, ph:
+#: 103 -> 104), Goddard ph 122 -> 67 (`bench/bench_ipopt_defaults.py`,
+#: `bench/results_ipopt_defaults.md`)
+IPOPT_DEFAULTS = {"mu_strategy": "adaptive", "mu_oracle": "probing"}
+IPOPT_SOLVERS = ("cyipopt", "ipopt")
+
+
+def ipopt_options(solver: str, options: dict | None) -> dict:
+    """``options`` over :data:`IPOPT_DEFAULTS` for an IPOPT ``solver`` (a caller's
+    ``mu_strategy`` takes the barrier settings whole); other solvers' as given."""
+    out = dict(options or {})
+    if solver in IPOPT_SOLVERS and "mu_strategy" not in out:
+        for name, default in IPOPT_DEFAULTS.items():
+            out.setdefault(name, default)
+    return out
+
 
 SETUP_HINT = {
     "cyipopt": "run `bash scripts/setup.sh` (installs cyipopt-wheels and builds "
@@ -124,7 +158,8 @@ def solve(
     ----------
     model : a discretised Pyomo model (``pyomo_ucav.lgr`` or any other).
     solver : ``'cyipopt'`` (in-process IPOPT) or any Pyomo NLP solver name.
-    options : solver options, passed through (e.g. ``{'tol': 1e-8}``).
+    options : solver options (e.g. ``{'tol': 1e-8}``), over the engine's
+        :data:`IPOPT_DEFAULTS` for IPOPT (:func:`ipopt_options`).
     tee : print the solver log.
     scaling : None (IPOPT's own gradient scaling), ``'auto'``, or a dict of
         characteristic values by variable name (``{'x': 1e4, 'tf': 100}``);
@@ -164,7 +199,7 @@ def solve(
     if backend not in BACKENDS:
         raise ValueError("solve: backend must be one of %s, got %r" % (BACKENDS, backend))
     _require(solver)
-    options = dict(options or {})
+    options = ipopt_options(solver, options)
     if scaling is not None:
         apply_scaling(model, scaling)
         options.setdefault("nlp_scaling_method", "user-scaling")

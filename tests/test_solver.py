@@ -141,3 +141,34 @@ def test_the_module_and_the_function_have_their_own_names():
 
     assert isinstance(pyomo_ucav.solver, types.ModuleType)
     assert callable(pyomo_ucav.solve) and pyomo_ucav.solve is pyomo_ucav.solver.solve
+
+
+def test_engine_ipopt_defaults_sit_under_the_callers_options():
+    """IPOPT solvers get `IPOPT_DEFAULTS` unless the caller names a mu_strategy (then the
+    barrier settings are the caller's whole); other solvers get exactly what was given."""
+    from pyomo_ucav.solver import IPOPT_DEFAULTS, ipopt_options
+
+    assert ipopt_options("cyipopt", None) == IPOPT_DEFAULTS
+    assert ipopt_options("ipopt", {"tol": 1e-8}) == {"tol": 1e-8, **IPOPT_DEFAULTS}
+    assert ipopt_options("cyipopt", {"mu_strategy": "monotone"}) == {"mu_strategy": "monotone"}
+    assert ipopt_options("cyipopt", {"mu_oracle": "loqo"})["mu_oracle"] == "loqo"
+    assert ipopt_options("ripopt", {"tol": 1e-8}) == {"tol": 1e-8}
+    given = {"tol": 1e-8}
+    ipopt_options("cyipopt", given)
+    assert given == {"tol": 1e-8}  # not changed in place
+
+
+@requires_cyipopt
+def test_engine_defaults_and_ipopts_own_reach_the_brachistochrone_optimum():
+    """Both barrier updates solve the race's brachistochrone 4 x 8 to its analytic optimum
+    sqrt(pi x_f / g); the engine's takes no more IPOPT iterations than IPOPT's own."""
+    from models.benchmarks import brachistochrone as b
+
+    runs = {}
+    for name, options in (("engine", {}), ("own", {"mu_strategy": "monotone"})):
+        m = b.build()
+        pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 8))
+        b.initialize(m)
+        runs[name] = pu.solve(m, options={"tol": 1e-8, **options})
+        assert runs[name].ok and runs[name].objective == pytest.approx(b.optimum(), rel=1e-7)
+    assert runs["engine"].iterations <= runs["own"].iterations
