@@ -245,19 +245,27 @@ def test_warm_options_apply_to_warm_meshes_only():
     assert all(h.status == "optimal" for h in cold.history)  # no warm mesh: the options never apply
 
 
-def test_no_mesh_starts_after_the_deadline():
+def _hs_until(deadline, sleep):
+    """The hyper-sensitive problem refined under ``deadline``, the callback sleeping
+    ``sleep(now)`` seconds after each mesh."""
     import time
 
-    deadline = time.perf_counter() + 3.0  # the first mesh takes well under a second
-    hp = solve_hp(
+    return solve_hp(
         HS.build,
         tol=1e-12,
         max_iterations=4,
         initialize=HS.initialize,
         verbose=False,
         deadline=deadline,
-        callback=lambda row: time.sleep(max(deadline - time.perf_counter(), 0) + 0.01),
+        callback=lambda row: time.sleep(sleep(time.perf_counter())),
     )
+
+
+def test_no_mesh_starts_after_the_deadline():
+    import time
+
+    deadline = time.perf_counter() + 3.0  # the first mesh takes well under a second
+    hp = _hs_until(deadline, lambda now: max(deadline - now, 0) + 0.01)
     assert hp.reason == "deadline" and len(hp.history) == 1 and hp.history[0].status == "optimal"
 
 
@@ -266,16 +274,7 @@ def test_no_mesh_starts_that_the_last_mesh_says_cannot_end_by_the_deadline():
     a second mesh, at least as long, would run into it, so none starts."""
     import time
 
-    deadline = time.perf_counter() + 3.0
-    hp = solve_hp(
-        HS.build,
-        tol=1e-12,
-        max_iterations=4,
-        initialize=HS.initialize,
-        verbose=False,
-        deadline=deadline,
-        callback=lambda row: time.sleep(1.6),
-    )
+    hp = _hs_until(time.perf_counter() + 3.0, lambda now: 1.6)
     assert hp.reason == "deadline" and len(hp.history) == 1 and hp.history[0].status == "optimal"
     # without the deadline the same run goes on refining
     free = solve_hp(HS.build, tol=1e-12, max_iterations=2, initialize=HS.initialize, verbose=False)
