@@ -48,7 +48,8 @@ VARIANTS = {
     "asl": {"nlp": "asl"},  # NL files through ASL (kept models: written once), not the templates
     "asl-rebuilt": {"nlp": "asl", "reuse_models": False},  # the NLP of stop 19's `rebuilt`
     "templates": {"nlp": "auto"},  # the NLP from compiled templates, no NL file
-    "asl-first": {"nlp": "asl-first"},  # the first (kept) mesh on an NL file, refined meshes on templates
+    "asl-first": {"nlp": "asl-first"},
+    "backoff-0.1": {"envelope_backoff": 0.1},  # the window's control-dependent eq 6 rows at 90 % of their limits  # the first (kept) mesh on an NL file, refined meshes on templates
     "sequential": {"architecture": "sequential"},  # the leader's window, then the follower's against it
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},
 }
