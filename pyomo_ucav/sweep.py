@@ -11,7 +11,7 @@ study's table and plots. ::
     base = "../models/scenarios/online_case1.toml"   # relative to the study file
     command = "online"          # "plan" (default) or "online"
     seed = 7                    # random draws are reproducible from it
-    draws = 200                 # random draws (per grid point when both are given)
+    draws = 200                 # random draws (per grid point when both are given: the same ones)
     time_limit_s = 900          # per run; a run past it is recorded as 'timeout'
     [[vary]]                    # a grid: every value
     field = "mesh.node_range"   # a dotted path into the scenario; [i] indexes a list
@@ -196,7 +196,9 @@ def _set(doc, dotted, value):
 # -- expansion -----------------------------------------------------------------------------
 def expand(study: Study) -> list:
     """The runs of ``study``: the grid's product, times ``draws`` random draws of the random
-    fields (the same draws for the same seed)."""
+    fields (the same draws for the same seed). Every grid point gets the same draws (common
+    random numbers: a grid value is compared with another on the same random cases, and a
+    study of one grid value draws what the study without it draws)."""
     grid = [v for v in study.vary if "values" in v]
     rand = [v for v in study.vary if "values" not in v]
 
@@ -204,9 +206,9 @@ def expand(study: Study) -> list:
         return tuple(zip(v["fields"], x)) if "fields" in v else ((v["field"], x),)
 
     points = [sum(p, ()) for p in itertools.product(*[[settings(v, x) for x in v["values"]] for v in grid])] or [()]
-    rng = np.random.default_rng(study.seed)
     runs: list = []
     for point in points:
+        rng = np.random.default_rng(study.seed)
         for _ in range(study.draws if rand else 1):
             values = dict(point)
             for v in rand:

@@ -1,5 +1,6 @@
 """pyomo-ucav sweep: studies on a Dask LocalCluster, reproducible, resumable, nothing lost."""
 
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -29,6 +30,13 @@ def test_expansion_is_the_grid_times_the_draws_and_reproducible_from_the_seed(tm
     assert [r.values["problem.T"] for r in runs] == [0.5, 0.5, 1.0, 1.0, 99.0, 99.0]
     assert {r.values["mesh.intervals"] for r in runs} <= {2, 3}
     assert [r.values for r in sweep.expand(study)] == [r.values for r in runs]
+    # common random numbers: every grid point gets the same draws, those of the study without the grid
+    by_point = {}
+    for r in runs:
+        by_point.setdefault(r.values["problem.T"], []).append(r.values["mesh.intervals"])
+    assert len(set(map(tuple, by_point.values()))) == 1
+    alone = dataclasses.replace(study, vary=[v for v in study.vary if "values" not in v])
+    assert [r.values["mesh.intervals"] for r in sweep.expand(alone)] == by_point[0.5]
     study.seed = 12
     draws = [
         [r.values["mesh.intervals"] for r in sweep.expand(s)] for s in (study, sweep.load_study(study_file(tmp_path)))
