@@ -92,8 +92,11 @@ class WindowSettings(_Section):
     standoff: Literal["soft", "hard"] = "soft"
     standoff_weight: float = Field(10.0, gt=0.0, le=1e6)  # per unit of 1 - d^2/r^2 (J is O(0.1))
     # the control-dependent eq (6) limits tightened at the window's nodes (`build_model`): the
-    # interpolated controls of a coarse window overshoot them between the nodes by a few %
-    envelope_backoff: float = Field(0.05, ge=0.0, lt=0.5)
+    # interpolated controls of a coarse window overshoot them between the nodes by a few %.
+    # 0.1 by measurement: on 100 pop-up draws of online case 1 (examples/studies/popup_backoff.toml,
+    # the same draws for both) 54 missions flew clean against 50 with 0.05 (5 saved, 1 lost), the
+    # median window 1.68 against 2.55 s; online case 2's median window 1.76 against 2.23 s
+    envelope_backoff: float = Field(0.1, ge=0.0, lt=0.5)
     # with rejoin = "hard": the states equal to the plan at the rejoin; the others get rejoin_weight
     rejoin_states: list[Literal["x", "y", "z", "v", "gamma", "psi", "alpha", "beta", "mu"]] = ["x", "y", "z"]
     terminal_weight: float = Field(0.01, ge=0.0, le=1e3)
