@@ -49,7 +49,9 @@ VARIANTS = {
     "asl-rebuilt": {"nlp": "asl", "reuse_models": False},  # the NLP of stop 19's `rebuilt`
     "templates": {"nlp": "auto"},  # the NLP from compiled templates, no NL file
     "asl-first": {"nlp": "asl-first"},
-    "backoff-0.1": {"envelope_backoff": 0.1},  # the window's control-dependent eq 6 rows at 90 % of their limits  # the first (kept) mesh on an NL file, refined meshes on templates
+    "backoff-0.1": {
+        "envelope_backoff": 0.1
+    },  # the window's control-dependent eq 6 rows at 90 % of their limits  # the first (kept) mesh on an NL file, refined meshes on templates
     "sequential": {"architecture": "sequential"},  # the leader's window, then the follower's against it
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},
 }
