@@ -98,8 +98,13 @@ def fly_check(
     integrate=True,
     position_tol_m=POSITION_TOL_M,
     interval_times=(),
+    ends=None,
 ):
     """`FlyReport` of ``plan`` over [t0, t1) for the formation of ``scenario`` (see module doc).
+
+    ``ends``: ``{vehicle: time}`` after which that vehicle's bounds and envelope are not
+    checked (a member that has reached its withdrawal point waits for the others on a
+    held course that is no part of its plan); zones and separation are checked to t1.
 
     ``threats``: objects with ``position_km`` (x, y) and ``zone_radius_km``
     (the known threats; default the scenario's own).  ``integrate``: also fly
@@ -123,10 +128,11 @@ def fly_check(
     for v in names:
         s = {k: vals[f"{v}.{k}"] * si_scale(k) for k in STATES}
         u = {c: vals[f"{v}.{c}"] * si_scale(c) for c in CONTROLS}
+        own = t <= (ends or {}).get(v, math.inf)  # the vehicle's own plan (see ``ends``)
         for k in STATES + CONTROLS:
             lo, hi = lim[k]
             x = vals[f"{v}.{k}"]
-            _worse(rep, k, np.maximum(lo - x, x - hi), t, v)
+            _worse(rep, k, np.where(own, np.maximum(lo - x, x - hi), -np.inf), t, v)
         for term, (value, lo, hi) in specified.envelope(s, u, a, wind, wind_rate).items():
             over = np.zeros_like(t)
             if lo is not None:
@@ -135,7 +141,7 @@ def fly_check(
                 over = np.maximum(over, value - hi)
             if term == "load_factor":  # in g: as a fraction of the limit, like the other terms
                 over = over / max(abs(a.load_factor_max), abs(a.load_factor_min))
-            _worse(rep, term, over, t, v)
+            _worse(rep, term, np.where(own, over, -np.inf), t, v)
         for site in sites:
             d = np.sqrt(
                 (s["x"] / 1e3 - site.position_km[0]) ** 2

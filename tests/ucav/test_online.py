@@ -185,6 +185,34 @@ def test_flown_controls_never_pass_their_node_values():
 
 
 # ----------------------------------------------------------------------------- eqs 13-15
+class _Descending:
+    """A plan whose follower drops below the safe height after ``t_a`` (as a member that has
+    withdrawn and waits on its last flight path)."""
+
+    def __init__(self, plan, t_a):
+        self.plan, self.t_a = plan, t_a
+
+    def __call__(self, t):
+        out = self.plan(t)
+        late = np.atleast_1d(t) > self.t_a
+        out["follower.z"] = np.where(late, -0.5, out["follower.z"])
+        return out
+
+
+def test_a_members_bounds_are_checked_to_its_own_end(synthetic):
+    """`fly_check(ends=)`: the follower's excess after its end is not its plan's; the leader's
+    bounds, and zones and separation for both, are still checked to t1."""
+    base, sol = synthetic
+    plan = _Descending(PiecewiseTrajectory(sol, {}), 40.0)
+    whole = fly_check(plan, base, 0.0, 60.0, integrate=False)
+    assert any(f.startswith("z exceeded") and "follower" in f for f in whole.limit_failures)
+    own = fly_check(plan, base, 0.0, 60.0, integrate=False, ends={"follower": 40.0})
+    assert own.limit_failures == [] and own.excess["z"] == 0.0
+    early = fly_check(plan, base, 0.0, 60.0, integrate=False, ends={"follower": 41.0})
+    assert any("follower" in f for f in early.limit_failures)  # 40-41 s is still its plan
+    assert own.min_separation_km == whole.min_separation_km  # separation: to t1 for both
+
+
 def test_region_eqs_13_to_15_on_a_straight_path():
     # a path along x at 0.3 km/s and 3 km altitude; the threat T_d on the ground at (9, 0) km
     t = np.arange(0.0, 100.25, 0.25)

@@ -231,7 +231,9 @@ def executed_checks(planner, res, dt=0.05):
         v: (a is None or any(release_matches(r, a) for r in flown)) for v, a in sit.assignments.items()
     }
     out["objective"] = executed_objective(planner, t, vals, flown, sit)
-    # bounds and the specified eq (6) envelope on the same grid (the windows were checked as flown)
+    # bounds and the specified eq (6) envelope on the same grid (the windows were checked as
+    # flown), each member's to its own arrival: a member that has withdrawn waits for the others
+    # on a held course (dead reckoning on its last flight path), which is no part of its plan
     fly = fly_check(
         plan,
         base,
@@ -241,6 +243,7 @@ def executed_checks(planner, res, dt=0.05):
         dt=dt,
         integrate=False,
         interval_times=interval_times(plan),
+        ends=arrival,
     )
     out["envelope_excess"] = fly.excess
     out["envelope_where"] = fly.where
