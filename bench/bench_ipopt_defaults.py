@@ -23,8 +23,6 @@ import argparse
 import importlib
 import inspect
 import logging
-import os
-import platform
 import statistics
 import sys
 import time
@@ -38,6 +36,7 @@ import pyomo.environ as pe  # noqa: E402
 
 import pyomo_ucav as pu  # noqa: E402
 from pyomo_ucav.solver import IPOPT_DEFAULTS  # noqa: E402
+from report import finish  # noqa: E402
 
 #: the two settings: the engine's defaults (no options) and IPOPT's own barrier update
 SETTINGS = {"engine": {}, "ipopt-own": {"mu_strategy": "monotone"}}
@@ -62,7 +61,7 @@ def fixed_once(problem, K, N, options):
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=mesh)
     mod.initialize(m)
     res = pu.solve(m, options={"tol": 1e-8, **options})
-    return res, time.perf_counter() - t0, _error(mod, res.objective)
+    return time.perf_counter() - t0, (res, _error(mod, res.objective))
 
 
 def hp_once(problem, form, strategy, options):
@@ -79,7 +78,19 @@ def hp_once(problem, form, strategy, options):
         options=options,
     )
     its = sum(h.ipopt_iterations or 0 for h in hp.history)
-    return hp, time.perf_counter() - t0, its, _error(mod, hp.objective)
+    return time.perf_counter() - t0, (hp, its, _error(mod, hp.objective))
+
+
+def interleaved(reps, once):
+    """``{setting: (median seconds, last outcome)}``: ``once(options) -> (seconds, outcome)``
+    run ``reps`` times per setting, A B A B ..."""
+    times = {name: [] for name in SETTINGS}
+    last = {}
+    for _ in range(reps):
+        for name, opts in SETTINGS.items():
+            wall, last[name] = once(opts)
+            times[name].append(wall)
+    return {name: (statistics.median(times[name]), last[name]) for name in SETTINGS}
 
 
 def main(argv=None):
@@ -107,15 +118,8 @@ def main(argv=None):
             continue
         for opts in SETTINGS.values():
             fixed_once(problem, K, N, opts)  # warm-up: imports, compiled code
-        times = {name: [] for name in SETTINGS}
-        last = {}
-        for _ in range(args.repeat):
-            for name, opts in SETTINGS.items():
-                res, wall, err = fixed_once(problem, K, N, opts)
-                times[name].append(wall)
-                last[name] = (res, err)
-        for name in SETTINGS:
-            res, err = last[name]
+        runs = interleaved(args.repeat, lambda o: fixed_once(problem, K, N, o))
+        for name, (wall, (res, err)) in runs.items():
             row = "| %s %sx%d | %s | %s | %s | %.1e | %.4f |" % (
                 problem,
                 K or "graded 30",
@@ -124,7 +128,7 @@ def main(argv=None):
                 res.status,
                 res.iterations,
                 err,
-                statistics.median(times[name]),
+                wall,
             )
             lines.append(row)
             print(row, flush=True)
@@ -143,15 +147,8 @@ def main(argv=None):
         forms = ["lagrange"] + (["mayer"] if "cost" in inspect.signature(mod.build).parameters else [])
         for form in forms:
             for strategy in ("ph", "curvature"):
-                times = {name: [] for name in SETTINGS}
-                last = {}
-                for _ in range(reps):
-                    for name, opts in SETTINGS.items():
-                        hp, wall, its, err = hp_once(problem, form, strategy, opts)
-                        times[name].append(wall)
-                        last[name] = (hp, its, err)
-                for name in SETTINGS:
-                    hp, its, err = last[name]
+                runs = interleaved(reps, lambda o: hp_once(problem, form, strategy, o))
+                for name, (wall, (hp, its, err)) in runs.items():
                     row = "| %s | %s | %s | %s | %s | %d | %d | %.1e | %.3f |" % (
                         problem,
                         form,
@@ -161,22 +158,11 @@ def main(argv=None):
                         len(hp.history),
                         its,
                         err,
-                        statistics.median(times[name]),
+                        wall,
                     )
                     lines.append(row)
                     print(row, flush=True)
-    lines += [
-        "",
-        "%s, %d cores, Python %s; load average at the end %s"
-        % (
-            platform.machine(),
-            os.cpu_count(),
-            platform.python_version(),
-            " ".join("%.2f" % x for x in os.getloadavg()),
-        ),
-    ]
-    Path(args.out).write_text("\n".join(lines) + "\n")
-    print("written:", args.out)
+    finish(lines, args.out)
 
 
 if __name__ == "__main__":

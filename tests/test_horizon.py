@@ -13,7 +13,8 @@ def offline(t):
     return {"x": np.asarray(t, float), "y": np.zeros_like(np.asarray(t, float))}
 
 
-def make(replan, **kw):
+def make(replan, region=(25.0, 45.0), horizon=15.0, execution=10.0, **kw):
+    """A rolling horizon on the straight offline plan, one trigger at 10 s, the region given."""
     plan = Plan(0.0, 60.0, offline)
     fired = []
 
@@ -24,7 +25,7 @@ def make(replan, **kw):
         return None
 
     rh = RollingHorizon(
-        plan, trigger, lambda ev, t, p: (25.0, 45.0), replan, horizon=15.0, execution=10.0, verbose=False, **kw
+        plan, trigger, lambda ev, t, p: region, replan, horizon=horizon, execution=execution, verbose=False, **kw
     )
     return rh, plan
 
@@ -180,21 +181,9 @@ def test_preparation_past_the_slack_counts_against_the_next_window():
     def prepare(event, t0, t1, state0, plan, rejoin):
         time.sleep(0.3)
 
-    plan = Plan(0.0, 60.0, offline)
-    fired = []
-
-    def trigger(t, plan):
-        if t >= 10 and not fired:
-            fired.append(t)
-            return "threat"
-        return None
-
     # windows of 1 s, 0.25 s of each flown, 0.2 s to compute each: the second window's
     # computation starts at 10.05 s, 0.05 s after the first's began; its preparation ends ~10.3 s
-    rh = RollingHorizon(
-        plan, trigger, lambda ev, t, p: (10.0, 13.0), detour, horizon=1.0, execution=0.25, budget=0.2,
-        verbose=False, prepare=prepare,
-    )  # fmt: skip
+    rh, plan = make(detour, (10.0, 13.0), horizon=1.0, execution=0.25, budget=0.2, prepare=prepare)
     res = rh.run()
     first, second = res.records[:2]
     assert first.accepted and first.waited == 0.0

@@ -329,9 +329,9 @@ class OnlinePlanner:
         (`pyomo_ucav.prepare_hp`), so the window itself only writes its data and solves.
         Sequential planning prepares the first agent's (the others plan against its result).
         Deterministic: what is built depends on the plan alone. Returns the seconds by stage."""
-        start = time.perf_counter()
         if not self.spec.window.reuse_models:
             return {}
+        start = time.perf_counter()
         clock = self._replan(event, t0, t1, state0, plan, self.budget, rejoin, {}, start, prepare=True)
         self.prepared.append({"t0": t0, "t1": t1, "seconds": clock, "wall_s": time.perf_counter() - start})
         return clock

@@ -136,7 +136,8 @@ class WindowSettings(_Section):
     # models: written once), from the compiled templates (no NL file), or "auto" (templates where
     # the model allows). ASL by measurement: a window's few IPOPT iterations do not pay for
     # assembling and checking the template NLP (0.9 s per window mesh; median window 1.04 against
-    # 2.40 s on case 1, 2.98 against 5.75 s on case 2; bench/results_online_templatenlp.md)
+    # 2.40 s on case 1, 2.98 against 5.75 s on case 2; bench/results_online_templatenlp.md).
+    # "asl-first" (refined meshes from templates) measured no better (bench/results_online_aslfirst.md)
     nlp: Literal["auto", "template", "asl", "asl-first"] = "asl"
 
 
