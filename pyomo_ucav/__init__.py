@@ -11,9 +11,10 @@ exposes the public API:
   solve with other data (:mod:`pyomo_ucav.reuse`).
 """
 
-from .startup import defer_eager_imports
+from .startup import defer_cyipopt_front_end, defer_eager_imports
 
 defer_eager_imports()  # before anything imports scipy or matplotlib (pyomo_ucav.startup)
+defer_cyipopt_front_end()  # cyipopt without scipy.optimize (pyomo_ucav.startup)
 
 from .mesh import Grid, Mesh
 from .results import SolveResult, SolverUnavailable, Trajectory

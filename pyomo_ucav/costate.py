@@ -73,6 +73,24 @@ def _state_series(model):
     return list(series.values())
 
 
+#: below this many unknowns :func:`_solve_square` solves densely: no ``scipy.sparse.linalg``
+#: (and ``scipy.linalg``) import, 0.05 s of a process on this machine (issue 9)
+DENSE_BELOW = 400
+
+
+def _solve_square(a, rhs) -> np.ndarray:
+    """``a x = rhs`` for a square sparse ``a``; NaN where ``a`` is singular."""
+    try:
+        if a.shape[0] < DENSE_BELOW:
+            return np.linalg.solve(a.toarray(), rhs)
+        import scipy.sparse as sp
+        from scipy.sparse.linalg import splu
+
+        return splu(sp.csc_matrix(a)).solve(rhs)
+    except (RuntimeError, np.linalg.LinAlgError):  # singular
+        return np.full(a.shape[0], np.nan)
+
+
 def quadrature_multipliers(model, nlp) -> dict:
     r"""``{row index: multiplier}`` of ``nlp`` for the rows of the *quadrature states* of
     ``model`` at the NLP's current point; ``{}`` if it has none (or all are zero).
@@ -105,9 +123,6 @@ def quadrature_multipliers(model, nlp) -> dict:
     ``nlp``: the full NLP of ``model`` (PyNumero's interface: ``get_pyomo_variables``,
     bounds, ``evaluate_grad_objective``, ``evaluate_jacobian``), its point set.
     """
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import splu
-
     series = _state_series(model)
     if not series:
         return {}
@@ -140,10 +155,7 @@ def quadrature_multipliers(model, nlp) -> dict:
                 continue
             known = rows[~np.isnan(lam[rows])]
             rhs = -grad[cols] - jac[known][:, cols].T @ lam[known]
-            try:
-                sol = splu(sp.csc_matrix(jac[unknown][:, cols].T)).solve(rhs)
-            except RuntimeError:  # singular
-                sol = np.full(unknown.size, np.nan)
+            sol = _solve_square(jac[unknown][:, cols].T, rhs)
             if np.all(np.isfinite(sol)):
                 lam[unknown] = sol
             else:

@@ -5,7 +5,9 @@ The paper's orientation (eqs 26-33): the N collocation points
 the non-collocated support point is ``tau_{N+1} = +1``.
 
 * nodes: interior roots are the Gauss-Jacobi roots of ``P^{(0,1)}_{N-1}``
-  (Golub-Welsch through :func:`scipy.special.roots_jacobi`), never monomial roots;
+  (Golub-Welsch: eigenvalues of the Jacobi matrix, :func:`jacobi_matrix`), never
+  monomial roots; numpy only, so importing the engine does not load
+  ``scipy.special`` (0.05 s of every process, issue 9);
 * weights (eq 33): ``w_1 = 2/N**2``, ``w_i = (1 - tau_i) / (N**2 P_{N-1}(tau_i)**2)``;
 * differentiation matrix D (eq 29), ``N x (N+1)``, from barycentric weights;
 * integration matrix ``A = D[:, 1:]^{-1}`` (integral form, ``X_{2..N+1} = X_1 + A F``);
@@ -21,7 +23,6 @@ import functools
 
 import numpy as np
 from numpy.polynomial import legendre
-from scipy.special import roots_jacobi
 
 __all__ = [
     "lgr_nodes",
@@ -54,13 +55,28 @@ def _check_degree(n: int) -> int:
     return int(n)
 
 
+def jacobi_matrix(n: int, alpha: float, beta: float) -> np.ndarray:
+    """The symmetric tridiagonal ``n x n`` Jacobi matrix of the orthonormal Jacobi
+    polynomials ``P^{(alpha, beta)}``; its eigenvalues are the roots of
+    ``P^{(alpha, beta)}_n`` (Golub & Welsch 1969, Math. Comp. 23: 221-230; the
+    three-term recurrence of Abramowitz & Stegun 22.7.1 made monic).
+    ``alpha + beta != 0`` is assumed for the ``k = 0`` diagonal."""
+    k = np.arange(n, dtype=float)
+    s = 2.0 * k + alpha + beta
+    diag = (beta**2 - alpha**2) / (s * (s + 2.0))
+    k = k[1:]
+    s = s[1:]
+    off = np.sqrt(4.0 * k * (k + alpha) * (k + beta) * (k + alpha + beta) / (s**2 * (s + 1.0) * (s - 1.0)))
+    return np.diag(diag) + np.diag(off, 1) + np.diag(off, -1)
+
+
 @_copying
 def lgr_nodes(n: int) -> np.ndarray:
     """The ``n`` LGR collocation points on [-1, 1), ``tau_1 = -1`` included (eq 26)."""
     n = _check_degree(n)
     if n == 1:
         return np.array([-1.0])
-    interior, _ = roots_jacobi(n - 1, 0.0, 1.0)
+    interior = np.linalg.eigvalsh(jacobi_matrix(n - 1, 0.0, 1.0))  # roots of P^{(0,1)}_{n-1}
     nodes = np.concatenate(([-1.0], np.sort(interior)))
     # one Newton polish on P_{n-1} + P_n keeps the nodes at round-off for large n
     c = np.zeros(n + 1)

@@ -98,3 +98,22 @@ def test_bryson_denham_costates_are_the_analytic_ones(scheme, indexed):
     np.testing.assert_allclose(lx[away], exact_x[away], atol=1e-4)
     np.testing.assert_allclose(lv[away], exact_v[away], atol=1e-4)
     assert lx[-1] == pytest.approx(-18.0, abs=1e-4) and lv[-1] == pytest.approx(6.0, abs=1e-4)
+
+
+def test_square_solve_is_the_same_dense_and_sparse_and_nan_when_singular(monkeypatch):
+    import scipy.sparse as sp
+
+    from pyomo_ucav import costate
+
+    rng = np.random.default_rng(3)
+    a = sp.random(60, 60, density=0.1, random_state=4, format="csc") + sp.eye(60) * 5.0
+    rhs = rng.standard_normal(60)
+    dense = costate._solve_square(a, rhs)
+    monkeypatch.setattr(costate, "DENSE_BELOW", 0)
+    sparse = costate._solve_square(a, rhs)
+    np.testing.assert_allclose(a @ dense, rhs, atol=1e-12)
+    np.testing.assert_allclose(dense, sparse, atol=1e-12)
+    singular = sp.csc_matrix(np.diag([1.0, 0.0, 2.0]))
+    assert np.isnan(costate._solve_square(singular, np.ones(3))).all()
+    monkeypatch.setattr(costate, "DENSE_BELOW", 400)
+    assert np.isnan(costate._solve_square(singular, np.ones(3))).all()

@@ -46,6 +46,15 @@ def test_differentiation_matrix_exact_to_degree_n(n):
     assert err < 1e-13 * n**2 * np.abs(coef).sum()
 
 
+@pytest.mark.parametrize("alpha,beta", [(0.0, 1.0), (1.0, 0.0), (0.5, 1.5), (2.0, 3.0)])
+def test_jacobi_matrix_eigenvalues_are_the_gauss_jacobi_roots(alpha, beta):
+    from scipy.special import roots_jacobi  # an independent implementation, test-only
+
+    for n in (1, 2, 7, 30):
+        mine = np.sort(np.linalg.eigvalsh(q.jacobi_matrix(n, alpha, beta)))
+        np.testing.assert_allclose(mine, np.sort(roots_jacobi(n, alpha, beta)[0]), atol=1e-13)
+
+
 def test_nodes_accurate_at_high_degree():
     for n in (40, 60, 80):
         tau = q.lgr_nodes(n)
