@@ -231,6 +231,16 @@ class LGRTransformation(Transformation):
         loc = state._contset[ds]
         half = grid.half_widths
         cmap = grid.colloc_map
+        # the state's data by index, read once: a row's N + 1 support values are then dict
+        # look-ups, not indexed-component look-ups with their validation (issue 9)
+        data, ddata = dict(state.items()), dict(d.items())
+        support = [[float(p) for p in grid.support[k]] for k in range(len(grid.support))]
+        coefs_of = {}
+
+        def value_at(idx):
+            key = idx if len(idx) > 1 else idx[0]
+            vd = data.get(key)
+            return state[key] if vd is None else vd
 
         def rule(b, *idx):
             t = idx[loc]
@@ -238,11 +248,14 @@ class LGRTransformation(Transformation):
             if hit is None:
                 return Constraint.Skip
             k, row = hit
-            coefs = [float(c) for c in grid.diff[k][row]] + [-float(half[k])]
-            xs = [state[idx[:loc] + (float(p),) + idx[loc + 1 :]] for p in grid.support[k]]
+            coefs = coefs_of.get(hit)
+            if coefs is None:
+                coefs = coefs_of[hit] = [float(c) for c in grid.diff[k][row]] + [-float(half[k])]
+            head, tail = idx[:loc], idx[loc + 1 :]
+            xs = [value_at(head + (p,) + tail) for p in support[k]]
             # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt), built directly: a sum
             # of products would create N + 1 intermediate expressions per row
-            return LinearExpression(constant=0.0, linear_coefs=coefs, linear_vars=xs + [d[idx]]) == 0.0
+            return LinearExpression(constant=0.0, linear_coefs=list(coefs), linear_vars=xs + [ddata[idx if len(idx) > 1 else idx[0]]]) == 0.0
 
         block = d.parent_block()
         name = d.local_name + COLLOCATION_SUFFIX
