@@ -189,10 +189,9 @@ class SetTemplate:
         indices = tuple(range(len(exprs))) if indices is None else tuple(indices)
         cache = self._nlp[2]
         if indices not in cache:
-            from .autodiff import compile_derivatives
+            from .autodiff import compile_with_values
 
-            chosen = [exprs[i] for i in indices]
-            cache[indices] = (compile_derivatives(chosen, leaf_key), compile_expressions(chosen, leaf_key))
+            cache[indices] = compile_with_values([exprs[i] for i in indices], leaf_key)
         return cache[indices]
 
     @property

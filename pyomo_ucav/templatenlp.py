@@ -189,6 +189,10 @@ class _Data:
         return v
 
 
+#: Python numbers a linear row's constant may be (anything else is evaluated at refresh)
+_NUMBERS = (float, int)
+
+
 class TemplateNLP:
     """The NLP of ``model`` (discretised by ``pyomo_ucav.lgr``) from ``templates``.
 
@@ -502,32 +506,50 @@ class TemplateNLP:
         ]
         base = self._add_rows(cds)
         rows, cols, coefs = [], [], []
+        # the terms of the variables fixed at the build, and the constants that are not
+        # numbers (mutable parameters): what `_linear_constants` reads at every refresh
+        fixed_rows, fixed_coefs, fixed_vars, const, const_exprs = [], [], [], np.zeros(len(cds)), []
+        col_of, new_column = self._col.get, self._column
         for n, cd in enumerate(cds):
             covered.add(id(cd))
             body = cd.body
+            c0 = body.constant
+            if type(c0) in _NUMBERS:
+                const[n] = c0
+            else:
+                const_exprs.append((n, c0))
             for c, v in zip(body.linear_coefs, body.linear_vars):
+                c = c if type(c) is float else float(value(c))
                 if v.fixed:
                     self._data_vars[id(v)] = v
+                    fixed_rows.append(n)
+                    fixed_coefs.append(c)
+                    fixed_vars.append(v)
                 else:
+                    col = col_of(id(v))
                     rows.append(n)
-                    cols.append(self._column(v))
-                    coefs.append(float(value(c)))
+                    cols.append(new_column(v) if col is None else col)
+                    coefs.append(c)
         return {
             "cds": cds,
             "rows": np.arange(base, base + len(cds), dtype=np.int64),
             "jac": (np.array(rows, np.int64), np.array(cols, np.int64), np.array(coefs)),
+            "const": const,
+            "const_exprs": const_exprs,
+            "fixed": (np.array(fixed_rows, np.int64), np.array(fixed_coefs), fixed_vars),
         }
 
     def _linear_constants(self):
-        """Per linear row, its constant plus the terms of its fixed variables."""
-        const = np.zeros(len(self._linear["cds"]))
-        for n, cd in enumerate(self._linear["cds"]):
-            body = cd.body
-            c = float(value(body.constant))
-            for coef, v in zip(body.linear_coefs, body.linear_vars):
-                if v.fixed:
-                    c += float(value(coef)) * float(v.value)
-            const[n] = c
+        """Per linear row, its constant plus the terms of its fixed variables (at their
+        current values: the data a refresh reads)."""
+        lin = self._linear
+        const = lin["const"].copy()
+        for n, c0 in lin["const_exprs"]:
+            const[n] = float(value(c0))
+        rows, coefs, fixed = lin["fixed"]
+        if rows.size:
+            vals = np.array([v.value for v in fixed], dtype=float)
+            const += np.bincount(rows, weights=coefs * vals, minlength=const.size)
         return const
 
     # -- everything else: the objective and the scalar rows ------------------------------

@@ -255,7 +255,12 @@ class LGRTransformation(Transformation):
             xs = [value_at(head + (p,) + tail) for p in support[k]]
             # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt), built directly: a sum
             # of products would create N + 1 intermediate expressions per row
-            return LinearExpression(constant=0.0, linear_coefs=list(coefs), linear_vars=xs + [ddata[idx if len(idx) > 1 else idx[0]]]) == 0.0
+            return (
+                LinearExpression(
+                    constant=0.0, linear_coefs=list(coefs), linear_vars=xs + [ddata[idx if len(idx) > 1 else idx[0]]]
+                )
+                == 0.0
+            )
 
         block = d.parent_block()
         name = d.local_name + COLLOCATION_SUFFIX
