@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -17,6 +16,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+
+from report import finish  # noqa: E402
+
 SCRIPTS = {
     "import pyomo_ucav": "import pyomo_ucav",
     "import + first solve": (
@@ -24,6 +27,15 @@ SCRIPTS = {
         "m = pyo.ConcreteModel(); m.x = pyo.Var(initialize=0.0)\n"
         "m.o = pyo.Objective(expr=(m.x - 2) ** 2)\n"
         "assert pyomo_ucav.solve(m).ok"
+    ),
+    # the race's script row (bench/race.py): imports, build, transformation, solve
+    "race script: Bryson-Denham 10x6": (
+        "import pyomo.environ as pe, pyomo_ucav as pu\n"
+        "from models.benchmarks import bryson_denham as mod\n"
+        "m = mod.build()\n"
+        "pe.TransformationFactory('pyomo_ucav.lgr').apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(10, 6))\n"
+        "mod.initialize(m)\n"
+        "assert pu.solve(m, options={'tol': 1e-8}).ok"
     ),
 }
 
@@ -39,7 +51,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=9)
     ap.add_argument("--before", type=Path)
-    ap.add_argument("--out", type=Path)
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results_startup.md")
     args = ap.parse_args(argv)
     codes = {"this": ROOT} | ({"before": args.before.resolve()} if args.before else {})
     times = {(s, c): [] for s in SCRIPTS for c in codes}
@@ -57,20 +69,7 @@ def main(argv=None):
     ]
     for (s, c), t in times.items():
         lines.append("| %s | %s | %.2f | %.2f-%.2f |" % (s, c, statistics.median(t), min(t), max(t)))
-    lines += [
-        "",
-        "%s, %d cores, Python %s; load average at the end %s"
-        % (
-            platform.machine(),
-            os.cpu_count(),
-            platform.python_version(),
-            " ".join("%.2f" % x for x in os.getloadavg()),
-        ),
-    ]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        args.out.write_text(text)
+    finish(lines, args.out)
 
 
 if __name__ == "__main__":
