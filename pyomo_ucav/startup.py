@@ -114,7 +114,7 @@ def defer_cyipopt_front_end() -> bool:
         names = list(getattr(wrapper, "__all__", ())) + ["Problem", "STATUS_MESSAGES", "CyIpoptEvaluationError"]
         for name in names:
             setattr(module, name, getattr(wrapper, name))
-        module.__version__ = version.__version__
+        setattr(module, "__version__", version.__version__)
     except Exception:
         for name in [n for n in sys.modules if n == "cyipopt" or n.startswith("cyipopt.")]:
             del sys.modules[name]
