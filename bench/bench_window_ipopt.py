@@ -50,12 +50,12 @@ def record(case):
     logging.getLogger("pyomo_ucav").setLevel(logging.ERROR)
     solves, original = [], driver._solve
 
-    def hooked(model, solver, options, scaling, warm, kept=None):
+    def hooked(model, solver, options, scaling, warm, kept=None, *args, **kwargs):
         snap = None
         if kept is not None:
             nlp = kept.nlp()
             snap = [(v, v.value, v.lb, v.ub, v.fixed) for v in nlp.variables]
-        res = original(model, solver, options, scaling, warm, kept)
+        res = original(model, solver, options, scaling, warm, kept, *args, **kwargs)
         if snap is not None:
             solves.append(("%s solve %d" % (case, len(solves) + 1), kept, snap, dict(options or {}), res))
         return res
