@@ -48,10 +48,10 @@ VARIANTS = {
     "asl": {"nlp": "asl"},  # NL files through ASL (kept models: written once), not the templates
     "asl-rebuilt": {"nlp": "asl", "reuse_models": False},  # the NLP of stop 19's `rebuilt`
     "templates": {"nlp": "auto"},  # the NLP from compiled templates, no NL file
-    "asl-first": {"nlp": "asl-first"},
-    "backoff-0.1": {
-        "envelope_backoff": 0.1
-    },  # the window's control-dependent eq 6 rows at 90 % of their limits  # the first (kept) mesh on an NL file, refined meshes on templates
+    "asl-first": {"nlp": "asl-first"},  # the first (kept) mesh on an NL file, refined meshes on templates
+    "backoff-0.1": {"envelope_backoff": 0.1},  # the window's control-dependent eq 6 rows at 90 % of their limits
+    "accept-0.02": {"accept_tol": 0.02},  # a mesh whose dynamics error is <= 2 % goes to the fly check
+    "accept-0.05": {"accept_tol": 0.05},
     "sequential": {"architecture": "sequential"},  # the leader's window, then the follower's against it
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},
 }
@@ -105,6 +105,7 @@ def child(case, variant="default"):
         "ok": out.ok,
         "failures": out.failures,
         "digest": digest[:16],
+        "mission_J_paper": out.checks["objective"]["mission"]["J_paper"],
         "kept_models": {"hits": out.planner.models.hits, "misses": out.planner.models.misses},
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -133,14 +134,14 @@ def tables(results, reps):
     lines = [
         "| case | runs | windows per run | used | median window s | worst window s | "
         "median meshes | kept models: hits / misses | peak memory MB | same trajectory every run | flown mission ok | "
-        "not used, why (first run) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "flown mission J_paper | not used, why (first run) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for case, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         if not ok:
             lines.append(
-                "| %s | 0/%d | failed: %s | | | | | | | | | |"
+                "| %s | 0/%d | failed: %s | | | | | | | | | | |"
                 % (case, len(runs), runs[0]["error"].splitlines()[-1][:60])
             )
             continue
@@ -148,7 +149,7 @@ def tables(results, reps):
         why = "; ".join(sorted({w["reason"][:70] for w in ok[0]["windows"] if not w["accepted"]})) or "-"
         kept = ok[0].get("kept_models", {})
         lines.append(
-            "| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s |"
+            "| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s | %s |"
             % (
                 case,
                 len(ok),
@@ -163,6 +164,7 @@ def tables(results, reps):
                 _med([r.get("peak_rss_mb") for r in ok]),
                 "yes" if len({r["digest"] for r in ok}) == 1 else "NO (%d digests)" % len({r["digest"] for r in ok}),
                 "yes" if all(r["ok"] for r in ok) else "no",
+                "%.3f" % ok[0]["mission_J_paper"] if "mission_J_paper" in ok[0] else "-",
                 why,
             )
         )

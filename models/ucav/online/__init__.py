@@ -118,12 +118,12 @@ solve on an NLP already written, with its own data.  The wall clock is the
 deadline only (`solve_hp`'s ``deadline``: no mesh started after it, IPOPT's
 ``max_wall_time`` cut to what is left; and the engine's budget check); an
 unconverged window returns the mesh `_WindowSelection` prefers.  The window's control-dependent
-envelope rows are tightened by ``window.envelope_backoff`` (5 %) at its nodes
+envelope rows are tightened by ``window.envelope_backoff`` (10 %) at its nodes
 (`build_model`'s back-off): between the nodes of a coarse window the
 interpolated controls overshoot by a few per cent (pitch and roll rates 2.4
 and 2.8 % in a window of the pop-up study). A window is used only if it flies:
-the dynamics error of its estimate at most ``window.accept_tol`` (ten times the
-refinement's ``tol`` by default) and `flycheck.fly_check` passed (its
+the dynamics error of its estimate at most ``window.accept_tol`` (0.05 by
+default; the refinement's ``tol`` is 1e-3) and `flycheck.fly_check` passed (its
 controls, saturated at their bounds, flown through the specified eqs 1-2 stay
 within 25 m of its path; bounds, the true eq (6) envelope to 1 % of each limit,
 zones and separation hold on a 0.05 s grid: the path constraints are judged

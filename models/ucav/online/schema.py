@@ -110,8 +110,10 @@ class WindowSettings(_Section):
     fly_tolerance: float = Field(ENVELOPE_TOL, ge=0.0, le=1.0)  # envelope excess a flown plan may have
     # a window is used only if its dynamics error is at most this (refinement aims at tol) and it
     # flies (flycheck): its controls through the specified dynamics stay within 25 m of its path,
-    # and bounds, envelope, zones and separation hold on a fine grid
-    accept_tol: float = Field(1e-2, gt=0.0, lt=1.0)
+    # and bounds, envelope, zones and separation hold on a fine grid. 0.05 (was 0.01, stop 25):
+    # the fly check is what judges the plan; with 0.01 the mesh-0 plans of case 1's first and
+    # case 2's first windows, which fly, were refined 2 and 1 more times (bench/results_online_accept.md)
+    accept_tol: float = Field(5e-2, gt=0.0, lt=1.0)
     # who plans a window (paper section 2): "joint", every member in one NLP; "sequential", the
     # leader's window first, then each follower's against the window plans before it
     architecture: Literal["joint", "sequential"] = "joint"
