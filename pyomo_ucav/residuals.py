@@ -425,28 +425,44 @@ def _check(model, ds, tpl, reps, leaf_key):
     (:func:`pyomo_ucav.autodiff.structure_key`: the same nodes, constants and
     functions, each leaf the same series or scalar, all at that time), and its
     bounds (module doc). Exact without values, and one memoised walk per row,
-    where Pyomo's own evaluation walks shared sub-expressions again each time."""
+    where Pyomo's own evaluation walks shared sub-expressions again each time.
+
+    When every template row sits at one time, the rows at a checked time are first
+    compared all at once: one walk shares the named sub-expressions the rows have in
+    common (a UCAV window's envelope rows share each node's forces and rates, about
+    eight times their own size), and an equal key means every row equals its template.
+    Otherwise, or if that key differs, each row is compared on its own."""
     from .autodiff import structure_key
 
     colloc = get_grid(ds).collocation_times()
     picks = sorted({float(colloc[i]) for i in (1 % colloc.size, colloc.size // 2, -1)})
     n_slots = len(tpl.slots)
-    signature = [structure_key([cd.body], leaf_key)[0] for _, _, _, cd in reps]
+    one_time = len({t for _, _, t, _ in reps}) == 1
+    joint = structure_key([cd.body for _, _, _, cd in reps], leaf_key)[0] if one_time else None
+    signature = None
     for t in picks:
+        rows = []
         for i, (con, rest, _, _) in enumerate(reps):
             idx = join_time(rest, time_position(con, ds), t)
-            if idx not in con or not con[idx].active:
+            if idx in con and con[idx].active:
+                rows.append((i, con[idx]))
+        for i, cd in rows:
+            lo, hi = value(cd.lower), value(cd.upper)
+            if (lo, hi) != (tpl.rows[i].lower, tpl.rows[i].upper):
+                raise NotCompilable("%s: bounds of %s change with time" % (ds.name, cd.name))
+        if joint is not None and len(rows) == len(reps):
+            key, tags = structure_key([cd.body for _, cd in rows], leaf_key)
+            if key == joint and len(tpl.slots) == n_slots and all(not {tag[0] for tag in tg} - {t} for tg in tags):
                 continue
-            cd = con[idx]
+        if signature is None:
+            signature = [structure_key([cd.body], leaf_key)[0] for _, _, _, cd in reps]
+        for i, cd in rows:
             key, tags = structure_key([cd.body], leaf_key)
             if key != signature[i] or {tag[0] for tag in tags[0]} - {t} or len(tpl.slots) != n_slots:
                 raise NotCompilable(
                     "%s: row %s at t=%r is not the function of its template (an explicit "
                     "time dependence?)" % (ds.name, tpl.rows[i].name, t)
                 )
-            lo, hi = value(cd.lower), value(cd.upper)
-            if (lo, hi) != (tpl.rows[i].lower, tpl.rows[i].upper):
-                raise NotCompilable("%s: bounds of %s change with time" % (ds.name, cd.name))
 
 
 def _existence(model, ds, rows, times) -> list:

@@ -137,6 +137,32 @@ def test_explicit_time_dependence_is_detected_and_the_copy_used():
     assert auto.method == "copy"
 
 
+def _shared_then_explicit_time():
+    """Two ODE rows sharing a named sub-expression per node, the second with exp(-t):
+    the rows at a checked time are compared at once (one walk), and the explicit time
+    is still found row by row."""
+    m = pyo.ConcreteModel()
+    m.t = ContinuousSet(bounds=(0, 1))
+    m.x = pyo.Var(m.t, initialize=0.0)
+    m.y = pyo.Var(m.t, initialize=0.0)
+    m.u = pyo.Var(m.t, initialize=0.0, bounds=(-5, 5))
+    m.dx = DerivativeVar(m.x, wrt=m.t)
+    m.dy = DerivativeVar(m.y, wrt=m.t)
+    m.f = pyo.Expression(m.t, rule=lambda m, t: pyo.sin(m.u[t]) + m.x[t] ** 2)
+    m.ode_x = pyo.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.f[t])
+    m.ode_y = pyo.Constraint(m.t, rule=lambda m, t: m.dy[t] == m.f[t] * pyo.exp(-t))
+    m.x[0].fix(0.0)
+    m.y[0].fix(0.0)
+    m.obj = pyo.Objective(expr=-m.y[1] + 0.01 * sum(m.u[t] ** 2 for t in m.t))
+    return m
+
+
+def test_explicit_time_is_found_among_rows_checked_at_once():
+    m, _ = solved(_shared_then_explicit_time, {"t": pu.Mesh.uniform(3, 3)})
+    with pytest.raises(NotCompilable, match="ode_y.*time dependence"):
+        ConstraintTemplates(m)
+
+
 def _skips_the_start():
     """A path constraint skipped at t = 0 only: it must be skipped at t = 0 only."""
     m = lq()
