@@ -14,8 +14,9 @@ pytestmark = [requires_cyipopt, pytest.mark.solver, pytest.mark.slow]
     strict=True,
     reason="since f37a134 (stop 22, issue 12: one UCAV solve path, no control_tie rows) the "
     "non-collocated end controls are the polynomials' values, bounded by no row: on this fixed "
-    "mesh the delta polynomial passes its bound by 9.9 % of its range between nodes "
-    "(> 5 %; saturated in flight, every other re-check passes). Bisected at stop 25; open",
+    "mesh the delta (throttle) polynomial of a phase's last interval, extrapolated to the phase's "
+    "end (not collocated), is -0.099, 9.9 % of its range past its bound (> 5 %; saturated in "
+    "flight, every other re-check passes). Bisected and located at stop 25; open",
 )
 def test_case2_two_releases(scenario_dir):
     res = run_scenario(scenario_dir / "offline_case2.toml")
