@@ -6,8 +6,9 @@ the non-collocated support point is ``tau_{N+1} = +1``.
 
 * nodes: interior roots are the Gauss-Jacobi roots of ``P^{(0,1)}_{N-1}``
   (Golub-Welsch: eigenvalues of the Jacobi matrix, :func:`jacobi_matrix`), never
-  monomial roots; numpy only, so importing the engine does not load
-  ``scipy.special`` (0.05 s of every process, issue 9);
+  monomial roots, polished by Newton's method in extended precision to the correctly
+  rounded roots (:func:`_radau_newton`); numpy only, so importing the engine does not
+  load ``scipy.special`` (0.05 s of every process, issue 9);
 * weights (eq 33): ``w_1 = 2/N**2``, ``w_i = (1 - tau_i) / (N**2 P_{N-1}(tau_i)**2)``;
 * differentiation matrix D (eq 29), ``N x (N+1)``, from barycentric weights;
 * integration matrix ``A = D[:, 1:]^{-1}`` (integral form, ``X_{2..N+1} = X_1 + A F``);
@@ -76,15 +77,36 @@ def lgr_nodes(n: int) -> np.ndarray:
     n = _check_degree(n)
     if n == 1:
         return np.array([-1.0])
-    interior = np.linalg.eigvalsh(jacobi_matrix(n - 1, 0.0, 1.0))  # roots of P^{(0,1)}_{n-1}
-    nodes = np.concatenate(([-1.0], np.sort(interior)))
-    # one Newton polish on P_{n-1} + P_n keeps the nodes at round-off for large n
-    c = np.zeros(n + 1)
-    c[n - 1] = c[n] = 1.0
-    dc = legendre.legder(c)
-    x = nodes[1:]
-    nodes[1:] = x - legendre.legval(x, c) / legendre.legval(x, dc)
-    return nodes
+    interior = np.sort(np.linalg.eigvalsh(jacobi_matrix(n - 1, 0.0, 1.0)))  # roots of P^{(0,1)}_{n-1}
+    return np.concatenate(([-1.0], _radau_newton(interior, n)))
+
+
+#: Newton steps of :func:`_radau_newton` (the eigenvalues are within a few ulps already)
+NEWTON_STEPS = 3
+
+
+def _radau_newton(x, n: int) -> np.ndarray:
+    """Newton's method on ``P_{n-1} + P_n`` from ``x``, in ``np.longdouble``.
+
+    ``P_k`` and ``P_k'`` come from the three-term recurrence (Abramowitz & Stegun
+    22.7.10, and its derivative). With the 64-bit mantissa of x86-64's extended
+    precision the nodes come out correctly rounded to double: equal to the
+    50-digit roots rounded for every degree 2-40, 50 and 60
+    (``tests/data/lgr_nodes_exact.json``). The eigenvalues alone, or a Newton step
+    in double, leave about one node in seven one ulp off, and that is enough to
+    change an ill-conditioned solve: the third mesh of the minimum time to climb
+    took 58, 156 or 137 IPOPT iterations from nodes one ulp apart (stop 25).
+    Where ``longdouble`` is ``double`` the nodes are within an ulp."""
+    x = np.asarray(x, dtype=np.longdouble)
+    for _ in range(NEWTON_STEPS):
+        p_prev, p = np.ones_like(x), x.copy()  # P_0, P_1
+        d_prev, d = np.zeros_like(x), np.ones_like(x)
+        for k in range(1, n):
+            p_next = ((2 * k + 1) * x * p - k * p_prev) / (k + 1)
+            d_next = ((2 * k + 1) * (p + x * d) - k * d_prev) / (k + 1)
+            p_prev, p, d_prev, d = p, p_next, d, d_next
+        x = x - (p_prev + p) / (d_prev + d)  # P_{n-1} + P_n over its derivative
+    return x.astype(float)
 
 
 @_copying

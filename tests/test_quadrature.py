@@ -55,6 +55,24 @@ def test_jacobi_matrix_eigenvalues_are_the_gauss_jacobi_roots(alpha, beta):
         np.testing.assert_allclose(mine, np.sort(roots_jacobi(n, alpha, beta)[0]), atol=1e-13)
 
 
+def test_nodes_are_the_correctly_rounded_roots():
+    """Every interior node is the 50-digit root of P_{n-1} + P_n rounded to double
+    (tests/data/lgr_nodes_exact.json, mpmath), to the ulp where long double is double."""
+    import json
+    from pathlib import Path
+
+    table = json.loads((Path(__file__).parent / "data" / "lgr_nodes_exact.json").read_text())["interior_nodes"]
+    extended = np.finfo(np.longdouble).nmant >= 63
+    for n, hexes in table.items():
+        exact = np.array([float.fromhex(h) for h in hexes])
+        mine = q.lgr_nodes(int(n))
+        assert mine[0] == -1.0 and mine.size == int(n)
+        if extended:
+            np.testing.assert_array_equal(mine[1:], exact, err_msg="degree %s" % n)
+        else:
+            np.testing.assert_array_max_ulp(mine[1:], exact, maxulp=1)
+
+
 def test_nodes_accurate_at_high_degree():
     for n in (40, 60, 80):
         tau = q.lgr_nodes(n)
