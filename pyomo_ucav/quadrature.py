@@ -6,7 +6,7 @@ the non-collocated support point is ``tau_{N+1} = +1``.
 
 * nodes: interior roots are the Gauss-Jacobi roots of ``P^{(0,1)}_{N-1}``
   (Golub-Welsch: eigenvalues of the Jacobi matrix, :func:`jacobi_matrix`), never
-  monomial roots, polished by Newton's method in extended precision to the correctly
+  monomial roots, polished by Newton's method in 40-digit decimal to the correctly
   rounded roots (:func:`_radau_newton`); numpy only, so importing the engine does not
   load ``scipy.special`` (0.05 s of every process, issue 9);
 * weights (eq 33): ``w_1 = 2/N**2``, ``w_i = (1 - tau_i) / (N**2 P_{N-1}(tau_i)**2)``;
@@ -20,6 +20,7 @@ may modify the arrays they get.
 
 from __future__ import annotations
 
+import decimal
 import functools
 
 import numpy as np
@@ -81,32 +82,47 @@ def lgr_nodes(n: int) -> np.ndarray:
     return np.concatenate(([-1.0], _radau_newton(interior, n)))
 
 
-#: Newton steps of :func:`_radau_newton` (the eigenvalues are within a few ulps already)
+#: Newton steps of :func:`_radau_newton` (the eigenvalues are within a few ulps already,
+#: so two steps reach the working precision; the third confirms it)
 NEWTON_STEPS = 3
+
+#: decimal digits of :func:`_radau_newton`'s arithmetic (a double needs 17)
+NEWTON_DIGITS = 40
 
 
 def _radau_newton(x, n: int) -> np.ndarray:
-    """Newton's method on ``P_{n-1} + P_n`` from ``x``, in ``np.longdouble``.
+    """Newton's method on ``P_{n-1} + P_n`` from ``x``, in 40-digit ``decimal``.
 
     ``P_k`` and ``P_k'`` come from the three-term recurrence (Abramowitz & Stegun
-    22.7.10, and its derivative). With the 64-bit mantissa of x86-64's extended
-    precision the nodes come out correctly rounded to double: equal to the
-    50-digit roots rounded for every degree 2-40, 50 and 60
-    (``tests/data/lgr_nodes_exact.json``). The eigenvalues alone, or a Newton step
-    in double, leave about one node in seven one ulp off, and that is enough to
-    change an ill-conditioned solve: the third mesh of the minimum time to climb
-    took 58, 156 or 137 IPOPT iterations from nodes one ulp apart (stop 25).
-    Where ``longdouble`` is ``double`` the nodes are within an ulp."""
-    x = np.asarray(x, dtype=np.longdouble)
-    for _ in range(NEWTON_STEPS):
-        p_prev, p = np.ones_like(x), x.copy()  # P_0, P_1
-        d_prev, d = np.zeros_like(x), np.ones_like(x)
-        for k in range(1, n):
-            p_next = ((2 * k + 1) * x * p - k * p_prev) / (k + 1)
-            d_next = ((2 * k + 1) * (p + x * d) - k * d_prev) / (k + 1)
-            p_prev, p, d_prev, d = p, p_next, d, d_next
-        x = x - (p_prev + p) / (d_prev + d)  # P_{n-1} + P_n over its derivative
-    return x.astype(float)
+    22.7.10, and its derivative); ``float(Decimal)`` rounds correctly, so the nodes
+    are the correctly rounded roots: equal to the 50-digit mpmath roots for every
+    degree 2-40, 50 and 60 (``tests/data/lgr_nodes_exact.json``). The eigenvalues
+    alone, or a Newton step in double, leave about one node in seven one ulp off,
+    and that is enough to change an ill-conditioned solve: the third mesh of the
+    minimum time to climb took 58, 156 or 137 IPOPT iterations from nodes one ulp
+    apart (stop 25).
+
+    Not ``np.longdouble``: its x87 arithmetic follows the FPU's precision control,
+    which an AMPL solver library sets to 53 bits when it loads an NL file, so the
+    nodes of a degree first used after a solve came out one ulp apart from the
+    same degree's nodes before it (stop 26). ``decimal`` is software arithmetic.
+    About 3 n**2 decimal operations per degree (1 ms for n = 8, 37 ms for n = 60), memoised."""
+    with decimal.localcontext() as ctx:
+        ctx.prec = NEWTON_DIGITS
+        one = decimal.Decimal(1)
+        out = []
+        for x0 in np.asarray(x, dtype=float):
+            t = decimal.Decimal(float(x0))
+            for _ in range(NEWTON_STEPS):
+                p_prev, p = one, t  # P_0, P_1
+                d_prev, d = decimal.Decimal(0), one
+                for k in range(1, n):
+                    p_next = ((2 * k + 1) * t * p - k * p_prev) / (k + 1)
+                    d_next = ((2 * k + 1) * (p + t * d) - k * d_prev) / (k + 1)
+                    p_prev, p, d_prev, d = p, p_next, d, d_next
+                t = t - (p_prev + p) / (d_prev + d)  # P_{n-1} + P_n over its derivative
+            out.append(float(t))
+    return np.array(out)
 
 
 @_copying

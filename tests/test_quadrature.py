@@ -55,22 +55,38 @@ def test_jacobi_matrix_eigenvalues_are_the_gauss_jacobi_roots(alpha, beta):
         np.testing.assert_allclose(mine, np.sort(roots_jacobi(n, alpha, beta)[0]), atol=1e-13)
 
 
-def test_nodes_are_the_correctly_rounded_roots():
-    """Every interior node is the 50-digit root of P_{n-1} + P_n rounded to double
-    (tests/data/lgr_nodes_exact.json, mpmath), to the ulp where long double is double."""
+def _exact_nodes():
     import json
     from pathlib import Path
 
     table = json.loads((Path(__file__).parent / "data" / "lgr_nodes_exact.json").read_text())["interior_nodes"]
-    extended = np.finfo(np.longdouble).nmant >= 63
-    for n, hexes in table.items():
-        exact = np.array([float.fromhex(h) for h in hexes])
-        mine = q.lgr_nodes(int(n))
-        assert mine[0] == -1.0 and mine.size == int(n)
-        if extended:
-            np.testing.assert_array_equal(mine[1:], exact, err_msg="degree %s" % n)
-        else:
-            np.testing.assert_array_max_ulp(mine[1:], exact, maxulp=1)
+    return {int(n): np.array([float.fromhex(h) for h in hexes]) for n, hexes in table.items()}
+
+
+def test_nodes_are_the_correctly_rounded_roots():
+    """Every interior node is the 50-digit root of P_{n-1} + P_n rounded to double
+    (tests/data/lgr_nodes_exact.json, mpmath)."""
+    for n, exact in _exact_nodes().items():
+        mine = q.lgr_nodes(n)
+        assert mine[0] == -1.0 and mine.size == n
+        np.testing.assert_array_equal(mine[1:], exact, err_msg="degree %s" % n)
+
+
+def test_nodes_do_not_depend_on_the_fpu_state_a_solve_leaves():
+    """An AMPL solver library sets the x87 precision control to 53 bits when it reads
+    an NL file; nodes computed after an IPOPT solve are the same correctly rounded roots
+    (they were one ulp off with long-double Newton, stop 26)."""
+    pytest.importorskip("cyipopt")
+    import pyomo.environ as pe
+
+    m = pe.ConcreteModel()
+    m.x = pe.Var(initialize=1.0)
+    m.obj = pe.Objective(expr=(m.x - 2.0) ** 2)
+    pe.SolverFactory("cyipopt").solve(m)
+    exact = _exact_nodes()
+    for n in (2, 7, 30, 60):
+        interior = np.sort(np.linalg.eigvalsh(q.jacobi_matrix(n - 1, 0.0, 1.0)))
+        np.testing.assert_array_equal(q._radau_newton(interior, n), exact[n], err_msg="degree %s" % n)
 
 
 def test_nodes_accurate_at_high_degree():
