@@ -109,6 +109,8 @@ class HPResult:
     ----------
     reason : ``'converged'``, ``'max_iterations'``, ``'solve_failed'``,
         ``'stalled'`` (the refinement could not change the mesh),
+        ``'no_progress'`` (a refined mesh did not cut the error enough,
+        :attr:`~pyomo_ucav.hpconfig.HPConfig.progress_ratio`),
         ``'callback'`` (the callback asked to stop) or ``'accepted'``
         (``accept`` took an unconverged mesh; it is the one returned).
     result : :class:`SolveResult` of the mesh that is returned: the converged
@@ -407,6 +409,12 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
 
 
 # -- the loop ---------------------------------------------------------------------------------
+def _no_progress(history, ratio) -> bool:
+    """Whether the last mesh's error is above ``ratio`` times the one before's (both estimated)."""
+    before, now = history[-2].max_error, history[-1].max_error
+    return bool(np.isfinite(before) and np.isfinite(now) and now > ratio * before)
+
+
 def solve_hp(
     build,
     mesh=Mesh.uniform(4, 4),
@@ -547,6 +555,9 @@ def solve_hp(
             break
         if callback is not None and callback(row):
             reason = "callback"
+            break
+        if hp.progress_ratio is not None and len(history) >= 2 and _no_progress(history, hp.progress_ratio):
+            reason = "no_progress"
             break
         t3 = time.perf_counter()
         new = {name: refine(meshes[name], _for_refine(errors[name], tol, path_tol), cfg) for name in meshes}

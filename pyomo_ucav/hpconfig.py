@@ -75,6 +75,14 @@ class HPConfig:
         ``'asl-first'``: the first mesh's NLP from an NL file, the refined meshes' as
         ``'auto'`` (:meth:`backend`; a first mesh kept and solved again is evaluated
         faster by ASL, a refined mesh solved once is set up faster from templates).
+    progress_ratio : refine only while refinement pays: a refined mesh whose
+        ``max(dynamics, path)`` error is above ``progress_ratio`` times the error of
+        the mesh before ends the run (reason ``'no_progress'``; the mesh ``select``
+        prefers is returned). None (the default): off. An error that a finer mesh
+        does not cut is not a resolution error (a path violation between nodes that
+        moves as the mesh is split, a chattering control), and the next mesh is
+        larger; on online case 2's last window 0.356 -> 0.317 at 12 -> 45 points, then
+        126 points and 8 s without an answer (stop 26).
     """
 
     tol: float = 1e-6
@@ -94,12 +102,18 @@ class HPConfig:
     refine_options: Mapping[str, Any] = field(default_factory=dict)
     select: str = "error"
     nlp: str = "auto"
+    progress_ratio: float | None = None
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731 (frozen)
         set_("tol", _number("tol", self.tol, lower=0.0))
         if self.path_tol is not None:
             set_("path_tol", _number("path_tol", self.path_tol, lower=0.0))
+        if self.progress_ratio is not None:
+            ratio = _number("progress_ratio", self.progress_ratio, lower=0.0)
+            if ratio > 1.0:
+                raise ValueError("hp setting 'progress_ratio' must be in (0, 1], got %r" % (self.progress_ratio,))
+            set_("progress_ratio", ratio)
         try:
             lo, hi = (int(v) for v in self.degree_range)
         except (TypeError, ValueError):

@@ -312,6 +312,33 @@ def test_callback_stops():
     assert hp.reason == "callback" and len(hp.history) == 1
 
 
+def test_progress_ratio_stops_where_refinement_did_not_cut_the_error_enough():
+    """Without the rule, Bryson-Denham's errors fall mesh by mesh; a ratio just below a
+    mesh's drop ends the run there ('no_progress', the best mesh returned), a ratio just
+    above every drop changes nothing (the last mesh converges: it is not judged)."""
+    free = solve_hp(BD.build, tol=1e-8, initialize=BD.initialize, verbose=False, max_iterations=4)
+    errors = [h.max_error for h in free.history]
+    drops = [b / a for a, b in zip(errors, errors[1:])]
+    assert len(drops) >= 2 and all(d < 1.0 for d in drops), errors
+    # the smallest drop (largest ratio) of a mesh that did not end the run by itself
+    k = int(np.argmax(drops[:-1]))
+    cut = solve_hp(
+        BD.build, tol=1e-8, initialize=BD.initialize, verbose=False, max_iterations=4, progress_ratio=drops[k] * 0.99
+    )
+    assert cut.reason == "no_progress" and len(cut.history) == k + 2
+    assert [h.max_error for h in cut.history] == pytest.approx(errors[: k + 2], rel=1e-6)
+    assert cut.selected == int(np.argmin(errors[: k + 2]))
+    loose = solve_hp(
+        BD.build,
+        tol=1e-8,
+        initialize=BD.initialize,
+        verbose=False,
+        max_iterations=4,
+        progress_ratio=min(1.0, max(drops[:-1]) * 1.01),
+    )
+    assert loose.reason == free.reason and len(loose.history) == len(free.history)
+
+
 def test_accept_returns_the_mesh_it_took():
     """A check that takes mesh 1 (not the best by error) ends the run there and returns it."""
     seen = []

@@ -28,6 +28,8 @@ TOY = "tests/data/toy_plan_model.py"
         ({"scheme": "LGL"}, "'scheme' must be one of"),
         ({"options": [1, 2]}, "'options' must be a table"),
         ({"refine_options": {"split": 3}}, "unknown field(s) split"),
+        ({"progress_ratio": 0.0}, "'progress_ratio' must be a finite number > 0"),
+        ({"progress_ratio": 1.5}, "'progress_ratio' must be in (0, 1]"),
     ],
 )
 def test_out_of_range_settings_are_refused_by_name(settings, message):

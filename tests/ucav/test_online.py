@@ -292,6 +292,9 @@ def test_online_files_load_and_errors_name_file_and_field(tmp_path):
     bad.write_text(text.replace("[window]", "[window]\nnodes = 4"))
     with pytest.raises(ScenarioError, match=r"bad\.toml: window\.nodes: unknown key 'nodes'"):
         load_online(bad)
+    bad.write_text(text.replace("[window]", "[window]\nprogress_ratio = 1.5"))
+    with pytest.raises(ScenarioError, match=r"bad\.toml: window\.progress_ratio: value 1\.5 is out of range"):
+        load_online(bad)
     bad.write_text(text.replace('type = "SAM-B"', 'type = "SAM-Z"'))
     with pytest.raises(ScenarioError, match=r"events\[0\]\.threats\[0\]\.type: unknown threat type 'SAM-Z'"):
         load_online(bad)

@@ -581,6 +581,7 @@ class OnlinePlanner:
             warm_options={**self.base.solver.warm_options, **w.warm_options},
             select=_WindowSelection(w.accept_tol),
             nlp=w.nlp,
+            progress_ratio=w.progress_ratio,
         )
         if prepare:
             return pyomo_ucav.prepare_hp(build, mesh=meshes, config=config, reuse=reuse) if reuse.cache else {}

@@ -87,6 +87,14 @@ class WindowSettings(_Section):
     interval_s: float = Field(3.0, ge=0.1, le=100.0)
     tol: float = Field(1e-3, gt=0.0, lt=1.0)
     max_refinements: int = Field(2, ge=0, le=20)
+    # refine a window only while refinement pays (pyomo_ucav.HPConfig.progress_ratio): a refined
+    # mesh whose worst error is above this fraction of the mesh before's ends the window's
+    # refinement; the best mesh is judged as always (flies, or the previous plan continues). An
+    # error a finer mesh does not cut is a violation between nodes that moves with the mesh, and
+    # the next mesh is larger: online case 2's last window went 0.356 -> 0.317 (12 -> 45 points),
+    # then 126 points and 8 s to its deadline without an answer (stop 26). 1.0: stop only when the
+    # error grows; None (from Python): off
+    progress_ratio: float | None = Field(0.5, gt=0.0, le=1.0)
     rejoin: Literal["hard", "soft"] = "hard"
     # a sudden threat's standoff R_zone + dR_d: an exact penalty on its worst cut, or a constraint
     standoff: Literal["soft", "hard"] = "soft"
