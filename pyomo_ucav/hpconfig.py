@@ -82,7 +82,9 @@ class HPConfig:
         does not cut is not a resolution error (a path violation between nodes that
         moves as the mesh is split, a chattering control), and the next mesh is
         larger; on online case 2's last window 0.356 -> 0.317 at 12 -> 45 points, then
-        126 points and 8 s without an answer (stop 26).
+        126 points and 8 s without an answer (stop 26). But an error need not fall
+        monotonically on the way to a mesh that is good enough: the online windows
+        leave it off (``models/ucav/online/schema.py``, measured on 200 missions).
     """
 
     tol: float = 1e-6
