@@ -90,9 +90,9 @@ class WindowSettings(_Section):
     # refine a window only while refinement pays (pyomo_ucav.HPConfig.progress_ratio): a refined
     # mesh whose worst error is above this fraction of the mesh before's ends the window's
     # refinement (the best mesh is then judged as always). Off by measurement (stop 26): on the
-    # 200 pop-up draws (examples/studies/popup_threats.toml) 0.5 lost 8 missions (113 -> 105
-    # clean) and saved none; a window's error is not monotone in its meshes (of 142 windows used
-    # after refinement, 40 had a mesh whose error grew), so no ratio tells a window that will fly
+    # 200 pop-up draws (examples/studies/popup_threats.toml) 0.5 lost 9 missions (114 -> 105
+    # clean) and saved none; a window's error is not monotone in its meshes (of 144 windows used
+    # after refinement, 41 had a mesh whose error grew), so no ratio tells a window that will fly
     # from one that will not. It did cut online case 2's refused last window from 3 meshes and
     # 11.3 s to 2 meshes (0.356 -> 0.317, 12 -> 45 points). A number in (0, 1] turns it on
     progress_ratio: float | None = Field(None, gt=0.0, le=1.0)
