@@ -82,9 +82,10 @@ def lgr_nodes(n: int) -> np.ndarray:
     return np.concatenate(([-1.0], _radau_newton(interior, n)))
 
 
-#: Newton steps of :func:`_radau_newton` (the eigenvalues are within a few ulps already,
-#: so two steps reach the working precision; the third confirms it)
-NEWTON_STEPS = 3
+#: Newton steps of :func:`_radau_newton`: the eigenvalues are within a few ulps, so one
+#: step already gives the correctly rounded roots of every tested degree (2-40, 50, 60);
+#: the second squares the error again, a margin for the untested degrees
+NEWTON_STEPS = 2
 
 #: decimal digits of :func:`_radau_newton`'s arithmetic (a double needs 17)
 NEWTON_DIGITS = 40
@@ -106,7 +107,7 @@ def _radau_newton(x, n: int) -> np.ndarray:
     which an AMPL solver library sets to 53 bits when it loads an NL file, so the
     nodes of a degree first used after a solve came out one ulp apart from the
     same degree's nodes before it (stop 26). ``decimal`` is software arithmetic.
-    About 3 n**2 decimal operations per degree (1 ms for n = 8, 37 ms for n = 60), memoised."""
+    About 2 n**2 decimal operations per degree (0.5 ms for n = 8, 12 ms for n = 60), memoised."""
     with decimal.localcontext() as ctx:
         ctx.prec = NEWTON_DIGITS
         one = decimal.Decimal(1)
