@@ -52,7 +52,6 @@ VARIANTS = {
     "backoff-0.1": {"envelope_backoff": 0.1},  # the window's control-dependent eq 6 rows at 90 % of their limits
     "accept-0.02": {"accept_tol": 0.02},  # a mesh whose dynamics error is <= 2 % goes to the fly check
     "accept-0.05": {"accept_tol": 0.05},
-    "progress-off": {"progress_ratio": None},  # refine to max_refinements whatever the error does
     "progress-0.5": {"progress_ratio": 0.5},  # a refined mesh must halve the worst error
     "sequential": {"architecture": "sequential"},  # the leader's window, then the follower's against it
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},

@@ -410,7 +410,10 @@ def _record(it, meshes, res, errors, times, warm) -> MeshIteration:
 
 # -- the loop ---------------------------------------------------------------------------------
 def _no_progress(history, ratio) -> bool:
-    """Whether the last mesh's error is above ``ratio`` times the one before's (both estimated)."""
+    """Whether the last mesh's error is above ``ratio`` times the one before's (both
+    estimated; False for the first mesh)."""
+    if len(history) < 2:
+        return False
     before, now = history[-2].max_error, history[-1].max_error
     return bool(np.isfinite(before) and np.isfinite(now) and now > ratio * before)
 
@@ -556,7 +559,7 @@ def solve_hp(
         if callback is not None and callback(row):
             reason = "callback"
             break
-        if hp.progress_ratio is not None and len(history) >= 2 and _no_progress(history, hp.progress_ratio):
+        if hp.progress_ratio is not None and _no_progress(history, hp.progress_ratio):
             reason = "no_progress"
             break
         t3 = time.perf_counter()

@@ -237,10 +237,10 @@ class LGRTransformation(Transformation):
         support = [[float(p) for p in grid.support[k]] for k in range(len(grid.support))]
         coefs_of = {}
 
-        def value_at(idx):
+        def data_at(var, by_index, idx):  # var[idx], from its dict where it is constructed
             key = idx if len(idx) > 1 else idx[0]
-            vd = data.get(key)
-            return state[key] if vd is None else vd
+            vd = by_index.get(key)
+            return var[key] if vd is None else vd
 
         def rule(b, *idx):
             t = idx[loc]
@@ -252,13 +252,11 @@ class LGRTransformation(Transformation):
             if coefs is None:
                 coefs = coefs_of[hit] = [float(c) for c in grid.diff[k][row]] + [-float(half[k])]
             head, tail = idx[:loc], idx[loc + 1 :]
-            xs = [value_at(head + (p,) + tail) for p in support[k]]
+            xs = [data_at(state, data, head + (p,) + tail) for p in support[k]]
             # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt), built directly: a sum
             # of products would create N + 1 intermediate expressions per row
             return (
-                LinearExpression(
-                    constant=0.0, linear_coefs=list(coefs), linear_vars=xs + [ddata[idx if len(idx) > 1 else idx[0]]]
-                )
+                LinearExpression(constant=0.0, linear_coefs=list(coefs), linear_vars=xs + [data_at(d, ddata, idx)])
                 == 0.0
             )
 
