@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import functools
 import os
 import platform
 import re
@@ -226,7 +227,8 @@ def run_ours(problem, K, N):
 
         mod = importlib.import_module("models.benchmarks." + problem)
         m = mod.build()
-        init = mod.initialize
+        # no derivative start values: the solve eliminates the derivative variables (cyipopt)
+        init = functools.partial(mod.initialize, derivatives=False)
     mesh = pu.Mesh(fr, N) if fr is not None else pu.Mesh.uniform(K, N)
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=mesh)
     init(m)

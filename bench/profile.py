@@ -22,6 +22,7 @@ medians. Stages:
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import statistics
 import subprocess
@@ -67,7 +68,7 @@ def child(problem, mesh, backend):
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(K, N))
     out["transform"] = time.perf_counter() - t
     t = time.perf_counter()
-    mod.initialize(m)
+    mod.initialize(m, derivatives=False)  # the solve eliminates the derivative variables
     out["initialize"] = time.perf_counter() - t
     res = pu.solve(m, options={"tol": 1e-8}, backend=backend)
     for k in ("nlp_setup", "ipopt", "evaluations", "post"):
@@ -89,7 +90,7 @@ def child(problem, mesh, backend):
         mesh={"t": pu.Mesh.uniform(4, 4)},
         tol=1e-6,
         options={"tol": 1e-8},
-        initialize=mod.initialize,
+        initialize=functools.partial(mod.initialize, derivatives=False),
         verbose=False,
         nlp=backend,
     )

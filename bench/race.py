@@ -60,6 +60,7 @@ with the published optima of ``bench/bench_peers.py``'s ``REFERENCE``.
 from __future__ import annotations
 
 import argparse
+import functools
 import csv
 import json
 import math
@@ -154,7 +155,7 @@ def run_hp(problem, tool, tol=1e-6):
         hp = pu.solve_hp(
             mod.build,
             mesh=pu.Mesh.uniform(4, 4),
-            initialize=mod.initialize,
+            initialize=functools.partial(mod.initialize, derivatives=False),  # eliminated (cyipopt)
             config=pu.HPConfig(tol=tol, strategy="ph", max_iterations=20),
             verbose=False,
         )

@@ -48,10 +48,10 @@ def add_cost(m, running_cost, cost="lagrange"):
     return m.cost[m.t.last()]
 
 
-def initialize_cost(m, running_cost):
+def initialize_cost(m, running_cost, derivatives=True):
     """Set a Mayer cost state (:func:`add_cost`) consistently with the current guess: ``m.cost``
     the cumulative trapezoidal integral of ``running_cost`` over the points of ``m.t``,
-    ``m.dcostdt`` the integrand itself. No-op for a Lagrange cost."""
+    ``m.dcostdt`` the integrand itself (with ``derivatives``). No-op for a Lagrange cost."""
     if m.component("ode_cost") is None:
         return
     times = sorted(m.t)
@@ -62,5 +62,5 @@ def initialize_cost(m, running_cost):
             total += 0.5 * (rates[i] + rates[i - 1]) * (t - times[i - 1])
         if not m.cost[t].fixed:
             m.cost[t].set_value(total)
-        if t in m.dcostdt:
+        if derivatives and t in m.dcostdt:
             m.dcostdt[t].set_value(rates[i])

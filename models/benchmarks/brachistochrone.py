@@ -68,10 +68,14 @@ def build(g=32.174, xf=1.0):
     return m
 
 
-def initialize(m):
+def initialize(m, derivatives=True):
     """Straight line to (x_f, 2 x_f/pi), v from energy, u from pi/2 to 0.
 
     ``tf`` is the time of the straight slide along that line.
+
+    ``derivatives``: also the derivative variables' start values (the right-hand sides at the
+    guess); a solve that eliminates them (``pyomo_ucav.solve`` with cyipopt, the default) never
+    reads them, so it may pass False.
     """
     xf, g = m.xf.value, m.g.value
     yf = 2.0 * xf / math.pi
@@ -82,4 +86,5 @@ def initialize(m):
         m.u[t].set_value(0.5 * math.pi * (1.0 - t))
     length = math.hypot(xf, yf)
     m.tf.set_value(math.sqrt(2.0 * length**2 / (g * yf)))
-    set_derivatives(m, _rhs)
+    if derivatives:
+        set_derivatives(m, _rhs)

@@ -84,13 +84,19 @@ def build(ell=1.0 / 9.0, cost="lagrange"):
     return m
 
 
-def initialize(m):
+def initialize(m, derivatives=True):
     """Unconstrained optimum x = t(1 - t), v = 1 - 2t, u = -2, with x clipped at ell (a Mayer
-    cost state: the integral of its running cost, 2t)."""
+    cost state: the integral of its running cost, 2t).
+
+    ``derivatives``: also the derivative variables' start values (the right-hand sides at the
+    guess); a solve that eliminates them (``pyomo_ucav.solve`` with cyipopt, the default) never
+    reads them, so it may pass False.
+    """
     ell = m.ell.value
     for t in m.t:
         m.x[t].set_value(min(t * (1.0 - t), ell))
         m.v[t].set_value(1.0 - 2.0 * t)
         m.u[t].set_value(-2.0)
-    set_derivatives(m, _rhs)
-    initialize_cost(m, running_cost)
+    if derivatives:
+        set_derivatives(m, _rhs)
+    initialize_cost(m, running_cost, derivatives)

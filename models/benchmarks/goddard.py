@@ -82,12 +82,18 @@ def build(h0=1.0, v0=0.0, m0=1.0, g0=1.0, Tc=3.5, hc=500.0, vc=620.0, mc=0.6):
     return m
 
 
-def initialize(m):
-    """JuMP tutorial guess: h = h0, v = t(1 - t), m linear from m0 to mf, T = T_max/2; tf = 0.2."""
+def initialize(m, derivatives=True):
+    """JuMP tutorial guess: h = h0, v = t(1 - t), m linear from m0 to mf, T = T_max/2; tf = 0.2.
+
+    ``derivatives``: also the derivative variables' start values (the right-hand sides at the
+    guess); a solve that eliminates them (``pyomo_ucav.solve`` with cyipopt, the default) never
+    reads them, so it may pass False.
+    """
     for t in m.t:
         m.h[t].set_value(m.h0.value)
         m.v[t].set_value(t * (1.0 - t))
         m.mass[t].set_value(lerp(m.m0.value, m.mf.value, t))
         m.thrust[t].set_value(0.5 * m.thrust[t].ub)
     m.tf.set_value(0.2)
-    set_derivatives(m, _rhs)
+    if derivatives:
+        set_derivatives(m, _rhs)

@@ -86,11 +86,15 @@ def build(tf=10000.0, x0=1.0, xf=1.5, time_points=None, cost="lagrange"):
     return m
 
 
-def initialize(m):
+def initialize(m, derivatives=True):
     """Two decoupled boundary layers: x = x0 e^{-s} + xf e^{-(tf - s)}, u = x' + x^3.
 
     ``s`` is the real time ``t * tf``; a Mayer cost state is the cumulative integral of the
     running cost of this guess.
+
+    ``derivatives``: also the derivative variables' start values (the right-hand sides at the
+    guess); a solve that eliminates them (``pyomo_ucav.solve`` with cyipopt, the default) never
+    reads them, so it may pass False.
     """
     tf, x0, xf = m.tf.value, m.x0.value, m.xf.value
     for t in m.t:
@@ -99,5 +103,6 @@ def initialize(m):
         x = left + right
         m.x[t].set_value(x)
         m.u[t].set_value(-left + right + x**3)
-    set_derivatives(m, _rhs)
-    initialize_cost(m, running_cost)
+    if derivatives:
+        set_derivatives(m, _rhs)
+    initialize_cost(m, running_cost, derivatives)

@@ -102,12 +102,18 @@ def build(T=1.0, c=2.0, x0=1.0, cost="lagrange"):
     return m
 
 
-def initialize(m):
+def initialize(m, derivatives=True):
     """x from x0 linearly to 0, u = -x0/T (the slope of that line); a Mayer cost state is
-    the cumulative integral of its running cost."""
+    the cumulative integral of its running cost.
+
+    ``derivatives``: also the derivative variables' start values (the right-hand sides at the
+    guess); a solve that eliminates them (``pyomo_ucav.solve`` with cyipopt, the default) never
+    reads them, so it may pass False.
+    """
     x0, T = m.x0.value, m.tf.value
     for t in m.t:
         m.x[t].set_value(x0 * (1.0 - t))
         m.u[t].set_value(-x0 / T)
-    set_derivatives(m, _rhs)
-    initialize_cost(m, running_cost)
+    if derivatives:
+        set_derivatives(m, _rhs)
+    initialize_cost(m, running_cost, derivatives)

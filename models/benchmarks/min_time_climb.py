@@ -212,11 +212,14 @@ def build(data_dir=None):
     return m
 
 
-def initialize(m):
+def initialize(m, derivatives=True):
     """yapss's guess: h and v linear between the boundary values, gamma = alpha = 0, mass = 1.
 
     The derivatives get the slopes of that guess (evaluating the ODE right-hand sides
     in Python would take seconds for the RBF thrust).
+
+    ``derivatives``: also the derivative variables' start values (those slopes); a solve that eliminates them (``pyomo_ucav.solve`` with cyipopt, the default) never
+    reads them, so it may pass False.
     """
     slopes = {"h": HF - H0, "v": VF - V0, "gamma": 0.0, "mass": 0.0}
     for t in m.t:
@@ -225,7 +228,7 @@ def initialize(m):
         m.gamma[t].set_value(0.0)
         m.mass[t].set_value(1.0)
         m.alpha[t].set_value(0.0)
-        for name, slope in slopes.items():
+        for name, slope in slopes.items() if derivatives else ():
             dvar = getattr(m, "d%sdt" % name)
             if t in dvar:
                 dvar[t].set_value(slope)

@@ -5,6 +5,7 @@ import pyomo.environ as pe
 import pytest
 
 import pyomo_ucav as pu
+from pyomo_ucav.transformation import derivative_vars
 from models.benchmarks import brachistochrone, bryson_denham, goddard, hypersensitive, linear_quadratic, min_time_climb
 
 from ..conftest import requires_cyipopt
@@ -70,3 +71,24 @@ def test_hypersensitive_needs_a_refined_mesh():
     """A uniform mesh misses the boundary layers (why issue 3's hp driver exists)."""
     _, res = solve_on(hypersensitive, pu.Mesh.uniform(20, 8), tol=1e-8)
     assert abs(res.objective - hypersensitive.REFERENCE["objective"]) > 0.1
+
+
+@pytest.mark.parametrize("mod", [bryson_denham, brachistochrone, goddard, hypersensitive, linear_quadratic])
+def test_derivative_start_values_are_not_read_by_the_eliminated_solve(mod):
+    """``initialize(m, derivatives=False)`` leaves every derivative variable without a value,
+    and the default solve (cyipopt, derivative variables eliminated) is the same solve: the
+    same IPOPT iterations and optimum to round-off."""
+    mesh = pu.Mesh.uniform(6, 5)
+    results = []
+    for derivatives in (True, False):
+        m = mod.build(cost="mayer") if mod in (bryson_denham, hypersensitive, linear_quadratic) else mod.build()
+        pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=mesh)
+        mod.initialize(m, derivatives=derivatives)
+        dvars = [v for d in derivative_vars(m, m.t) for v in d.values()]
+        assert dvars and all((v.value is None) != derivatives for v in dvars)
+        res = pu.solve(m, options={"tol": 1e-10})
+        assert res.ok, res
+        results.append(res)
+    with_d, without = results
+    assert without.iterations == with_d.iterations
+    assert without.objective == pytest.approx(with_d.objective, rel=1e-12)
