@@ -521,10 +521,14 @@ def _load(model, nlp, x, info):
     dual, zl, zu = (model.component(n) for n in ("dual", "ipopt_zL_out", "ipopt_zU_out"))
     dual.clear()
     dual.update(zip(nlp.get_pyomo_constraints(), info["mult_g"]))
+    mult_l, mult_u = info["mult_x_L"], info["mult_x_U"]
+    if hasattr(nlp, "bound_row_multipliers"):  # rows IPOPT saw as bounds (TemplateNLP)
+        rows, mult_l, mult_u = nlp.bound_row_multipliers(mult_l, mult_u)
+        dual.update(rows)
     zl.clear()
-    zl.update(zip(variables, info["mult_x_L"]))
+    zl.update(zip(variables, mult_l))
     zu.clear()
-    zu.update(zip(variables, info["mult_x_U"]))
+    zu.update(zip(variables, mult_u))
 
 
 def _initial_multipliers(model, nlp):
@@ -537,6 +541,8 @@ def _initial_multipliers(model, nlp):
     varlist = nlp.get_pyomo_variables()
     zl = np.array([max(zl_s.get(v, 0.0), 0.0) for v in varlist], dtype=float)
     zu = np.array([abs(zu_s.get(v, 0.0)) for v in varlist], dtype=float)
+    if hasattr(nlp, "bound_row_starts"):  # rows IPOPT sees as bounds (TemplateNLP)
+        zl, zu = nlp.bound_row_starts(dual, zl, zu)
     return lam, zl, zu
 
 

@@ -56,7 +56,7 @@ from pyomo.core.expr.numeric_expr import LinearExpression
 from .autodiff import compile_derivatives, structure_key
 from .residuals import ConstraintTemplates, NotCompilable
 from .indexing import join_time, split_time, time_position
-from .transformation import get_grid, integrands, lgr_sets
+from .transformation import collocation_terms, get_grid, integrands, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -235,10 +235,17 @@ class TemplateNLP:
         self._src_offset = 0  # where the next part's outputs start
         self._n_integrals = 0
         covered: set = set()
+        # every active row standardised once, ``{id: (lb, body, ub)}`` (bounds evaluated)
+        self._std = {
+            id(cd): cd.to_bounded_expression(True)
+            for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
+        }
+        self._bound_rows = self._find_bound_rows(model, self._std, covered)
         self._sets = [part for ds in lgr_sets(model) for part in self._set_parts(model, ds, covered)]
         self._linear = self._linear_part(model, covered)
         self._scalar = self._scalar_part(model, covered)
         self._finish()
+        del self._std  # only the build reads it
         self.build_time = time.perf_counter() - t0
         logger.debug("TemplateNLP: %d x %d in %.3f s", self.n_primals(), self.n_constraints(), self.build_time)
 
@@ -253,15 +260,78 @@ class TemplateNLP:
             self._vars.append(var)
         return col
 
-    def _add_rows(self, cds):
+    def _add_rows(self, cds, bounds=None):
+        """Number the rows ``cds``; their bounds ``[(lb, ub)]`` (None: unbounded) if known,
+        else read, one standardisation per row (``cd.lb`` and ``cd.ub`` standardise it twice)."""
         base = len(self._cons)
-        for cd in cds:
-            self._row[id(cd)] = len(self._cons)
-            self._cons.append(cd)
-            lb, ub = cd.lb, cd.ub
-            self._glb.append(-np.inf if lb is None else float(lb))
-            self._gub.append(np.inf if ub is None else float(ub))
+        if bounds is None:
+            std = self._std
+            bounds = [(t[0], t[2]) for t in (std.get(id(cd)) or cd.to_bounded_expression(True) for cd in cds)]
+        row, cons = self._row, self._cons
+        for n, cd in enumerate(cds):
+            row[id(cd)] = base + n
+            cons.append(cd)
+        self._glb.extend(-np.inf if lb is None else float(lb) for lb, _ in bounds)
+        self._gub.extend(np.inf if ub is None else float(ub) for _, ub in bounds)
         return base
+
+    # -- rows that are bounds --------------------------------------------------------------
+    @staticmethod
+    def _find_bound_rows(model, std, covered) -> list:
+        """``[ConstraintData]`` of the inequality rows whose body is one free variable, as a
+        state bound written as a path constraint is (``x[t] <= x_max``): IPOPT gets them as
+        that variable's bounds (no row, no slack: a smaller KKT system; :meth:`refresh`
+        reads them), their multipliers are the variable's bound multipliers
+        (:meth:`bound_row_multipliers`). Not a derivative variable's (it would no longer
+        be eliminable) and not an equality (a fixed variable: kept a row)."""
+        derivative = {id(known[1][-1]) for ds in lgr_sets(model) for known in collocation_terms(ds).values()}
+        out = []
+        for cd in model.component_data_objects(Constraint, active=True, descend_into=True):
+            if cd.equality:
+                continue
+            body = std[id(cd)][1]
+            if (
+                getattr(body, "is_variable_type", None) is not None
+                and body.is_variable_type()
+                and not body.fixed
+                and body.is_continuous()
+                and id(body) not in derivative
+            ):
+                out.append(cd)
+                covered.add(id(cd))
+        return out
+
+    def bound_row_multipliers(self, zl, zu):
+        """``([(ConstraintData, multiplier)], zl, zu)``: the bound rows' multipliers from the
+        bound multipliers ``zl``, ``zu`` (>= 0, this NLP's columns), and these without them,
+        as an NLP with the rows as rows would report them. A row's multiplier is that of the
+        bound it sets (``zu - zl`` for a row body ``x``, Pyomo's sign as PyNumero's duals); a
+        side where the variable's own bound is tighter keeps its multiplier."""
+        zl, zu = np.array(zl, dtype=float), np.array(zu, dtype=float)
+        out = []
+        for (cd, col), (lb, ub) in zip(self._bound_cols, self._bound_values):
+            y = 0.0
+            if ub is not None and float(ub) <= self._xu[col]:
+                y += zu[col]
+                zu[col] = 0.0
+            if lb is not None and float(lb) >= self._xl[col]:
+                y -= zl[col]
+                zl[col] = 0.0
+            out.append((cd, float(y)))
+        return out, zl, zu
+
+    def bound_row_starts(self, dual, zl, zu):
+        """The bound multipliers ``zl``, ``zu`` of a warm start with the bound rows'
+        multipliers from ``dual`` (a suffix) added where each row sets its variable's bound
+        (the inverse of :meth:`bound_row_multipliers`)."""
+        zl, zu = np.array(zl, dtype=float), np.array(zu, dtype=float)
+        for (cd, col), (lb, ub) in zip(self._bound_cols, self._bound_values):
+            y = float(dual.get(cd, 0.0))
+            if y > 0 and ub is not None and float(ub) <= self._xu[col]:
+                zu[col] += y
+            elif y < 0 and lb is not None and float(lb) >= self._xl[col]:
+                zl[col] -= y
+        return zl, zu
 
     # -- the rows of one LGR set ---------------------------------------------------------
     def _set_parts(self, model, ds, covered) -> list:
@@ -292,7 +362,7 @@ class TemplateNLP:
             for idx, cd in con.items():
                 rest, t = split_time(idx, loc)
                 row_at, p_at = want.get(rest), column.get(t)
-                if row_at is None or p_at is None or not cd.active:
+                if row_at is None or p_at is None or not cd.active or id(cd) in covered:
                     continue
                 exists[row_at, p_at] = True
                 row_cds[row_at][p_at] = cd
@@ -331,6 +401,7 @@ class TemplateNLP:
         PP = k * P
         # the object of every input at every node of every block
         objs = np.empty((len(derivs.inputs), PP), dtype=object)
+        data_of = info.setdefault("data_of", {})  # a component's data by index, read once per set
         for i, key in enumerate(derivs.inputs):
             for j in range(k):
                 s = info["slots"][maps[j].get(key, key)]
@@ -341,11 +412,12 @@ class TemplateNLP:
                         raise NotCompilable("the model has no component %r" % s.key)
                     objs[i, cols] = comp
                     continue
-                comp = model.find_component(s.component)
-                loc = time_position(comp, ds)
-                for p, t in enumerate(pts):
-                    idx = join_time(s.rest, loc, t)
-                    objs[i, j * P + p] = comp[idx] if idx in comp else None
+                hit = data_of.get(s.component)
+                if hit is None:
+                    comp = model.find_component(s.component)
+                    hit = data_of[s.component] = (dict(comp.items()), time_position(comp, ds))
+                by_index, loc = hit
+                objs[i, cols] = [by_index.get(join_time(s.rest, loc, t)) for t in pts]
         data = _Data(objs)
         exists = np.zeros((nrow, PP), bool)
         row_cds = [[None] * PP for _ in range(nrow)]
@@ -499,44 +571,60 @@ class TemplateNLP:
 
     # -- linear rows ------------------------------------------------------------------------
     def _linear_part(self, model, covered):
-        cds = [
-            cd
-            for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
-            if id(cd) not in covered and type(cd.body) is LinearExpression
-        ]
-        base = self._add_rows(cds)
-        rows, cols, coefs = [], [], []
-        # the terms of the variables fixed at the build, and the constants that are not
-        # numbers (mutable parameters): what `_linear_constants` reads at every refresh
-        fixed_rows, fixed_coefs, fixed_vars, const, const_exprs = [], [], [], np.zeros(len(cds)), []
-        col_of, new_column = self._col.get, self._column
-        for n, cd in enumerate(cds):
+        # the collocation rows (eq 29) as `pyomo_ucav.lgr` wrote them: their terms known
+        written = {}
+        for ds in lgr_sets(model):
+            written.update(collocation_terms(ds))
+        cds, bounds, bodies = [], [], []
+        for cd in model.component_data_objects(Constraint, active=True, descend_into=True):
+            if id(cd) in covered:
+                continue
+            lb, body, ub = self._std[id(cd)]
+            if type(body) is LinearExpression:
+                cds.append(cd)
+                bounds.append((lb, ub))
+                bodies.append(body)
+        base = self._add_rows(cds, bounds)
+        # every row's terms in one flat list, then each variable's column found once (a
+        # collocation row's state values are in N + 1 rows); columns in order of appearance
+        const, const_exprs = np.zeros(len(cds)), []  # constants that are not numbers: read at refresh
+        flat_v, flat_c, lens = [], [], []
+        for n, (cd, body) in enumerate(zip(cds, bodies)):
             covered.add(id(cd))
-            body = cd.body
-            c0 = body.constant
-            if type(c0) in _NUMBERS:
-                const[n] = c0
+            known = written.get(id(body))
+            if known is not None and known[0] is body:  # coefficients floats, constant 0
+                vs, cs = known[1], known[2]
             else:
-                const_exprs.append((n, c0))
-            for c, v in zip(body.linear_coefs, body.linear_vars):
-                c = c if type(c) is float else float(value(c))
-                if v.fixed:
-                    self._data_vars[id(v)] = v
-                    fixed_rows.append(n)
-                    fixed_coefs.append(c)
-                    fixed_vars.append(v)
+                c0 = body.constant
+                if type(c0) in _NUMBERS:
+                    const[n] = c0
                 else:
-                    col = col_of(id(v))
-                    rows.append(n)
-                    cols.append(new_column(v) if col is None else col)
-                    coefs.append(c)
+                    const_exprs.append((n, c0))
+                vs = list(body.linear_vars)
+                cs = [c if type(c) is float else float(value(c)) for c in body.linear_coefs]
+            flat_v.extend(vs)
+            flat_c.extend(cs)
+            lens.append(len(vs))
+        ids = [id(v) for v in flat_v]
+        col_of, new_column, column = self._col.get, self._column, {}
+        for key, v in dict(zip(ids, flat_v)).items():
+            if v.fixed:  # a datum: its terms go into the row's constant at every refresh
+                self._data_vars[key] = v
+                column[key] = -1
+            else:
+                c = col_of(key)
+                column[key] = new_column(v) if c is None else c
+        cols = np.fromiter((column[k] for k in ids), np.int64, len(ids))
+        rows = np.repeat(np.arange(len(cds), dtype=np.int64), lens)
+        coefs = np.array(flat_c, dtype=float)
+        free = cols >= 0
         return {
             "cds": cds,
             "rows": np.arange(base, base + len(cds), dtype=np.int64),
-            "jac": (np.array(rows, np.int64), np.array(cols, np.int64), np.array(coefs)),
+            "jac": (rows[free], cols[free], coefs[free]),
             "const": const,
             "const_exprs": const_exprs,
-            "fixed": (np.array(fixed_rows, np.int64), np.array(fixed_coefs), fixed_vars),
+            "fixed": (rows[~free], coefs[~free], [flat_v[i] for i in np.flatnonzero(~free)]),
         }
 
     def _linear_constants(self):
@@ -640,6 +728,7 @@ class TemplateNLP:
 
     # -- the fixed structure -----------------------------------------------------------------
     def _finish(self):
+        self._bound_cols = [(cd, self._column(cd.to_bounded_expression()[1])) for cd in self._bound_rows]
         n, m = len(self._vars), len(self._cons)
         self._n, self._m = n, m
         nn = max(n, 1)
@@ -682,11 +771,11 @@ class TemplateNLP:
             return "a variable of the NLP was fixed after the build"
         if any(not v.fixed for v in self._data_vars.values()):
             return "a datum (fixed variable) was freed after the build"
-        if not self._objective.active or any(not c.active for c in self._cons):
+        if not self._objective.active or any(not c.active for c in self._cons + self._bound_rows):
             return "a row or the objective was deactivated after the build"
         n = sum(1 for _ in self.model.component_data_objects(Constraint, active=True, descend_into=True))
-        if n != self._m:
-            return "the model has %d active rows, its NLP %d" % (n, self._m)
+        if n != self._m + len(self._bound_rows):
+            return "the model has %d active rows, its NLP %d and %d bound rows" % (n, self._m, len(self._bound_rows))
         return None
 
     def _start_values(self):
@@ -702,6 +791,14 @@ class TemplateNLP:
         self._lin_const = self._linear_constants()
         self._xl = np.array([-np.inf if v.lb is None else float(v.lb) for v in self._vars])
         self._xu = np.array([np.inf if v.ub is None else float(v.ub) for v in self._vars])
+        self._bound_values = []
+        for cd, col in self._bound_cols:  # a bound row tightens its variable's bounds
+            lb, _, ub = cd.to_bounded_expression(True)
+            self._bound_values.append((lb, ub))
+            if lb is not None:
+                self._xl[col] = max(self._xl[col], float(lb))
+            if ub is not None:
+                self._xu[col] = min(self._xu[col], float(ub))
         self._x0 = self._start_values()
         self._x = self._x0.copy()
         self._cache = {}

@@ -39,7 +39,8 @@ from pyomo.common.collections import ComponentMap, ComponentSet
 from pyomo.core.expr.visitor import identify_variables
 from pyomo.core import Constraint, Expression, TransformationFactory, Var
 from pyomo.core.base.transformation import Transformation
-from pyomo.core.expr.numeric_expr import LinearExpression
+from pyomo.core.expr.numeric_expr import LinearExpression, MonomialTermExpression
+from pyomo.core.expr.relational_expr import EqualityExpression
 from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.dae.diffvar import DAE_Error
 from pyomo.dae.misc import expand_components
@@ -49,7 +50,7 @@ from .mesh import SCHEMES, Grid, Mesh
 
 logger = logging.getLogger("pyomo_ucav")
 
-__all__ = ["LGRTransformation", "get_grid", "lgr_sets", "integrands"]
+__all__ = ["LGRTransformation", "get_grid", "lgr_sets", "integrands", "collocation_terms"]
 
 #: key under which the Grid is stored in ``ContinuousSet.get_discretization_info()``
 GRID_KEY = "ucav_grid"
@@ -57,6 +58,8 @@ GRID_KEY = "ucav_grid"
 DEACTIVATED_KEY = "ucav_deactivated"
 #: key of the list of ``(Integral name, integrand rule, time position)`` of the set
 INTEGRANDS_KEY = "ucav_integrands"
+#: key of the terms of the collocation rows of the set, ``{id(body): (body, variables, coefficients)}``
+TERMS_KEY = "ucav_collocation_terms"
 
 
 def get_grid(ds) -> Grid:
@@ -71,6 +74,14 @@ def integrands(ds):
     """``[(Integral name, integrand rule, time position)]`` of the Integrals over ``ds``
     that ``pyomo_ucav.lgr`` replaced by their quadrature (eq 33)."""
     return list(ds.get_discretization_info().get(INTEGRANDS_KEY, []))
+
+
+def collocation_terms(ds) -> dict:
+    """``{id(body): (body, variables, coefficients)}`` of the collocation rows (eq 29) that
+    ``pyomo_ucav.lgr`` wrote over ``ds``: the terms of each row's ``LinearExpression`` as
+    built, so an NLP reads them without walking the expressions (a row whose body is no
+    longer ``body`` was rewritten since, and must be read from its expression)."""
+    return ds.get_discretization_info().get(TERMS_KEY, {})
 
 
 def lgr_sets(model):
@@ -242,6 +253,8 @@ class LGRTransformation(Transformation):
             vd = by_index.get(key)
             return var[key] if vd is None else vd
 
+        written = ds.get_discretization_info().setdefault(TERMS_KEY, {})
+
         def rule(b, *idx):
             t = idx[loc]
             hit = cmap.get(t)
@@ -253,12 +266,12 @@ class LGRTransformation(Transformation):
                 coefs = coefs_of[hit] = [float(c) for c in grid.diff[k][row]] + [-float(half[k])]
             head, tail = idx[:loc], idx[loc + 1 :]
             xs = [data_at(state, data, head + (p,) + tail) for p in support[k]]
-            # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt), built directly: a sum
-            # of products would create N + 1 intermediate expressions per row
-            return (
-                LinearExpression(constant=0.0, linear_coefs=list(coefs), linear_vars=xs + [data_at(d, ddata, idx)])
-                == 0.0
-            )
+            xs.append(data_at(d, ddata, idx))
+            # one linear node (sum_j D_ij X_j - (h_k/2) dX/dt) of its terms, built directly: a
+            # sum of products would create N + 1 intermediate expressions per row
+            body = LinearExpression([MonomialTermExpression(term) for term in zip(coefs, xs)])
+            written[id(body)] = (body, xs, coefs)
+            return EqualityExpression((body, 0.0))
 
         block = d.parent_block()
         name = d.local_name + COLLOCATION_SUFFIX

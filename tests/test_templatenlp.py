@@ -100,20 +100,38 @@ def test_both_backends_reach_the_same_optimum(name):
     import importlib
 
     mod = importlib.import_module("models.benchmarks." + name)
-    out = {}
+    out, models = {}, {}
     for backend in ("template", "asl"):
         m = mod.build()
         pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(6, 5))
         mod.initialize(m)
         res = pu.solve(m, options={"tol": 1e-10}, backend=backend)
         assert res.ok, res
-        out[backend] = res
+        out[backend], models[backend] = res, m
     assert out["template"].objective == pytest.approx(out["asl"].objective, rel=1e-9)
-    assert (out["template"].n_variables, out["template"].n_constraints) == (
-        out["asl"].n_variables,
-        out["asl"].n_constraints,
-    )
+    # the same variables; the rows that bound one free variable (Bryson-Denham's x <= l at
+    # the 30 points where x is free) are that variable's bounds in the template NLP
+    bound_rows = [
+        cd for cd in models["asl"].component_data_objects(pe.Constraint, active=True) if _bounds_a_variable(cd)
+    ]
+    assert len(bound_rows) == (30 if name == "bryson_denham" else 0)
+    assert out["template"].n_variables == out["asl"].n_variables
+    assert out["template"].n_constraints == out["asl"].n_constraints - len(bound_rows)
     assert out["template"].objective == pytest.approx(mod.REFERENCE["objective"], rel=2e-3)
+    # and their multipliers are the rows': the bound multipliers where the row sets the bound
+    tm, am = models["template"], models["asl"]
+    for cd in bound_rows:
+        twin = tm.find_component(cd.name)
+        assert tm.dual[twin] == pytest.approx(am.dual[cd], rel=1e-5, abs=1e-7), cd.name
+        var = twin.body  # its bound multiplier is the row's, reported on the row only
+        assert tm.ipopt_zU_out[var] == pytest.approx(am.ipopt_zU_out[cd.body], abs=1e-7)
+    if name == "bryson_denham":  # the arc x = l is active: multipliers that could be wrong
+        assert max(abs(am.dual[cd]) for cd in bound_rows) > 0.1
+
+
+def _bounds_a_variable(cd):
+    body = cd.body
+    return not cd.equality and body.is_variable_type() and not body.fixed
 
 
 def _explicit_time():
