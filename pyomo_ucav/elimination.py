@@ -105,16 +105,13 @@ class EliminatedNLP:
         )
         is_elim = np.zeros(n, bool)
         is_elim[e_all[ok]] = True
-        rows, evars = [], []
-        for r, e in zip(r_all[ok], e_all[ok]):
-            others = J.indices[J.indptr[r] : J.indptr[r + 1]]
-            if np.count_nonzero(is_elim[others]) > 1:  # another eliminated variable in the row
-                continue
-            rows.append(r)
-            evars.append(e)
-        self.n_eliminated = len(evars)
+        # candidates per row; a row with another candidate than its own keeps its variable
+        marks = sp.csr_matrix((is_elim[J.indices].astype(np.int64), J.indices, J.indptr), shape=J.shape)
+        per_row = np.asarray(marks.sum(axis=1)).ravel()
+        alone = per_row[r_all[ok]] <= 1
+        R, E = r_all[ok][alone].astype(np.int64), e_all[ok][alone].astype(np.int64)
+        self.n_eliminated = int(E.size)
         self.n_fixed = F.size
-        R, E = np.array(rows, dtype=np.int64), np.array(evars, dtype=np.int64)
         keep_x = np.ones(n, bool)
         keep_x[E] = False
         keep_x[F] = False
@@ -129,7 +126,7 @@ class EliminatedNLP:
         newcol[F] = nk + np.arange(F.size)
         # P: kept and fixed variables map to themselves; e = (rhs - J[r, z] z) / J[r, e]
         JR = J[R]
-        diag = np.asarray(JR[np.arange(R.size), E]).ravel()
+        diag = coefs[ok][alone]  # J[r, e] of each pair kept
         JRc = JR.tocoo()
         off = JRc.col != E[JRc.row]
         keepF = np.concatenate([self._kx, F])

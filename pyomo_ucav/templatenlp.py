@@ -17,13 +17,18 @@ the same NLP from them:
   template, ``I = sum_p w_p phi(t_p)``; the objective and the other rows may
   use an integral linearly (a weighted sum of terms, as eq 12 is);
 * a row whose body is a ``LinearExpression`` (the collocation rows of eq 29
-  that ``pyomo_ucav.lgr`` writes, and any other) is read as its coefficients;
+  that ``pyomo_ucav.lgr`` writes, their terms as it built them, and any other) is
+  read as its coefficients;
+* an inequality row whose body is one free variable (a state bound written as a
+  path constraint, ``x[t] <= x_max``) is that variable's bound: IPOPT sees no row
+  and no slack for it (:meth:`TemplateNLP.bound_row_multipliers` reports its
+  multiplier on the row);
 * the rest (boundary conditions, links between phases, the objective) is
   compiled with derivatives for this model, as scalars.
 
-The variables and rows are those ``PyomoNLP`` would have (the active rows,
-the unfixed variables they use; fixed variables and mutable parameters are
-data), in another order; the object implements the part of PyNumero's NLP
+The variables and rows are those ``PyomoNLP`` would have (the active rows but
+the bound rows, the unfixed variables they use; fixed variables and mutable
+parameters are data), in another order; the object implements the part of PyNumero's NLP
 interface that ``CyIpoptNLP``, :class:`~pyomo_ucav.elimination.EliminatedNLP`
 and :func:`pyomo_ucav.solver.solve` use, and :meth:`refresh` re-reads the
 data, bounds and start point from the model for another solve.

@@ -134,6 +134,68 @@ def _bounds_a_variable(cd):
     return not cd.equality and body.is_variable_type() and not body.fixed
 
 
+def _bound_rows_model():
+    """x' = u, x(0) = 0, min int (x - 1)^2 + 0.1 u^2 with bounds written as rows: x <= 0.3
+    (an arc), -2 <= u <= 0.2 against u's own bounds (-1, 10) (the row's upper side binds
+    at the start, u's own lower bound is the tighter one), and w <= 3 on a variable no
+    other row uses."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 2))
+    m.x = pe.Var(m.t, initialize=0.0)
+    m.u = pe.Var(m.t, bounds=(-1, 10), initialize=0.0)
+    m.w = pe.Var(initialize=0.0)
+    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
+    m.x_cap = pe.Constraint(m.t, rule=lambda m, t: m.x[t] <= 0.3)
+    m.u_band = pe.Constraint(m.t, rule=lambda m, t: pe.inequality(-2.0, m.u[t], 0.2))
+    m.w_cap = pe.Constraint(expr=m.w <= 3.0)
+    m.x[0].fix(0.0)
+    m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: (m.x[t] - 1) ** 2 + 0.1 * m.u[t] ** 2)
+    m.obj = pe.Objective(expr=m.L)
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 4))
+    return m
+
+
+@requires_cyipopt
+def test_bound_rows_are_bounds_with_the_rows_multipliers():
+    """Rows that bound one variable go to IPOPT as its bounds; the optimum, the rows'
+    multipliers and the variables' bound multipliers are ASL's (which has them as rows)."""
+    tn = TemplateNLP(_bound_rows_model())
+    rows = {cd.parent_component().name for cd in tn._bound_rows}
+    assert rows == {"x_cap", "u_band", "w_cap"}
+    col_w = tn.get_primal_indices([tn.model.w])[0]
+    assert tn.primals_ub()[col_w] == 3.0 and tn.primals_lb()[col_w] == -np.inf
+    col_u = tn.get_primal_indices([tn.model.u[0.0]])[0]
+    assert (tn.primals_lb()[col_u], tn.primals_ub()[col_u]) == (-1.0, 0.2)  # the tighter of each
+    models, res = {}, {}
+    for backend in ("template", "asl"):
+        m = _bound_rows_model()
+        res[backend] = pu.solve(m, options={"tol": 1e-10}, backend=backend)
+        assert res[backend].ok, res[backend]
+        models[backend] = m
+    t, a = models["template"], models["asl"]
+    assert res["template"].objective == pytest.approx(res["asl"].objective, rel=1e-8)
+    assert res["template"].n_variables == res["asl"].n_variables
+    n_bound = sum(1 for cd in a.component_data_objects(pe.Constraint, active=True) if _bounds_a_variable(cd))
+    assert n_bound == 16 + 17 + 1  # x free at 16 points, u at 17 (its end value too), w
+    assert res["template"].n_constraints == res["asl"].n_constraints - n_bound
+    binding = 0
+    for cd in a.component_data_objects(pe.Constraint, active=True):
+        twin = t.find_component(cd.name)
+        assert t.dual[twin] == pytest.approx(a.dual[cd], rel=1e-4, abs=1e-5), cd.name  # 1e-5: mu_final
+        binding += abs(a.dual[cd]) > 1e-3 and cd.parent_component().name in ("x_cap", "u_band")
+    assert binding >= 4  # both kinds of row are active somewhere: multipliers that could be wrong
+    for v in a.component_data_objects(pe.Var):
+        if v.fixed:
+            continue
+        twin = t.find_component(v.name)
+        for suffix in ("ipopt_zL_out", "ipopt_zU_out"):
+            assert abs(getattr(t, suffix).get(twin, 0.0)) == pytest.approx(
+                abs(getattr(a, suffix).get(v, 0.0)), abs=1e-6
+            ), (v.name, suffix)
+    assert t.w.value <= 3.0 + 1e-8
+
+
 def _explicit_time():
     """x' = u - sin(t): the time itself in a row, which a template cannot hold."""
     m = pe.ConcreteModel()
