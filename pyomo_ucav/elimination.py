@@ -162,10 +162,16 @@ class EliminatedNLP:
         e.g. the data of a kept :class:`~pyomo_ucav.templatenlp.TemplateNLP`)."""
         R, E = self._R, self._E
         if R.size:
-            x0 = self._nlp.init_primals().copy()
-            self._nlp.set_primals(x0)
-            body = self._nlp.evaluate_constraints()[R]
-            const = body - np.asarray(self._JR @ x0).ravel()
+            # exact where the NLP knows its linear rows' constants (TemplateNLP): then q does
+            # not depend on the start point's round-off (body(x0) - J x0 would, in the last
+            # digits, and the solve with it: a start value no row reads changed the answer)
+            known = getattr(self._nlp, "linear_row_constants", None)
+            const = known(R) if known is not None else np.full(R.size, np.nan)
+            if np.isnan(const).any():
+                x0 = self._nlp.init_primals().copy()
+                self._nlp.set_primals(x0)
+                numeric = self._nlp.evaluate_constraints()[R] - np.asarray(self._JR @ x0).ravel()
+                const = np.where(np.isnan(const), numeric, const)
             self._q0[E] = (self._nlp.constraints_lb()[R] - const) / self._diag
         self.set_fixed(self._fixed_values)
 

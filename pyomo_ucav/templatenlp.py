@@ -645,6 +645,19 @@ class TemplateNLP:
             const += np.bincount(rows, weights=coefs * vals, minlength=const.size)
         return const
 
+    def linear_row_constants(self, rows) -> np.ndarray:
+        """The constants ``c`` of rows ``rows`` (this NLP's numbering) written ``a^T x + c``:
+        a linear row's, with its fixed variables' terms at their current values (exact, no
+        evaluation); NaN for a row that is not linear."""
+        rows = np.asarray(rows, dtype=np.int64)
+        lin = self._linear["rows"]
+        out = np.full(rows.size, np.nan)
+        if lin.size:
+            k = rows - lin[0]  # the linear rows are numbered in one block
+            inside = (k >= 0) & (k < lin.size)
+            out[inside] = self._lin_const[k[inside]]
+        return out
+
     # -- everything else: the objective and the scalar rows ------------------------------
     def _scalar_part(self, model, covered):
         cds = [

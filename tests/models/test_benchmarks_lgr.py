@@ -76,8 +76,10 @@ def test_hypersensitive_needs_a_refined_mesh():
 @pytest.mark.parametrize("mod", [bryson_denham, brachistochrone, goddard, hypersensitive, linear_quadratic])
 def test_derivative_start_values_are_not_read_by_the_eliminated_solve(mod):
     """``initialize(m, derivatives=False)`` leaves every derivative variable without a value,
-    and the default solve (cyipopt, derivative variables eliminated) is the same solve: the
-    same IPOPT iterations and optimum to round-off."""
+    and the default solve (cyipopt, derivative variables eliminated) is the same solve to the
+    last bit: the same IPOPT iterations and optimum (the elimination's offset is the linear
+    rows' exact constant, not an evaluation at the start point, whose round-off once changed
+    min_time_climb's hp run from 110 to 200 iterations)."""
     mesh = pu.Mesh.uniform(6, 5)
     results = []
     for derivatives in (True, False):
@@ -91,4 +93,4 @@ def test_derivative_start_values_are_not_read_by_the_eliminated_solve(mod):
         results.append(res)
     with_d, without = results
     assert without.iterations == with_d.iterations
-    assert without.objective == pytest.approx(with_d.objective, rel=1e-12)
+    assert without.objective == with_d.objective  # bit for bit
