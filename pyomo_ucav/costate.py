@@ -67,6 +67,9 @@ def _state_series(model):
             state = d.get_state_var()
             loc = time_position(state, ds)
             for comp in (state, d):
+                if comp.dim() == 1:  # indexed by ds alone: one series
+                    series.setdefault((id(state), ()), []).extend(comp.values())
+                    continue
                 for idx, vd in comp.items():
                     rest, _ = split_time(idx, loc)
                     series.setdefault((id(state), rest), []).append(vd)

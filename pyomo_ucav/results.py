@@ -219,6 +219,10 @@ def _series(var, ds, times) -> dict:
     loc = time_position(var, ds)
     if loc is None:
         return {}
+    if var.dim() == 1:  # indexed by ds alone: its index is the time
+        at = {float(idx): vd.value for idx, vd in var.items()}
+        vals = (at.get(float(t)) for t in times)
+        return {component_key(var.name, ()): np.array([np.nan if v is None else v for v in vals], dtype=float)}
     rows: dict = {}
     for idx, vd in var.items():
         rest, t = split_time(idx, loc)
@@ -236,7 +240,12 @@ def state_keys(model, ds) -> set:
     """Trajectory keys (see :mod:`pyomo_ucav.results`) of the states differentiated wrt ``ds``."""
     keys: set = set()
     for d in derivative_vars(model, ds):
-        keys.update(_series(d.get_state_var(), ds, []).keys())
+        state = d.get_state_var()
+        loc = time_position(state, ds)
+        if state.dim() == 1:
+            keys.add(component_key(state.name, ()))
+        else:
+            keys.update(component_key(state.name, split_time(idx, loc)[0]) for idx in state.keys())
     return keys
 
 

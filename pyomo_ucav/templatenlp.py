@@ -364,8 +364,9 @@ class TemplateNLP:
                 raise NotCompilable("the model has no constraint %r" % name)
             loc = time_position(con, ds)
             want = {tpl.rows[r].rest: r for r in rs}
+            alone = con.dim() == 1  # indexed by the set alone: the index is the time
             for idx, cd in con.items():
-                rest, t = split_time(idx, loc)
+                rest, t = ((), float(idx)) if alone else split_time(idx, loc)
                 row_at, p_at = want.get(rest), column.get(t)
                 if row_at is None or p_at is None or not cd.active or id(cd) in covered:
                     continue
