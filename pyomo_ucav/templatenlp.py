@@ -423,7 +423,8 @@ class TemplateNLP:
                     comp = model.find_component(s.component)
                     hit = data_of[s.component] = (dict(comp.items()), time_position(comp, ds))
                 by_index, loc = hit
-                objs[i, cols] = [by_index.get(join_time(s.rest, loc, t)) for t in pts]
+                get, rest = by_index.get, s.rest
+                objs[i, cols] = [get(join_time(rest, loc, t)) for t in pts] if rest else [get(t) for t in pts]
         data = _Data(objs)
         exists = np.zeros((nrow, PP), bool)
         row_cds = [[None] * PP for _ in range(nrow)]
@@ -439,15 +440,24 @@ class TemplateNLP:
             dep = np.array(derivs.depends[e], dtype=np.int64)
             if dep.size and on.any():
                 used[np.ix_(dep, np.flatnonzero(on))] = True
-        for i, c in zip(*np.nonzero(used)):
-            o = objs[i, c]
-            if o is None:
-                raise NotCompilable("%s has no variable at t = %r" % (derivs.inputs[i], pts[c % P]))
-            if o.is_variable_type():
-                if o.fixed:
-                    self._data_vars[id(o)] = o
+        col_of, new_column, data_vars = self._col.get, self._column, self._data_vars
+        for i in range(objs.shape[0]):  # row-major, as the columns were always numbered
+            cs = np.flatnonzero(used[i])
+            row, found = objs[i], []
+            for c in cs:
+                o = row[c]
+                if o is None:
+                    raise NotCompilable("%s has no variable at t = %r" % (derivs.inputs[i], pts[c % P]))
+                if not o.is_variable_type():
+                    found.append(-1)
+                elif o.fixed:
+                    data_vars[id(o)] = o
+                    found.append(-1)
                 else:
-                    data.cols[i, c] = self._column(o)
+                    col = col_of(id(o))
+                    found.append(new_column(o) if col is None else col)
+            if cs.size:
+                data.cols[i, cs] = found
         data.read()
         # rows: numbering, bounds, and their Jacobian and Hessian entries
         rows_of = np.full((nrow, PP), -1, dtype=np.int64)
