@@ -220,6 +220,18 @@ class LGRTransformation(Transformation):
                 if index_tuple(idx)[loc] in loose:
                     dvars.add(vd)
         names = []
+        cache: dict = {}  # the variables of each named Expression, walked once for all rows
+
+        def uses_one(cd):
+            # the ODE row as usually written has the derivative alone on one side: found
+            # without walking the other (min_time_climb's right-hand sides are 80 000 nodes)
+            for arg in cd.expr.args:
+                if getattr(arg, "is_variable_type", None) is not None and arg.is_variable_type() and arg in dvars:
+                    return True
+            return any(
+                v in dvars for v in identify_variables(cd.expr, include_fixed=True, named_expression_cache=cache)
+            )
+
         for con in model.component_objects(Constraint, active=True, descend_into=True):
             if not con.is_indexed() or con.local_name.endswith(COLLOCATION_SUFFIX):
                 continue
@@ -227,11 +239,7 @@ class LGRTransformation(Transformation):
             if loc is None:
                 continue
             for idx, cd in con.items():
-                if (
-                    index_tuple(idx)[loc] in loose
-                    and cd.active
-                    and any(v in dvars for v in identify_variables(cd.body, include_fixed=True))
-                ):
+                if index_tuple(idx)[loc] in loose and cd.active and uses_one(cd):
                     cd.deactivate()
                     names.append(cd.name)
         return names

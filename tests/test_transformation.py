@@ -231,3 +231,36 @@ def test_two_dimensional_set_before_time():
     assert {"x[a,b]", "x[c,d]", "u[a,b]"} <= set(tr.keys())
     # min ∫x²+u², x' = u, x(0)=1, free end: J = tanh(1) per pair
     assert hp.objective == pytest.approx(2 * np.tanh(1.0), rel=1e-7)
+
+
+def test_new_points_get_the_variables_rules_as_pyomo_dae_gives_them():
+    """The variables at the added points are created as pyomo.dae creates them (domain, bounds
+    rule, initial value rule), for a Var indexed by time alone and one indexed by (V, t)."""
+    out = {}
+    for how in ("pyomo_ucav.lgr", "dae.collocation"):
+        m = pe.ConcreteModel()
+        m.t = dae.ContinuousSet(bounds=(0, 1))
+        m.V = pe.Set(initialize=["a", "b"])
+        m.x = pe.Var(m.t, bounds=lambda m, t: (-1 - t, 1 + t), initialize=lambda m, t: 0.5 * t)
+        m.y = pe.Var(m.V, m.t, domain=pe.NonNegativeReals, initialize=lambda m, v, t: t if v == "a" else 2 * t)
+        m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+        m.dy = dae.DerivativeVar(m.y, wrt=m.t)
+        m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == -m.x[t])
+        m.ody = pe.Constraint(m.V, m.t, rule=lambda m, v, t: m.dy[v, t] == m.x[t])
+        if how == "pyomo_ucav.lgr":
+            pe.TransformationFactory(how).apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 3))
+        else:
+            pe.TransformationFactory(how).apply_to(m, wrt=m.t, nfe=2, ncp=3, scheme="LAGRANGE-RADAU")
+        out[how] = m
+    m = out["pyomo_ucav.lgr"]
+    assert len(m.x) == len(m.t) == 7 and len(m.y) == 14 and len(m.dx) == 7
+    for t in m.t:
+        assert (m.x[t].lb, m.x[t].ub) == (-1 - t, 1 + t)
+        assert m.x[t].value == 0.5 * t
+        assert m.y["a", t].value == t and m.y["b", t].value == 2 * t
+        assert m.y["b", t].domain is pe.NonNegativeReals and m.y["b", t].lb == 0
+    # the same attributes pyomo.dae gives its own new points (its points differ: compare at t = 0.5)
+    ref = out["dae.collocation"]
+    for name in ("x", "dx"):
+        a, b = getattr(m, name)[0.5], getattr(ref, name)[0.5]
+        assert (a.lb, a.ub, a.value, a.domain) == (b.lb, b.ub, b.value, b.domain)
