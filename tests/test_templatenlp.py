@@ -134,26 +134,36 @@ def _bounds_a_variable(cd):
     return not cd.equality and body.is_variable_type() and not body.fixed
 
 
-def _bound_rows_model():
-    """x' = u, x(0) = 0, min int (x - 1)^2 + 0.1 u^2 with bounds written as rows: x <= 0.3
-    (an arc), -2 <= u <= 0.2 against u's own bounds (-1, 10) (the row's upper side binds
-    at the start, u's own lower bound is the tighter one), and w <= 3 on a variable no
-    other row uses."""
+def _track_one(rhs, u_bounds, rows=None):
+    """x' = rhs(m, t), x(0) = 0, min int (x - 1)^2 + 0.1 u^2 on [0, 2], on a 4 x 4 LGR mesh;
+    ``rows(m)`` adds rows before the transformation."""
     m = pe.ConcreteModel()
     m.t = dae.ContinuousSet(bounds=(0, 2))
     m.x = pe.Var(m.t, initialize=0.0)
-    m.u = pe.Var(m.t, bounds=(-1, 10), initialize=0.0)
-    m.w = pe.Var(initialize=0.0)
+    m.u = pe.Var(m.t, bounds=u_bounds, initialize=0.0)
     m.dx = dae.DerivativeVar(m.x, wrt=m.t)
-    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
-    m.x_cap = pe.Constraint(m.t, rule=lambda m, t: m.x[t] <= 0.3)
-    m.u_band = pe.Constraint(m.t, rule=lambda m, t: pe.inequality(-2.0, m.u[t], 0.2))
-    m.w_cap = pe.Constraint(expr=m.w <= 3.0)
+    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == rhs(m, t))
+    if rows is not None:
+        rows(m)
     m.x[0].fix(0.0)
     m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: (m.x[t] - 1) ** 2 + 0.1 * m.u[t] ** 2)
     m.obj = pe.Objective(expr=m.L)
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 4))
     return m
+
+
+def _bound_rows_model():
+    """x' = u with bounds written as rows: x <= 0.3 (an arc), -2 <= u <= 0.2 against u's own
+    bounds (-1, 10) (the row's upper side binds at the start, u's own lower bound is the
+    tighter one), and w <= 3 on a variable no other row uses."""
+
+    def rows(m):
+        m.w = pe.Var(initialize=0.0)
+        m.x_cap = pe.Constraint(m.t, rule=lambda m, t: m.x[t] <= 0.3)
+        m.u_band = pe.Constraint(m.t, rule=lambda m, t: pe.inequality(-2.0, m.u[t], 0.2))
+        m.w_cap = pe.Constraint(expr=m.w <= 3.0)
+
+    return _track_one(lambda m, t: m.u[t], (-1, 10), rows)
 
 
 @requires_cyipopt
@@ -198,17 +208,7 @@ def test_bound_rows_are_bounds_with_the_rows_multipliers():
 
 def _explicit_time():
     """x' = u - sin(t): the time itself in a row, which a template cannot hold."""
-    m = pe.ConcreteModel()
-    m.t = dae.ContinuousSet(bounds=(0, 2))
-    m.x = pe.Var(m.t, initialize=0.0)
-    m.u = pe.Var(m.t, bounds=(-3, 3), initialize=0.0)
-    m.dx = dae.DerivativeVar(m.x, wrt=m.t)
-    m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t] - pe.sin(t))
-    m.x[0].fix(0.0)
-    m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: (m.x[t] - 1) ** 2 + 0.1 * m.u[t] ** 2)
-    m.obj = pe.Objective(expr=m.L)
-    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 4))
-    return m
+    return _track_one(lambda m, t: m.u[t] - pe.sin(t), (-3, 3))
 
 
 @requires_cyipopt
