@@ -329,6 +329,8 @@ def available(tool):
     """None if the peers' environment has ``tool``, else how to get it."""
     if tool == "mpopt":
         if not PEERS312_PY.exists():
+            if _python312() is not None:  # found, but the set-up did not run (--no-setup)
+                return "%s is not made yet: run once without --no-setup" % PEERS312
             return (
                 "needs Python 3.12, none found: install one (e.g. pyenv install 3.12), then "
                 "python3.12 -m venv %s && %s/bin/pip install %s" % (PEERS312, PEERS312, " ".join(MPOPT_PINS))
@@ -348,16 +350,13 @@ def available(tool):
     return None if cp.returncode == 0 else "not in bench/peers/.venv (bash bench/peers/setup.sh)"
 
 
-def setup_mpopt():
-    """``bench/peers/.venv312`` with mpopt (pinned), if a Python 3.12 is found; else nothing
-    (`available` says how)."""
+def _python312():
+    """A Python 3.12 interpreter that runs (pyenv's versions first), or None."""
     import shutil
 
-    if PEERS312_PY.exists():
-        return
     candidates = [str(q) for q in sorted(Path.home().glob(".pyenv/versions/3.12*/bin/python3.12"))]
     candidates += [shutil.which("python3.12")] if shutil.which("python3.12") else []
-    py = next(
+    return next(
         (
             c
             for c in candidates
@@ -368,6 +367,14 @@ def setup_mpopt():
         ),
         None,
     )
+
+
+def setup_mpopt():
+    """``bench/peers/.venv312`` with mpopt (pinned), if a Python 3.12 is found; else nothing
+    (`available` says how)."""
+    if PEERS312_PY.exists():
+        return
+    py = _python312()
     if py is None:
         return
     print("[peers] creating %s with %s for mpopt" % (PEERS312, py), flush=True)
