@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .indexing import component_key, split_time, time_position
+from .indexing import component_key, split_time, time_items, time_position
 from .transformation import collocation_rows, derivative_vars, get_grid, lgr_sets
 
 __all__ = ["estimate_costates", "quadrature_multipliers"]
@@ -67,11 +67,7 @@ def _state_series(model):
             state = d.get_state_var()
             loc = time_position(state, ds)
             for comp in (state, d):
-                if comp.dim() == 1:  # indexed by ds alone: one series
-                    series.setdefault((id(state), ()), []).extend(comp.values())
-                    continue
-                for idx, vd in comp.items():
-                    rest, _ = split_time(idx, loc)
+                for rest, _, vd in time_items(comp, loc):
                     series.setdefault((id(state), rest), []).append(vd)
     return list(series.values())
 

@@ -6,6 +6,7 @@ and writes it by:
 
 * :func:`time_position` -- where the set sits in the flattened index tuple;
 * :func:`split_time` / :func:`join_time` -- ``(rest, t)`` of an index and back;
+* :func:`time_items` -- ``(rest, t, data)`` of every data of a component;
 * :func:`rows_by_rest` -- ``{rest: [(t, data), ...]}`` of a component;
 * :func:`component_key` -- the key of one series (``'b.x[v]'``), the keys of a
   :class:`~pyomo_ucav.results.Trajectory`;
@@ -32,6 +33,7 @@ __all__ = [
     "time_position",
     "split_time",
     "join_time",
+    "time_items",
     "rows_by_rest",
     "component_key",
     "key_of",
@@ -87,12 +89,20 @@ def join_time(rest, loc, t):
     return idx[0] if len(idx) == 1 else idx
 
 
+def time_items(component, loc):
+    """``(rest, t, data)`` of every data of ``component``, its time at position ``loc``
+    (:func:`split_time`); a component indexed by the set alone has its time as its index,
+    read without building index tuples (issue 9: per solve, every trajectory and row)."""
+    if component.dim() == 1:
+        return (((), float(idx), cd) for idx, cd in component.items())
+    return ((*split_time(idx, loc), cd) for idx, cd in component.items())
+
+
 def rows_by_rest(component, ds, loc=None) -> dict:
     """``{rest: [(t, data), ...]}`` of a component indexed by ``ds``."""
     loc = time_position(component, ds) if loc is None else loc
     rows: dict = {}
-    for idx, cd in component.items():
-        rest, t = split_time(idx, loc)
+    for rest, t, cd in time_items(component, loc):
         rows.setdefault(rest, []).append((t, cd))
     return rows
 

@@ -22,7 +22,7 @@ from pyomo.dae import DerivativeVar
 
 from .mesh import Grid
 from .quadrature import interpolation_derivative_matrix, interpolation_matrix
-from .indexing import component_key, index_tuple, key_of, split_time, time_position
+from .indexing import component_key, index_tuple, key_of, rows_by_rest, time_items, time_position
 from .transformation import GRID_KEY, derivative_vars, get_grid, lgr_sets
 
 __all__ = ["SolveResult", "Trajectory", "SolverUnavailable", "extract_trajectories", "scalar_values", "key_of"]
@@ -219,13 +219,8 @@ def _series(var, ds, times) -> dict:
     loc = time_position(var, ds)
     if loc is None:
         return {}
-    if var.dim() == 1:  # indexed by ds alone: its index is the time
-        at = {float(idx): vd.value for idx, vd in var.items()}
-        vals = (at.get(float(t)) for t in times)
-        return {component_key(var.name, ()): np.array([np.nan if v is None else v for v in vals], dtype=float)}
     rows: dict = {}
-    for idx, vd in var.items():
-        rest, t = split_time(idx, loc)
+    for rest, t, vd in time_items(var, loc):
         rows.setdefault(rest, {})[t] = vd.value
     out = {}
     for rest, d in rows.items():
@@ -241,11 +236,7 @@ def state_keys(model, ds) -> set:
     keys: set = set()
     for d in derivative_vars(model, ds):
         state = d.get_state_var()
-        loc = time_position(state, ds)
-        if state.dim() == 1:
-            keys.add(component_key(state.name, ()))
-        else:
-            keys.update(component_key(state.name, split_time(idx, loc)[0]) for idx in state.keys())
+        keys.update(component_key(state.name, rest) for rest in rows_by_rest(state, ds))
     return keys
 
 

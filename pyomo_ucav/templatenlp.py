@@ -60,8 +60,8 @@ from pyomo.core.expr.numeric_expr import LinearExpression
 
 from .autodiff import compile_derivatives, structure_key
 from .residuals import ConstraintTemplates, NotCompilable
-from .indexing import join_time, split_time, time_position
-from .transformation import collocation_terms, get_grid, integrands, lgr_sets
+from .indexing import join_time, time_items, time_position
+from .transformation import collocation_terms, derivative_vars, get_grid, integrands, lgr_sets
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -240,17 +240,15 @@ class TemplateNLP:
         self._src_offset = 0  # where the next part's outputs start
         self._n_integrals = 0
         covered: set = set()
-        # every active row standardised once, ``{id: (lb, body, ub)}`` (bounds evaluated)
-        self._std = {
-            id(cd): cd.to_bounded_expression(True)
-            for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
-        }
-        self._bound_rows = self._find_bound_rows(model, self._std, covered)
+        # the active rows, each standardised once: ``_std[id] = (lb, body, ub)``, bounds evaluated
+        self._active = list(model.component_data_objects(Constraint, active=True, descend_into=True))
+        self._std = {id(cd): cd.to_bounded_expression(True) for cd in self._active}
+        self._bound_rows = self._find_bound_rows(model, covered)
         self._sets = [part for ds in lgr_sets(model) for part in self._set_parts(model, ds, covered)]
         self._linear = self._linear_part(model, covered)
         self._scalar = self._scalar_part(model, covered)
         self._finish()
-        del self._std  # only the build reads it
+        del self._std, self._active  # only the build reads them
         self.build_time = time.perf_counter() - t0
         logger.debug("TemplateNLP: %d x %d in %.3f s", self.n_primals(), self.n_constraints(), self.build_time)
 
@@ -265,36 +263,33 @@ class TemplateNLP:
             self._vars.append(var)
         return col
 
-    def _add_rows(self, cds, bounds=None):
-        """Number the rows ``cds``; their bounds ``[(lb, ub)]`` (None: unbounded) if known,
-        else read, one standardisation per row (``cd.lb`` and ``cd.ub`` standardise it twice)."""
+    def _add_rows(self, cds):
+        """Number the rows ``cds``, their bounds from their standardisation (``cd.lb`` and
+        ``cd.ub`` would standardise each row twice more)."""
         base = len(self._cons)
-        if bounds is None:
-            std = self._std
-            bounds = [(t[0], t[2]) for t in (std.get(id(cd)) or cd.to_bounded_expression(True) for cd in cds)]
-        row, cons = self._row, self._cons
+        row, cons, std = self._row, self._cons, self._std
         for n, cd in enumerate(cds):
             row[id(cd)] = base + n
             cons.append(cd)
-        self._glb.extend(-np.inf if lb is None else float(lb) for lb, _ in bounds)
-        self._gub.extend(np.inf if ub is None else float(ub) for _, ub in bounds)
+            lb, _, ub = std[id(cd)]
+            self._glb.append(-np.inf if lb is None else float(lb))
+            self._gub.append(np.inf if ub is None else float(ub))
         return base
 
     # -- rows that are bounds --------------------------------------------------------------
-    @staticmethod
-    def _find_bound_rows(model, std, covered) -> list:
+    def _find_bound_rows(self, model, covered) -> list:
         """``[ConstraintData]`` of the inequality rows whose body is one free variable, as a
         state bound written as a path constraint is (``x[t] <= x_max``): IPOPT gets them as
         that variable's bounds (no row, no slack: a smaller KKT system; :meth:`refresh`
         reads them), their multipliers are the variable's bound multipliers
         (:meth:`bound_row_multipliers`). Not a derivative variable's (it would no longer
         be eliminable) and not an equality (a fixed variable: kept a row)."""
-        derivative = {id(known[1][-1]) for ds in lgr_sets(model) for known in collocation_terms(ds).values()}
+        derivative = {id(v) for ds in lgr_sets(model) for d in derivative_vars(model, ds) for v in d.values()}
         out = []
-        for cd in model.component_data_objects(Constraint, active=True, descend_into=True):
+        for cd in self._active:
             if cd.equality:
                 continue
-            body = std[id(cd)][1]
+            body = self._std[id(cd)][1]
             if (
                 getattr(body, "is_variable_type", None) is not None
                 and body.is_variable_type()
@@ -306,6 +301,12 @@ class TemplateNLP:
                 covered.add(id(cd))
         return out
 
+    def _bound_sides(self):
+        """``(row, column, sets upper, sets lower)`` of every bound row: the sides where the
+        row's bound is the variable's (its own bound is not tighter)."""
+        for (cd, col), (lb, ub) in zip(self._bound_cols, self._bound_values):
+            yield cd, col, ub is not None and float(ub) <= self._xu[col], lb is not None and float(lb) >= self._xl[col]
+
     def bound_row_multipliers(self, zl, zu):
         """``([(ConstraintData, multiplier)], zl, zu)``: the bound rows' multipliers from the
         bound multipliers ``zl``, ``zu`` (>= 0, this NLP's columns), and these without them,
@@ -314,12 +315,12 @@ class TemplateNLP:
         side where the variable's own bound is tighter keeps its multiplier."""
         zl, zu = np.array(zl, dtype=float), np.array(zu, dtype=float)
         out = []
-        for (cd, col), (lb, ub) in zip(self._bound_cols, self._bound_values):
+        for cd, col, upper, lower in self._bound_sides():
             y = 0.0
-            if ub is not None and float(ub) <= self._xu[col]:
+            if upper:
                 y += zu[col]
                 zu[col] = 0.0
-            if lb is not None and float(lb) >= self._xl[col]:
+            if lower:
                 y -= zl[col]
                 zl[col] = 0.0
             out.append((cd, float(y)))
@@ -330,11 +331,11 @@ class TemplateNLP:
         multipliers from ``dual`` (a suffix) added where each row sets its variable's bound
         (the inverse of :meth:`bound_row_multipliers`)."""
         zl, zu = np.array(zl, dtype=float), np.array(zu, dtype=float)
-        for (cd, col), (lb, ub) in zip(self._bound_cols, self._bound_values):
+        for cd, col, upper, lower in self._bound_sides():
             y = float(dual.get(cd, 0.0))
-            if y > 0 and ub is not None and float(ub) <= self._xu[col]:
+            if y > 0 and upper:
                 zu[col] += y
-            elif y < 0 and lb is not None and float(lb) >= self._xl[col]:
+            elif y < 0 and lower:
                 zl[col] -= y
         return zl, zu
 
@@ -364,9 +365,7 @@ class TemplateNLP:
                 raise NotCompilable("the model has no constraint %r" % name)
             loc = time_position(con, ds)
             want = {tpl.rows[r].rest: r for r in rs}
-            alone = con.dim() == 1  # indexed by the set alone: the index is the time
-            for idx, cd in con.items():
-                rest, t = ((), float(idx)) if alone else split_time(idx, loc)
+            for rest, t, cd in time_items(con, loc):
                 row_at, p_at = want.get(rest), column.get(t)
                 if row_at is None or p_at is None or not cd.active or id(cd) in covered:
                     continue
@@ -591,16 +590,13 @@ class TemplateNLP:
         written = {}
         for ds in lgr_sets(model):
             written.update(collocation_terms(ds))
-        cds, bounds, bodies = [], [], []
-        for cd in model.component_data_objects(Constraint, active=True, descend_into=True):
-            if id(cd) in covered:
-                continue
-            lb, body, ub = self._std[id(cd)]
-            if type(body) is LinearExpression:
+        cds, bodies = [], []
+        for cd in self._active:
+            body = self._std[id(cd)][1]
+            if id(cd) not in covered and type(body) is LinearExpression:
                 cds.append(cd)
-                bounds.append((lb, ub))
                 bodies.append(body)
-        base = self._add_rows(cds, bounds)
+        base = self._add_rows(cds)
         # every row's terms in one flat list, then each variable's column found once (a
         # collocation row's state values are in N + 1 rows); columns in order of appearance
         const, const_exprs = np.zeros(len(cds)), []  # constants that are not numbers: read at refresh
@@ -671,11 +667,7 @@ class TemplateNLP:
 
     # -- everything else: the objective and the scalar rows ------------------------------
     def _scalar_part(self, model, covered):
-        cds = [
-            cd
-            for cd in model.component_data_objects(Constraint, active=True, descend_into=True)
-            if id(cd) not in covered
-        ]
+        cds = [cd for cd in self._active if id(cd) not in covered]
         integrals, n = {}, 0
         for part in self._sets:
             for name, rest in part["integrals"]:
@@ -757,7 +749,7 @@ class TemplateNLP:
 
     # -- the fixed structure -----------------------------------------------------------------
     def _finish(self):
-        self._bound_cols = [(cd, self._column(cd.to_bounded_expression()[1])) for cd in self._bound_rows]
+        self._bound_cols = [(cd, self._column(self._std[id(cd)][1])) for cd in self._bound_rows]
         n, m = len(self._vars), len(self._cons)
         self._n, self._m = n, m
         nn = max(n, 1)
