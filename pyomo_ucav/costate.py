@@ -122,10 +122,15 @@ def quadrature_multipliers(model, nlp) -> dict:
     ``nlp``: the full NLP of ``model`` (PyNumero's interface: ``get_pyomo_variables``,
     bounds, ``evaluate_grad_objective``, ``evaluate_jacobian``), its point set.
     """
-    series = _state_series(model)
-    if not series:
+    # a quadrature state's values are in the objective: none of them there (a minimum time,
+    # a Lagrange cost on the controls), none to find, without walking the states' series
+    grad = np.asarray(nlp.evaluate_grad_objective(), dtype=float)
+    variables = nlp.get_pyomo_variables()
+    states = {id(c) for ds in lgr_sets(model) for d in derivative_vars(model, ds) for c in (d, d.get_state_var())}
+    if not any(id(variables[i].parent_component()) in states for i in np.flatnonzero(grad)):
         return {}
-    column = {id(v): i for i, v in enumerate(nlp.get_pyomo_variables())}
+    series = _state_series(model)
+    column = {id(v): i for i, v in enumerate(variables)}
     lb, ub = nlp.primals_lb(), nlp.primals_ub()
     groups = []
     for data in series:
@@ -134,7 +139,6 @@ def quadrature_multipliers(model, nlp) -> dict:
             groups.append(cols)
     if not groups:  # every state bounded (the UCAV models): nothing is evaluated
         return {}
-    grad = np.asarray(nlp.evaluate_grad_objective(), dtype=float)
     if not any(np.any(grad[cols]) for cols in groups):
         return {}
     jac = nlp.evaluate_jacobian().tocsc()

@@ -281,8 +281,7 @@ class EliminatedNLP:
         full[self._kg] = y
         if self._R.size:
             grad = self._nlp.evaluate_grad_objective()
-            J = self._nlp.evaluate_jacobian().tocsc()
-            partial = J.T @ full
-            coef = np.asarray(J[self._R, self._E]).ravel()
-            full[self._R] = -(grad[self._E] + partial[self._E]) / coef
+            partial = self._nlp.evaluate_jacobian().T @ full
+            # J[r, e] is the linear row's constant coefficient, found when the pair was kept
+            full[self._R] = -(grad[self._E] + partial[self._E]) / self._diag
         return full
