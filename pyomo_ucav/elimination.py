@@ -64,6 +64,95 @@ def _product_map(rows, cols, left, right):
     return M, (keys // ncol).astype(np.int64), (keys % ncol).astype(np.int64)
 
 
+#: how many NLP structures' constant maps are kept (:class:`EliminatedNLP`): a process that
+#: solves the same structure again (a sweep, a benchmark's warm solve, a kept window) builds
+#: them once; a new structure (a refined mesh) is one more entry, the oldest leaves
+MAPS_KEPT = 4
+_MAPS: dict = {}
+
+
+def _structure_key(nlp, jac, hess, pairs, fixed) -> tuple:
+    """What the constant maps of an elimination depend on: sizes, the pairs and the fixed
+    variables, the Jacobian's and the Hessian's patterns, the values of the pairs' rows (the
+    linear rows' coefficients, exact), the eliminated variables' bounds and the rows' sides."""
+    r_all, e_all = pairs[:, 0], pairs[:, 1]
+    on_pair_row = np.zeros(nlp.n_constraints(), bool)
+    on_pair_row[r_all] = True
+    return (
+        nlp.n_primals(),
+        nlp.n_constraints(),
+        pairs.tobytes(),
+        fixed.tobytes(),
+        jac.row.tobytes(),
+        jac.col.tobytes(),
+        np.asarray(jac.data)[on_pair_row[jac.row]].tobytes(),
+        hess.row.tobytes(),
+        hess.col.tobytes(),
+        nlp.primals_lb()[e_all].tobytes(),
+        nlp.primals_ub()[e_all].tobytes(),
+        nlp.constraints_lb()[r_all].tobytes(),
+        nlp.constraints_ub()[r_all].tobytes(),
+    )
+
+
+class _Maps:
+    """The constant part of an elimination (module doc): which variables and rows stay,
+    ``P`` (kept and fixed columns), and the maps ``M`` of the Jacobian's and Hessian's data."""
+
+    def __init__(self, nlp, jac, hess, pairs, F):
+        n, m = nlp.n_primals(), nlp.n_constraints()
+        J = jac.tocsr()
+        lb, ub = nlp.primals_lb(), nlp.primals_ub()
+        glb, gub = nlp.constraints_lb(), nlp.constraints_ub()
+        is_fixed = np.zeros(n, bool)
+        is_fixed[F] = True
+        r_all, e_all = pairs[:, 0], pairs[:, 1]
+        coefs = np.asarray(J[r_all, e_all]).ravel() if len(pairs) else np.zeros(0)
+        ok = (
+            np.isneginf(lb[e_all])
+            & np.isposinf(ub[e_all])
+            & (glb[r_all] == gub[r_all])
+            & (coefs != 0)
+            & ~is_fixed[e_all]
+        )
+        is_elim = np.zeros(n, bool)
+        is_elim[e_all[ok]] = True
+        # candidates per row; a row with another candidate than its own keeps its variable
+        marks = sp.csr_matrix((is_elim[J.indices].astype(np.int64), J.indices, J.indptr), shape=J.shape)
+        per_row = np.asarray(marks.sum(axis=1)).ravel()
+        alone = per_row[r_all[ok]] <= 1
+        R, E = r_all[ok][alone].astype(np.int64), e_all[ok][alone].astype(np.int64)
+        keep_x = np.ones(n, bool)
+        keep_x[E] = False
+        keep_x[F] = False
+        keep_g = np.ones(m, bool)
+        keep_g[R] = False
+        self.kx, self.kg, self.R, self.E = np.flatnonzero(keep_x), np.flatnonzero(keep_g), R, E
+        # columns: the kept variables, then the fixed ones (their values enter q, set_fixed)
+        nk = self.kx.size
+        newcol = np.full(n, -1, dtype=np.int64)
+        newcol[self.kx] = np.arange(nk)
+        newcol[F] = nk + np.arange(F.size)
+        # P: kept and fixed variables map to themselves; e = (rhs - J[r, z] z) / J[r, e]
+        JR = J[R]
+        diag = coefs[ok][alone]  # J[r, e] of each pair kept
+        JRc = JR.tocoo()
+        off = JRc.col != E[JRc.row]
+        keepF = np.concatenate([self.kx, F])
+        pr = np.concatenate([keepF, E[JRc.row[off]]])
+        pc = np.concatenate([np.arange(keepF.size), newcol[JRc.col[off]]])
+        pw = np.concatenate([np.ones(keepF.size), -JRc.data[off] / diag[JRc.row[off]]])
+        P_all = sp.csr_matrix((pw, (pr, pc)), shape=(n, keepF.size)).tocsc()
+        self.P = P_all[:, :nk].tocsr()
+        self.PF = P_all[:, nk:].tocsr()
+        self.PT = self.P.T.tocsr()
+        self.JR, self.diag = JR, diag
+        # the constant maps of the derivatives
+        sel_g = sp.csr_matrix((np.ones(self.kg.size), (self.kg, np.arange(self.kg.size))), shape=(m, self.kg.size))
+        self.MJ, self.jr, self.jc = _product_map(jac.row.astype(np.int64), jac.col.astype(np.int64), sel_g, self.P)
+        self.MH, self.hr, self.hc = _product_map(hess.row.astype(np.int64), hess.col.astype(np.int64), self.P, self.P)
+
+
 class EliminatedNLP:
     """``nlp`` (a PyNumero ``PyomoNLP``) with variables defined by linear rows eliminated.
 
@@ -87,72 +176,29 @@ class EliminatedNLP:
         n, m = nlp.n_primals(), nlp.n_constraints()
         x0 = nlp.init_primals().copy()
         nlp.set_primals(x0)
-        J = nlp.evaluate_jacobian().tocsr()
-        lb, ub = nlp.primals_lb(), nlp.primals_ub()
-        glb, gub = nlp.constraints_lb(), nlp.constraints_ub()
+        jac = nlp.evaluate_jacobian()
+        hess = nlp.evaluate_hessian_lag()
         F = np.unique(np.asarray(fixed, dtype=np.int64).ravel())
-        is_fixed = np.zeros(n, bool)
-        is_fixed[F] = True
         pairs = np.array([(int(r), int(e)) for r, e in pairs], dtype=np.int64).reshape(-1, 2)
-        r_all, e_all = pairs[:, 0], pairs[:, 1]
-        coefs = np.asarray(J[r_all, e_all]).ravel() if len(pairs) else np.zeros(0)
-        ok = (
-            np.isneginf(lb[e_all])
-            & np.isposinf(ub[e_all])
-            & (glb[r_all] == gub[r_all])
-            & (coefs != 0)
-            & ~is_fixed[e_all]
-        )
-        is_elim = np.zeros(n, bool)
-        is_elim[e_all[ok]] = True
-        # candidates per row; a row with another candidate than its own keeps its variable
-        marks = sp.csr_matrix((is_elim[J.indices].astype(np.int64), J.indices, J.indptr), shape=J.shape)
-        per_row = np.asarray(marks.sum(axis=1)).ravel()
-        alone = per_row[r_all[ok]] <= 1
-        R, E = r_all[ok][alone].astype(np.int64), e_all[ok][alone].astype(np.int64)
-        self.n_eliminated = int(E.size)
-        self.n_fixed = F.size
-        keep_x = np.ones(n, bool)
-        keep_x[E] = False
-        keep_x[F] = False
-        keep_g = np.ones(m, bool)
-        keep_g[R] = False
-        self._kx, self._kg = np.flatnonzero(keep_x), np.flatnonzero(keep_g)
-        self._R, self._E, self._F = R, E, F
-        # columns: the kept variables, then the fixed ones (their values enter q, set_fixed)
-        nk = self._kx.size
-        newcol = np.full(n, -1, dtype=np.int64)
-        newcol[self._kx] = np.arange(nk)
-        newcol[F] = nk + np.arange(F.size)
-        # P: kept and fixed variables map to themselves; e = (rhs - J[r, z] z) / J[r, e]
-        JR = J[R]
-        diag = coefs[ok][alone]  # J[r, e] of each pair kept
-        JRc = JR.tocoo()
-        off = JRc.col != E[JRc.row]
-        keepF = np.concatenate([self._kx, F])
-        pr = np.concatenate([keepF, E[JRc.row[off]]])
-        pc = np.concatenate([np.arange(keepF.size), newcol[JRc.col[off]]])
-        pw = np.concatenate([np.ones(keepF.size), -JRc.data[off] / diag[JRc.row[off]]])
-        P_all = sp.csr_matrix((pw, (pr, pc)), shape=(n, keepF.size)).tocsc()
-        self._P = P_all[:, :nk].tocsr()
-        self._PF = P_all[:, nk:].tocsr()
-        self._PT = self._P.T.tocsr()
-        self._JR, self._diag = JR, diag
+        key = _structure_key(nlp, jac, hess, pairs, F)
+        maps = _MAPS.pop(key, None)
+        if maps is None:
+            maps = _Maps(nlp, jac, hess, pairs, F)
+            if len(_MAPS) >= MAPS_KEPT:
+                _MAPS.pop(next(iter(_MAPS)))
+        _MAPS[key] = maps  # the most recently used last
+        self._maps = maps
+        self.n_eliminated, self.n_fixed = int(maps.E.size), F.size
+        self._kx, self._kg, self._R, self._E, self._F = maps.kx, maps.kg, maps.R, maps.E, F
+        self._P, self._PF, self._PT = maps.P, maps.PF, maps.PT
+        self._JR, self._diag = maps.JR, maps.diag
+        self._MJ, self._MH = maps.MJ, maps.MH
+        self._jac = sp.coo_matrix((np.zeros(maps.jr.size), (maps.jr, maps.jc)), shape=(maps.kg.size, maps.kx.size))
+        self._hess = sp.coo_matrix((np.zeros(maps.hr.size), (maps.hr, maps.hc)), shape=(maps.kx.size, maps.kx.size))
+        self._jac_full, self._hess_full = jac, hess
         self._q0 = np.zeros(n)
         self._fixed_values = x0[F]
         self.refresh_offset()
-        # the constant maps of the derivatives
-        jac = nlp.evaluate_jacobian()
-        self._jrow, self._jcol = jac.row.astype(np.int64), jac.col.astype(np.int64)
-        newrow = np.full(m, -1, dtype=np.int64)
-        newrow[self._kg] = np.arange(self._kg.size)
-        sel_g = sp.csr_matrix((np.ones(self._kg.size), (self._kg, np.arange(self._kg.size))), shape=(m, self._kg.size))
-        self._MJ, jr, jc = _product_map(self._jrow, self._jcol, sel_g, self._P)
-        self._jac = sp.coo_matrix((np.zeros(jr.size), (jr, jc)), shape=(self._kg.size, self._kx.size))
-        hess = nlp.evaluate_hessian_lag()
-        self._MH, hr, hc = _product_map(hess.row.astype(np.int64), hess.col.astype(np.int64), self._P, self._P)
-        self._hess = sp.coo_matrix((np.zeros(hr.size), (hr, hc)), shape=(self._kx.size, self._kx.size))
-        self._jac_full, self._hess_full = jac, hess
         self._y = np.zeros(m)
         self._z = x0[self._kx].copy()
 

@@ -19,7 +19,7 @@ from .conftest import requires_cyipopt
 from .hp_problems import bryson_denham_indexed
 
 
-def free_time(dv_bounds=(None, None)):
+def free_time(dv_bounds=(None, None), breaks=(0, 0.5, 1)):
     """min T + ∫(u² + 0.1 v'²) with x' = T v, (1 + 0.1 x²) v' = T (u - sin x): the
     derivative of v enters its ODE and the objective nonlinearly."""
     m = pe.ConcreteModel()
@@ -38,7 +38,7 @@ def free_time(dv_bounds=(None, None)):
     m.v[1].fix(0.0)
     m.L = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: m.u[t] ** 2 + 0.1 * m.dv[t] ** 2)
     m.obj = pe.Objective(expr=m.T + m.L)
-    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh([0, 0.5, 1], [4, 3]))
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh(list(breaks), [4, 3]))
     return m
 
 
@@ -136,3 +136,30 @@ def test_bounded_derivative_is_kept():
     res = pu.solve(m, options={"tol": 1e-10})
     ref = pu.solve(free_time(dv_bounds=(-50, 50)), options={"tol": 1e-10}, eliminate=False)
     assert res.ok and res.objective == pytest.approx(ref.objective, rel=1e-9)
+
+
+@requires_cyipopt
+def test_maps_are_built_once_per_structure():
+    """A second model of the same structure reuses the constant maps (the same objects),
+    and its reduced NLP evaluates as one built from nothing; another mesh (other
+    coefficients in the collocation rows) gets maps of its own."""
+    import pyomo_ucav.elimination as elim
+
+    elim._MAPS.clear()
+    _, first = reduced(free_time())
+    nlp, again = reduced(free_time())
+    assert again._maps is first._maps
+    elim._MAPS.clear()
+    _, fresh = reduced(free_time())
+    assert fresh._maps is not first._maps
+    z = fresh.init_primals() + 0.01 * np.arange(fresh.n_primals())
+    for red in (again, fresh):
+        red.set_primals(z)
+        red.set_duals(np.linspace(-1.0, 1.0, red.n_constraints()))
+    for name in ("evaluate_constraints", "evaluate_grad_objective"):
+        np.testing.assert_array_equal(getattr(again, name)(), getattr(fresh, name)())
+    for name in ("evaluate_jacobian", "evaluate_hessian_lag"):
+        np.testing.assert_array_equal(getattr(again, name)().toarray(), getattr(fresh, name)().toarray())
+    _, moved = reduced(free_time(breaks=(0, 0.3, 1)))  # same pattern, other h_k
+    assert moved._maps is not fresh._maps
+    assert len(elim._MAPS) <= elim.MAPS_KEPT
