@@ -69,11 +69,18 @@ class WindowForm:
     `Scenario.release_events`) keeps eq (9)'s commanded time (None: every
     release that has one). ``m.extra_cost`` (a named Expression, 0 here) is
     added to the objective: the window's own terms (`models.ucav.online.window`).
+
+    ``final``: the window that ends the mission: its end is the mission's (the
+    withdrawal positions of Table 3 at t_f, as the offline model's) and its length
+    ``m.window_length`` is free, between bounds the caller gives (data), so eq
+    (12)'s time term counts again; the end being pinned, ``end_constraints`` is
+    not needed there.
     """
 
     end_constraints: bool = True
     min_phase_s: float = 1.0
     commanded: tuple | None = None
+    final: bool = False
 
 
 @dataclass(frozen=True)
@@ -436,8 +443,8 @@ def _add_boundary_conditions(m):
     for v in scn.vehicles:
         for s, value in initial_state(v).items():
             getattr(first, s)[v.name, first.t.first()].fix(value)
-        if m.ucav.window is not None:
-            continue  # a window's end is free
+        if m.ucav.window is not None and not m.ucav.window.final:
+            continue  # a window's end is free, but the mission's last window's
         end = {"x": v.withdrawal.x_km, "y": v.withdrawal.y_km, "z": v.withdrawal.z_km}
         for s, value in end.items():
             getattr(last, s)[v.name, last.t.last()].fix(value)
@@ -476,18 +483,20 @@ def _add_timing(m):
         m.final_time = pyo.Constraint(expr=pyo.inequality(lo, m.t_final, hi))
         wlo, whi = scn.mission.release_window_s
         m.release_window = pyo.Constraint(m.E, rule=lambda m, e: pyo.inequality(wlo, m.t_release[e], whi))
-    else:  # a window of fixed length (data), releases min_phase_s inside both of its ends
+    else:  # a window of fixed length (data; free in the final window), releases min_phase_s
+        # inside both of its ends
         m.window_length = pyo.Var(
             initialize=scn.mission.final_time_guess_s - scn.mission.start_time_s,
-            doc="t_1 - t_0 of the window [s] (data)",
+            doc="t_1 - t_0 of the window [s] (data; bounded, free, in the final window)",
         )
-        m.window_length.fix()
+        if not win.final:
+            m.window_length.fix()
         ms = win.min_phase_s
         m.window_release = pyo.Constraint(m.E, rule=lambda m, e: (ms, m.t_release[e] - m.t_start, None))
         m.window_release_end = pyo.Constraint(
             m.E, rule=lambda m, e: (None, m.t_release[e] - m.t_start - m.window_length, -ms)
         )
-        if len(m.P) > 1:  # one phase: its T is fixed to the length by the caller's data
+        if len(m.P) > 1 or win.final:  # one phase of fixed length: its T is fixed by the caller's data
             m.window_duration = pyo.Constraint(expr=m.t_final - m.t_start == m.window_length)
 
     # eq (9): |t_i - t_ic| = s+ + s- at the optimum (ref §5); only events with a commanded time

@@ -114,13 +114,13 @@ def straight_level_solution(base, duration=70.0):
     return {"vehicles": vehicles, "phases": [{"index": 1, "t0": 0.0, "tf": duration}], "releases": []}
 
 
-def synthetic_spec(base, popup_km=(9.0, 0.0), window=None, **events):
+def synthetic_spec(base, popup_km=(9.0, 0.0), window=None, region=None, **events):
     spec = OnlineScenario.model_validate(
         {
             "title": "synthetic",
             "offline": "(synthetic)",
             "horizon": {"budget_s": 120.0},  # generous: wall time is reported, not asserted
-            "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0},
+            "region": {"standoff_km": 1.5, "compute_time_s": 5.0, "rejoin_room_s": 5.0, **(region or {})},
             **({"window": window} if window else {}),
             "events": [
                 {
@@ -295,6 +295,12 @@ def test_online_files_load_and_errors_name_file_and_field(tmp_path):
     bad.write_text(text.replace("[window]", "[window]\nprogress_ratio = 1.5"))
     with pytest.raises(ScenarioError, match=r"bad\.toml: window\.progress_ratio: value 1\.5 is out of range"):
         load_online(bad)
+    bad.write_text(text.replace("[window]", "[window]\nfinal_length = [2.0, 1.5]"))
+    with pytest.raises(ScenarioError, match=r"bad\.toml: window\.final_length: .*lower fraction <= upper fraction"):
+        load_online(bad)
+    bad.write_text(text.replace("[region]", "[region]\nfinal_within_s = -1.0"))
+    with pytest.raises(ScenarioError, match=r"bad\.toml: region\.final_within_s: value -1\.0 is out of range"):
+        load_online(bad)
     bad.write_text(text.replace('type = "SAM-B"', 'type = "SAM-Z"'))
     with pytest.raises(ScenarioError, match=r"events\[0\]\.threats\[0\]\.type: unknown threat type 'SAM-Z'"):
         load_online(bad)
@@ -353,6 +359,54 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
         assert 1e3 * math.dist([a[f"{v}.{k}"][0] for k in "xyz"], [b[f"{v}.{k}"][0] for k in "xyz"]) < 1.0
         assert abs(np.degrees(a[f"{v}.psi"][0] - b[f"{v}.psi"][0])) < 1.0
     print("window wall times [s]:", [round(r.wall_time, 2) for r in res.records])
+
+
+@requires_cyipopt
+@pytest.mark.solver
+def test_a_region_near_the_withdrawal_ends_with_a_final_window(synthetic):
+    """A pop-up late in the mission: the region would end less than `region.final_within_s`
+    before the withdrawal, so it runs to it, and its last window plans to the withdrawal
+    points at a free time (the mission's end condition), instead of rejoining the plan's last
+    seconds; with the rule off the same region ends on the plan again (its shifted tail)."""
+    base, sol = synthetic
+    doc = base.model_dump(mode="json")
+    for v in doc["vehicles"]:  # the straight plan's own end: SPEED_KM_S * 70 s north
+        v["withdrawal"].update(x_km=SPEED_KM_S * 70.0)
+    base = scenario_from_dict(doc, "synthetic")
+    popup = (15.0, 0.0)
+
+    def run(final_within_s):
+        spec = synthetic_spec(base, popup_km=popup, region={"final_within_s": final_within_s})
+        pl = planner_for(base, sol, spec)
+        return pl, pl.run(verbose=False)
+
+    pl, res = run(15.0)
+    (reg,) = pl.regions
+    assert reg["final"] and reg["t_end"] == pytest.approx(70.0)  # the plan's arrival
+    assert all(r.accepted for r in res.records), [r.reason for r in res.records]
+    last = pl.windows[-1]
+    assert last["final"] and not any(w["final"] for w in pl.windows[:-1])
+    t_f = last["t_final"]
+    assert t_f != pytest.approx(res.records[-1].t1, abs=1e-3)  # its length was free
+    assert mission_end_time(pl.plan) == pytest.approx(t_f)  # the formation arrives at its end ...
+    at = pl.plan(np.array([t_f]))
+    for v in base.vehicles:  # ... at the withdrawal points
+        wd = (v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km)
+        assert 1e3 * math.dist([at[f"{v.name}.{k}"][0] for k in "xyz"], wd) < 1.0, v.name
+    t, vals = _fine(pl.plan, 5.0, t_f)
+    for v in ("leader", "follower"):
+        assert _distance(vals, v, popup).min() >= 2.0 + 1.5 - 1e-3, v  # zone + standoff, on a fine grid
+    sep = np.sqrt(sum((vals[f"leader.{k}"] - vals[f"follower.{k}"]) ** 2 for k in "xyz"))
+    assert sep.min() >= base.formation.safe_distance_km
+    assert_windows_continuous(pl.plan, res.records)
+    fly = fly_check(pl.plan, base, pl.plan.start, t_f, integrate=False)
+    assert fly.failures == [], fly.failures  # bounds and the specified envelope between the nodes
+    # the rule off: the region ends before the withdrawal and its last window rejoins the plan
+    pl_off, res_off = run(None)
+    (reg_off,) = pl_off.regions
+    assert not reg_off["final"] and reg_off["t_end"] < 70.0 - 1e-6
+    assert not any(w["final"] for w in pl_off.windows)
+    assert all(r.accepted for r in res_off.records) and "shifted" in pl_off.plan.label_at(reg_off["t_end"])
 
 
 @requires_cyipopt
@@ -631,6 +685,9 @@ def _check_case(out, new_threat, n_releases):
     assert_windows_continuous(plan, res.records)
     for reg in out.planner.regions:  # the region's end: on the offline plan's path again
         t_e = reg["t_end"]
+        if reg["final"]:  # or the mission's end: the final window's plan to the withdrawal point
+            assert plan.label_at(out.checks["mission_end_s"] - 1e-6).startswith("replan")
+            continue
         a, b = plan(np.array([t_e - 1e-7])), plan(np.array([t_e]))
         assert plan.label_at(t_e).startswith("offline shifted")
         for v in scn.vehicle_names:
@@ -663,13 +720,6 @@ def test_online_case1_sudden_threat(case1_coarse, tmp_path):
 @requires_cyipopt
 @pytest.mark.solver
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="issue 8: its first four windows are used (stop 19), the last one does not fly: "
-    "the follower exceeds the load-factor limit 0.5 s before the window's end (by 0.071, tolerance 0.01; the "
-    "path error stays at 0.3 however fine the mesh); the previous plan continues and the "
-    "test asks every window to be used",
-    strict=False,
-)
 def test_online_case2_mission_change(case1_coarse, tmp_path):
     out = run_online(SCENARIOS / "online_case2.toml", out_dir=tmp_path, offline=case1_coarse.solution)
     ev = out.horizon.events[0]

@@ -90,6 +90,23 @@ Additions to eq (12) over the window (whose time term is then a constant):
   window re-trims an unaffected member -- bank against sideslip -- and its
   rejoin fails).
 
+**The final window** (``region.final_within_s``, 15 s by default): a region that
+would end less than that before the formation's withdrawal (the plan's last
+arrival) runs to it, and its last window ends the mission as the offline
+problem does (`model.WindowForm`'s ``final``): every member at its withdrawal
+point (Table 3), the window's length free between ``window.final_length`` times
+its nominal length, eq (12)'s time term counting again; no rejoin, no terminal
+cost, no shift and no tracking cost (the plan it would track jumps back onto
+the offline path at the window's start: tracking it pulled online case 2's
+final window into +6 / -2.7 g oscillations and did not fly). After it the
+formation holds course past the withdrawal, as the offline plan does
+(`HeldTrajectory`); the mission ends at the window's own end. Without it a
+region ending there rejoins the plan's last seconds, the hardest window of all:
+online case 2's, 1-2 km above and behind the plan after the climb over the
+SAM-B's standoff sphere, was refused on every mesh and setting tried, and the
+formation then held course at 3 km past the withdrawal point. Joint windows
+only (``window.architecture = "sequential"`` keeps the rejoin).
+
 Releases: an assignment that the window overrides is flown inside it (a phase
 boundary with the model's launch basket and mass drop): a matching release of
 the plan inside ``[t0, t1)``, or, for an assignment the plan does not meet,

@@ -250,7 +250,19 @@ class OnlinePlanner:
             parts.append({"cause": asdict(c), "eqs_13_15": asdict(spec), "t_start": a, "t_end": b})
         t_s = max(min(p["t_start"] for p in parts), t + self.tau0)
         t_e = max(max(p["t_end"] for p in parts), t_s + rs.min_length_s)
-        t_e = min(t_e, mission_end_time(plan))  # a window must not fly past the withdrawal point
+        end = mission_end_time(plan)
+        t_e = min(t_e, end)  # a window must not fly past the withdrawal point
+        # a region ending near the withdrawal runs to it: its last window ends the mission (a plan
+        # that arrives there: not a window's held course, on which the formation never arrives)
+        arrives = not getattr(plan.segments[segment_owner(plan, plan.end)][2], "contingency", False)
+        final = (
+            rs.final_within_s is not None
+            and end - t_e <= rs.final_within_s
+            and arrives
+            and self.spec.window.architecture == "joint"
+        )
+        if final:
+            t_e = end
         late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat" and p["cause"]["t_first"] < t_s]
         rec = {
             "event_time": t,
@@ -261,6 +273,7 @@ class OnlinePlanner:
             "parts": parts,
             "starts_inside_violation": late,
             "no_room": t_s >= t_e - 1e-9,
+            "final": final,
         }
         self.regions.append(rec)
         if rec["no_room"]:  # no window: the horizon's loop runs none for it
@@ -352,8 +365,12 @@ class OnlinePlanner:
         ref_traj = plan.segments[segment_owner(plan, t1)][2]
         releases = self.window_releases(event.situation, plan, t0, t1, rejoin, x0)
         wscn, spans, releases = window_scenario(self.base, event.situation, t0, t1, releases, w)
-        ctx = _Window(event, t0, t1, rejoin, x0, plan, ref_traj, wscn, spans, releases, start + budget)
+        # the last window of a region that runs to the withdrawal ends the mission (`region`)
+        region = self.regions[-1] if self.regions else {}
+        final = bool(rejoin and region.get("final") and abs(t1 - region["t_end"]) < 1e-9)
+        ctx = _Window(event, t0, t1, rejoin, x0, plan, ref_traj, wscn, spans, releases, start + budget, final)
         info["reference"] = ref_traj
+        info["final"] = final
         if prepare:
             from ..sequential import agent_order
 
@@ -375,8 +392,13 @@ class OnlinePlanner:
                 meshes=agent.meshes,
             )
         # past t1 the window holds course until a later window (or, for the last, the rejoined
-        # plan's tail, `settle`) takes over: a refused window then leaves no gap
-        held = ContingencyHold(agent.traj, executing.end)
+        # plan's tail, `settle`) takes over: a refused window then leaves no gap. A final window
+        # has arrived: it holds course past the withdrawal as the offline plan does
+        if final:
+            held = HeldTrajectory(agent.traj, max(executing.end - agent.traj.t1, 0.0))
+            info["t_final"] = agent.traj.t1
+        else:
+            held = ContingencyHold(agent.traj, executing.end)
         info["trajectory"] = held
         return pyomo_ucav.WindowPlan(
             True,
@@ -518,7 +540,7 @@ class OnlinePlanner:
             wscn = wscn.for_members(list(members))
             bounds_t = list(zip(cuts[:-1], cuts[1:]))
             releases = [r for r in releases if r[0] in members]
-        hard = rejoin and w.rejoin == "hard"
+        hard = rejoin and w.rejoin == "hard" and not ctx.final
         weight = w.rejoin_weight if rejoin else w.terminal_weight
         popups = [th for th in sit.threats if th.standoff_km]
         # standoff radius per member: R_zone + dR_d + margin, or less if the window starts closer
@@ -540,10 +562,24 @@ class OnlinePlanner:
         # the structure is built once per key; each window writes its data (pyomo_ucav.reuse).
         # An agent planned against others' window plans has their tracks in its expressions:
         # its structure is its own (never kept)
-        data = WindowData(wscn, t0, t1, x0, ref, radius, bounds_t, track=lambda tt: continuous_guess(plan, tt, t0, t1))
-        key = window_key(wscn, hard, weight, popups, radius, commanded)
+        length = None
+        if ctx.final:  # its length free, up to the executing plan's end
+            f0, f1 = w.final_length
+            length = (f0 * (t1 - t0), max(min(f1 * (t1 - t0), plan.end - t0), t1 - t0))
+        data = WindowData(
+            wscn,
+            t0,
+            t1,
+            x0,
+            ref,
+            radius,
+            bounds_t,
+            track=lambda tt: continuous_guess(plan, tt, t0, t1),
+            length_range=length,
+        )
+        key = window_key(wscn, hard, weight, popups, radius, commanded, final=ctx.final)
         build = lambda: build_window_model(  # noqa: E731
-            wscn, hard, weight, popups, radius, commanded, w, escort=escort
+            wscn, hard, weight, popups, radius, commanded, w, escort=escort, final=ctx.final
         )
         reuse = pyomo_ucav.Reuse(
             self.models if w.reuse_models and escort is None else None, key, lambda m: set_window_data(m, data)
@@ -596,7 +632,7 @@ class OnlinePlanner:
                     traj,
                     wscn,
                     t0,
-                    t1,
+                    traj.t1 if ctx.final else t1,  # a final window: to its own end
                     threats=sit.threats,
                     envelope_tol=w.fly_tolerance,
                     interval_times=traj.interval_times(),
@@ -746,7 +782,7 @@ class OnlinePlanner:
         owners = {id(seg[2]) for seg in plan.segments}
         for w in self.windows:
             traj = w.get("trajectory")
-            if not w["rejoin"] or w.get("settled") or traj is None or id(traj) not in owners:
+            if not w["rejoin"] or w.get("final") or w.get("settled") or traj is None or id(traj) not in owners:
                 continue
             w["settled"] = True
             t1, ref = w["t1"], w["reference"]
@@ -792,6 +828,7 @@ class _Window:
     spans: list
     releases: list
     deadline: float
+    final: bool = False  # the window ends the mission (at the withdrawal, `region`)
 
 
 @dataclass

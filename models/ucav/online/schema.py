@@ -77,6 +77,11 @@ class RegionSettings(_Section):
     min_length_s: float = Field(6.0, ge=0.1, le=600.0)
     max_attempts: int = Field(2, ge=1, le=10)
     check_step_s: float = Field(0.25, ge=0.01, le=10.0)
+    # a region that would end less than this before the formation's withdrawal runs to it: its
+    # last window then plans to the withdrawal point at a free time (the mission's end, a final
+    # window), not back onto the plan (ours: a rejoin there, on the plan's last seconds, is the
+    # hardest window of all; online case 2's was refused on every setting tried); None: never
+    final_within_s: float | None = Field(15.0, ge=0.0, le=600.0)
 
 
 class WindowSettings(_Section):
@@ -112,6 +117,12 @@ class WindowSettings(_Section):
     rejoin_weight: float = Field(10.0, ge=0.0, le=1e6)
     min_phase_s: float = Field(1.0, ge=0.01, le=30.0)
     max_shift_s: float = Field(8.0, ge=0.0, le=60.0)  # |delay| of the rejoin along the plan's path
+    # the final window's free length, as fractions of its nominal length (the region's end minus
+    # its start); ours: half of it to twice it
+    final_length: tuple[Annotated[float, Field(gt=0.0, le=10.0)], Annotated[float, Field(gt=0.0, le=10.0)]] = (
+        0.5,
+        2.0,
+    )
     tracking_weight: float = Field(0.1, ge=0.0, le=1e3)  # pull of the whole window towards the plan
     # the hp estimate also checks the path constraints and bounds at this many points inside
     # every interval, so that the refinement sees what the fly check will see
@@ -222,6 +233,8 @@ def check_online(spec, base, source="<online>"):
         fail("window.node_range", out_of_range(list(w.node_range), "lower bound <= upper bound"))
     if not w.node_range[0] <= w.degree <= w.node_range[1]:
         fail("window.degree", out_of_range(w.degree, f"inside window.node_range {list(w.node_range)}"))
+    if w.final_length[0] > w.final_length[1]:
+        fail("window.final_length", out_of_range(list(w.final_length), "lower fraction <= upper fraction"))
     names = {t.name for t in base.threats}
     targets = {t.name for t in base.targets}
     vehicles = set(base.vehicle_names)

@@ -156,7 +156,8 @@ class WindowData:
     `reference_polynomials` of the plan after the window; ``radius[(vehicle,
     threat)]``: the standoff kept from each sudden threat [km]; ``spans``: the
     guessed phase times; ``track(tt)``: the executing plan at the times ``tt``
-    (``{"vehicle.state": array}``), or None without a tracking cost.
+    (``{"vehicle.state": array}``), or None without a tracking cost; ``length_range``:
+    the bounds of the final window's free length [s] (`build_window_model`'s ``final``).
     """
 
     scenario: Scenario
@@ -167,9 +168,10 @@ class WindowData:
     radius: dict
     spans: list
     track: Callable | None = None
+    length_range: tuple | None = None
 
 
-def window_key(wscn, hard, weight, popups, radius, commanded) -> tuple:
+def window_key(wscn, hard, weight, popups, radius, commanded, final=False) -> tuple:
     """A hashable name of a window's structure: windows with equal keys build the same components."""
     threats = tuple((th.name, th.type, tuple(th.position_km)) for th in wscn.threats)
     events = tuple(
@@ -185,10 +187,11 @@ def window_key(wscn, hard, weight, popups, radius, commanded) -> tuple:
         tuple((th.name, tuple(th.position_km)) for th in popups),
         tuple(sorted(radius)),
         tuple(commanded),
+        bool(final),
     )
 
 
-def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=None):
+def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=None, final=False):
     """The window problem's structure: `model.build_model` of the window scenario in its window
     form (`model.WindowForm`), plus the window's own constraints and costs (``m.extra_cost``).
 
@@ -202,11 +205,17 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
     cost over the window. ``radius`` (its keys): the members and sudden threats with a
     standoff; ``commanded[e]``: release e keeps its commanded time (eq 9). ``escort``
     (sequential planning, an `escort.Escort`): the window plans of the agents before
-    this one, kept R_safe from and in eq (8) (`model.build_model`).
+    this one, kept R_safe from and in eq (8) (`model.build_model`). ``final``: the
+    window ends the mission (`model.WindowForm`'s ``final``: at the withdrawal
+    positions, its length free in ``WindowData.length_range``): no rejoin, no terminal
+    cost, no shift; eq (12)'s time term is the mission's again.
     """
     # the model's window form: start, initial state and length data, a free end (zones and
-    # separation held there unless the end is pinned to the plan: hard), releases inside
-    form = WindowForm(end_constraints=not hard, min_phase_s=w.min_phase_s, commanded=tuple(commanded))
+    # separation held there unless the end is pinned: to the plan, hard, or to the withdrawal,
+    # final), releases inside
+    form = WindowForm(
+        end_constraints=not (hard or final), min_phase_s=w.min_phase_s, commanded=tuple(commanded), final=final
+    )
     m = build_model(wscn, escort, envelope_backoff=w.envelope_backoff, window=form)
     last = m.phase[m.P.last()]
     t_b = last.t.last()
@@ -265,7 +274,7 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
 
     m.window_reference = pyo.Expression(m.V, m.REJOIN, rule=horner)
     # states without an ODE (beta in coordinated flight) are held at 0: nothing to rejoin
-    equal = tuple(s for s in w.rejoin_states if s in m.STATE) if hard else ()
+    equal = tuple(s for s in w.rejoin_states if s in m.STATE) if hard and not final else ()
     if equal:
         m.REJOIN_EQUAL = pyo.Set(initialize=equal, ordered=True)
         m.window_rejoin = pyo.Constraint(
@@ -273,7 +282,7 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
             m.REJOIN_EQUAL,
             rule=lambda m, i, s: (getattr(last, s)[i, t_b] - m.window_reference[i, s]) / TRACKING_SCALE[s] == 0.0,
         )
-    soft = [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal and s in m.STATE]
+    soft = [] if final else [s for s in (REJOIN_STATES if hard else TERMINAL_SCALE) if s not in equal and s in m.STATE]
     m.window_terminal = pyo.Expression(
         expr=weight
         * sum(
@@ -285,7 +294,7 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
     # tracking: int sum ((x - plan) / scale)^2 dt, the plan (data) at every node of the guessed phases
     total = 0.0
     tracked = [s for s in TRACKING_SCALE if s in m.STATE]
-    if w.tracking_weight > 0.0:
+    if w.tracking_weight > 0.0 and not final:  # (the final window tracks no plan: see the doc)
         m.TRACKED = pyo.Set(initialize=tracked, ordered=True)
         for p in m.P:
             b = m.phase[p]
@@ -316,13 +325,20 @@ def set_window_data(m, data: WindowData):
     first = m.phase[m.P.first()]
     t_a = first.t.first()
     m.t_start.fix(t0)
-    m.window_length.fix(t1 - t0)
+    final = m.ucav.window.final
+    if not final:
+        m.window_length.fix(t1 - t0)
     for v in m.V:
         for s in STATES:
             getattr(first, s)[v, t_a].fix(data.x0[v][s])
     for p in m.P:  # as `build_model` bounds a duration: by the window scenario's latest t_f
         m.phase[p].T.setub(wscn.mission.final_time_s[1])
-    if len(m.P) == 1:
+    if final:  # the mission's last window: its length free between the data's bounds
+        lo, hi = data.length_range
+        m.window_length.setlb(lo)
+        m.window_length.setub(hi)
+        m.window_length.set_value(min(max(t1 - t0, lo), hi))
+    elif len(m.P) == 1:
         first.T.fix(t1 - t0)
     for key in m.STANDOFF:
         m.standoff_radius[key].fix(data.radius[key])
@@ -336,7 +352,7 @@ def set_window_data(m, data: WindowData):
     for var in list(m.shift.values()) + [m.shift_max]:
         var.setlb(lo)
         var.setub(hi)
-        if hi - lo < 1e-9:
+        if hi - lo < 1e-9 or final:  # (the final window rejoins nothing)
             var.fix(0.0)
         elif var.fixed:
             var.unfix()
