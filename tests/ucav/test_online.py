@@ -286,24 +286,18 @@ def test_online_files_load_and_errors_name_file_and_field(tmp_path):
         .read_text()
         .replace('offline = "offline_case1.toml"', f'offline = "{SCENARIOS / "offline_case1.toml"}"')
     )
-    bad.write_text(text.replace("horizon_s = 15.0", "horizon_s = -1.0"))
-    with pytest.raises(ScenarioError, match=r"bad\.toml: horizon\.horizon_s: value -1\.0 is out of range"):
-        load_online(bad)
-    bad.write_text(text.replace("[window]", "[window]\nnodes = 4"))
-    with pytest.raises(ScenarioError, match=r"bad\.toml: window\.nodes: unknown key 'nodes'"):
-        load_online(bad)
-    bad.write_text(text.replace("[window]", "[window]\nprogress_ratio = 1.5"))
-    with pytest.raises(ScenarioError, match=r"bad\.toml: window\.progress_ratio: value 1\.5 is out of range"):
-        load_online(bad)
-    bad.write_text(text.replace("[window]", "[window]\nfinal_length = [2.0, 1.5]"))
-    with pytest.raises(ScenarioError, match=r"bad\.toml: window\.final_length: .*lower fraction <= upper fraction"):
-        load_online(bad)
-    bad.write_text(text.replace("[region]", "[region]\nfinal_within_s = -1.0"))
-    with pytest.raises(ScenarioError, match=r"bad\.toml: region\.final_within_s: value -1\.0 is out of range"):
-        load_online(bad)
-    bad.write_text(text.replace('type = "SAM-B"', 'type = "SAM-Z"'))
-    with pytest.raises(ScenarioError, match=r"events\[0\]\.threats\[0\]\.type: unknown threat type 'SAM-Z'"):
-        load_online(bad)
+    cases = [  # (what is written instead, what the one-line error says)
+        (("horizon_s = 15.0", "horizon_s = -1.0"), r"horizon\.horizon_s: value -1\.0 is out of range"),
+        (("[window]", "[window]\nnodes = 4"), r"window\.nodes: unknown key 'nodes'"),
+        (("[window]", "[window]\nprogress_ratio = 1.5"), r"window\.progress_ratio: value 1\.5 is out of range"),
+        (("[window]", "[window]\nfinal_length = [2.0, 1.5]"), r"window\.final_length: .*lower fraction <= upper"),
+        (("[region]", "[region]\nfinal_within_s = -1.0"), r"region\.final_within_s: value -1\.0 is out of range"),
+        (('type = "SAM-B"', 'type = "SAM-Z"'), r"events\[0\]\.threats\[0\]\.type: unknown threat type 'SAM-Z'"),
+    ]
+    for (old, new), message in cases:
+        bad.write_text(text.replace(old, new))
+        with pytest.raises(ScenarioError, match=r"bad\.toml: " + message):
+            load_online(bad)
 
 
 # ----------------------------------------------------------------------------- executed-trajectory checks
