@@ -826,11 +826,17 @@ class TemplateNLP:
         self._group_out = {}
 
     # -- evaluation ----------------------------------------------------------------------------
-    def _evaluate(self, derivatives: bool):
-        """Values (``g``, ``f``, integrals ``I``) and, with ``derivatives``, the stacked
-        outputs ``src`` of every compiled function at the current point (cached)."""
-        key = "d" if derivatives else "v"
-        hit = self._cache.get(key)
+    def _evaluate(self):
+        """Values (``g``, ``f``, integrals ``I``) and the stacked outputs ``src`` (first and
+        second derivatives) of every compiled function at the current point, in one pass
+        (cached until the point moves). A request for values alone computes the derivatives
+        too: IPOPT asks for them at nearly every point whose values it asked for, and the
+        compiled derivative function, which yields the values as well, takes less time than
+        the values-only one (issue 9, stop 28: the four race problems' evaluations 12.8 ->
+        6.6 ms per solve on Bryson-Denham, 3.5 -> 2.7 on the hyper-sensitive problem, 15.8
+        -> 12.0 on Goddard, 7.0 -> 5.2 on the brachistochrone; offline case 1 the same
+        iterations and optimum, to all digits)."""
+        hit = self._cache.get("d")
         if hit is not None:
             return hit
         x = self._x
@@ -840,24 +846,17 @@ class TemplateNLP:
         integrals: list[np.ndarray] = []
         for group in self._groups:  # parts of one function (another phase's rows): one call
             parts = [self._sets[i] for i in group]
-            derivs, values = parts[0]["derivs"], parts[0]["values"]
+            derivs = parts[0]["derivs"]
             ins = [part["data"].inputs(x) for part in parts]
             inputs = ins[0] if len(ins) == 1 else np.concatenate(ins, axis=1)
             ends = np.cumsum([0] + [part["P"] for part in parts])
-            if derivatives:
-                out = self._group_out.get(group[0])
-                if out is None:
-                    out = self._group_out[group[0]] = np.empty((derivs.n_outputs, ends[-1]))
-                derivs.into(list(inputs), out)
-                vals = out[derivs.values]
-                for i, a, b in zip(group, ends[:-1], ends[1:]):
-                    chunks[i] = out[:, a:b].ravel()
-            else:
-                pos = parts[0].get("value_pos")
-                if pos is None:
-                    pos = parts[0]["value_pos"] = [derivs.inputs.index(k) for k in values.inputs]
-                vals = np.stack(values([inputs[i] for i in pos])) if pos else np.zeros((len(derivs.values), ends[-1]))
+            out = self._group_out.get(group[0])
+            if out is None:
+                out = self._group_out[group[0]] = np.empty((derivs.n_outputs, ends[-1]))
+            derivs.into(list(inputs), out)
+            vals = out[derivs.values]
             for i, a, b in zip(group, ends[:-1], ends[1:]):
+                chunks[i] = out[:, a:b].ravel()
                 set_vals[i] = vals[:, a:b]
         for part, vals in zip(self._sets, set_vals):
             nrow = part["nrow"]
@@ -882,11 +881,8 @@ class TemplateNLP:
             )
         dv = sc["derivs"].values
         g[sc["rows"]] = s_out[dv[1:]]
-        res = {"g": g, "f": self._sign * s_out[dv[0]], "I": I}
-        if derivatives:
-            res["src"] = np.concatenate(chunks + [s_out])
-            self._cache["v"] = res
-        self._cache[key] = res
+        res = {"g": g, "f": self._sign * s_out[dv[0]], "I": I, "src": np.concatenate(chunks + [s_out])}
+        self._cache["d"] = res
         return res
 
     def _checked(self, arr, what):
@@ -949,17 +945,17 @@ class TemplateNLP:
         self._sigma = float(factor)
 
     def evaluate_objective(self):
-        return float(self._checked(np.array([self._evaluate(False)["f"]]), "the objective")[0])
+        return float(self._checked(np.array([self._evaluate()["f"]]), "the objective")[0])
 
     def evaluate_constraints(self, out=None):
-        g = self._checked(self._evaluate(False)["g"], "the constraints")
+        g = self._checked(self._evaluate()["g"], "the constraints")
         if out is not None:
             out[:] = g
             return out
         return g.copy()
 
     def evaluate_grad_objective(self, out=None):
-        src = self._evaluate(True)["src"]
+        src = self._evaluate()["src"]
         grad = np.bincount(self._og_cols, weights=src[self._og_src], minlength=self._n).astype(float)
         for n, o in self._scalar["coef"]:
             ucols, inv, isrc, w = self._int_grads[n]
@@ -971,7 +967,7 @@ class TemplateNLP:
         return grad
 
     def evaluate_jacobian(self, out=None):
-        src = self._evaluate(True)["src"]
+        src = self._evaluate()["src"]
         raw = np.concatenate([src[self._jsrc], self._lin_jac])
         data = self._checked(
             np.bincount(self._jtarget, weights=raw, minlength=self._jac.nnz).astype(float), "the Jacobian"
@@ -979,7 +975,7 @@ class TemplateNLP:
         return _with_data(self._jac, data, out)
 
     def evaluate_hessian_lag(self, out=None):
-        src = self._evaluate(True)["src"]
+        src = self._evaluate()["src"]
         obj = self._sigma * self._sign
         mu = np.zeros(max(self._n_integrals, 1))  # d L / d I_n
         for n, o in self._scalar["coef"]:
