@@ -150,7 +150,9 @@ class SetTemplate:
     rows: list
     slots: list
     bodies: Any = field(repr=False)  # a compiled vectorize/autodiff function
-    coefficients: Any = field(repr=False)
+    # () -> the ODE rows' compiled function, built on first use (:attr:`coefficients`): only the
+    # error estimate reads it, so a plain solve's NLP does not compile it (issue 9)
+    coefficients_build: Any = field(repr=False)
     coefficient_rows: list = field(default_factory=list)
     derivative_of: dict = field(default_factory=dict)  # ODE row index -> its derivative's slot key
     integrals: list = field(default_factory=list)  # [(Integral name, index)] over the set
@@ -158,6 +160,14 @@ class SetTemplate:
     _nlp: object = field(default=None, repr=False)
     signatures: list = field(default_factory=list, repr=False)  # set by nlp_source
     blocks: object = field(default=None, repr=False)  # pyomo_ucav.templatenlp's fusion plan
+    _coefficients: Any = field(default=None, repr=False)
+
+    @property
+    def coefficients(self):
+        """The ODE rows' bodies compiled alone (for their d body / d (dx/dt)), built once."""
+        if self._coefficients is None:
+            self._coefficients = self.coefficients_build()
+        return self._coefficients
 
     def nlp_source(self):
         """``(exprs, leaf_key)``: the rows' bodies, then the integrands of :attr:`integrals`
@@ -374,8 +384,9 @@ def _build_set(model, ds) -> SetTemplate:
                 ode_of,
             )
         )
-    # the ODE rows alone, for d body / d (dx/dt) by central differences
-    coefficients = compile_expressions([reps[i][3].body for i in coef_rows], leaf_key)
+    # the ODE rows alone, for d body / d (dx/dt) by central differences (compiled when first read)
+    ode_bodies = [reps[i][3].body for i in coef_rows]
+    coefficients = lambda: compile_expressions(ode_bodies, leaf_key)  # noqa: E731
     t_rep = _representative_time(grid, breaks)
     integrals: list = []
     for name, rule, loc in integrands(ds):
