@@ -39,9 +39,9 @@ import numpy as np
 from pyomo.core.expr import numeric_expr as ne
 from pyomo.core.expr import relational_expr as rel
 
-from .vectorize import NAMESPACE, NotCompilable, compile_expressions, native_code, node_code
+from .vectorize import NAMESPACE, NotCompilable, native_code, node_code
 
-__all__ = ["CompiledDerivatives", "compile_derivatives", "compile_with_values", "structure_key", "structure"]
+__all__ = ["CompiledDerivatives", "compile_derivatives", "structure_key", "structure"]
 
 
 @dataclass
@@ -347,8 +347,6 @@ def _term(ref):
 #: compiled functions by the structure of their expressions (:func:`_signature`), most
 #: recently used last: the same rows of another mesh or window differ only in their leaves
 _CACHE: OrderedDict = OrderedDict()
-#: the values-only functions of :func:`compile_with_values`, by the same keys
-_VALUES_CACHE: OrderedDict = OrderedDict()
 CACHE_SIZE = 64
 
 
@@ -467,25 +465,6 @@ def compile_derivatives(exprs, leaf_key, extra_leaves=None) -> CompiledDerivativ
     """
     extra = dict(extra_leaves or {})
     return _derivatives_of(exprs, extra, *_signature(exprs, leaf_key, extra))
-
-
-def compile_with_values(exprs, leaf_key) -> tuple:
-    """``(compile_derivatives(exprs, leaf_key), compile_expressions(exprs, leaf_key))``
-    from one structure walk; the values-only function is kept by structure as the
-    derivatives are (a model built again reuses both: issue 9's warm solves)."""
-    key, sig_inputs, leaves, leaf_times = _signature(exprs, leaf_key, {})
-    derivs = _derivatives_of(exprs, {}, key, sig_inputs, leaves, leaf_times)
-    hit = _VALUES_CACHE.get(key)
-    if hit is not None:
-        _VALUES_CACHE.move_to_end(key)
-        values, perm = hit
-        return derivs, dataclasses.replace(values, inputs=[sig_inputs[k] for k in perm], leaf_times=leaf_times)
-    values = compile_expressions(exprs, lambda leaf: leaves[id(leaf)])
-    position = {k: i for i, k in enumerate(sig_inputs)}
-    _VALUES_CACHE[key] = (values, [position[k] for k in values.inputs])
-    while len(_VALUES_CACHE) > CACHE_SIZE:
-        _VALUES_CACHE.popitem(last=False)
-    return derivs, values
 
 
 def _derivatives_of(exprs, extra, key, sig_inputs, leaves, leaf_times) -> CompiledDerivatives:

@@ -191,17 +191,16 @@ class SetTemplate:
         return self._nlp[0], self._nlp[1]
 
     def nlp_functions(self, indices=None):
-        """``(derivatives, values)`` of the expressions ``indices`` of :meth:`nlp_source`
-        (all if None) compiled with their gradients and Hessians
-        (:func:`pyomo_ucav.autodiff.compile_derivatives`) and for values alone
-        (``compile_expressions``), once per selection."""
+        """The expressions ``indices`` of :meth:`nlp_source` (all if None) compiled with
+        their gradients and Hessians (:func:`pyomo_ucav.autodiff.compile_derivatives`; the
+        values come with them), once per selection."""
         exprs, leaf_key = self.nlp_source()
         indices = tuple(range(len(exprs))) if indices is None else tuple(indices)
         cache = self._nlp[2]
         if indices not in cache:
-            from .autodiff import compile_with_values
+            from .autodiff import compile_derivatives
 
-            cache[indices] = compile_with_values([exprs[i] for i in indices], leaf_key)
+            cache[indices] = compile_derivatives([exprs[i] for i in indices], leaf_key)
         return cache[indices]
 
     @property

@@ -136,14 +136,12 @@ def _blocks(tpl, exprs, leaf_key):
 
 def _same_functions(parts) -> list:
     """Indices of ``parts`` grouped by the function they evaluate: the same compiled
-    derivative code (one structure, `compile_derivatives`' cache: another phase's rows)
-    and the same value code, its inputs in the same order. A group is evaluated as one
-    call on all its parts' nodes (fewer numpy operations on longer arrays)."""
+    derivative code (one structure, `compile_derivatives`' cache: another phase's rows;
+    each part's inputs are read in that code's order). A group is evaluated as one call
+    on all its parts' nodes (fewer numpy operations on longer arrays)."""
     groups: dict = {}
     for i, part in enumerate(parts):
-        d, v = part["derivs"], part["values"]
-        pos = tuple(d.inputs.index(k) for k in v.inputs)
-        groups.setdefault((id(d._into), v.source, pos), []).append(i)
+        groups.setdefault(id(part["derivs"]._into), []).append(i)
     return list(groups.values())
 
 
@@ -402,7 +400,7 @@ class TemplateNLP:
         integrals = list(tpl.integrals) if with_integrals else []
         first_int = len(tpl.rows)
         indices = list(blocks[0]) + list(range(first_int, first_int + len(integrals)))
-        derivs, values = tpl.nlp_functions(indices)
+        derivs = tpl.nlp_functions(indices)
         PP = k * P
         # the object of every input at every node of every block
         objs = np.empty((len(derivs.inputs), PP), dtype=object)
@@ -471,7 +469,6 @@ class TemplateNLP:
         part = {
             "ds": ds,
             "derivs": derivs,
-            "values": values,
             "data": data,
             "P": PP,
             "nrow": nrow,

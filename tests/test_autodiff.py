@@ -98,24 +98,3 @@ def test_autodiff_reuses_the_code_of_a_structure_seen_before():
     assert out[again.values[0]] == pytest.approx(np.sin(0.3) * 0.8**2, rel=1e-14)
     grad_y = dict((again.inputs[i], out[o]) for i, o in again.gradients[0])["y[1]"]
     assert grad_y == pytest.approx(2 * np.sin(0.3) * 0.8, rel=1e-14)
-
-
-def test_values_functions_are_kept_by_structure_with_their_inputs_in_order():
-    """compile_with_values: the values-only function of a structure seen before is reused,
-    its inputs renamed and ordered for the new leaves (one that appears in another order
-    than the signature's first-appearance order included)."""
-    from pyomo_ucav.autodiff import compile_with_values
-
-    m = pe.ConcreteModel()
-    m.x = pe.Var([0, 1], initialize=0.5)
-    m.y = pe.Var([0, 1], initialize=1.5)
-    key = lambda v: (v.name, None)  # noqa: E731
-    rows = lambda k: [m.y[k] / (1.0 + m.x[k] ** 2), pe.exp(m.x[k]) - m.y[k]]  # noqa: E731
-    d0, v0 = compile_with_values(rows(0), key)
-    d1, v1 = compile_with_values(rows(1), key)
-    assert v1._fn is v0._fn and d1._fn is d0._fn
-    vals = {"x[1]": 0.3, "y[1]": 0.8}
-    out = v1([vals[k] for k in v1.inputs])
-    assert out[0] == pytest.approx(0.8 / 1.09, rel=1e-14) and out[1] == pytest.approx(np.exp(0.3) - 0.8, rel=1e-14)
-    dout = d1([vals[k] for k in d1.inputs])
-    assert dout[d1.values[0]] == pytest.approx(out[0], rel=1e-14)
