@@ -253,3 +253,25 @@ def test_a_rule_that_branches_on_t_is_refused():
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(4, 3))
     with pytest.raises(NotCompilable, match="cap"):
         TemplateNLP(m)
+
+
+def test_one_compiled_pass_per_point():
+    """Values and derivatives at a point come from one call of each compiled function: the
+    constraints, objective, gradient, Jacobian and Hessian at one point, in IPOPT's order,
+    call them once; a new point calls them again; the values equal those of a fresh NLP
+    asked for values alone at that point."""
+    m = free_time()
+    tn = TemplateNLP(m)
+    calls = []
+    for d in {id(part["derivs"]): part["derivs"] for part in tn._sets}.values():
+        d.into = lambda args, out, _into=d.into: calls.append(1) or _into(args, out)
+    per_point = len(tn._groups)  # one call per group of parts that share a function
+    x = tn.init_primals() + 0.01
+    for k in range(2):
+        tn.set_primals(x + 0.01 * k)
+        g = tn.evaluate_constraints()
+        tn.evaluate_objective(), tn.evaluate_grad_objective(), tn.evaluate_jacobian(), tn.evaluate_hessian_lag()
+        assert len(calls) == per_point * (k + 1)
+    fresh = TemplateNLP(m)
+    fresh.set_primals(x + 0.01)
+    np.testing.assert_array_equal(fresh.evaluate_constraints(), g)
