@@ -444,7 +444,7 @@ def _add_boundary_conditions(m):
         for s, value in initial_state(v).items():
             getattr(first, s)[v.name, first.t.first()].fix(value)
         if m.ucav.window is not None and not m.ucav.window.final:
-            continue  # a window's end is free, but the mission's last window's
+            continue  # a window's end is free (the mission's final window ends at the withdrawal)
         end = {"x": v.withdrawal.x_km, "y": v.withdrawal.y_km, "z": v.withdrawal.z_km}
         for s, value in end.items():
             getattr(last, s)[v.name, last.t.last()].fix(value)

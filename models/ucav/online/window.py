@@ -208,7 +208,8 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
     this one, kept R_safe from and in eq (8) (`model.build_model`). ``final``: the
     window ends the mission (`model.WindowForm`'s ``final``: at the withdrawal
     positions, its length free in ``WindowData.length_range``): no rejoin, no terminal
-    cost, no shift; eq (12)'s time term is the mission's again.
+    cost, no shift and no tracking cost (the package doc says why); eq (12)'s time term
+    is the mission's again.
     """
     # the model's window form: start, initial state and length data, a free end (zones and
     # separation held there unless the end is pinned: to the plan, hard, or to the withdrawal,
@@ -294,7 +295,7 @@ def build_window_model(wscn, hard, weight, popups, radius, commanded, w, escort=
     # tracking: int sum ((x - plan) / scale)^2 dt, the plan (data) at every node of the guessed phases
     total = 0.0
     tracked = [s for s in TRACKING_SCALE if s in m.STATE]
-    if w.tracking_weight > 0.0 and not final:  # (the final window tracks no plan: see the doc)
+    if w.tracking_weight > 0.0 and not final:
         m.TRACKED = pyo.Set(initialize=tracked, ordered=True)
         for p in m.P:
             b = m.phase[p]
