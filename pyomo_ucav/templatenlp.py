@@ -819,7 +819,7 @@ class TemplateNLP:
                 self._xu[col] = min(self._xu[col], float(ub))
         self._x0 = self._start_values()
         self._x = self._x0.copy()
-        self._cache = {}
+        self._at_point = None  # `_evaluate`'s result at the current point
         self._group_out = {}
 
     # -- evaluation ----------------------------------------------------------------------------
@@ -833,9 +833,8 @@ class TemplateNLP:
         6.6 ms per solve on Bryson-Denham, 3.5 -> 2.7 on the hyper-sensitive problem, 15.8
         -> 12.0 on Goddard, 7.0 -> 5.2 on the brachistochrone; offline case 1 the same
         iterations and optimum, to all digits)."""
-        hit = self._cache.get("d")
-        if hit is not None:
-            return hit
+        if self._at_point is not None:
+            return self._at_point
         x = self._x
         n_sets = len(self._sets)
         chunks: list[Any] = [None] * n_sets  # per set part: its Jacobian entries, its row values
@@ -879,7 +878,7 @@ class TemplateNLP:
         dv = sc["derivs"].values
         g[sc["rows"]] = s_out[dv[1:]]
         res = {"g": g, "f": self._sign * s_out[dv[0]], "I": I, "src": np.concatenate(chunks + [s_out])}
-        self._cache["d"] = res
+        self._at_point = res
         return res
 
     def _checked(self, arr, what):
@@ -930,7 +929,7 @@ class TemplateNLP:
         x = np.asarray(x, dtype=float)
         if not np.array_equal(x, self._x):
             self._x = x.copy()
-            self._cache = {}
+            self._at_point = None  # `_evaluate`'s result at the current point
 
     def get_primals(self):
         return self._x.copy()
