@@ -25,6 +25,7 @@ import time
 from contextlib import contextmanager, redirect_stdout
 
 import numpy as np
+from pyomo.common.gc_manager import PauseGC
 from pyomo.core import Objective, Suffix, maximize, value
 from pyomo.opt import SolverFactory, TerminationCondition as TC
 
@@ -199,6 +200,44 @@ def solve(
     if backend not in BACKENDS:
         raise ValueError("solve: backend must be one of %s, got %r" % (BACKENDS, backend))
     _require(solver)
+    # no garbage collection while the NLP is built, solved and read back, as in Pyomo's own
+    # writers (PauseGC): the model's objects are alive throughout, and the collections that only
+    # walk them (16 per hyper-sensitive solve, 2 with the pause) cost that solve 2.6 ms, Goddard's
+    # 2.1 (paired in one process: bench/bench_gc.py, bench/results_gc.md)
+    with PauseGC():
+        return _solve(
+            model,
+            solver,
+            options,
+            tee,
+            scaling,
+            warm_start,
+            time_limit,
+            progress,
+            eliminate,
+            nlp,
+            backend,
+            templates,
+            quadrature,
+        )
+
+
+def _solve(
+    model,
+    solver,
+    options,
+    tee,
+    scaling,
+    warm_start,
+    time_limit,
+    progress,
+    eliminate,
+    nlp,
+    backend,
+    templates,
+    quadrature,
+) -> SolveResult:
+    """:func:`solve` after its arguments are checked."""
     options = ipopt_options(solver, options)
     if scaling is not None:
         apply_scaling(model, scaling)

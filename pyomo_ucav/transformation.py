@@ -35,6 +35,7 @@ import logging
 from collections.abc import Mapping
 
 from pyomo.common.config import ConfigDict, ConfigValue, In
+from pyomo.common.gc_manager import PauseGC
 from pyomo.common.collections import ComponentMap, ComponentSet
 from pyomo.core.expr.visitor import identify_variables
 from pyomo.core import Constraint, Expression, TransformationFactory, Var
@@ -116,11 +117,12 @@ class LGRTransformation(Transformation):
 
     def _apply_to(self, model, **kwds):
         config = self.CONFIG(kwds)
-        for ds, mesh in self._meshes(model, config.wrt, config.mesh).items():
-            self._discretize_set(model, ds, mesh, config.scheme)
-        # per Integral, once its own set is discretised (pyomo.dae waits for the
-        # whole block, and misses sets on sub-blocks transformed one at a time)
-        self._rebuild_integrals(model)
+        with PauseGC():  # every object made here lives as long as the model (as `solve`)
+            for ds, mesh in self._meshes(model, config.wrt, config.mesh).items():
+                self._discretize_set(model, ds, mesh, config.scheme)
+            # per Integral, once its own set is discretised (pyomo.dae waits for the
+            # whole block, and misses sets on sub-blocks transformed one at a time)
+            self._rebuild_integrals(model)
 
     # -- which sets, which meshes -------------------------------------------------
     @staticmethod
