@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {"case1": "online_case1.toml", "case2": "online_case2.toml"}
 #: window settings compared by ``--variants`` (an A/B in one interleaved run)
 VARIANTS = {
-    "default": {},  # kept models, every window from its uniform mesh, the next window built ahead
+    "default": {},  # the scenario's settings: kept models, uniform first meshes, the next window built ahead
     "no-prepare": {"prepare_ahead": False},  # every window built when its computation starts
     "rebuilt": {"reuse_models": False},  # every mesh built and written
     "kept-previous-mesh": {"start_mesh": "previous"},  # kept models, from the last window's final mesh
@@ -53,7 +53,24 @@ VARIANTS = {
     "accept-0.02": {"accept_tol": 0.02},  # a mesh whose dynamics error is <= 2 % goes to the fly check
     "accept-0.05": {"accept_tol": 0.05},
     "progress-0.5": {"progress_ratio": 0.5},  # a refined mesh must halve the worst error
-    "sequential": {"architecture": "sequential"},  # the leader's window, then the follower's against it
+    "sequential": {"architecture": "sequential"},
+    # IPOPT's adaptive barrier update on a window's first (cold) mesh; the warm meshes keep the
+    # offline file's monotone warm options (the scenario's bound_push kept)
+    "adaptive": {"solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2, "mu_strategy": "adaptive"}},
+    # stop 28's window settings: every mesh through ASL, the monotone barrier on the first mesh too
+    "stop28": {"nlp": "asl", "solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2}},
+    "adaptive-asl-first": {
+        "nlp": "asl-first",
+        "solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2, "mu_strategy": "adaptive"},
+    },
+    "adaptive-never-monotone": {
+        "solver_options": {
+            "bound_push": 1e-2,
+            "bound_frac": 1e-2,
+            "mu_strategy": "adaptive",
+            "adaptive_mu_globalization": "never-monotone-mode",
+        }
+    },  # the leader's window, then the follower's against it
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},
 }
 

@@ -38,6 +38,15 @@ VARIANTS = {
     "mumps_pivot_order=0 (AMD)": {"mumps_pivot_order": 0},
     "bound_push=1e-2": {"bound_push": 1e-2, "bound_frac": 1e-2},
     "no obj_scaling": {"obj_scaling_factor": 1.0},
+    "tol=1e-5": {"tol": 1e-5},
+    "mu_init=1e-3": {"mu_init": 1e-3},
+    "bound_push=1e-3": {"bound_push": 1e-3, "bound_frac": 1e-3},
+    "least_square_init_duals": {"least_square_init_duals": "yes"},
+    "mu_oracle=quality-function": {"mu_strategy": "adaptive", "mu_oracle": "quality-function"},
+    "mu_oracle=probing": {"mu_strategy": "adaptive", "mu_oracle": "probing"},
+    "mu_oracle=loqo": {"mu_strategy": "adaptive", "mu_oracle": "loqo"},
+    "monotone": {"mu_strategy": "monotone"},
+    "adaptive_mu_globalization=never-monotone": {"mu_strategy": "adaptive", "adaptive_mu_globalization": "never-monotone-mode"},
 }
 
 
@@ -129,7 +138,7 @@ def main(argv=None):
         lines.append("| %s | %d | %d | %d | %.2f | %.1e |" % (name, len(runs), bad, its, secs, change))
     lines += [
         "",
-        "Per NLP (iterations, status if not optimal):",
+        "Per NLP (iterations, median IPOPT seconds, status if not optimal):",
         "",
         "| NLP | " + " | ".join(args.variants) + " |",
         "|---|" + "---|" * len(args.variants),
@@ -138,7 +147,8 @@ def main(argv=None):
         cells = []
         for name in args.variants:
             st, it, _, _ = rows[label, name][0]
-            cells.append(str(it) + ("" if st == "optimal" else " " + st))
+            secs = statistics.median(x[2] for x in rows[label, name])
+            cells.append("%s, %.3f s" % (it, secs) + ("" if st == "optimal" else " " + st))
         lines.append("| %s | %s |" % (label, " | ".join(cells)))
     finish(lines, args.out)
     return 0

@@ -630,6 +630,18 @@ def prepare_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *
     t0 = time.perf_counter()
     kept.nlp(templates=templates if hp.backend(0) != "asl" else None)
     clock["nlp_setup"] = time.perf_counter() - t0
+    if templates and hp.backend(0) == "asl" and hp.backend(1) != "asl":
+        # the refined meshes' NLPs come from templates: their derivative code, the same
+        # functions on any mesh of the structure, compiled now, so that the first refined
+        # mesh only assembles its NLP
+        from .templatenlp import NotCompilable, generate_code
+
+        t0 = time.perf_counter()
+        try:
+            generate_code(templates)
+        except NotCompilable as err:
+            logger.info("prepare_hp: no template NLP for the refined meshes (%s)", err)
+        clock["template_code"] = time.perf_counter() - t0
     return clock
 
 

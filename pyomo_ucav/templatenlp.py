@@ -196,6 +196,25 @@ class _Data:
 _NUMBERS = (float, int)
 
 
+def generate_code(templates: ConstraintTemplates) -> None:
+    """Compile ahead the derivative functions of the set rows a :class:`TemplateNLP` of a
+    model with ``templates`` evaluates (each set's fused row blocks and its other rows with
+    the integrands, as :meth:`TemplateNLP._set_parts` groups them), kept on the templates
+    and by structure (:mod:`~pyomo_ucav.autodiff`'s cache): a TemplateNLP of any mesh of
+    the structure then only assembles. No model is read and nothing is left to collect;
+    the scalar rows (the objective's) are compiled with the NLP."""
+    for tpl in templates.sets.values():
+        exprs, leaf_key = tpl.nlp_source()
+        if tpl.blocks is None:
+            tpl.blocks = _blocks(tpl, exprs, leaf_key) if FUSE else ([], list(range(len(tpl.rows))))
+        groups, rest_rows = tpl.blocks
+        for blocks, _ in groups:
+            tpl.nlp_functions(list(blocks[0]))
+        if rest_rows or tpl.integrals:
+            first = len(tpl.rows)
+            tpl.nlp_functions(list(rest_rows) + list(range(first, first + len(tpl.integrals))))
+
+
 class TemplateNLP:
     """The NLP of ``model`` (discretised by ``pyomo_ucav.lgr``) from ``templates``.
 

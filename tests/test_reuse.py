@@ -231,3 +231,43 @@ def test_prepared_model_is_the_next_runs_first_mesh():
     # nothing to keep: no cache, or a solver whose NLP is not PyNumero's
     assert pu.prepare_hp(lambda: build(), mesh=mesh, reuse=Reuse(None, "lq", update)) == {}
     assert pu.prepare_hp(lambda: build(), mesh=mesh, solver="ipopt", reuse=Reuse(ModelCache(), "lq", update)) == {}
+
+
+def test_prepare_hp_generates_the_refined_meshes_template_code(monkeypatch):
+    """With ``nlp='asl-first'`` (the first mesh through ASL, refined ones from templates)
+    `prepare_hp` generates the derivative code of the template NLP's set rows: the run's
+    refined meshes, other meshes of the same structure, then generate only their scalar
+    part's (the objective's), where an unprepared run generates the set rows' too; with
+    ``'asl'`` no code is generated. The optimum is the fresh one each time."""
+    from pyomo_ucav import autodiff
+
+    generated = []
+    real = autodiff._generate
+    monkeypatch.setattr(autodiff, "_generate", lambda *a: generated.append(1) or real(*a))
+    monkeypatch.setattr(autodiff, "_CACHE", type(autodiff._CACHE)())
+    mesh = {"t": pu.Mesh.uniform(2, 3)}
+    for nlp, prepare, ahead, during in (
+        ("asl-first", True, True, 1),
+        ("asl-first", False, False, 2),
+        ("asl", True, False, 0),
+    ):
+        autodiff._CACHE.clear()
+        generated.clear()
+        cache = ModelCache()
+        if prepare:
+            prepared = pu.prepare_hp(lambda: build(2.0, 1.0), mesh=mesh, nlp=nlp, reuse=Reuse(cache, "lq", update))
+            assert ("template_code" in prepared) is ahead
+        assert bool(generated) is ahead
+        before = len(generated)
+        run = pu.solve_hp(
+            lambda: build(2.5, 0.7),
+            mesh=mesh,
+            tol=1e-9,
+            nlp=nlp,
+            options=TOL,
+            verbose=False,
+            reuse=Reuse(cache, "lq", lambda m: update(m, 2.5, 0.7)),
+        )
+        assert len(run.history) >= 2  # refined at least once
+        assert len(generated) - before == during, (nlp, prepare)
+        assert run.objective == pytest.approx(0.7**2 * lq_optimum(2.5, C, A), rel=1e-7)

@@ -155,12 +155,13 @@ class WindowSettings(_Section):
     # refine while above tol ("tol"), or only until a mesh's plan is accepted and flies ("flies")
     refine_until: Literal["flies", "tol"] = "flies"
     # how a window's NLP is evaluated (pyomo_ucav.HPConfig.nlp): an NL file through ASL (kept
-    # models: written once), from the compiled templates (no NL file), or "auto" (templates where
-    # the model allows). ASL by measurement: a window's few IPOPT iterations do not pay for
-    # assembling and checking the template NLP (0.9 s per window mesh; median window 1.04 against
-    # 2.40 s on case 1, 2.98 against 5.75 s on case 2; bench/results_online_templatenlp.md).
-    # "asl-first" (refined meshes from templates) measured no better (bench/results_online_aslfirst.md)
-    nlp: Literal["auto", "template", "asl", "asl-first"] = "asl"
+    # models: written once), from the compiled templates (no NL file), "auto" (templates where
+    # the model allows), or "asl-first": the first (kept) mesh through ASL, whose evaluations are
+    # faster on a small window NLP solved again and again, the refined meshes (built once) from
+    # templates, whose derivative code is generated when the window is built ahead
+    # (pyomo_ucav.prepare_hp), so a refined mesh writes no NL file (case 2's second window, two
+    # meshes: 1.51/1.39/1.78 against 1.89/1.81/1.77 s in the same rounds; bench/results_online_session29.md)
+    nlp: Literal["auto", "template", "asl", "asl-first"] = "asl-first"
 
 
 class OnlineScenario(_Section):
