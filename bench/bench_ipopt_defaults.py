@@ -38,8 +38,16 @@ import pyomo_ucav as pu  # noqa: E402
 from pyomo_ucav.solver import IPOPT_DEFAULTS  # noqa: E402
 from report import finish  # noqa: E402
 
-#: the two settings: the engine's defaults (no options) and IPOPT's own barrier update
-SETTINGS = {"engine": {}, "ipopt-own": {"mu_strategy": "monotone"}}
+#: what the engine's defaults (no options) are compared with (``--versus``): IPOPT's own barrier
+#: update, or options over the defaults
+CANDIDATES = {
+    "ipopt-own": {"mu_strategy": "monotone"},
+    # the engine's defaults of stops 24-28: IPOPT's own bound push
+    "stop24": {"bound_push": 1e-2, "bound_frac": 1e-2},
+    # the affine-scaling corrector step (measured at stop 29, not adopted)
+    "affine-corrector": {"corrector_type": "affine"},
+}
+SETTINGS = {"engine": {}, "ipopt-own": CANDIDATES["ipopt-own"]}
 #: the race's fixed meshes (problem, K, N); K None: the graded hyper-sensitive mesh
 FIXED = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6), ("hypersensitive", None, 8)]
 HP = ["brachistochrone", "bryson_denham", "goddard", "hypersensitive", "linear_quadratic", "min_time_climb"]
@@ -98,15 +106,18 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--only", nargs="*", default=None)
     ap.add_argument("--out", default=str(HERE / "results_ipopt_defaults.md"))
+    ap.add_argument("--versus", default="ipopt-own", choices=list(CANDIDATES))
     args = ap.parse_args(argv)
+    SETTINGS.clear()
+    SETTINGS.update({"engine": {}, args.versus: CANDIDATES[args.versus]})
     logging.getLogger("pyomo").setLevel(logging.ERROR)
     keep = lambda p: args.only is None or p in args.only
     lines = [
         "# The engine's IPOPT defaults (`bench/bench_ipopt_defaults.py`)",
         "",
-        "`engine`: `pyomo_ucav.solver.IPOPT_DEFAULTS` = %r; `ipopt-own`: `mu_strategy = 'monotone'` "
-        "(IPOPT's default, the engine's before). Interleaved in one process; medians of %d runs."
-        % (IPOPT_DEFAULTS, args.repeat),
+        "`engine`: `pyomo_ucav.solver.IPOPT_DEFAULTS` = %r; `%s`: %r over them (`ipopt-own`: "
+        "IPOPT's default barrier update, the engine's before). Interleaved in one process; medians of %d runs."
+        % (IPOPT_DEFAULTS, args.versus, CANDIDATES[args.versus], args.repeat),
         "",
         "## Fixed meshes (the race's), tol 1e-8, warm build + solve",
         "",

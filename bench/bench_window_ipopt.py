@@ -46,7 +46,12 @@ VARIANTS = {
     "mu_oracle=probing": {"mu_strategy": "adaptive", "mu_oracle": "probing"},
     "mu_oracle=loqo": {"mu_strategy": "adaptive", "mu_oracle": "loqo"},
     "monotone": {"mu_strategy": "monotone"},
-    "adaptive_mu_globalization=never-monotone": {"mu_strategy": "adaptive", "adaptive_mu_globalization": "never-monotone-mode"},
+    "corrector=affine": {"corrector_type": "affine"},
+    "corrector=affine, push 1e-3": {"corrector_type": "affine", "bound_push": 1e-3, "bound_frac": 1e-3},
+    "adaptive_mu_globalization=never-monotone": {
+        "mu_strategy": "adaptive",
+        "adaptive_mu_globalization": "never-monotone-mode",
+    },
 }
 
 

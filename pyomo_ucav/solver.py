@@ -52,15 +52,17 @@ BACKENDS = ("auto", "template", "asl")
 
 #: the engine's IPOPT settings under the caller's options, for the solvers that are IPOPT
 #: (``'cyipopt'``, ``'ipopt'``): the adaptive barrier update with Mehrotra's probing
-#: (IPOPT's ``mu_strategy``, ``mu_oracle``), unless the caller names a ``mu_strategy``
-#: (the UCAV scenario files name ``monotone``). IPOPT's own default (monotone) took 19, 14,
-#: 22 iterations on the fixed-mesh brachistochrone, Bryson-Denham and Goddard problems
-#: of the race, these 11, 13, 22 (yapss, adaptive with the quality function: 11, 12, 70);
-#: over hp runs from 4 x 4 to 1e-6 of the benchmark problems, equal or fewer iterations
-#: on every one but the minimum time to climb with the curvature rule (129 -> 212, ph:
-#: 103 -> 104), Goddard ph 122 -> 67 (`bench/bench_ipopt_defaults.py`,
-#: `bench/results_ipopt_defaults.md`)
-IPOPT_DEFAULTS = {"mu_strategy": "adaptive", "mu_oracle": "probing"}
+#: (IPOPT's ``mu_strategy``, ``mu_oracle``) and the start pushed 1e-3 inside its bounds
+#: (``bound_push``, ``bound_frac``; IPOPT's 1e-2), unless the caller names a ``mu_strategy``
+#: (the UCAV scenario files name ``monotone``): then the caller's barrier settings are taken
+#: whole. IPOPT's own default (monotone) took 19, 14, 22 iterations on the fixed-mesh
+#: brachistochrone, Bryson-Denham and Goddard problems of the race, the adaptive update
+#: with probing 11, 13, 22 (stop 24), with the smaller push 8, 13, 22 (stop 29; yapss,
+#: adaptive with the quality function: 11, 12, 70); hp runs in `bench/bench_ipopt_defaults.py`,
+#: `bench/results_ipopt_defaults.md`. Measured, not adopted (stop 29): the affine corrector
+#: step (``corrector_type``) took these to 7, 10, 14 but the minimum time to climb on its
+#: fixed 10 x 6 mesh from 17 to 130 iterations
+IPOPT_DEFAULTS = {"mu_strategy": "adaptive", "mu_oracle": "probing", "bound_push": 1e-3, "bound_frac": 1e-3}
 IPOPT_SOLVERS = ("cyipopt", "ipopt")
 
 
