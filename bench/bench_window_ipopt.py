@@ -47,6 +47,7 @@ VARIANTS = {
     "mu_oracle=loqo": {"mu_strategy": "adaptive", "mu_oracle": "loqo"},
     "monotone": {"mu_strategy": "monotone"},
     "corrector=affine": {"corrector_type": "affine"},
+    "mumps_mem_percent=100": {"mumps_mem_percent": 100},
     "corrector=affine, push 1e-3": {"corrector_type": "affine", "bound_push": 1e-3, "bound_frac": 1e-3},
     "adaptive_mu_globalization=never-monotone": {
         "mu_strategy": "adaptive",

@@ -61,18 +61,34 @@ BACKENDS = ("auto", "template", "asl")
 #: adaptive with the quality function: 11, 12, 70); hp runs in `bench/bench_ipopt_defaults.py`,
 #: `bench/results_ipopt_defaults.md`. Measured, not adopted (stop 29): the affine corrector
 #: step (``corrector_type``) took these to 7, 10, 14 but the minimum time to climb on its
-#: fixed 10 x 6 mesh from 17 to 130 iterations
-IPOPT_DEFAULTS = {"mu_strategy": "adaptive", "mu_oracle": "probing", "bound_push": 1e-3, "bound_frac": 1e-3}
+#: fixed 10 x 6 mesh from 17 to 130 iterations. And MUMPS's working space at twice its
+#: estimate (``mumps_mem_percent`` 100; IPOPT's 1000, eleven times, allocated at every
+#: factorisation): IPOPT's own time on the race's four fixed meshes 8-10 % lower, the same
+#: iterations and solutions, also on the online windows (IPOPT grows the space itself when
+#: a factorisation needs more). It is not a barrier setting: it applies under a caller's
+#: ``mu_strategy`` too
+IPOPT_DEFAULTS = {
+    "mu_strategy": "adaptive",
+    "mu_oracle": "probing",
+    "bound_push": 1e-3,
+    "bound_frac": 1e-3,
+    "mumps_mem_percent": 100,
+}
+#: the defaults a caller's ``mu_strategy`` replaces whole
+BARRIER_DEFAULTS = ("mu_strategy", "mu_oracle", "bound_push", "bound_frac")
 IPOPT_SOLVERS = ("cyipopt", "ipopt")
 
 
 def ipopt_options(solver: str, options: dict | None) -> dict:
     """``options`` over :data:`IPOPT_DEFAULTS` for an IPOPT ``solver`` (a caller's
-    ``mu_strategy`` takes the barrier settings whole); other solvers' as given."""
+    ``mu_strategy`` takes the barrier settings, :data:`BARRIER_DEFAULTS`, whole); other
+    solvers' as given."""
     out = dict(options or {})
-    if solver in IPOPT_SOLVERS and "mu_strategy" not in out:
+    if solver in IPOPT_SOLVERS:
+        own_barrier = "mu_strategy" in out
         for name, default in IPOPT_DEFAULTS.items():
-            out.setdefault(name, default)
+            if not (own_barrier and name in BARRIER_DEFAULTS):
+                out.setdefault(name, default)
     return out
 
 

@@ -144,13 +144,17 @@ def test_the_module_and_the_function_have_their_own_names():
 
 
 def test_engine_ipopt_defaults_sit_under_the_callers_options():
-    """IPOPT solvers get `IPOPT_DEFAULTS` unless the caller names a mu_strategy (then the
-    barrier settings are the caller's whole); other solvers get exactly what was given."""
-    from pyomo_ucav.solver import IPOPT_DEFAULTS, ipopt_options
+    """IPOPT solvers get `IPOPT_DEFAULTS` under the caller's options; a caller who names a
+    mu_strategy has the barrier settings (`BARRIER_DEFAULTS`) whole, the others still apply;
+    other solvers get exactly what was given."""
+    from pyomo_ucav.solver import BARRIER_DEFAULTS, IPOPT_DEFAULTS, ipopt_options
 
     assert ipopt_options("cyipopt", None) == IPOPT_DEFAULTS
     assert ipopt_options("ipopt", {"tol": 1e-8}) == {"tol": 1e-8, **IPOPT_DEFAULTS}
-    assert ipopt_options("cyipopt", {"mu_strategy": "monotone"}) == {"mu_strategy": "monotone"}
+    rest = {k: v for k, v in IPOPT_DEFAULTS.items() if k not in BARRIER_DEFAULTS}
+    assert rest and set(BARRIER_DEFAULTS) < set(IPOPT_DEFAULTS)
+    assert ipopt_options("cyipopt", {"mu_strategy": "monotone"}) == {"mu_strategy": "monotone", **rest}
+    assert ipopt_options("cyipopt", {"mu_strategy": "monotone", "mumps_mem_percent": 1000})["mumps_mem_percent"] == 1000
     assert ipopt_options("cyipopt", {"mu_oracle": "loqo"})["mu_oracle"] == "loqo"
     assert ipopt_options("ripopt", {"tol": 1e-8}) == {"tol": 1e-8}
     given = {"tol": 1e-8}

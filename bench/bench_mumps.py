@@ -1,0 +1,80 @@
+"""MUMPS settings inside IPOPT on the race's fixed meshes: IPOPT's own time, paired in one process.
+
+Each problem is built, transformed and solved again and again in one process, the
+settings alternating solve by solve (A B C A B C ...); the table gives the median of
+IPOPT's own seconds (its wall time less the NLP's evaluations, which the settings do
+not touch) and the iterations, which must not change. ``default`` is the engine's
+`IPOPT_DEFAULTS` (``mumps_mem_percent`` 100, since stop 29); the others change one
+MUMPS option over them (IPOPT's own ``mumps_mem_percent`` is 1000).
+
+    python bench/bench_mumps.py [--rounds 12] [--out bench/results_mumps.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from report import finish  # noqa: E402
+
+PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("hypersensitive", 30, 8), ("goddard", 10, 6)]
+SETTINGS = {
+    "default": {},
+    "mem_percent 1000 (IPOPT's)": {"mumps_mem_percent": 1000},
+    "mem_percent 10": {"mumps_mem_percent": 10},
+    "no MUMPS scaling": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
+}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--rounds", type=int, default=12)
+    p.add_argument("--out", default=str(ROOT / "bench" / "results_mumps.md"))
+    args = p.parse_args(argv)
+    logging.getLogger("pyomo").setLevel(logging.ERROR)
+    import pyomo.environ as pe
+
+    import pyomo_ucav as pu
+    from bench_peers import _mesh_args
+
+    lines = [
+        "# MUMPS settings inside IPOPT (`bench/bench_mumps.py`)",
+        "",
+        "IPOPT's own ms per solve (wall less evaluations), median of %d solves per setting, "
+        "alternating in one process after one warm-up round; IPOPT iterations in brackets." % args.rounds,
+        "",
+        "| problem | " + " | ".join(SETTINGS) + " |",
+        "|---|" + "---|" * len(SETTINGS),
+    ]
+    for name, K, N in PROBLEMS:
+        mod = importlib.import_module("models.benchmarks." + name)
+        K2, N2, fr = _mesh_args(name, K, N)
+        own = {s: [] for s in SETTINGS}
+        its = {}
+        for r in range(args.rounds + 1):
+            for label, opts in SETTINGS.items():
+                m = mod.build()
+                mesh = pu.Mesh(fr, N2) if fr is not None else pu.Mesh.uniform(K2, N2)
+                pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=mesh)
+                mod.initialize(m, derivatives=False)
+                res = pu.solve(m, options={"tol": 1e-8, **opts})
+                if r:  # the first round warms up
+                    own[label].append(res.timings["ipopt"] - res.timings.get("evaluations", 0.0))
+                    its.setdefault(label, set()).add(res.iterations)
+        cells = ["%.2f (%s)" % (1000 * statistics.median(own[s]), "/".join(map(str, sorted(its[s])))) for s in SETTINGS]
+        lines.append("| %s %dx%d | %s |" % (name, K, N, " | ".join(cells)))
+        print(lines[-1], flush=True)
+    finish(lines, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
