@@ -15,7 +15,8 @@ alone).
 
     python bench/bench_online.py [--cases case1 case2] [--reps 3] [--variants default rebuilt ...]
 
-``--variants`` compares window settings in one interleaved run (`VARIANTS`:
+``--variants`` compares window settings in one interleaved run, the order reversed every
+other repetition (A B B A ...; `VARIANTS`:
 the models kept or rebuilt, the first mesh the last window's or uniform).
 """
 
@@ -270,7 +271,9 @@ def main(argv=None):
     results = {label(c, v): [] for c in args.cases for v in args.variants}
     runs = [(case, variant) for case in args.cases for variant in args.variants]
     for rep in range(args.reps):
-        for case, variant in runs:
+        # A B ... then ... B A: a slot that is systematically slower (the process after another
+        # one's exit) falls on every variant alike
+        for case, variant in runs if rep % 2 == 0 else runs[::-1]:
             t0 = time.perf_counter()
             r = spawn(case, variant)
             results[label(case, variant)].append(r)
