@@ -15,6 +15,7 @@ solver's message; it is never reported as a solution.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import io
 import logging
@@ -156,6 +157,21 @@ def _require(name: str):
         raise SolverUnavailable("solver %r is not available: %s" % (name, hint))
 
 
+def _gc_paused(fn):
+    """``fn`` run with the cyclic garbage collector paused, as in Pyomo's own writers
+    (``PauseGC``): the model's objects are alive throughout, and the collections that only
+    walk them (16 per hyper-sensitive solve, 2 with the pause) cost that solve 2.6 ms,
+    Goddard's 2.1 (paired in one process: ``bench/bench_gc.py``, ``bench/results_gc.md``)."""
+
+    @functools.wraps(fn)
+    def paused(*args, **kwargs):
+        with PauseGC():
+            return fn(*args, **kwargs)
+
+    return paused
+
+
+@_gc_paused
 def solve(
     model,
     solver: str = "cyipopt",
@@ -218,44 +234,6 @@ def solve(
     if backend not in BACKENDS:
         raise ValueError("solve: backend must be one of %s, got %r" % (BACKENDS, backend))
     _require(solver)
-    # no garbage collection while the NLP is built, solved and read back, as in Pyomo's own
-    # writers (PauseGC): the model's objects are alive throughout, and the collections that only
-    # walk them (16 per hyper-sensitive solve, 2 with the pause) cost that solve 2.6 ms, Goddard's
-    # 2.1 (paired in one process: bench/bench_gc.py, bench/results_gc.md)
-    with PauseGC():
-        return _solve(
-            model,
-            solver,
-            options,
-            tee,
-            scaling,
-            warm_start,
-            time_limit,
-            progress,
-            eliminate,
-            nlp,
-            backend,
-            templates,
-            quadrature,
-        )
-
-
-def _solve(
-    model,
-    solver,
-    options,
-    tee,
-    scaling,
-    warm_start,
-    time_limit,
-    progress,
-    eliminate,
-    nlp,
-    backend,
-    templates,
-    quadrature,
-) -> SolveResult:
-    """:func:`solve` after its arguments are checked."""
     options = ipopt_options(solver, options)
     if scaling is not None:
         apply_scaling(model, scaling)
