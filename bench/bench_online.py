@@ -151,16 +151,16 @@ def _med(xs):
 
 def tables(results, reps):
     lines = [
-        "| case | runs | windows per run | used | median window s | worst window s | "
+        "| case | runs | windows per run | used | median window s | worst window s | worst window s, median over runs | "
         "median meshes | kept models: hits / misses | peak memory MB | same trajectory every run | flown mission ok | "
         "flown mission J_paper | not used, why (first run) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for case, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         if not ok:
             lines.append(
-                "| %s | 0/%d | failed: %s | | | | | | | | | | |"
+                "| %s | 0/%d | failed: %s | | | | | | | | | | | |"
                 % (case, len(runs), runs[0]["error"].splitlines()[-1][:60])
             )
             continue
@@ -168,7 +168,7 @@ def tables(results, reps):
         why = "; ".join(sorted({w["reason"][:70] for w in ok[0]["windows"] if not w["accepted"]})) or "-"
         kept = ok[0].get("kept_models", {})
         lines.append(
-            "| %s | %d | %d | %d of %d | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s | %s |"
+            "| %s | %d | %d | %d of %d | %.2f | %.2f | %.2f | %g | %s / %s | %.0f | %s | %s | %s | %s |"
             % (
                 case,
                 len(ok),
@@ -177,6 +177,7 @@ def tables(results, reps):
                 len(ok[0]["windows"]),
                 _med(walls),
                 max(walls),
+                _med([max(w["wall_s"] for w in r["windows"]) for r in ok if r["windows"]]),
                 _med([w["meshes"] for r in ok for w in r["windows"]]),
                 kept.get("hits", "-"),
                 kept.get("misses", "-"),
