@@ -55,6 +55,11 @@ VARIANTS = {
     "accept-0.05": {"accept_tol": 0.05},
     "progress-0.5": {"progress_ratio": 0.5},  # a refined mesh must halve the worst error
     "sequential": {"architecture": "sequential"},
+    "sequential-stop28": {
+        "architecture": "sequential",
+        "nlp": "asl",
+        "solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2},
+    },
     # IPOPT's adaptive barrier update on a window's first (cold) mesh; the warm meshes keep the
     # offline file's monotone warm options (the scenario's bound_push kept)
     "adaptive": {"solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2, "mu_strategy": "adaptive"}},
