@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from report import finish  # noqa: E402
 
-PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("hypersensitive", 30, 8), ("goddard", 10, 6)]
+from race import PROBLEMS  # noqa: E402  (the race's fixed meshes; K None: the graded hyper-sensitive one)
 
 
 def main(argv=None):
@@ -73,10 +73,10 @@ def main(argv=None):
         solver.PauseGC = transformation.PauseGC = PauseGC
         diff = [a - b for a, b in zip(times["pause"], times["none"])]
         lines.append(
-            "| %s %dx%d | %.1f | %.1f | %+.1f | %.1f / %.1f |"
+            "| %s %sx%d | %.1f | %.1f | %+.1f | %.1f / %.1f |"
             % (
                 name,
-                K,
+                K or "graded 30",
                 N,
                 1000 * statistics.median(times["pause"]),
                 1000 * statistics.median(times["none"]),

@@ -25,7 +25,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from report import finish  # noqa: E402
 
-PROBLEMS = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("hypersensitive", 30, 8), ("goddard", 10, 6)]
+from race import PROBLEMS  # noqa: E402  (the race's fixed meshes; K None: the graded hyper-sensitive one)
+
 SETTINGS = {
     "default": {},
     "mem_percent 1000 (IPOPT's)": {"mumps_mem_percent": 1000},
@@ -70,7 +71,7 @@ def main(argv=None):
                     own[label].append(res.timings["ipopt"] - res.timings.get("evaluations", 0.0))
                     its.setdefault(label, set()).add(res.iterations)
         cells = ["%.2f (%s)" % (1000 * statistics.median(own[s]), "/".join(map(str, sorted(its[s])))) for s in SETTINGS]
-        lines.append("| %s %dx%d | %s |" % (name, K, N, " | ".join(cells)))
+        lines.append("| %s %sx%d | %s |" % (name, K or "graded 30", N, " | ".join(cells)))
         print(lines[-1], flush=True)
     finish(lines, args.out)
     return 0

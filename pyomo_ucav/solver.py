@@ -160,8 +160,9 @@ def _require(name: str):
 def _gc_paused(fn):
     """``fn`` run with the cyclic garbage collector paused, as in Pyomo's own writers
     (``PauseGC``): the model's objects are alive throughout, and the collections that only
-    walk them (16 per hyper-sensitive solve, 2 with the pause) cost that solve 2.6 ms,
-    Goddard's 2.1 (paired in one process: ``bench/bench_gc.py``, ``bench/results_gc.md``)."""
+    walk them (16 per solve of the race's hyper-sensitive problem, 2 with the pause) cost it
+    8 of 67 ms, Goddard 8 of 97 (paired in one process, a slow spell of the machine:
+    ``bench/bench_gc.py``, ``bench/results_gc.md``)."""
 
     @functools.wraps(fn)
     def paused(*args, **kwargs):
