@@ -159,8 +159,9 @@ class WindowSettings(_Section):
     # the model allows), or "asl-first": the first (kept) mesh through ASL, whose evaluations are
     # faster on a small window NLP solved again and again, the refined meshes (built once) from
     # templates, whose derivative code is generated when the window is built ahead
-    # (pyomo_ucav.prepare_hp), so a refined mesh writes no NL file (case 2's second window, two
-    # meshes: 1.51/1.39/1.78 against 1.89/1.81/1.77 s in the same rounds; bench/results_online_session29.md)
+    # (pyomo_ucav.prepare_hp), so a refined mesh writes no NL file: the set-up of case 2's second
+    # window's refined mesh 0.09 against 0.32 s; that window 1.13 against 1.78 s with stop 28's
+    # settings, the adaptive first mesh included (bench/results_online_session29_quiet.md)
     nlp: Literal["auto", "template", "asl", "asl-first"] = "asl-first"
 
 
