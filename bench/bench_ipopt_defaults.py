@@ -47,7 +47,6 @@ CANDIDATES = {
     # the affine-scaling corrector step (measured at stop 29, not adopted)
     "affine-corrector": {"corrector_type": "affine"},
 }
-SETTINGS = {"engine": {}, "ipopt-own": CANDIDATES["ipopt-own"]}
 #: the race's fixed meshes (problem, K, N); K None: the graded hyper-sensitive mesh
 FIXED = [("brachistochrone", 4, 8), ("bryson_denham", 10, 6), ("goddard", 10, 6), ("hypersensitive", None, 8)]
 HP = ["brachistochrone", "bryson_denham", "goddard", "hypersensitive", "linear_quadratic", "min_time_climb"]
@@ -89,16 +88,16 @@ def hp_once(problem, form, strategy, options):
     return time.perf_counter() - t0, (hp, its, _error(mod, hp.objective))
 
 
-def interleaved(reps, once):
+def interleaved(reps, once, settings):
     """``{setting: (median seconds, last outcome)}``: ``once(options) -> (seconds, outcome)``
-    run ``reps`` times per setting, A B A B ..."""
-    times = {name: [] for name in SETTINGS}
+    run ``reps`` times per setting of ``settings`` (name -> options), A B A B ..."""
+    times = {name: [] for name in settings}
     last = {}
     for _ in range(reps):
-        for name, opts in SETTINGS.items():
+        for name, opts in settings.items():
             wall, last[name] = once(opts)
             times[name].append(wall)
-    return {name: (statistics.median(times[name]), last[name]) for name in SETTINGS}
+    return {name: (statistics.median(times[name]), last[name]) for name in settings}
 
 
 def main(argv=None):
@@ -108,8 +107,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(HERE / "results_ipopt_defaults.md"))
     ap.add_argument("--versus", default="ipopt-own", choices=list(CANDIDATES))
     args = ap.parse_args(argv)
-    SETTINGS.clear()
-    SETTINGS.update({"engine": {}, args.versus: CANDIDATES[args.versus]})
+    settings = {"engine": {}, args.versus: CANDIDATES[args.versus]}
     logging.getLogger("pyomo").setLevel(logging.ERROR)
     keep = lambda p: args.only is None or p in args.only
     lines = [
@@ -127,9 +125,9 @@ def main(argv=None):
     for problem, K, N in FIXED:
         if not keep(problem):
             continue
-        for opts in SETTINGS.values():
+        for opts in settings.values():
             fixed_once(problem, K, N, opts)  # warm-up: imports, compiled code
-        runs = interleaved(args.repeat, lambda o: fixed_once(problem, K, N, o))
+        runs = interleaved(args.repeat, lambda o: fixed_once(problem, K, N, o), settings)
         for name, (wall, (res, err)) in runs.items():
             row = "| %s %sx%d | %s | %s | %s | %.1e | %.4f |" % (
                 problem,
@@ -158,7 +156,7 @@ def main(argv=None):
         forms = ["lagrange"] + (["mayer"] if "cost" in inspect.signature(mod.build).parameters else [])
         for form in forms:
             for strategy in ("ph", "curvature"):
-                runs = interleaved(reps, lambda o: hp_once(problem, form, strategy, o))
+                runs = interleaved(reps, lambda o: hp_once(problem, form, strategy, o), settings)
                 for name, (wall, (hp, its, err)) in runs.items():
                     row = "| %s | %s | %s | %s | %s | %d | %d | %.1e | %.3f |" % (
                         problem,

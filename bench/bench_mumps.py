@@ -13,7 +13,6 @@ MUMPS option over them (IPOPT's own ``mumps_mem_percent`` is 1000).
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import statistics
 import sys
@@ -41,10 +40,7 @@ def main(argv=None):
     p.add_argument("--out", default=str(ROOT / "bench" / "results_mumps.md"))
     args = p.parse_args(argv)
     logging.getLogger("pyomo").setLevel(logging.ERROR)
-    import pyomo.environ as pe
-
-    import pyomo_ucav as pu
-    from bench_peers import _mesh_args
+    from bench_ipopt_defaults import fixed_once
 
     lines = [
         "# MUMPS settings inside IPOPT (`bench/bench_mumps.py`)",
@@ -56,17 +52,11 @@ def main(argv=None):
         "|---|" + "---|" * len(SETTINGS),
     ]
     for name, K, N in PROBLEMS:
-        mod = importlib.import_module("models.benchmarks." + name)
-        K2, N2, fr = _mesh_args(name, K, N)
         own = {s: [] for s in SETTINGS}
         its = {}
         for r in range(args.rounds + 1):
             for label, opts in SETTINGS.items():
-                m = mod.build()
-                mesh = pu.Mesh(fr, N2) if fr is not None else pu.Mesh.uniform(K2, N2)
-                pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=mesh)
-                mod.initialize(m, derivatives=False)
-                res = pu.solve(m, options={"tol": 1e-8, **opts})
+                _, (res, _) = fixed_once(name, K, N, opts)  # build, transform, initialise, solve
                 if r:  # the first round warms up
                     own[label].append(res.timings["ipopt"] - res.timings.get("evaluations", 0.0))
                     its.setdefault(label, set()).add(res.iterations)

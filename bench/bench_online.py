@@ -54,7 +54,7 @@ VARIANTS = {
     "accept-0.02": {"accept_tol": 0.02},  # a mesh whose dynamics error is <= 2 % goes to the fly check
     "accept-0.05": {"accept_tol": 0.05},
     "progress-0.5": {"progress_ratio": 0.5},  # a refined mesh must halve the worst error
-    "sequential": {"architecture": "sequential"},
+    "sequential": {"architecture": "sequential"},  # the leader's window, then the follower's against it
     "sequential-stop28": {
         "architecture": "sequential",
         "nlp": "asl",
@@ -76,7 +76,7 @@ VARIANTS = {
             "mu_strategy": "adaptive",
             "adaptive_mu_globalization": "never-monotone-mode",
         }
-    },  # the leader's window, then the follower's against it
+    },
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},
 }
 

@@ -64,7 +64,7 @@ BACKENDS = ("auto", "template", "asl")
 #: step (``corrector_type``) took these to 7, 10, 14 but the minimum time to climb on its
 #: fixed 10 x 6 mesh from 17 to 130 iterations. And MUMPS's working space at twice its
 #: estimate (``mumps_mem_percent`` 100; IPOPT's 1000, eleven times, allocated at every
-#: factorisation): IPOPT's own time on the race's four fixed meshes 8-10 % lower, the same
+#: factorisation): IPOPT's own time on the race's four fixed meshes 5-22 % lower, the same
 #: iterations and solutions, also on the online windows (IPOPT grows the space itself when
 #: a factorisation needs more). It is not a barrier setting: it applies under a caller's
 #: ``mu_strategy`` too

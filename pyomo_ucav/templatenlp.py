@@ -196,23 +196,37 @@ class _Data:
 _NUMBERS = (float, int)
 
 
+def _layout(tpl) -> list:
+    """``[(blocks, maps, with_integrals)]``: the parts a set's rows are evaluated in, each
+    group of isomorphic row blocks (one aircraft's rows, :func:`_blocks`; found once per
+    template) and then the other rows with the integrands."""
+    exprs, leaf_key = tpl.nlp_source()  # built once; it also adds the NLP's slots
+    if tpl.blocks is None:
+        tpl.blocks = _blocks(tpl, exprs, leaf_key) if FUSE else ([], list(range(len(tpl.rows))))
+    groups, rest_rows = tpl.blocks
+    parts = [(blocks, maps, False) for blocks, maps in groups]
+    if rest_rows or tpl.integrals:
+        parts.append(([rest_rows], [{}], True))
+    return parts
+
+
+def _part_rows(tpl, blocks, with_integrals) -> list:
+    """The template rows a part's function computes: its first block's rows, then the
+    integrands (numbered after the rows) if it carries them."""
+    first = len(tpl.rows)
+    n_int = len(tpl.integrals) if with_integrals else 0
+    return list(blocks[0]) + list(range(first, first + n_int))
+
+
 def generate_code(templates: ConstraintTemplates) -> None:
     """Compile ahead the derivative functions of the set rows a :class:`TemplateNLP` of a
-    model with ``templates`` evaluates (each set's fused row blocks and its other rows with
-    the integrands, as :meth:`TemplateNLP._set_parts` groups them), kept on the templates
+    model with ``templates`` evaluates (its parts, :func:`_layout`), kept on the templates
     and by structure (:mod:`~pyomo_ucav.autodiff`'s cache): a TemplateNLP of any mesh of
     the structure then only assembles. No model is read and nothing is left to collect;
     the scalar rows (the objective's) are compiled with the NLP."""
     for tpl in templates.sets.values():
-        exprs, leaf_key = tpl.nlp_source()
-        if tpl.blocks is None:
-            tpl.blocks = _blocks(tpl, exprs, leaf_key) if FUSE else ([], list(range(len(tpl.rows))))
-        groups, rest_rows = tpl.blocks
-        for blocks, _ in groups:
-            tpl.nlp_functions(list(blocks[0]))
-        if rest_rows or tpl.integrals:
-            first = len(tpl.rows)
-            tpl.nlp_functions(list(rest_rows) + list(range(first, first + len(tpl.integrals))))
+        for blocks, _, with_integrals in _layout(tpl):
+            tpl.nlp_functions(_part_rows(tpl, blocks, with_integrals))
 
 
 class TemplateNLP:
@@ -364,7 +378,7 @@ class TemplateNLP:
         tpl = self.templates.sets.get(ds.name)
         if tpl is None:
             raise NotCompilable("no templates for set %s" % ds.name)
-        exprs, leaf_key = tpl.nlp_source()
+        layout = _layout(tpl)  # first: the NLP's source adds the templates' own slots
         grid = get_grid(ds)
         pts = [float(p) for p in grid.points]
         P = len(pts)
@@ -392,9 +406,6 @@ class TemplateNLP:
         wq = np.zeros(P)
         for t, wt in zip(times_q, weights):
             wq[column[float(t)]] += float(wt)
-        if tpl.blocks is None:
-            tpl.blocks = _blocks(tpl, exprs, leaf_key) if FUSE else ([], list(range(nrow)))
-        groups, rest_rows = tpl.blocks
         setinfo = {
             "ds": ds,
             "tpl": tpl,
@@ -404,10 +415,7 @@ class TemplateNLP:
             "wq": wq,
             "slots": {s.key: s for s in tpl.slots},
         }
-        parts = [self._part(model, setinfo, blocks, maps, False, covered) for blocks, maps in groups]
-        if rest_rows or tpl.integrals:
-            parts.append(self._part(model, setinfo, [rest_rows], [{}], True, covered))
-        return parts
+        return [self._part(model, setinfo, blocks, maps, wi, covered) for blocks, maps, wi in layout]
 
     def _part(self, model, info, blocks, maps, with_integrals, covered):
         """One compiled function over ``k = len(blocks)`` aligned row blocks: its nodes are
@@ -417,8 +425,7 @@ class TemplateNLP:
         P, k = len(pts), len(blocks)
         nrow = len(blocks[0])
         integrals = list(tpl.integrals) if with_integrals else []
-        first_int = len(tpl.rows)
-        indices = list(blocks[0]) + list(range(first_int, first_int + len(integrals)))
+        indices = _part_rows(tpl, blocks, with_integrals)
         derivs = tpl.nlp_functions(indices)
         PP = k * P
         # the object of every input at every node of every block
