@@ -316,24 +316,36 @@ def _timed_problem(base, clock):
     return type("TimedCyIpoptNLP", (base,), {n: timed(n) for n in names})
 
 
-#: set by the SIGINT handler installed around IPOPT's solve (see `_sigint_to_flag`)
+#: set by the signal handlers installed around IPOPT's solve (see `_signals_to_flag`)
 _INTERRUPTED = threading.Event()
+#: the signals `_signals_to_flag` turns into the flag, with what the stop then says
+_STOP_SIGNALS = {"SIGINT": "interrupted during IPOPT", "SIGTERM": "terminated (SIGTERM) during IPOPT"}
 
 
 @contextmanager
-def _sigint_to_flag():
-    """While IPOPT runs, Ctrl-C sets a flag the iteration callback turns into a stop
-    (a KeyboardInterrupt raised inside IPOPT's callbacks would be swallowed there)."""
+def _signals_to_flag():
+    """While IPOPT runs, Ctrl-C or SIGTERM sets a flag the iteration callback turns into a
+    stop: an exception raised by a handler inside IPOPT's callbacks would be swallowed there
+    (a SIGTERM that fell into an evaluation let the run go on to its end). Once IPOPT has
+    returned, the signal is passed on as ``KeyboardInterrupt``, whether or not IPOPT saw it."""
     _INTERRUPTED.clear()
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, lambda *_: _INTERRUPTED.set())
+    caught: list = []
+
+    def flag(signum, frame):
+        caught.append(signal.Signals(signum).name)
+        _INTERRUPTED.set()
+
+    previous = {name: signal.signal(getattr(signal, name), flag) for name in _STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for name, handler in previous.items():
+            signal.signal(getattr(signal, name), handler)
+    if caught:
+        raise KeyboardInterrupt(_STOP_SIGNALS[caught[0]])
 
 
 def full_nlp(model, backend="auto", templates=None):
@@ -404,8 +416,7 @@ def _solve_cyipopt(
         ls_trials,
     ):
         counter["iter"] = iter_count
-        if _INTERRUPTED.is_set():
-            counter["signal"] = True
+        if _INTERRUPTED.is_set():  # a stop signal (`_signals_to_flag`)
             return False
         if progress is not None:
             progress(iter_count, obj_value, inf_pr)
@@ -456,7 +467,7 @@ def _solve_cyipopt(
     buf = io.StringIO()
     t1 = time.perf_counter()
     try:
-        with _sigint_to_flag():
+        with _signals_to_flag():
             if tee:
                 x, info = problem.solve(nlp.init_primals(), lagrange=lagrange, zl=zl, zu=zu)
             else:
@@ -487,9 +498,6 @@ def _solve_cyipopt(
     status = _IPOPT_STATUS.get(info["status"], "error")
     if status == "interrupted" and deadline is not None and time.perf_counter() >= deadline:
         status = "max_time"
-    elif status == "interrupted" and counter.get("signal"):
-        # Ctrl-C during IPOPT's own work: IPOPT stops as a user request; pass it on
-        raise KeyboardInterrupt("interrupted during IPOPT")
     msg = info["status_msg"]
     msg = msg.decode() if isinstance(msg, bytes) else str(msg)
     return (status, msg, counter["iter"], nlp.n_primals(), nlp.n_constraints(), full.get_pyomo_variables(), objective)

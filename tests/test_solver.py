@@ -71,6 +71,38 @@ def test_infeasible_problem_is_reported_not_passed_off():
 
 
 @requires_cyipopt
+@pytest.mark.parametrize("name", ["SIGTERM", "SIGINT"])
+def test_a_stop_signal_inside_ipopt_stops_the_solve(name):
+    """A SIGTERM or Ctrl-C that arrives while IPOPT calls back into Python (here from the
+    progress callback, at IPOPT's first iteration report) stops the solve there and is passed on as
+    KeyboardInterrupt naming the signal, where a handler raising inside the callback would
+    be swallowed and the solve run on (the CLI's SIGTERM handler raises); the caller's
+    handlers are back afterwards."""
+    import os
+    import signal
+
+    def raising(signum, frame):
+        raise KeyboardInterrupt("handler")
+
+    sig = getattr(signal, name)
+    before = signal.signal(sig, raising)
+    seen = []
+
+    def progress(it, obj, inf):
+        seen.append(it)
+        if it == 0:
+            os.kill(os.getpid(), sig)
+
+    try:
+        with pytest.raises(KeyboardInterrupt, match=name if name == "SIGTERM" else "interrupted"):
+            pu.solve(discretised(), options={"tol": 1e-12}, progress=progress)
+        assert seen == [0]  # stopped at once, not run to convergence
+        assert signal.getsignal(sig) is raising
+    finally:
+        signal.signal(sig, before)
+
+
+@requires_cyipopt
 def test_iteration_limit_and_time_limit_statuses():
     m = discretised()
     assert pu.solve(m, options={"max_iter": 0}).status == "max_iterations"
