@@ -247,7 +247,7 @@ def _initial_meshes(model, mesh) -> dict:
     return out
 
 
-def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=(), keep=True):
+def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=(), keep=True, end_bounds=False):
     """A model on ``meshes`` (the initial ``mesh`` argument when None): ``(model, meshes, kept)``.
 
     Fresh (``build``, then the LGR transformation, then ``reuse.update`` if
@@ -276,7 +276,7 @@ def _discretise(build, meshes, mesh, scheme, clock=None, reuse=None, busy=(), ke
     model = _fresh(build)
     meshes = _initial_meshes(model, mesh if meshes is None else meshes)
     t1 = time.perf_counter()
-    TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=dict(meshes), scheme=scheme)
+    TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=dict(meshes), scheme=scheme, end_bounds=end_bounds)
     t2 = time.perf_counter()
     clock["build"] = clock.get("build", 0.0) + t1 - t0
     clock["transform"] = clock.get("transform", 0.0) + t2 - t1
@@ -508,7 +508,7 @@ def solve_hp(
             break
         clock: dict = {}
         t0 = time.perf_counter()
-        model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
+        model, meshes, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep, hp.end_bounds)
         t_init = time.perf_counter()
         warm = _initialise(model, prev, warm_start, initialize)
         clock["initialize"] = time.perf_counter() - t_init
@@ -526,7 +526,7 @@ def solve_hp(
             # IPOPT's warm start can fail where its own start does not (e.g. a
             # singular first KKT factorisation); the primal warm start is kept
             logger.info("solve_hp: warm-started solve ended %s; retrying primal", res.status)
-            model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep)
+            model, _, kept = _discretise(build, meshes, mesh, scheme, clock, reuse, solved, keep, hp.end_bounds)
             warm = _initialise(model, prev, "primal", initialize) + " (retry)"
             res = _solve(model, solver, opts, scaling, False, kept, backend, templates)
             _add(clock, res.timings)
@@ -623,7 +623,7 @@ def prepare_hp(build, mesh=Mesh.uniform(4, 4), config: HPConfig | None = None, *
     named = isinstance(mesh, dict) and all(isinstance(k, str) and isinstance(m, Mesh) for k, m in mesh.items())
     if named and cache.holds(reuse.key, mesh):
         return clock
-    model, meshes, kept = _discretise(build, None, mesh, hp.scheme, clock, reuse, (), True)
+    model, meshes, kept = _discretise(build, None, mesh, hp.scheme, clock, reuse, (), True, hp.end_bounds)
     templates = cache.templates.get(reuse.key)
     if templates is None:
         templates = cache.templates[reuse.key] = _templates(model, clock)

@@ -160,8 +160,9 @@ def fresh_model(build):
 def _fine_copy(model, build):
     """The problem rebuilt on the same breakpoints with degrees ``N_k + 1``."""
     copy = fresh_model(build)
-    meshes, schemes = {}, set()
+    meshes, schemes, ends = {}, set(), set()
     for ds in lgr_sets(model):
+        ends.add(ds.get_discretization_info().get("end_bounds", False))
         g = get_grid(ds)
         target = copy.find_component(ds.name)
         if target is None:
@@ -170,7 +171,7 @@ def _fine_copy(model, build):
         schemes.add(g.scheme)
     if len(schemes) != 1:
         raise ValueError("estimate_errors: all sets must use one scheme, got %s" % schemes)
-    TransformationFactory("pyomo_ucav.lgr").apply_to(copy, mesh=meshes, scheme=schemes.pop())
+    TransformationFactory("pyomo_ucav.lgr").apply_to(copy, mesh=meshes, scheme=schemes.pop(), end_bounds=all(ends))
     return copy
 
 

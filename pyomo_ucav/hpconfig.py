@@ -55,6 +55,9 @@ class HPConfig:
     warm_options : options replacing ``options``' on warm-started meshes
         (every mesh after the first unless ``warm_start='cold'``).
     scheme : ``'LGR'`` or ``'LGR-flipped'``.
+    end_bounds : the transformation's ``end_bounds``: the bounded non-state variables'
+        polynomials kept within their bounds at the non-collocated point
+        (:mod:`pyomo_ucav.transformation`).
     scaling : None, ``'auto'`` or characteristic values by variable name.
     warm_start : one of :data:`WARM_STARTS`.
     path_tol : tolerance on the relative path violation (None: ``tol``).
@@ -95,6 +98,7 @@ class HPConfig:
     options: Mapping[str, Any] = field(default_factory=dict)
     warm_options: Mapping[str, Any] = field(default_factory=dict)
     scheme: str = "LGR"
+    end_bounds: bool = False
     scaling: Any = None
     warm_start: str = "auto"
     path_tol: float | None = None
@@ -140,6 +144,8 @@ class HPConfig:
                 raise ValueError(
                     "hp setting %r must be one of %s, got %r" % (name, ", ".join(allowed), getattr(self, name))
                 )
+        if not isinstance(self.end_bounds, bool):
+            raise ValueError("hp setting 'end_bounds' must be true or false, got %r" % (self.end_bounds,))
         for name, lower in (("max_iterations", 1), ("path_points", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < lower:

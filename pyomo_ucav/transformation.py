@@ -27,6 +27,18 @@ constraints on controls at that time stay active with the control value
 there a free NLP variable; it is not part of any interpolating polynomial
 (an interval's control polynomial passes through its ``N_k`` collocation
 values).
+
+The value a control has at the non-collocated point, as the results report
+it, is that polynomial extrapolated there, which nothing in the plain LGR
+transcription keeps within the control's bounds (a throttle polynomial of
+offline case 2 reached -0.099 against its bound 0). With ``end_bounds=True``
+every bounded variable that is neither a state nor a
+derivative gets one linear row per index at that point,
+``lb <= sum_j L_j(tau_end) u_j <= ub`` over its ``N_k`` collocation values
+(``<var>_end_bound``; the bounds of ``var`` at that time, read when the
+transformation runs), so the reported trajectory keeps its bounds at the
+end too. Off by default: the plain transcription, as GPOPS-II's and yapss'
+(the race's problems are raced on it); the UCAV model turns it on.
 """
 
 from __future__ import annotations
@@ -46,8 +58,9 @@ from pyomo.dae import ContinuousSet, DerivativeVar, Integral
 from pyomo.dae.diffvar import DAE_Error
 from pyomo.dae.misc import expand_components
 
-from .indexing import index_tuple, time_position
+from .indexing import index_tuple, join_time, time_items, time_position
 from .mesh import SCHEMES, Grid, Mesh
+from .quadrature import interpolation_matrix
 
 logger = logging.getLogger("pyomo_ucav")
 
@@ -59,6 +72,8 @@ GRID_KEY = "ucav_grid"
 DEACTIVATED_KEY = "ucav_deactivated"
 #: key of the list of ``(Integral name, integrand rule, time position)`` of the set
 INTEGRANDS_KEY = "ucav_integrands"
+#: suffix of the rows bounding a variable's polynomial at the non-collocated point (module doc)
+END_BOUND_SUFFIX = "_end_bound"
 #: key of the terms of the collocation rows of the set, ``{id(body): (body, variables, coefficients)}``
 TERMS_KEY = "ucav_collocation_terms"
 
@@ -108,18 +123,27 @@ class LGRTransformation(Transformation):
     mesh : Mesh, or a dict {set name: Mesh} (or a ComponentMap {set: Mesh})
         Breakpoints (fractions of the span) and per-interval degrees.
     scheme : 'LGR' (default, the paper's) or 'LGR-flipped'
+    end_bounds : bool, default False
+        Bound the polynomials of the bounded non-state variables at the
+        non-collocated point (module doc).
     """
 
     CONFIG = ConfigDict("pyomo_ucav.lgr")
     CONFIG.declare("wrt", ConfigValue(default=None, description="ContinuousSet to discretise"))
     CONFIG.declare("mesh", ConfigValue(default=None, description="Mesh or {set: Mesh}"))
     CONFIG.declare("scheme", ConfigValue(default="LGR", domain=In(SCHEMES), description="collocation orientation"))
+    CONFIG.declare(
+        "end_bounds",
+        ConfigValue(
+            default=False, domain=bool, description="bound the controls' polynomials at the non-collocated point"
+        ),
+    )
 
     def _apply_to(self, model, **kwds):
         config = self.CONFIG(kwds)
         with PauseGC():  # every object made here lives as long as the model (as `solve`)
             for ds, mesh in self._meshes(model, config.wrt, config.mesh).items():
-                self._discretize_set(model, ds, mesh, config.scheme)
+                self._discretize_set(model, ds, mesh, config.scheme, config.end_bounds)
             # per Integral, once its own set is discretised (pyomo.dae waits for the
             # whole block, and misses sets on sub-blocks transformed one at a time)
             self._rebuild_integrals(model)
@@ -154,7 +178,7 @@ class LGRTransformation(Transformation):
         return out
 
     # -- one set ----------------------------------------------------------------
-    def _discretize_set(self, model, ds, mesh, scheme):
+    def _discretize_set(self, model, ds, mesh, scheme, end_bounds=False):
         info = ds.get_discretization_info()
         if "scheme" in info:
             raise DAE_Error(
@@ -202,6 +226,9 @@ class LGRTransformation(Transformation):
                     block._pyomo_dae_reclassified_derivativevars = lst = []
                 lst.append(d)
         info[DEACTIVATED_KEY] = self._deactivate_loose_derivatives(model, ds, grid, derivs)
+        info["end_bounds"] = bool(end_bounds)
+        if end_bounds:
+            self._add_end_bounds(model, ds, grid, derivs)
 
     @staticmethod
     def _deactivate_loose_derivatives(model, ds, grid, derivs):
@@ -245,6 +272,57 @@ class LGRTransformation(Transformation):
                     cd.deactivate()
                     names.append(cd.name)
         return names
+
+    @staticmethod
+    def _add_end_bounds(model, ds, grid, derivs):
+        """``<var>_end_bound``: ``lb <= sum_j L_j(tau_end) u_j <= ub`` for every bounded
+        variable indexed by ``ds`` that is neither a state nor a derivative, at each
+        non-collocated time, over the collocation values of the interval holding it
+        (module doc). An interval of one point is its own bounded value: no row."""
+        loose = grid.non_collocated
+        if not loose:
+            return
+        skip = {id(d) for d in derivs} | {id(d.get_state_var()) for d in derivs}
+        ends = []  # (time, [collocation times], weights)
+        for t in loose:
+            k = int(grid.locate(t))
+            ci = grid.collocated[k]
+            if len(ci) < 2:
+                continue
+            s = 1.0 if t >= grid.breaks[k + 1] else -1.0
+            w = interpolation_matrix(grid.tau[k][ci], [s])[0]
+            ends.append((t, [float(p) for p in grid.support[k][ci]], [float(x) for x in w]))
+        if not ends:
+            return
+        for var in list(model.component_objects(Var, descend_into=True)):
+            if id(var) in skip or isinstance(var, DerivativeVar) or not var.is_indexed():
+                continue
+            loc = time_position(var, ds)
+            if loc is None:
+                continue
+            rows = []  # (lb, [(weight, VarData)], ub)
+            data = dict(var.items())
+            for rest in sorted({r for r, _, _ in time_items(var, loc)}, key=repr):
+                for t, times, w in ends:
+                    end = data.get(join_time(rest, loc, t))
+                    if end is None or end.fixed or (end.lb is None and end.ub is None):
+                        continue
+                    xs = [data.get(join_time(rest, loc, p)) for p in times]
+                    if any(x is None for x in xs) or all(x.fixed for x in xs):
+                        continue
+                    rows.append((end.lower, list(zip(w, xs)), end.upper))
+            if not rows:
+                continue
+
+            def rule(b, i, rows=rows):
+                lb, terms, ub = rows[i]
+                return (lb, LinearExpression([MonomialTermExpression(term) for term in terms]), ub)
+
+            block = var.parent_block()
+            name = var.local_name + END_BOUND_SUFFIX
+            if block.component(name) is not None:
+                block.del_component(name)
+            block.add_component(name, Constraint(range(len(rows)), rule=rule))
 
     @staticmethod
     def _add_collocation_equations(d, ds, grid):

@@ -405,3 +405,23 @@ def test_a_mesh_row_is_written_with_none_where_nothing_was_obtained(tmp_path):
     assert rec["status"] == "restoration_failed" and rec["iteration"] == 1
     back = read_json(write_json(tmp_path / "r.json", {"mesh_history": [row]}))
     assert back["mesh_history"][0]["objective"] is None and back["mesh_history"][0]["errors"]["t"] == [1e-3, None]
+
+
+def test_end_bounds_reach_every_mesh_of_an_hp_run():
+    """``HPConfig.end_bounds``: the meshes the driver transcribes carry the end-bound rows
+    (the first and the refined ones); the first mesh's reported end control is within its
+    bounds, where the plain run's is not."""
+    from .test_transformation import _tracking_problem
+
+    ends = {}
+    for eb in (False, True):
+        hp = solve_hp(_tracking_problem, mesh=pu.Mesh.uniform(2, 4), max_iterations=1, end_bounds=eb, verbose=False)
+        assert hp.result.ok
+        assert (hp.model.component("u_end_bound") is not None) is eb
+        ends[eb] = hp.model.u[1.0].value
+    assert ends[False] < -0.05 and ends[True] >= -1e-7
+    hp = solve_hp(
+        _tracking_problem, mesh=pu.Mesh.uniform(2, 4), tol=1e-4, max_iterations=3, end_bounds=True, verbose=False
+    )
+    assert hp.result.ok and len(hp.history) > 1 and hp.model.component("u_end_bound") is not None
+    assert hp.model.u[1.0].value >= -1e-7

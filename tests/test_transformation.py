@@ -4,6 +4,7 @@ import numpy as np
 import pyomo.dae as dae
 import pyomo.environ as pe
 import pytest
+from pyomo.core.expr.visitor import identify_variables
 from pyomo.dae.diffvar import DAE_Error
 
 import pyomo_ucav as pu
@@ -264,3 +265,75 @@ def test_new_points_get_the_variables_rules_as_pyomo_dae_gives_them():
     for name in ("x", "dx"):
         a, b = getattr(m, name)[0.5], getattr(ref, name)[0.5]
         assert (a.lb, a.ub, a.value, a.domain) == (b.lb, b.ub, b.value, b.domain)
+
+
+def _tracking_problem(V=None):
+    """min ∫ (u - 1.5 sin 5t)² dt, x' = u, u in [0, 1]: on a 2 x 4 mesh the last interval's
+    control polynomial, extrapolated to t_f = 1 (not collocated), leaves [0, 1] unless bounded."""
+    m = pe.ConcreteModel()
+    m.t = dae.ContinuousSet(bounds=(0, 1))
+    if V is None:
+        m.x, m.u = pe.Var(m.t), pe.Var(m.t, bounds=(0, 1))
+        m.y = pe.Var(m.t)  # unbounded: no row
+        m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+        m.ode = pe.Constraint(m.t, rule=lambda m, t: m.dx[t] == m.u[t])
+        m.aux = pe.Constraint(m.t, rule=lambda m, t: m.y[t] == m.x[t])
+        m.x[0].fix(0)
+        m.J = dae.Integral(m.t, wrt=m.t, rule=lambda m, t: (m.u[t] - 1.5 * pe.sin(5 * t)) ** 2)
+    else:
+        m.V = pe.Set(initialize=V)
+        m.x, m.u = pe.Var(m.V, m.t), pe.Var(m.V, m.t, bounds=(0, 1))
+        m.dx = dae.DerivativeVar(m.x, wrt=m.t)
+        m.ode = pe.Constraint(m.V, m.t, rule=lambda m, v, t: m.dx[v, t] == m.u[v, t])
+        for v in V:
+            m.x[v, 0].fix(0)
+        m.J = dae.Integral(
+            m.V, m.t, wrt=m.t, rule=lambda m, v, t: (m.u[v, t] - 1.5 * pe.sin(5 * t) * (1 + (v == V[0]))) ** 2
+        )
+        m.total = pe.Expression(expr=sum(m.J[v] for v in V))
+    m.obj = pe.Objective(expr=m.J if V is None else m.total)
+    return m
+
+
+def test_end_bounds_rows_hold_the_extrapolated_control_at_each_index():
+    """One row per bounded non-state variable and index at the non-collocated end, its
+    coefficients the Lagrange basis of the interval's collocation points at tau = 1: the row
+    body equals the interpolant of any values at t_f (``Trajectory.evaluate``'s extrapolation)."""
+    m = _tracking_problem(V=["a", "b"])
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 4), end_bounds=True)
+    assert [c.local_name for c in m.component_objects(pe.Constraint) if c.local_name.endswith("_end_bound")] == [
+        "u_end_bound"
+    ]
+    rows = m.u_end_bound
+    assert len(rows) == 2 and all((r.lb, r.ub) == (0, 1) for r in rows.values())
+    grid = pu.get_grid(m.t)
+    tc = grid.support[-1][grid.collocated[-1]]
+    rng = np.random.default_rng(3)
+    for v in m.V:
+        for t in m.t:
+            m.u[v, t].set_value(float(rng.uniform(-1, 2)), skip_validation=True)
+    for r in rows.values():
+        (v,) = {var.index()[0] for var in identify_variables(r.body)}
+        want = np.polyval(np.polyfit(tc, [m.u[v, float(t)].value for t in tc], len(tc) - 1), 1.0)
+        assert pe.value(r.body) == pytest.approx(want, rel=1e-10, abs=1e-12)
+    # without the option the plain transcription has no such rows
+    plain = _tracking_problem(V=["a", "b"])
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(plain, wrt=plain.t, mesh=pu.Mesh.uniform(2, 4))
+    assert plain.component("u_end_bound") is None
+
+
+@requires_cyipopt
+def test_end_bounds_keep_the_reported_end_control_within_its_bounds():
+    """Plain LGR: the reported u(t_f) (the extrapolated polynomial) is below its bound 0;
+    with ``end_bounds`` it is within it, at a slightly higher optimum (one more constraint)."""
+    out = {}
+    for eb in (False, True):
+        m = _tracking_problem()
+        pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 4), end_bounds=eb)
+        res = pu.solve(m)
+        assert res.ok
+        out[eb] = (res.objective, m.u[1.0].value, m.component("y_end_bound"))
+    assert out[False][1] < -0.05  # the defect the option removes
+    assert out[True][1] >= -1e-7
+    assert out[True][0] > out[False][0] and out[True][0] == pytest.approx(out[False][0], rel=0.02)
+    assert out[True][2] is None  # an unbounded algebraic variable gets no row

@@ -40,6 +40,7 @@ def plan_spec(scenario, escort=None):
             solver=scenario.solver.name,
             options=dict(scenario.solver.options),
             scheme="LGR",
+            end_bounds=True,  # the controls' polynomials within their bounds at each phase's end (recheck)
             warm_options=dict(scenario.solver.warm_options),
             nlp=scenario.solver.nlp,
         ),

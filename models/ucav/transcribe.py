@@ -36,7 +36,9 @@ def discretize(model, scenario=None, intervals=None, degree=None):
     degree = degree or scenario.mesh.degree
     # one call for all phase sets (every Integral is rebuilt once all sets are discretised)
     meshes = ComponentMap((model.phase[p].t, pyomo_ucav.Mesh.uniform(k, degree)) for p, k in zip(model.P, intervals))
-    pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=meshes)
+    # the controls' polynomials within their bounds at each phase's non-collocated end too
+    # (pyomo_ucav.transformation: end_bounds), as the re-check reads them
+    pyo.TransformationFactory("pyomo_ucav.lgr").apply_to(model, mesh=meshes, end_bounds=True)
     model.ucav_discretization = {"method": "lgr", "intervals": list(intervals), "degree": degree}
     return model
 

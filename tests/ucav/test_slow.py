@@ -10,15 +10,9 @@ from .conftest import requires_cyipopt
 pytestmark = [requires_cyipopt, pytest.mark.solver, pytest.mark.slow]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="since f37a134 (stop 22, issue 12: one UCAV solve path, no control_tie rows) the "
-    "non-collocated end controls are the polynomials' values, bounded by no row: on this fixed "
-    "mesh the delta (throttle) polynomial of a phase's last interval, extrapolated to the phase's "
-    "end (not collocated), is -0.099, 9.9 % of its range past its bound (> 5 %; saturated in "
-    "flight, every other re-check passes). Bisected and located at stop 25; open",
-)
 def test_case2_two_releases(scenario_dir):
+    # on this fixed mesh the throttle polynomial of a phase's last interval went to -0.099 at
+    # the phase's (non-collocated) end until the UCAV model bounded it there (end_bounds)
     res = run_scenario(scenario_dir / "offline_case2.toml")
     assert res.summary.optimal and res.check.violations() == []
     rel = res.solution["releases"]

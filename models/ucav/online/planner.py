@@ -618,6 +618,7 @@ class OnlinePlanner:
             select=_WindowSelection(w.accept_tol),
             nlp=w.nlp,
             progress_ratio=w.progress_ratio,
+            end_bounds=True,  # as the offline plans (`protocol.plan_spec`)
         )
         if prepare:
             return pyomo_ucav.prepare_hp(build, mesh=meshes, config=config, reuse=reuse) if reuse.cache else {}
