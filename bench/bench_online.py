@@ -78,6 +78,15 @@ VARIANTS = {
         }
     },
     "sequential-templates": {"architecture": "sequential", "nlp": "auto"},
+    # IPOPT's tolerance on every window mesh (the offline file's 1e-6 otherwise)
+    "ipopt-tol-1e-5": {
+        "solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2, "mu_strategy": "adaptive", "tol": 1e-5},
+        "warm_options": {"tol": 1e-5},
+    },
+    "ipopt-tol-1e-4": {
+        "solver_options": {"bound_push": 1e-2, "bound_frac": 1e-2, "mu_strategy": "adaptive", "tol": 1e-4},
+        "warm_options": {"tol": 1e-4},
+    },
 }
 
 

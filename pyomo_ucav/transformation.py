@@ -46,6 +46,8 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 
+import numpy as np
+
 from pyomo.common.config import ConfigDict, ConfigValue, In
 from pyomo.common.gc_manager import PauseGC
 from pyomo.common.collections import ComponentMap, ComponentSet
@@ -142,11 +144,15 @@ class LGRTransformation(Transformation):
     def _apply_to(self, model, **kwds):
         config = self.CONFIG(kwds)
         with PauseGC():  # every object made here lives as long as the model (as `solve`)
-            for ds, mesh in self._meshes(model, config.wrt, config.mesh).items():
+            sets = self._meshes(model, config.wrt, config.mesh)
+            for ds, mesh in sets.items():
                 self._discretize_set(model, ds, mesh, config.scheme, config.end_bounds)
             # per Integral, once its own set is discretised (pyomo.dae waits for the
             # whole block, and misses sets on sub-blocks transformed one at a time)
             self._rebuild_integrals(model)
+            if config.end_bounds:  # once every row and the objective are written: who uses what
+                for ds in sets:
+                    self._add_end_bounds(model, ds, get_grid(ds), derivative_vars(model, ds))
 
     # -- which sets, which meshes -------------------------------------------------
     @staticmethod
@@ -227,8 +233,6 @@ class LGRTransformation(Transformation):
                 lst.append(d)
         info[DEACTIVATED_KEY] = self._deactivate_loose_derivatives(model, ds, grid, derivs)
         info["end_bounds"] = bool(end_bounds)
-        if end_bounds:
-            self._add_end_bounds(model, ds, grid, derivs)
 
     @staticmethod
     def _deactivate_loose_derivatives(model, ds, grid, derivs):
@@ -278,11 +282,15 @@ class LGRTransformation(Transformation):
         """``<var>_end_bound``: ``lb <= sum_j L_j(tau_end) u_j <= ub`` for every bounded
         variable indexed by ``ds`` that is neither a state nor a derivative, at each
         non-collocated time, over the collocation values of the interval holding it
-        (module doc). An interval of one point is its own bounded value: no row."""
+        (module doc). Only where the model's rows read the variable at the collocation
+        point next to that time: a variable the model holds but never reads (the UCAV's
+        sideslip) stays out of the NLP, and one read by the objective alone gets no row.
+        An interval of one point is its own bounded value: no row."""
         loose = grid.non_collocated
         if not loose:
             return
         skip = {id(d) for d in derivs} | {id(d.get_state_var()) for d in derivs}
+        used = _used_near(model, ds, grid, loose)
         ends = []  # (time, [collocation times], weights)
         for t in loose:
             k = int(grid.locate(t))
@@ -308,7 +316,7 @@ class LGRTransformation(Transformation):
                     if end is None or end.fixed or (end.lb is None and end.ub is None):
                         continue
                     xs = [data.get(join_time(rest, loc, p)) for p in times]
-                    if any(x is None for x in xs) or all(x.fixed for x in xs):
+                    if any(x is None for x in xs) or all(x.fixed for x in xs) or not any(id(x) in used for x in xs):
                         continue
                     rows.append((end.lower, list(zip(w, xs)), end.upper))
             if not rows:
@@ -428,6 +436,29 @@ def _integrand(integral):
             "rule_wrapper); please report" % (integral.name, __import__("pyomo").__version__)
         )
     return rule
+
+
+def _used_near(model, ds, grid, loose) -> set:
+    """``id`` of every variable in the active rows at the collocation point nearest each
+    time of ``loose``: a time slice, not the whole model (walking the objective too, a sum
+    over every node, took a fifth of offline case 1's transformation)."""
+    near = set()
+    for t in loose:
+        k = int(grid.locate(t))
+        tc = grid.support[k][grid.collocated[k]]
+        near.add(float(tc[np.argmin(np.abs(tc - t))]))
+    cache: dict = {}
+    used = set()
+    for con in model.component_objects(Constraint, active=True, descend_into=True):
+        loc = time_position(con, ds)
+        if loc is None:
+            continue
+        for _, t, cd in time_items(con, loc):
+            if t in near and cd.active:
+                used.update(
+                    id(v) for v in identify_variables(cd.body, include_fixed=False, named_expression_cache=cache)
+                )
+    return used
 
 
 def derivative_vars(model, ds):

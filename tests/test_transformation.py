@@ -283,6 +283,7 @@ def _tracking_problem(V=None):
     else:
         m.V = pe.Set(initialize=V)
         m.x, m.u = pe.Var(m.V, m.t), pe.Var(m.V, m.t, bounds=(0, 1))
+        m.held = pe.Var(m.V, m.t, bounds=(-1, 1), initialize=0.0)  # bounded, read by nothing: no row
         m.dx = dae.DerivativeVar(m.x, wrt=m.t)
         m.ode = pe.Constraint(m.V, m.t, rule=lambda m, v, t: m.dx[v, t] == m.u[v, t])
         for v in V:
@@ -298,7 +299,8 @@ def _tracking_problem(V=None):
 def test_end_bounds_rows_hold_the_extrapolated_control_at_each_index():
     """One row per bounded non-state variable and index at the non-collocated end, its
     coefficients the Lagrange basis of the interval's collocation points at tau = 1: the row
-    body equals the interpolant of any values at t_f (``Trajectory.evaluate``'s extrapolation)."""
+    body equals the interpolant of any values at t_f (``Trajectory.evaluate``'s extrapolation).
+    A bounded variable the model never reads gets none (it would enter the NLP for nothing)."""
     m = _tracking_problem(V=["a", "b"])
     pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 4), end_bounds=True)
     assert [c.local_name for c in m.component_objects(pe.Constraint) if c.local_name.endswith("_end_bound")] == [
