@@ -618,7 +618,9 @@ class OnlinePlanner:
             select=_WindowSelection(w.accept_tol),
             nlp=w.nlp,
             progress_ratio=w.progress_ratio,
-            end_bounds=True,  # as the offline plans (`protocol.plan_spec`)
+            # no end_bounds (the offline plans' choice, `protocol.plan_spec`): a window's plan is
+            # flown with its controls clipped to their bounds (`PiecewiseTrajectory`) and judged
+            # by the fly check; with the rows case 2's second window took 48 IPOPT iterations, not 39
         )
         if prepare:
             return pyomo_ucav.prepare_hp(build, mesh=meshes, config=config, reuse=reuse) if reuse.cache else {}
