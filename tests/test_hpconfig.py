@@ -30,6 +30,7 @@ TOY = "tests/data/toy_plan_model.py"
         ({"refine_options": {"split": 3}}, "unknown field(s) split"),
         ({"progress_ratio": 0.0}, "'progress_ratio' must be a finite number > 0"),
         ({"progress_ratio": 1.5}, "'progress_ratio' must be in (0, 1]"),
+        ({"end_bounds": "yes"}, "'end_bounds' must be true or false"),
     ],
 )
 def test_out_of_range_settings_are_refused_by_name(settings, message):
