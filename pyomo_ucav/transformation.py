@@ -150,7 +150,7 @@ class LGRTransformation(Transformation):
             # per Integral, once its own set is discretised (pyomo.dae waits for the
             # whole block, and misses sets on sub-blocks transformed one at a time)
             self._rebuild_integrals(model)
-            if config.end_bounds:  # once every row and the objective are written: who uses what
+            if config.end_bounds:  # once every set's rows are written: which variables they read
                 for ds in sets:
                     self._add_end_bounds(model, ds, get_grid(ds), derivative_vars(model, ds))
 

@@ -296,27 +296,32 @@ def _tracking_problem(V=None):
     return m
 
 
-def test_end_bounds_rows_hold_the_extrapolated_control_at_each_index():
+@pytest.mark.parametrize("scheme", ["LGR", "LGR-flipped"])
+def test_end_bounds_rows_hold_the_extrapolated_control_at_each_index(scheme):
     """One row per bounded non-state variable and index at the non-collocated end, its
     coefficients the Lagrange basis of the interval's collocation points at tau = 1: the row
     body equals the interpolant of any values at t_f (``Trajectory.evaluate``'s extrapolation).
     A bounded variable the model never reads gets none (it would enter the NLP for nothing)."""
     m = _tracking_problem(V=["a", "b"])
-    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(m, wrt=m.t, mesh=pu.Mesh.uniform(2, 4), end_bounds=True)
+    pe.TransformationFactory("pyomo_ucav.lgr").apply_to(
+        m, wrt=m.t, mesh=pu.Mesh.uniform(2, 4), end_bounds=True, scheme=scheme
+    )
     assert [c.local_name for c in m.component_objects(pe.Constraint) if c.local_name.endswith("_end_bound")] == [
         "u_end_bound"
     ]
     rows = m.u_end_bound
     assert len(rows) == 2 and all((r.lb, r.ub) == (0, 1) for r in rows.values())
     grid = pu.get_grid(m.t)
-    tc = grid.support[-1][grid.collocated[-1]]
+    k, t_end = (-1, 1.0) if scheme == "LGR" else (0, 0.0)  # the non-collocated end
+    tc = grid.support[k][grid.collocated[k]]
+    assert grid.non_collocated == [t_end]
     rng = np.random.default_rng(3)
     for v in m.V:
         for t in m.t:
             m.u[v, t].set_value(float(rng.uniform(-1, 2)), skip_validation=True)
     for r in rows.values():
         (v,) = {var.index()[0] for var in identify_variables(r.body)}
-        want = np.polyval(np.polyfit(tc, [m.u[v, float(t)].value for t in tc], len(tc) - 1), 1.0)
+        want = np.polyval(np.polyfit(tc, [m.u[v, float(t)].value for t in tc], len(tc) - 1), t_end)
         assert pe.value(r.body) == pytest.approx(want, rel=1e-10, abs=1e-12)
     # without the option the plain transcription has no such rows
     plain = _tracking_problem(V=["a", "b"])
