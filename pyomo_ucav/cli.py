@@ -329,7 +329,7 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt as err:
         # result files are written atomically at the very end: none is left half-written
-        print("pyomo-ucav: %s; no result file written" % (err or "interrupted"), file=sys.stderr)
+        print("pyomo-ucav: %s; no result file written" % (str(err) or "interrupted"), file=sys.stderr)
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -448,7 +448,7 @@ def _used_near(model, ds, grid, loose) -> set:
         tc = grid.support[k][grid.collocated[k]]
         near.add(float(tc[np.argmin(np.abs(tc - t))]))
     cache: dict = {}
-    used = set()
+    used: set[int] = set()
     for con in model.component_objects(Constraint, active=True, descend_into=True):
         loc = time_position(con, ds)
         if loc is None:

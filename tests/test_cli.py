@@ -147,7 +147,7 @@ def test_interrupted_plan_leaves_no_result_and_says_so(tmp_path, sig):
     proc.send_signal(getattr(signal, sig))
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
-    assert "no result file written" in err
+    assert "no result file written" in err and "pyomo-ucav: ;" not in err  # the message says what stopped it
     assert not (out / "result.json").exists()
     assert not any(p.name.endswith(".tmp") for p in out.glob(".*")) if out.exists() else True
 
