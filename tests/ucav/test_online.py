@@ -357,11 +357,16 @@ def test_rolling_horizon_replans_around_a_popup(synthetic, capsys):
 
 @requires_cyipopt
 @pytest.mark.solver
-def test_a_region_near_the_withdrawal_ends_with_a_final_window(synthetic):
+@pytest.mark.parametrize("architecture", ["joint", "sequential"])
+def test_a_region_near_the_withdrawal_ends_with_a_final_window(synthetic, architecture):
     """A pop-up late in the mission: the region would end less than `region.final_within_s`
     before the withdrawal, so it runs to it, and its last window plans to the withdrawal
     points at a free time (the mission's end condition), instead of rejoining the plan's last
-    seconds; with the rule off the same region ends on the plan again (its shifted tail)."""
+    seconds; with the rule off the same region ends on the plan again (its shifted tail).
+    Sequential planning: the leader's final window, then the follower's against it, each
+    arriving at its own free time and holding course after it."""
+    from models.ucav.online import arrival_times
+
     base, sol = synthetic
     doc = base.model_dump(mode="json")
     for v in doc["vehicles"]:  # the straight plan's own end: SPEED_KM_S * 70 s north
@@ -370,7 +375,9 @@ def test_a_region_near_the_withdrawal_ends_with_a_final_window(synthetic):
     popup = (15.0, 0.0)
 
     def run(final_within_s):
-        spec = synthetic_spec(base, popup_km=popup, region={"final_within_s": final_within_s})
+        spec = synthetic_spec(
+            base, popup_km=popup, region={"final_within_s": final_within_s}, window={"architecture": architecture}
+        )
         pl = planner_for(base, sol, spec)
         return pl, pl.run(verbose=False)
 
@@ -383,8 +390,12 @@ def test_a_region_near_the_withdrawal_ends_with_a_final_window(synthetic):
     t_f = last["t_final"]
     assert t_f != pytest.approx(res.records[-1].t1, abs=1e-3)  # its length was free
     assert mission_end_time(pl.plan) == pytest.approx(t_f)  # the formation arrives at its end ...
-    at = pl.plan(np.array([t_f]))
-    for v in base.vehicles:  # ... at the withdrawal points
+    arrival = arrival_times(pl.plan)
+    assert max(arrival.values()) == pytest.approx(t_f)
+    if architecture == "joint":
+        assert set(arrival.values()) == {t_f}
+    for v in base.vehicles:  # ... each member at its withdrawal point
+        at = pl.plan(np.array([arrival[v.name]]))
         wd = (v.withdrawal.x_km, v.withdrawal.y_km, v.withdrawal.z_km)
         assert 1e3 * math.dist([at[f"{v.name}.{k}"][0] for k in "xyz"], wd) < 1.0, v.name
     t, vals = _fine(pl.plan, 5.0, t_f)
@@ -393,8 +404,12 @@ def test_a_region_near_the_withdrawal_ends_with_a_final_window(synthetic):
     sep = np.sqrt(sum((vals[f"leader.{k}"] - vals[f"follower.{k}"]) ** 2 for k in "xyz"))
     assert sep.min() >= base.formation.safe_distance_km
     assert_windows_continuous(pl.plan, res.records)
-    fly = fly_check(pl.plan, base, pl.plan.start, t_f, integrate=False)
+    fly = fly_check(pl.plan, base, pl.plan.start, t_f, integrate=False, ends=arrival)
     assert fly.failures == [], fly.failures  # bounds and the specified envelope between the nodes
+    if architecture == "sequential":
+        w = pl.windows[-1]
+        assert list(w["agents"]) == ["leader", "follower"] and w["fly_check"]["ok"]
+        return
     # the rule off: the region ends before the withdrawal and its last window rejoins the plan
     pl_off, res_off = run(None)
     (reg_off,) = pl_off.regions

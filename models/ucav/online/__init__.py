@@ -104,8 +104,15 @@ formation holds course past the withdrawal, as the offline plan does
 region ending there rejoins the plan's last seconds, the hardest window of all:
 online case 2's, 1-2 km above and behind the plan after the climb over the
 SAM-B's standoff sphere, was refused on every mesh and setting tried, and the
-formation then held course at 3 km past the withdrawal point. Joint windows
-only (``window.architecture = "sequential"`` keeps the rejoin).
+formation then held course at 3 km past the withdrawal point. Sequential
+windows (``window.architecture = "sequential"``, since stop 30; they kept the
+rejoin before and online case 2's last one was refused the same way): the
+leader's final window, then the follower's against the leader's plan (its
+track held on its final course past its arrival, `escort`), each member
+arriving at its own free time and holding course after it
+(`FormationTrajectory` of `HeldTrajectory` parts, ``arrival`` per member);
+the union is flown to the last arrival, each member's bounds and envelope
+to its own.
 
 Releases: an assignment that the window overrides is flown inside it (a phase
 boundary with the model's launch basket and mass drop): a matching release of

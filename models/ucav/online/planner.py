@@ -255,12 +255,7 @@ class OnlinePlanner:
         # a region ending near the withdrawal runs to it: its last window ends the mission (a plan
         # that arrives there: not a window's held course, on which the formation never arrives)
         arrives = not getattr(plan.segments[segment_owner(plan, plan.end)][2], "contingency", False)
-        final = (
-            rs.final_within_s is not None
-            and end - t_e <= rs.final_within_s
-            and arrives
-            and self.spec.window.architecture == "joint"
-        )
+        final = rs.final_within_s is not None and end - t_e <= rs.final_within_s and arrives
         if final:
             t_e = end
         late = [p["cause"]["name"] for p in parts if p["cause"]["kind"] == "threat" and p["cause"]["t_first"] < t_s]
@@ -458,17 +453,30 @@ class OnlinePlanner:
                 reason=f"agent {failed[0]}: " + (failed[1].reason or f"solver status {failed[1].status!r}"),
                 meshes=meshes,
             )
-        # the formation's window: every agent's plan, checked together (separation between them)
-        traj = FormationTrajectory([a.traj for a in agents.values()], "replan@%.1f" % ctx.t0)
+        # the formation's window: every agent's plan, checked together (separation between them).
+        # A final window: each agent arrives at its own free time (a later agent keeps its own
+        # t_f, `escort`) and holds course after it, to the last one's arrival and past it as the
+        # joint final window does; its bounds and envelope are checked to its own arrival
+        ends = None
+        if ctx.final:
+            last = max(a.traj.t1 for a in agents.values())
+            tail = max(executing.end - last, 0.0)
+            parts = [HeldTrajectory(a.traj, last - a.traj.t1 + tail) for a in agents.values()]
+            traj = FormationTrajectory(parts, "replan@%.1f" % ctx.t0)
+            ends = {v: a.traj.t1 for a in agents.values() for v in a.traj.vehicles}
+            info["t_final"] = last
+        else:
+            traj = FormationTrajectory([a.traj for a in agents.values()], "replan@%.1f" % ctx.t0)
         t_c = time.perf_counter()
         fly = fly_check(
             traj,
             ctx.scenario,
             ctx.t0,
-            ctx.t1,
+            info["t_final"] if ctx.final else ctx.t1,
             threats=sit.threats,
             envelope_tol=w.fly_tolerance,
             interval_times=traj.interval_times(),
+            ends=ends,
         )
         info["fly_s"] = sum(a.info.get("fly_s", 0.0) for a in agents.values()) + time.perf_counter() - t_c
         info["fly_check"] = _fly_record(fly)
@@ -509,7 +517,7 @@ class OnlinePlanner:
                 reason="the agents' plans together do not fly: " + "; ".join(fly.failures),
                 meshes=meshes,
             )
-        held = ContingencyHold(traj, executing.end)
+        held = traj if ctx.final else ContingencyHold(traj, executing.end)
         info["trajectory"] = held
         return pyomo_ucav.WindowPlan(
             True,

@@ -153,6 +153,11 @@ class FormationTrajectory:
         self.t0 = max(part.t0 for part in self.parts)
         self.t1 = min(part.t1 for part in self.parts)
         self.releases = sorted((r for part in self.parts for r in part.releases), key=lambda r: r["time"])
+        #: when each member reaches its withdrawal point: its part's, if the part says
+        #: (a `HeldTrajectory` of a final window), else the parts' common end
+        self.arrival = {
+            v: float(getattr(part, "arrival", {}).get(v, self.t1)) for part in self.parts for v in part.vehicles
+        }
 
     def interval_times(self):
         return np.unique(np.concatenate([interval_times(part) for part in self.parts]))
