@@ -327,7 +327,9 @@ def _signals_to_flag():
     """While IPOPT runs, Ctrl-C or SIGTERM sets a flag the iteration callback turns into a
     stop: an exception raised by a handler inside IPOPT's callbacks would be swallowed there
     (a SIGTERM that fell into an evaluation let the run go on to its end). Once IPOPT has
-    returned, the signal is passed on as ``KeyboardInterrupt``, whether or not IPOPT saw it."""
+    returned, the signal is passed on as ``KeyboardInterrupt``, whether or not IPOPT saw it.
+    A signal the process ignores stays ignored (a job started in the background by a
+    non-interactive shell has SIGINT ignored: it is not stopped by one inside IPOPT only)."""
     _INTERRUPTED.clear()
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -338,7 +340,8 @@ def _signals_to_flag():
         caught.append(signal.Signals(signum).name)
         _INTERRUPTED.set()
 
-    previous = {name: signal.signal(getattr(signal, name), flag) for name in _STOP_SIGNALS}
+    names = [n for n in _STOP_SIGNALS if signal.getsignal(getattr(signal, n)) is not signal.SIG_IGN]
+    previous = {name: signal.signal(getattr(signal, name), flag) for name in names}
     try:
         yield
     finally:

@@ -140,6 +140,9 @@ def test_interrupted_plan_leaves_no_result_and_says_so(tmp_path, sig):
         stderr=subprocess.PIPE,
         text=True,
         env=dict(os.environ, PYTHONPATH=str(root)),
+        # as from a terminal: a test run started in the background by a non-interactive shell
+        # has SIGINT ignored, and its children would inherit that (the plan then ran to its end)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     header = proc.stdout.readline()  # the mesh report's header: inside the hp loop
     assert header.startswith("iter"), header

@@ -103,6 +103,29 @@ def test_a_stop_signal_inside_ipopt_stops_the_solve(name):
 
 
 @requires_cyipopt
+def test_an_ignored_stop_signal_stays_ignored_inside_ipopt():
+    """A process that ignores SIGINT (a background job of a non-interactive shell) is not
+    stopped by one that arrives while IPOPT runs: the solve runs on to its optimum."""
+    import os
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    seen = []
+
+    def progress(it, obj, inf):
+        seen.append(it)
+        if it == 0:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    try:
+        res = pu.solve(discretised(), options={"tol": 1e-12}, progress=progress)
+        assert res.ok and len(seen) > 1
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+@requires_cyipopt
 def test_iteration_limit_and_time_limit_statuses():
     m = discretised()
     assert pu.solve(m, options={"max_iter": 0}).status == "max_iterations"
