@@ -248,23 +248,27 @@ def run_ours(problem, K, N):
     )
 
 
-def run_yapss(problem, K, N):
+def run_yapss(problem, K, N, log=True):
+    """yapss's build + solve. ``log``: IPOPT also writes its output file (print level 5), read
+    for the iterations and the NLP size (yapss reports neither); without it those are None and
+    the timed span holds no file writing (ours writes none: `race.py` times runs without it)."""
     import yapss_problems as yp
 
     K, N, fr = _mesh_args(problem, K, N)
     kw = {"breakpoints": fr} if fr is not None else {}
     with tempfile.TemporaryDirectory() as tmp:
-        log = os.path.join(tmp, "ipopt.out")
+        path = os.path.join(tmp, "ipopt.out")
         t0 = time.perf_counter()
         ocp = yp.build(problem, K, N, TOL, **kw)
-        ocp.ipopt_options.output_file = log
-        ocp.ipopt_options.file_print_level = 5
+        if log:
+            ocp.ipopt_options.output_file = path
+            ocp.ipopt_options.file_print_level = 5
         build = time.perf_counter() - t0
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sol = ocp.solve()
         total = time.perf_counter() - t0
-        it, nv, nc, banner = _ipopt_log(log)
+        it, nv, nc, banner = _ipopt_log(path) if log else (None, None, None, None)
     status = int(sol.nlp_info.ipopt_status)
     return dict(
         ok=status in (0, 1),

@@ -290,11 +290,17 @@ def child(problem, tool, K, N):
 
             k, n, fractions = bp._mesh_args(problem, K, N)  # no graded mesh: K equal intervals
             return rockit_problems.solve(problem, k, n, bp.TOL)
+        if tool == "yapss":  # timed without the IPOPT log file (`bench_peers.run_yapss`)
+            return bp.run_yapss(problem, K, N, log=False)
         return bp.run_tool(problem, PEER_NAME[tool], K, N)
 
     first = once()
     t_first = time.time()
     warm = once()
+    if tool == "yapss" and K != -1:  # its iterations and NLP size from one more, untimed, logged run
+        counted = bp.run_yapss(problem, K, N, log=True)
+        for out in (first, warm):
+            out.update({k: counted[k] for k in ("iterations", "n_vars", "n_cons", "ipopt")})
     print("@@RACE " + json.dumps({"first": first, "warm": warm, "first_done": t_first}), flush=True)
 
 
@@ -455,6 +461,10 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                     max((r["script"] for r in good), default=math.nan),
                 ),
                 "warm": _median([r.get("warm") for r in good if r.get("warm_ok")]),
+                # the fastest warm run: the machine's fresh processes fall into a fast and a slow
+                # mode about 40 % apart (stop 29), so with a dozen rounds the median of a tool
+                # depends on how many of its processes were slow; the fastest does not
+                "warm_min": min((r["warm"] for r in good if r.get("warm_ok") and r.get("warm")), default=math.nan),
             }
     hp = any(K == -1 for _, K, _ in problems)
     lines = [
@@ -466,7 +476,9 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
         "solve); **warm**: a second build + solve in that process. Ratio: the tool's time over "
         "ours (above 1: ours is faster). Error: relative to the published optimum "
         "(`bench/bench_peers.py` `REFERENCE`). A pair that failed or took over %.0f s in its "
-        "first round ran once (runs column)." % (rounds, slow),
+        "first round ran once (runs column). **fastest warm**: the fastest warm run of the "
+        "tool (fresh processes here fall into a fast and a slow mode about 40 %% apart, which "
+        "moves a median of a dozen runs by as much; the fastest is free of it)." % (rounds, slow),
         "",
     ]
     if hp:
@@ -481,8 +493,8 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
     lines += [
         "| problem | tool | runs | objective | error | NLP | IPOPT it | "
         + ("meshes | own error | " if hp else "")
-        + "script s (min-max) | warm s | script / ours | warm / ours |",
-        "|---|---|---|---|---|---|---|" + ("---|---|" if hp else "") + "---|---|---|---|",
+        + "script s (min-max) | warm s | script / ours | warm / ours | fastest warm s | fastest warm / ours |",
+        "|---|---|---|---|---|---|---|" + ("---|---|" if hp else "") + "---|---|---|---|---|---|",
     ]
     for problem, K, N in problems:
         mesh = (
@@ -499,7 +511,7 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                 continue
             if not s["ok"]:
                 lines.append(
-                    "| %s %s | %s | %d | failed: %s | | | | %s| | | |"
+                    "| %s %s | %s | %d | failed: %s | | | | %s| | | | | |"
                     % (problem, mesh, tool, s["runs"], str(s["status"])[:70], "| | " if hp else "")
                 )
                 continue
@@ -507,6 +519,7 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
             err = abs(s["objective"] - ref) / abs(ref)
             rs = s["script"] / ours["script"] if ours and ours["ok"] else math.nan
             rw = s["warm"] / ours["warm"] if ours and ours["ok"] else math.nan
+            rf = s["warm_min"] / ours["warm_min"] if ours and ours["ok"] else math.nan
             own = ""
             if hp:
                 e = s["mesh_error"]
@@ -515,7 +528,7 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                     "n/a" if e is None else "%.1e %s" % (e, "met" if s["mesh_ok"] else "**not met**"),
                 )
             lines.append(
-                "| %s %s | %s | %d | %.10g | %.1e | %s | %s | %s%.3f (%.3f-%.3f) | %.4f | %.2f | %.2f |"
+                "| %s %s | %s | %d | %.10g | %.1e | %s | %s | %s%.3f (%.3f-%.3f) | %.4f | %.2f | %.2f | %.4f | %.2f |"
                 % (
                     problem,
                     mesh,
@@ -531,6 +544,8 @@ def report(rows, problems, tools, rounds, out_md, out_csv, out_png, slow=30.0):
                     s["warm"],
                     rs,
                     rw,
+                    s["warm_min"],
+                    rf,
                 )
             )
     host, vers = bp.machine()
