@@ -46,7 +46,6 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 
-import numpy as np
 
 from pyomo.common.config import ConfigDict, ConfigValue, In
 from pyomo.common.gc_manager import PauseGC
@@ -146,7 +145,8 @@ class LGRTransformation(Transformation):
         with PauseGC():  # every object made here lives as long as the model (as `solve`)
             sets = self._meshes(model, config.wrt, config.mesh)
             for ds, mesh in sets.items():
-                self._discretize_set(model, ds, mesh, config.scheme, config.end_bounds)
+                self._discretize_set(model, ds, mesh, config.scheme)
+                ds.get_discretization_info()["end_bounds"] = bool(config.end_bounds)  # the error copy's
             # per Integral, once its own set is discretised (pyomo.dae waits for the
             # whole block, and misses sets on sub-blocks transformed one at a time)
             self._rebuild_integrals(model)
@@ -184,7 +184,7 @@ class LGRTransformation(Transformation):
         return out
 
     # -- one set ----------------------------------------------------------------
-    def _discretize_set(self, model, ds, mesh, scheme, end_bounds=False):
+    def _discretize_set(self, model, ds, mesh, scheme):
         info = ds.get_discretization_info()
         if "scheme" in info:
             raise DAE_Error(
@@ -232,7 +232,6 @@ class LGRTransformation(Transformation):
                     block._pyomo_dae_reclassified_derivativevars = lst = []
                 lst.append(d)
         info[DEACTIVATED_KEY] = self._deactivate_loose_derivatives(model, ds, grid, derivs)
-        info["end_bounds"] = bool(end_bounds)
 
     @staticmethod
     def _deactivate_loose_derivatives(model, ds, grid, derivs):
@@ -290,7 +289,6 @@ class LGRTransformation(Transformation):
         if not loose:
             return
         skip = {id(d) for d in derivs} | {id(d.get_state_var()) for d in derivs}
-        used = _used_near(model, ds, grid, loose)
         ends = []  # (time, [collocation times], weights)
         for t in loose:
             k = int(grid.locate(t))
@@ -302,6 +300,7 @@ class LGRTransformation(Transformation):
             ends.append((t, [float(p) for p in grid.support[k][ci]], [float(x) for x in w]))
         if not ends:
             return
+        used = _used_at(model, ds, {min(times, key=lambda p: abs(p - t)) for t, times, _ in ends})
         for var in list(model.component_objects(Var, descend_into=True)):
             if id(var) in skip or isinstance(var, DerivativeVar) or not var.is_indexed():
                 continue
@@ -438,15 +437,10 @@ def _integrand(integral):
     return rule
 
 
-def _used_near(model, ds, grid, loose) -> set:
-    """``id`` of every variable in the active rows at the collocation point nearest each
-    time of ``loose``: a time slice, not the whole model (walking the objective too, a sum
-    over every node, took a fifth of offline case 1's transformation)."""
-    near = set()
-    for t in loose:
-        k = int(grid.locate(t))
-        tc = grid.support[k][grid.collocated[k]]
-        near.add(float(tc[np.argmin(np.abs(tc - t))]))
+def _used_at(model, ds, near) -> set:
+    """``id`` of every variable in the active rows of ``ds`` at the times ``near``: a time
+    slice, not the whole model (walking the objective too, a sum over every node, took a
+    fifth of offline case 1's transformation)."""
     cache: dict = {}
     used: set[int] = set()
     for con in model.component_objects(Constraint, active=True, descend_into=True):

@@ -463,7 +463,7 @@ class OnlinePlanner:
             tail = max(executing.end - last, 0.0)
             parts = [HeldTrajectory(a.traj, last - a.traj.t1 + tail) for a in agents.values()]
             traj = FormationTrajectory(parts, "replan@%.1f" % ctx.t0)
-            ends = {v: a.traj.t1 for a in agents.values() for v in a.traj.vehicles}
+            ends = traj.arrival  # each part's own end (`HeldTrajectory.arrival`)
             info["t_final"] = last
         else:
             traj = FormationTrajectory([a.traj for a in agents.values()], "replan@%.1f" % ctx.t0)
